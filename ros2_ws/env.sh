@@ -1,0 +1,19 @@
+# Source me: puts the bench's virtual environment, the colcon install and
+# the bench executables (plant_node, controller_node, recorder,
+# hyst_experiment, ...) on PATH.  Run ros2_ws/setup.sh (or `make setup`) first.
+_hyst_ws="$(cd "$(dirname "${BASH_SOURCE[0]:-$0}")" && pwd)"
+if [ ! -f "$_hyst_ws/install/setup.bash" ]; then
+  echo "hyst bench: $_hyst_ws/install is missing; run ros2_ws/setup.sh first" >&2
+  return 1 2>/dev/null || exit 1
+fi
+# shellcheck disable=SC1091
+source "$_hyst_ws/.venv/bin/activate"
+# shellcheck disable=SC1091
+source "$_hyst_ws/install/setup.bash"
+for _hyst_pkg in "$_hyst_ws"/install/*/; do
+  _hyst_name="$(basename "$_hyst_pkg")"
+  [ -d "$_hyst_pkg/lib/$_hyst_name" ] && PATH="$_hyst_pkg/lib/$_hyst_name:$PATH"
+done
+export PATH
+export HYST_BENCH_ROOT="$(dirname "$_hyst_ws")"
+unset _hyst_ws _hyst_pkg _hyst_name

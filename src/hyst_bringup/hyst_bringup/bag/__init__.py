@@ -1,0 +1,15 @@
+"""rosbag2 (Jazzy) compatible MCAP bags of the bench, without rclpy.
+
+:mod:`.schemas` builds the ``ros2msg`` schemas and type hashes,
+:mod:`.writer` writes a bag directory (``<name>_0.mcap`` + ``metadata.yaml``),
+:mod:`.reader` reads messages, channel vectors and metadata back.
+"""
+
+from hyst_bringup.bag.reader import (BagMessage, ChannelVectors, read_channel_vectors,
+                                     read_messages, read_metadata)
+from hyst_bringup.bag.schemas import message_definition, type_hash
+from hyst_bringup.bag.writer import BagWriter, TopicInfo, qos_dict, qos_yaml
+
+__all__ = ["BagMessage", "BagWriter", "ChannelVectors", "TopicInfo", "message_definition",
+           "qos_dict", "qos_yaml", "read_channel_vectors", "read_messages", "read_metadata",
+           "type_hash"]

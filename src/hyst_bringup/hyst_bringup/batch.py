@@ -1,0 +1,100 @@
+"""The batch path: the plant and controller cores in a plain loop, no ROS.
+
+:func:`run_direct` does exactly what the lockstep node graph does per sample
+(measure, convert the stamp, select the controller's channels by name, step
+the controller, advance the plant), so a bag recorded through the graph and
+the arrays returned here hold the same numbers, bit for bit. Sweeps and
+tests use it where the ROS transport is not under study.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from hyst_bringup.scenarios import CONTROLLER, PLANT, Scenario
+from hyst_controller_node.controller_node import CONTROLLERS
+from hyst_interfaces.params import build, describe
+from hyst_interfaces.stamps import ns_to_s
+from hyst_plant_node.core import PlantSimulator, ReluctancePlantParams
+
+
+@dataclass(frozen=True)
+class LoopRecord:
+    """The samples of one closed-loop run, one row per sample.
+
+    Attributes
+    ----------
+    t_ns : ndarray of int64
+        Sample times [ns].
+    sensors, truth, commands, internals : ndarray
+        Channel vectors per sample, columns named by the ``*_channels``.
+    sensor_channels, truth_channels, command_channels, internal_channels : tuple of str
+        Column names.
+    fault : str or None
+        Why the plant entered its safe state, if it did.
+    """
+
+    t_ns: np.ndarray
+    sensors: np.ndarray
+    truth: np.ndarray
+    commands: np.ndarray
+    internals: np.ndarray
+    sensor_channels: tuple[str, ...]
+    truth_channels: tuple[str, ...]
+    command_channels: tuple[str, ...]
+    internal_channels: tuple[str, ...]
+    fault: str | None
+
+
+def run_direct(sim: PlantSimulator, controller: Any, n_samples: int) -> LoopRecord:
+    """Run plant and controller cores in lockstep for ``n_samples`` samples.
+
+    Parameters
+    ----------
+    sim : PlantSimulator
+        A fresh plant simulator.
+    controller : object
+        A controller driver (``step(t, y) -> (u, internals)``,
+        ``sensor_channels``, ``command_channels``, ``internal_channels``).
+    n_samples : int
+        Samples to run; the run stops earlier if the plant enters its safe
+        state.
+    """
+    index = np.array([sim.sensor_channels.index(c) for c in controller.sensor_channels])
+    t, ys, zs, us, ws = [], [], [], [], []
+    for _ in range(n_samples):
+        t_ns = sim.t_ns
+        y = sim.measure()
+        z = sim.truth()
+        u, w = controller.step(ns_to_s(t_ns), y[index])
+        t.append(t_ns)
+        ys.append(y)
+        zs.append(z)
+        us.append(u)
+        ws.append(w)
+        sim.advance(u)
+        if sim.safe_state:
+            break
+    return LoopRecord(
+        t_ns=np.array(t, dtype=np.int64), sensors=np.array(ys), truth=np.array(zs),
+        commands=np.array(us), internals=np.array(ws),
+        sensor_channels=tuple(sim.sensor_channels), truth_channels=tuple(sim.truth_channels),
+        command_channels=tuple(controller.command_channels),
+        internal_channels=tuple(controller.internal_channels), fault=sim.fault)
+
+
+def scenario_cores(scenario: Scenario) -> tuple[PlantSimulator, Any, int]:
+    """A fresh plant simulator, controller driver and sample count for a scenario."""
+    plant_values = scenario.resolved[PLANT]
+    plant_names = {i.name for i in describe(ReluctancePlantParams)}
+    plant_params = build(ReluctancePlantParams,
+                         {k: v for k, v in plant_values.items() if k in plant_names})
+    ctl_values = scenario.resolved[CONTROLLER]
+    params_cls, driver_cls = CONTROLLERS[ctl_values["controller"]]
+    ctl_names = {i.name for i in describe(params_cls)}
+    ctl_params = build(params_cls, {k: v for k, v in ctl_values.items() if k in ctl_names})
+    n = int(round(plant_params.duration_s / plant_params.sample_time_s))
+    return PlantSimulator(plant_params), driver_cls(ctl_params), n

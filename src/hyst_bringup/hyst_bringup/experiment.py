@@ -1,0 +1,262 @@
+"""``hyst_experiment``: run a scenario through the node graph and summarise it.
+
+The runner loads and checks a scenario (see :mod:`hyst_bringup.scenarios`),
+writes the complete parameters of every node to one params file, and runs
+the plant, the controller and the recorder
+
+* ``--launch process``: as three processes started like ``ros2 run`` would
+  (``lib/<pkg>/<executable> --ros-args --params-file ...``), or
+* ``--launch composed``: as three nodes in this process on one executor.
+
+It waits for the plant to end the run and the recorder to finish the bag,
+stops the controller, and prints a summary read back from the bag
+(``--json`` for machines). Exit codes: 0 finished, 1 failure, 2 invalid
+scenario or parameter, 3 the plant ended in its safe state, 4 a command
+timed out, 130 stopped by SIGINT/SIGTERM.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from hyst_bringup.scenarios import (CONTROLLER, PLANT, RECORDER,
+                                    Scenario, bags_root, load_scenario,
+                                    write_params_file)
+from hyst_bringup.summary import summarize
+from hyst_interfaces.params import ParameterError
+from hyst_interfaces.ros_edge import ros_session
+
+EXIT_FAILURE, EXIT_INVALID, EXIT_INTERRUPTED = 1, 2, 130
+
+#: (package, executable, node name) of the bench processes, in start order.
+PROCESSES = (("hyst_bringup", "recorder", RECORDER),
+             ("hyst_controller_node", "controller_node", CONTROLLER),
+             ("hyst_plant_node", "plant_node", PLANT))
+
+
+@dataclass(frozen=True)
+class RunRequest:
+    """One run to make.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The checked scenario.
+    run_name : str
+        Bag folder name under ``bags_dir``.
+    bags_dir : Path
+        Where the bag goes.
+    clock_mode, launch_mode, executor : str
+        As in :class:`~hyst_bringup.scenarios.ExperimentParams`, after the
+        command-line choices.
+    """
+
+    scenario: Scenario
+    run_name: str
+    bags_dir: Path
+    clock_mode: str
+    launch_mode: str
+    executor: str
+
+    @property
+    def bag(self) -> Path:
+        """The bag folder of this run."""
+        return self.bags_dir / self.run_name
+
+
+def _runtime_values(req: RunRequest) -> dict[str, dict]:
+    lockstep = req.clock_mode == "lockstep"
+    return {
+        PLANT: {"use_sim_time": lockstep, "bench.clock_mode": req.clock_mode},
+        CONTROLLER: {"use_sim_time": lockstep},
+        RECORDER: {"use_sim_time": lockstep, "output_dir": str(req.bags_dir),
+                   "run_name": req.run_name},
+    }
+
+
+def _executable(package: str, name: str) -> str:
+    from ament_index_python.packages import get_package_prefix
+    path = Path(get_package_prefix(package)) / "lib" / package / name
+    if not path.exists():
+        raise FileNotFoundError(f"{path} is missing; rebuild with ros2_ws/setup.sh")
+    return str(path)
+
+
+class _Stop:
+    """SIGINT/SIGTERM latch of the runner."""
+
+    def __init__(self) -> None:
+        self.requested = False
+
+    def __call__(self, signum, frame) -> None:
+        self.requested = True
+
+
+def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
+    """Run the three nodes as processes; return the plant's exit code."""
+    procs: dict[str, subprocess.Popen] = {}
+    deadline = time.monotonic() + req.scenario.experiment.timeout_s
+    try:
+        for package, exe, node in PROCESSES:
+            cmd = [_executable(package, exe), "--ros-args", "--params-file", str(params_file)]
+            # own session: the runner decides the stop order; node output to stderr
+            procs[node] = subprocess.Popen(cmd, stdout=sys.stderr, start_new_session=True)
+        plant, recorder = procs[PLANT], procs[RECORDER]
+        while plant.poll() is None or recorder.poll() is None:
+            early = [n for n, p in procs.items() if p.poll() not in (None, 0)
+                     and not (n == PLANT and recorder.poll() is None)]
+            if stop.requested or time.monotonic() > deadline or early:
+                if early:
+                    print(f"hyst_experiment: {', '.join(early)} exited with "
+                          f"{[procs[n].returncode for n in early]}", file=sys.stderr)
+                elif not stop.requested:
+                    print("hyst_experiment: run timed out after "
+                          f"{req.scenario.experiment.timeout_s:g} s", file=sys.stderr)
+                break
+            time.sleep(0.02)
+        code = plant.returncode
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in procs.values():
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+    if stop.requested:
+        return EXIT_INTERRUPTED
+    if code is None:
+        return EXIT_FAILURE
+    if code == 0 and procs[RECORDER].returncode not in (0, None):
+        return EXIT_FAILURE
+    return code
+
+
+def run_composed(req: RunRequest, params_file: Path, stop: _Stop) -> int:
+    """Run the three nodes in this process on one executor; return the plant's code."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from hyst_bringup.recorder_node import RecorderNode
+    from hyst_controller_node.controller_node import ControllerNode
+    from hyst_plant_node.plant_node import PlantNode
+
+    deadline = time.monotonic() + req.scenario.experiment.timeout_s
+    nodes = []
+    with ros_session(["--ros-args", "--params-file", str(params_file)],
+                     signal_handler_options=rclpy.signals.SignalHandlerOptions.NO):
+        try:
+            recorder = RecorderNode()
+            nodes.append(recorder)
+            nodes.append(ControllerNode())
+            plant = PlantNode()
+            nodes.append(plant)
+            if req.executor == "events":
+                from rclpy.experimental import EventsExecutor
+                executor = EventsExecutor()
+            else:
+                executor = SingleThreadedExecutor()
+            for n in nodes:
+                executor.add_node(n)
+            while not recorder.done and not stop.requested and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.1)
+            return EXIT_INTERRUPTED if stop.requested else plant.exit_code \
+                if recorder.done else EXIT_FAILURE
+        finally:
+            for n in reversed(nodes):
+                if hasattr(n, "finish"):
+                    n.finish()
+                n.destroy_node()
+
+
+def _unique_run_name(bags_dir: Path, base: str) -> str:
+    name, i = base, 1
+    while (bags_dir / name).exists():
+        i += 1
+        name = f"{base}_{i}"
+    return name
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command-line interface."""
+    p = argparse.ArgumentParser(prog="hyst_experiment", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("scenario", help="scenario name (config/<name>.yaml) or path to a YAML file")
+    p.add_argument("--launch", choices=("process", "composed"),
+                   help="override the scenario's launch_mode")
+    p.add_argument("--clock", choices=("lockstep", "wallclock"),
+                   help="override the scenario's clock_mode")
+    p.add_argument("--executor", choices=("single_threaded", "events"),
+                   help="executor of the composed mode")
+    p.add_argument("--set", metavar="NODE.PARAM=VALUE", action="append", default=[],
+                   help="override a parameter, e.g. hyst_plant.seed=3 (repeatable)")
+    p.add_argument("--run-name", help="bag folder name (default: <scenario>_<time>)")
+    p.add_argument("--bags-dir", type=Path, help="folder of the bags (default: bags/)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``hyst_experiment``."""
+    args = build_parser().parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario, args.set)
+    except (ParameterError, FileNotFoundError) as e:
+        print(f"hyst_experiment: {e}", file=sys.stderr)
+        return EXIT_INVALID
+    exp = scenario.experiment
+    bags_dir = (args.bags_dir or bags_root()).resolve()
+    bags_dir.mkdir(parents=True, exist_ok=True)
+    run_name = args.run_name or _unique_run_name(
+        bags_dir, f"{scenario.name}_{time.strftime('%Y%m%d_%H%M%S')}")
+    if (bags_dir / run_name).exists():
+        print(f"hyst_experiment: bag {bags_dir / run_name} exists already", file=sys.stderr)
+        return EXIT_INVALID
+    req = RunRequest(scenario=scenario, run_name=run_name, bags_dir=bags_dir,
+                     clock_mode=args.clock or exp.clock_mode,
+                     launch_mode=args.launch or exp.launch_mode,
+                     executor=args.executor or exp.executor)
+    stop = _Stop()
+    old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    t0 = time.monotonic()
+    with tempfile.TemporaryDirectory(prefix="hyst_run_") as tmp:
+        params_file = write_params_file(scenario, Path(tmp) / "params.yaml",
+                                        _runtime_values(req))
+        try:
+            run = run_processes if req.launch_mode == "process" else run_composed
+            code = run(req, params_file, stop)
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+        if req.bag.is_dir():
+            shutil.copy(params_file, req.bag / "params.yaml")
+    wall = time.monotonic() - t0
+    if not (req.bag / "metadata.yaml").exists():
+        print(f"hyst_experiment: no bag was written at {req.bag}", file=sys.stderr)
+        return code or EXIT_FAILURE
+    summary = summarize(req.bag, exp.tracking_reference, exp.tracking_output, exp.tracking_unit)
+    if args.json:
+        out = {"scenario": scenario.name, "launch_mode": req.launch_mode,
+               "clock_mode": req.clock_mode, "executor": req.executor,
+               "wall_total_s": wall, "exit_code": code, **summary.as_dict()}
+        print(json.dumps(out, indent=2))
+    else:
+        print(f"scenario          {scenario.name} ({req.launch_mode}, {req.clock_mode})")
+        print(summary.table())
+        print(f"total wall time   {wall:.2f} s (start-up and shut-down included)")
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

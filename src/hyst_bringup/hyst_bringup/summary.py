@@ -1,0 +1,129 @@
+"""The run summary, computed from the bag (not from the run's memory)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hyst_bringup.bag.reader import read_channel_vectors, read_messages
+from hyst_interfaces import topics
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What a finished run did, read back from its bag.
+
+    Attributes
+    ----------
+    bag : str
+        Bag folder.
+    state : str
+        The plant's final run state.
+    fault : str
+        Why the run ended early, empty when it finished.
+    steps : int
+        Sensor samples recorded.
+    commands : int
+        Commands recorded.
+    sim_time_s : float
+        Simulated (lockstep) or elapsed (wall-clock) time of the run [s].
+    loop_wall_s : float
+        Wall time of the loop, first sample to end [s].
+    real_time_factor : float
+        ``sim_time_s / loop_wall_s``.
+    max_abs_error, final_abs_error, rms_error : float
+        Tracking error ``reference - output`` in ``unit``.
+    unit : str
+        Unit of the tracked quantity.
+    counters : dict
+        The plant's counters (missed, stale and bad commands, overruns).
+    """
+
+    bag: str
+    state: str
+    fault: str
+    steps: int
+    commands: int
+    sim_time_s: float
+    loop_wall_s: float
+    real_time_factor: float
+    max_abs_error: float
+    final_abs_error: float
+    rms_error: float
+    unit: str
+    counters: dict
+
+    def as_dict(self) -> dict:
+        """Plain dict for ``--json``."""
+        return asdict(self)
+
+    def table(self) -> str:
+        """Human-readable lines."""
+        scale, shown = {"m": (1e6, "um"), "N": (1.0, "N"), "rad": (1.0, "rad")}[self.unit]
+        lines = [
+            f"bag               {self.bag}",
+            f"state             {self.state}{' (' + self.fault + ')' if self.fault else ''}",
+            f"steps             {self.steps} samples, {self.commands} commands",
+            f"simulated time    {self.sim_time_s:.4f} s",
+            f"loop wall time    {self.loop_wall_s:.3f} s "
+            f"(real-time factor {self.real_time_factor:.2f})",
+            f"max |error|       {self.max_abs_error * scale:.4f} {shown}",
+            f"final |error|     {self.final_abs_error * scale:.4f} {shown}",
+            f"rms error         {self.rms_error * scale:.4f} {shown}",
+            "counters          " + ", ".join(f"{k} {v}" for k, v in self.counters.items()),
+        ]
+        return "\n".join(lines)
+
+
+def _final_plant_status(bag: Path) -> dict[str, str]:
+    last: dict[str, str] = {}
+    for rec in read_messages(bag, topics=[topics.DIAGNOSTICS]):
+        for st in rec.message.status:
+            if st.name == "hyst_plant":
+                last = {kv.key: kv.value for kv in st.values}
+    return last
+
+
+def _channel(bag: Path, spec: str) -> tuple[np.ndarray, np.ndarray]:
+    topic, name = spec.rsplit(":", 1)
+    vec = read_channel_vectors(bag, topic)
+    return vec.t_ns, vec.column(name)
+
+
+def tracking_error(bag: Path, reference: str, output: str) -> tuple[np.ndarray, np.ndarray]:
+    """Sample times [ns] and ``reference - output`` at the samples both have.
+
+    Parameters
+    ----------
+    bag : Path
+        Bag folder.
+    reference, output : str
+        ``topic:channel`` of each signal, e.g. ``/bench/truth:position``.
+    """
+    t_r, r = _channel(bag, reference)
+    t_y, y = _channel(bag, output)
+    common, i_r, i_y = np.intersect1d(t_r, t_y, assume_unique=False, return_indices=True)
+    return common, r[i_r] - y[i_y]
+
+
+def summarize(bag: Path, reference: str, output: str, unit: str) -> RunSummary:
+    """Summary of the run recorded in ``bag``."""
+    status = _final_plant_status(bag)
+    t, e = tracking_error(bag, reference, output)
+    n_sensors = len(read_channel_vectors(bag, topics.SENSORS).t_ns)
+    n_commands = len(read_channel_vectors(bag, topics.COMMAND).t_ns)
+    sim_time = float(status.get("sim_time_s", "nan"))
+    wall = float(status.get("loop_wall_s", "nan"))
+    counters = {k: int(status[k]) for k in ("missed_commands", "stale_commands",
+                                            "bad_commands", "overruns") if k in status}
+    ae = np.abs(e)
+    return RunSummary(
+        bag=str(bag), state=status.get("state", "unknown"), fault=status.get("fault", ""),
+        steps=n_sensors, commands=n_commands, sim_time_s=sim_time, loop_wall_s=wall,
+        real_time_factor=sim_time / wall if wall > 0 else float("nan"),
+        max_abs_error=float(ae.max()) if ae.size else float("nan"),
+        final_abs_error=float(ae[-1]) if ae.size else float("nan"),
+        rms_error=float(np.sqrt(np.mean(e * e))) if ae.size else float("nan"),
+        unit=unit, counters=counters)

@@ -1,0 +1,30 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'hyst_bringup'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='hyst bench maintainers',
+    maintainer_email='bench@hyst-bench.org',
+    description='Bring-up of the hysteresis HIL bench: scenarios, launch files, '
+                'experiment runner, recorder, replay and analysis.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'recorder = hyst_bringup.recorder_node:main',
+            'hyst_experiment = hyst_bringup.experiment:main',
+        ],
+    },
+)

@@ -1,0 +1,123 @@
+"""The controller node: the bench's real-time machine behind a ROS interface.
+
+It sees only what a real controller sees: the sensor vector on
+``/bench/sensors``, its own parameters and its model files. For every sensor
+sample it runs one step of the selected controller core and publishes the
+amplifier command on ``/bench/command``, stamped with the time of the sample
+it answers, and its internals on ``/controller/internals``. The control law
+itself lives in :mod:`hyst_controller_node.core`; this module only declares
+parameters and converts messages.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from hyst_controller_node.core.force_controller import (ForceController,
+                                                        ForceControllerParams)
+from hyst_controller_node.core.stage_controller import (StageController,
+                                                        StageControllerParams)
+from hyst_interfaces import topics
+from hyst_interfaces.params import check, param
+from hyst_interfaces.ros_edge import (declare_parameter_set, make_vector,
+                                      qos_profile, run_node, vector_stamp_ns,
+                                      watch_parameter_set)
+from hyst_interfaces.stamps import ns_to_s
+from hyst_interfaces.topics import QosSpec
+
+#: Controller cores by the ``controller`` parameter: (parameters, driver).
+CONTROLLERS = {
+    "stage": (StageControllerParams, StageController),
+    "force": (ForceControllerParams, ForceController),
+}
+
+
+@dataclass(frozen=True)
+class ControllerNodeParams:
+    """Which controller runs and how it talks (top-level parameters)."""
+
+    controller: str = param("stage", "controller core: position loop of the stage bench "
+                            "or force loop of the fixed-target bench",
+                            choices=tuple(CONTROLLERS))
+    qos_reliable: bool = param(True, "reliable (true) or best-effort bench topics")
+    qos_depth: int = param(1000, "history depth of the bench topics", "", 1, 100000)
+
+    def __post_init__(self) -> None:
+        check(self)
+
+
+class ControllerNode(Node):
+    """ROS face of a controller core.
+
+    Attributes
+    ----------
+    steps : int
+        Control steps computed.
+    bad_samples : int
+        Sensor messages that lacked a channel the controller needs.
+    """
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("hyst_controller", **kwargs)
+        self.node_params: ControllerNodeParams = declare_parameter_set(self, ControllerNodeParams)
+        params_cls, driver_cls = CONTROLLERS[self.node_params.controller]
+        self.params = declare_parameter_set(self, params_cls)
+        self.core = driver_cls(self.params)
+        watch_parameter_set(self, params_cls, self._apply_params)
+        qos = qos_profile(QosSpec(self.node_params.qos_reliable, self.node_params.qos_depth))
+        self._pub_command = self.create_publisher(JointState, topics.COMMAND, qos)
+        self._pub_internals = self.create_publisher(JointState, topics.INTERNALS, qos)
+        self._sub = self.create_subscription(JointState, topics.SENSORS, self._on_sensors, qos)
+        self._sensor_index: np.ndarray | None = None
+        self._sensor_names: list[str] | None = None
+        self.steps = 0
+        self.bad_samples = 0
+        self.get_logger().info(
+            f"controller '{self.node_params.controller}' ready, reads "
+            f"{', '.join(self.core.sensor_channels)}")
+
+    def _apply_params(self, new) -> None:
+        """Swap in a validated parameter set changed at runtime (state kept)."""
+        self.params = new
+        self.core.set_params(new)
+
+    def _sensor_vector(self, msg: JointState) -> np.ndarray | None:
+        names = msg.name
+        if self._sensor_names != names:
+            try:
+                self._sensor_index = np.array([list(names).index(c)
+                                               for c in self.core.sensor_channels])
+                self._sensor_names = list(names)
+            except ValueError:
+                missing = sorted(set(self.core.sensor_channels) - set(names))
+                self.get_logger().error(f"sensor sample lacks channel(s) {missing}",
+                                        throttle_duration_sec=1.0)
+                return None
+        if len(msg.position) != len(names):
+            return None
+        return np.asarray(msg.position, dtype=float)[self._sensor_index]
+
+    def _on_sensors(self, msg: JointState) -> None:
+        y = self._sensor_vector(msg)
+        if y is None:
+            self.bad_samples += 1
+            return
+        t_ns = vector_stamp_ns(msg)
+        u, internals = self.core.step(ns_to_s(t_ns), y)
+        self._pub_command.publish(make_vector(t_ns, self.core.command_channels, u))
+        self._pub_internals.publish(make_vector(t_ns, self.core.internal_channels, internals))
+        self.steps += 1
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the controller node until it is stopped."""
+    return run_node(ControllerNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

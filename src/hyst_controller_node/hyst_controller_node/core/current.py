@@ -1,0 +1,135 @@
+"""Nonlinear current compensation, amplifier command, and the compensator seam.
+
+The EI actuator force is ``F = k y^2 / xg^2`` with ``y`` the (hysteretic)
+effective current. Ignoring hysteresis (``y = i``) its inverse is the
+nonlinear current compensator ``i_d = sqrt(F_d xg^2 / k_hat) = xg sqrt(F_d /
+k_hat)``, evaluated with the measured gap. The force only attracts, so a
+negative demand is clipped to zero current.
+
+A current compensator adds ``i_c`` to ``i_d`` to cancel what the inverse
+misses (the hysteresis). The controller calls one compensator per actuator,
+every sample, through :class:`CurrentCompensator`; the amplifier command is
+then ``u = (i_d + i_c) / g_hat``, saturated to the amplifier input range.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+#: Names of the available current compensators (``compensation`` parameter).
+COMPENSATION_KINDS: tuple[str, ...] = ("none",)
+
+
+def current_for_force(f: float, gap: float, k_hat: float) -> float:
+    """Coil current that makes force ``f`` at gap ``gap`` (hysteresis ignored).
+
+    Parameters
+    ----------
+    f : float
+        Force demand [N]; negative values are clipped to 0.
+    gap : float
+        Air gap [m], > 0.
+    k_hat : float
+        Force constant of the model [N m^2/A^2], > 0.
+
+    Returns
+    -------
+    float
+        Current demand ``i_d`` [A], >= 0.
+    """
+    if f <= 0.0:
+        return 0.0
+    return gap * math.sqrt(f / k_hat)
+
+
+def voltage_for_current(i: float, g_hat: float, u_max: float) -> float:
+    """Amplifier command voltage for a current, saturated to ``+-u_max``.
+
+    Parameters
+    ----------
+    i : float
+        Current demand [A].
+    g_hat : float
+        Transconductance of the amplifier model [A/V], > 0.
+    u_max : float
+        Amplifier input limit [V], > 0.
+
+    Returns
+    -------
+    float
+        Command voltage [V] in ``[-u_max, u_max]``.
+    """
+    u = i / g_hat
+    if u > u_max:
+        return u_max
+    if u < -u_max:
+        return -u_max
+    return u
+
+
+class CurrentCompensator(Protocol):
+    """A per-actuator current compensator (stateful, e.g. an adaptive net).
+
+    The controller calls :meth:`step` once per sample for each actuator with
+    what the real-time machine knows at that sample; the compensator keeps
+    whatever history (previous demands and forces) it needs itself.
+    """
+
+    def step(self, t: float, f_demand: float, f_measured: float,
+             i_demand: float) -> float:
+        """Compensation current of this sample.
+
+        Parameters
+        ----------
+        t : float
+            Sample time [s].
+        f_demand : float
+            This actuator's force demand ``F_d`` of this sample [N].
+        f_measured : float
+            Newest measured (or estimated) force of this actuator [N]; it
+            answers a command of an earlier sample.
+        i_demand : float
+            Current from the nonlinear compensator ``i_d`` [A].
+
+        Returns
+        -------
+        float
+            ``i_c`` [A], added to ``i_d``.
+        """
+        ...
+
+    def reset(self) -> None:
+        """Back to the initial state (e.g. zero weights)."""
+        ...
+
+
+class NoCompensation:
+    """The ``none`` compensator: ``i_c = 0`` always."""
+
+    def step(self, t: float, f_demand: float, f_measured: float,
+             i_demand: float) -> float:
+        """Return 0 A (see :meth:`CurrentCompensator.step`)."""
+        return 0.0
+
+    def reset(self) -> None:
+        """Nothing to reset."""
+
+
+def make_compensator(kind: str) -> CurrentCompensator:
+    """Make one compensator of the named kind.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`COMPENSATION_KINDS`.
+
+    Raises
+    ------
+    ValueError
+        For an unknown kind.
+    """
+    if kind == "none":
+        return NoCompensation()
+    raise ValueError(f"unknown current compensator {kind!r}; "
+                     f"known: {', '.join(COMPENSATION_KINDS)}")

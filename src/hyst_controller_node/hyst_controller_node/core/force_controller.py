@@ -1,0 +1,216 @@
+"""Force controller of the fixed-target bench (liu2014, example 1).
+
+The I-target is held at a fixed gap ``xg`` and a load cell measures the
+force. The controller tracks a piecewise-linear reference force open loop
+with the nonlinear current compensator, ``i_d = xg sqrt(F_ref / k_hat)``,
+plus the current compensator ``i_c`` (``none``: 0); the command is
+``u = (i_d + i_c) / g_hat``, saturated. The measured force only feeds the
+compensator and the internals (force error), so without compensation the
+force error is the hysteresis of the actuator.
+
+The default reference (0-200 N over 16 s) first rises along the major loop
+to 200 N, then reverses at 100, 150, 50, 120, 80, 100, 30 and 60 N before
+returning to 0: first-order reversal curves from the major loop and
+higher-order reversal curves inside them, as in liu2014 fig. 6/7.
+"""
+
+from __future__ import annotations
+
+import bisect
+from dataclasses import dataclass
+
+import numpy as np
+
+from hyst_interfaces.params import ParameterError, check, group, param
+from hyst_interfaces.topics import AMP1_VOLTAGE, LOAD_CELL_FORCE
+
+from .current import (COMPENSATION_KINDS, current_for_force, make_compensator,
+                      voltage_for_current)
+
+_DEFAULT_TIMES_S = (0.0, 4.0, 6.0, 7.0, 9.0, 10.4, 11.2, 11.6, 13.4, 14.0, 16.0)
+_DEFAULT_FORCES_N = (0.0, 200.0, 100.0, 150.0, 50.0, 120.0, 80.0, 100.0, 30.0, 60.0, 0.0)
+
+
+@dataclass(frozen=True)
+class ReferenceProfileParams:
+    """Piecewise-linear reference force through breakpoints (held outside them)."""
+
+    times_s: tuple = param(_DEFAULT_TIMES_S, "breakpoint times, strictly increasing",
+                           "s", 0.0, 1e4)
+    forces_n: tuple = param(_DEFAULT_FORCES_N, "reference force at each breakpoint",
+                            "N", 0.0, 250.0)
+
+    def __post_init__(self) -> None:
+        check(self)  # before converting: it accepts lists and names bad elements
+        object.__setattr__(self, "times_s", tuple(float(v) for v in self.times_s))
+        object.__setattr__(self, "forces_n", tuple(float(v) for v in self.forces_n))
+
+
+@dataclass(frozen=True)
+class ForceModelParams:
+    """What the controller knows of the fixed-target bench."""
+
+    force_constant: float = param(7.73e-6, "EI force constant k_hat in F = k y^2/xg^2",
+                                  "N m^2/A^2", 1e-8, 1e-3)
+    gap_m: float = param(400e-6, "fixed air gap", "m", 1e-6, 2e-3)
+    transconductance_a_v: float = param(0.3, "amplifier gain g_hat (current per volt)",
+                                        "A/V", 1e-3, 100.0)
+
+    def __post_init__(self) -> None:
+        check(self)
+
+
+@dataclass(frozen=True)
+class ForceLimitsParams:
+    """Limits applied by the controller."""
+
+    voltage_v: float = param(10.0, "amplifier command limit (symmetric)", "V", 0.1, 10.0)
+
+    def __post_init__(self) -> None:
+        check(self)
+
+
+@dataclass(frozen=True)
+class ForceControllerParams:
+    """All parameters of the fixed-target force controller."""
+
+    sample_time_s: float = param(0.5e-3, "controller sample time", "s", 1e-5, 0.1)
+    compensation: str = param("none", "current compensator", choices=COMPENSATION_KINDS)
+    reference: ReferenceProfileParams = group(ReferenceProfileParams)
+    model: ForceModelParams = group(ForceModelParams)
+    limits: ForceLimitsParams = group(ForceLimitsParams)
+
+    def __post_init__(self) -> None:
+        check(self)
+        check_reference(self.reference, "reference")
+
+
+def check_reference(ref: ReferenceProfileParams, prefix: str = "") -> None:
+    """Cross-field checks of a reference profile.
+
+    Parameters
+    ----------
+    ref : ReferenceProfileParams
+        The profile.
+    prefix : str, optional
+        Dotted prefix of the group, for the error message.
+
+    Raises
+    ------
+    ParameterError
+        If the arrays differ in length, have fewer than 2 points, or the
+        times do not strictly increase.
+    """
+    pre = f"{prefix}." if prefix else ""
+    n_t, n_f = len(ref.times_s), len(ref.forces_n)
+    if n_t < 2:
+        raise ParameterError(f"parameter '{pre}times_s' needs at least 2 breakpoints, got {n_t}")
+    if n_f != n_t:
+        raise ParameterError(
+            f"parameter '{pre}forces_n' has {n_f} values but '{pre}times_s' has {n_t}")
+    for k in range(1, n_t):
+        if not ref.times_s[k] > ref.times_s[k - 1]:
+            raise ParameterError(
+                f"parameter '{pre}times_s' must strictly increase; element {k} "
+                f"({ref.times_s[k]!r}) <= element {k - 1} ({ref.times_s[k - 1]!r})")
+
+
+def reference_force(t: float, times: tuple[float, ...], forces: tuple[float, ...]) -> float:
+    """Piecewise-linear interpolation, held constant outside the breakpoints.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    times, forces : tuple of float
+        Breakpoints [s] (strictly increasing) and forces [N].
+
+    Returns
+    -------
+    float
+        Reference force [N].
+    """
+    k = bisect.bisect_right(times, t)
+    if k == 0:
+        return forces[0]
+    if k == len(times):
+        return forces[-1]
+    t0, t1 = times[k - 1], times[k]
+    f0, f1 = forces[k - 1], forces[k]
+    return f0 + (f1 - f0) * (t - t0) / (t1 - t0)
+
+
+#: Names of the internals vector of :class:`ForceController`, in order.
+FORCE_INTERNAL_CHANNELS: tuple[str, ...] = (
+    "ref_force", "measured_force", "force_error", "current_demand",
+    "current_compensation", "voltage",
+)
+
+
+class ForceController:
+    """Stateful driver of the fixed-target force loop (ROS node and batch loop).
+
+    Parameters
+    ----------
+    params : ForceControllerParams
+        All parameters; fixed for the life of the object.
+
+    Attributes
+    ----------
+    sensor_channels, command_channels, internal_channels : tuple of str
+        As for :class:`.stage_controller.StageController`.
+    """
+
+    sensor_channels: tuple[str, ...] = (LOAD_CELL_FORCE,)
+    command_channels: tuple[str, ...] = (AMP1_VOLTAGE,)
+    internal_channels: tuple[str, ...] = FORCE_INTERNAL_CHANNELS
+
+    def __init__(self, params: ForceControllerParams) -> None:
+        self.params = params
+        self._comp = None
+        self.set_params(params)
+
+    def set_params(self, params: ForceControllerParams) -> None:
+        """Take a new parameter set (a runtime change); the compensator state is kept.
+
+        A change of ``compensation`` starts the new compensator from its
+        initial state.
+        """
+        if self._comp is None or params.compensation != self.params.compensation:
+            self._comp = make_compensator(params.compensation)
+        self.params = params
+        self._times = params.reference.times_s
+        self._forces = params.reference.forces_n
+        self._gap = params.model.gap_m
+        self._k_hat = params.model.force_constant
+        self._g_hat = params.model.transconductance_a_v
+        self._u_max = params.limits.voltage_v
+
+    def reset(self) -> None:
+        """Back to the initial state (the compensator)."""
+        self._comp.reset()
+
+    def step(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One controller sample.
+
+        Parameters
+        ----------
+        t : float
+            Sample time [s].
+        y : numpy.ndarray
+            Sensor values in :attr:`sensor_channels` order: load-cell force [N].
+
+        Returns
+        -------
+        u : numpy.ndarray
+            Amplifier 1 command voltage [V].
+        internals : numpy.ndarray
+            :attr:`internal_channels` values [SI].
+        """
+        f_meas = float(y[0])
+        f_ref = reference_force(t, self._times, self._forces)
+        i_d = current_for_force(f_ref, self._gap, self._k_hat)
+        i_c = self._comp.step(t, f_ref, f_meas, i_d)
+        u = voltage_for_current(i_d + i_c, self._g_hat, self._u_max)
+        internals = np.array((f_ref, f_meas, f_ref - f_meas, i_d, i_c, u))
+        return np.array((u,)), internals

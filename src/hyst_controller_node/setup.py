@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+package_name = 'hyst_controller_node'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='hyst bench maintainers',
+    maintainer_email='bench@hyst-bench.org',
+    description='Real-time controller of the hysteresis HIL bench: position and current loops with hysteresis compensators.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'controller_node = hyst_controller_node.controller_node:main',
+        ],
+    },
+)

@@ -1,0 +1,240 @@
+"""Typed, range-checked parameter dataclasses (no rclpy).
+
+A parameter set is a frozen dataclass whose fields are made with
+:func:`param` (a leaf with a default, a range, a unit and a description) or
+with :func:`group` (a nested parameter dataclass). The same metadata serves
+three purposes:
+
+* :func:`check` validates an instance and raises :class:`ParameterError`
+  naming the dotted parameter and its range (call it from ``__post_init__``);
+* :func:`describe` lists the leaves with their dotted ROS names, so a node can
+  declare each with a descriptor and range;
+* :func:`build` makes an instance from a flat ``{dotted name: value}`` map,
+  as read from ROS parameters or a YAML file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+_META = "hyst_param"
+
+
+class ParameterError(ValueError):
+    """A parameter value is invalid; the message names it and its range."""
+
+
+@dataclass(frozen=True)
+class ParamInfo:
+    """Description of one leaf parameter.
+
+    Attributes
+    ----------
+    name : str
+        Dotted name, e.g. ``amplifier.bandwidth_hz``.
+    default : bool | int | float | str | tuple
+        Default value; its type is the parameter's type.
+    low, high : float or None
+        Inclusive numeric range (numbers and number sequences).
+    unit : str
+        SI unit of the value, empty when dimensionless.
+    doc : str
+        One-line description.
+    choices : tuple of str
+        Allowed values of a string parameter (empty: any string).
+    """
+
+    name: str
+    default: Any
+    low: float | None
+    high: float | None
+    unit: str
+    doc: str
+    choices: tuple[str, ...]
+
+    def range_text(self) -> str:
+        """Human-readable range, e.g. ``[0, 10] V`` or ``one of {a, b}``."""
+        if self.choices:
+            return "one of {" + ", ".join(self.choices) + "}"
+        if self.low is None and self.high is None:
+            return "any value"
+        lo = "-inf" if self.low is None else f"{self.low:g}"
+        hi = "inf" if self.high is None else f"{self.high:g}"
+        unit = f" {self.unit}" if self.unit else ""
+        return f"[{lo}, {hi}]{unit}"
+
+
+def param(default: Any, doc: str, unit: str = "", low: float | None = None,
+          high: float | None = None, choices: Sequence[str] = ()) -> Any:
+    """Declare a leaf parameter field.
+
+    Parameters
+    ----------
+    default : bool, int, float, str or tuple of float
+        Default value. A tuple declares a numeric array parameter.
+    doc : str
+        One-line description.
+    unit : str, optional
+        SI unit.
+    low, high : float, optional
+        Inclusive bounds, applied to every element of an array parameter.
+    choices : sequence of str, optional
+        Allowed values of a string parameter.
+    """
+    meta = {_META: dict(doc=doc, unit=unit, low=low, high=high,
+                        choices=tuple(choices))}
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def group(cls: type) -> Any:
+    """Declare a nested parameter dataclass field (default: its defaults)."""
+    return dataclasses.field(default_factory=cls, metadata={_META: None})
+
+
+def _leaf_meta(f: dataclasses.Field) -> dict | None:
+    return f.metadata.get(_META) if _META in f.metadata else None
+
+
+def _is_group(f: dataclasses.Field) -> bool:
+    return _META in f.metadata and f.metadata[_META] is None
+
+
+def describe(cls: type, prefix: str = "") -> list[ParamInfo]:
+    """List the leaf parameters of a parameter dataclass, depth first.
+
+    Parameters
+    ----------
+    cls : type
+        A dataclass made of :func:`param` and :func:`group` fields.
+    prefix : str, optional
+        Prepended to every name, with a dot.
+    """
+    out: list[ParamInfo] = []
+    for f in dataclasses.fields(cls):
+        name = f"{prefix}.{f.name}" if prefix else f.name
+        if _is_group(f):
+            out.extend(describe(f.default_factory, name))
+            continue
+        meta = _leaf_meta(f)
+        if meta is None:
+            continue
+        out.append(ParamInfo(name=name, default=f.default, **meta))
+    return out
+
+
+def _check_value(info: ParamInfo, value: Any) -> None:
+    expected = type(info.default)
+    if expected is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if expected is tuple:
+        if not isinstance(value, (tuple, list)):
+            raise ParameterError(
+                f"parameter '{info.name}' must be a list of numbers, got {value!r}")
+        values = list(value)
+    else:
+        if not isinstance(value, expected) or (expected is not bool and isinstance(value, bool)):
+            raise ParameterError(
+                f"parameter '{info.name}' must be of type {expected.__name__}, "
+                f"got {type(value).__name__} {value!r}")
+        values = [value]
+    if info.choices and value not in info.choices:
+        raise ParameterError(
+            f"parameter '{info.name}' = {value!r} is not {info.range_text()}")
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            if expected is tuple:
+                raise ParameterError(
+                    f"parameter '{info.name}' must hold numbers, got {v!r}")
+            continue
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ParameterError(
+                f"parameter '{info.name}' = {v!r} is not finite; range {info.range_text()}")
+        if (info.low is not None and v < info.low) or (info.high is not None and v > info.high):
+            raise ParameterError(
+                f"parameter '{info.name}' = {v!r} is outside its range {info.range_text()}")
+
+
+def check(obj: Any, prefix: str = "") -> None:
+    """Validate every leaf of a parameter dataclass instance.
+
+    Raises
+    ------
+    ParameterError
+        Naming the first invalid parameter, its value and its range.
+    """
+    for f in dataclasses.fields(obj):
+        name = f"{prefix}.{f.name}" if prefix else f.name
+        value = getattr(obj, f.name)
+        if _is_group(f):
+            if not dataclasses.is_dataclass(value):
+                raise ParameterError(f"parameter group '{name}' is not a parameter set")
+            continue  # nested sets check themselves in their own __post_init__
+        meta = _leaf_meta(f)
+        if meta is not None:
+            _check_value(ParamInfo(name=name, default=f.default, **meta), value)
+
+
+def build(cls: type, values: Mapping[str, Any], prefix: str = "",
+          strict: bool = True) -> Any:
+    """Make a parameter dataclass from a flat map of dotted names.
+
+    Parameters
+    ----------
+    cls : type
+        The parameter dataclass.
+    values : mapping of str to value
+        Dotted names (relative to ``prefix``) to values; missing names keep
+        their defaults.
+    prefix : str, optional
+        Prefix of the names in ``values``.
+    strict : bool, optional
+        Reject names that are not parameters of ``cls``.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown name (when strict), a wrong type or a value out of range.
+    """
+    known = {i.name for i in describe(cls, prefix)}
+    if strict:
+        unknown = sorted(k for k in values if k not in known)
+        if unknown:
+            raise ParameterError(
+                f"unknown parameter(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
+    return _build(cls, values, prefix)
+
+
+def _build(cls: type, values: Mapping[str, Any], prefix: str) -> Any:
+    kwargs: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        name = f"{prefix}.{f.name}" if prefix else f.name
+        if _is_group(f):
+            kwargs[f.name] = _build(f.default_factory, values, name)
+        elif _leaf_meta(f) is not None and name in values:
+            v = values[name]
+            if isinstance(f.default, float) and isinstance(v, int) and not isinstance(v, bool):
+                v = float(v)
+            if isinstance(f.default, tuple) and isinstance(v, list):
+                v = tuple(float(e) if isinstance(e, int) and not isinstance(e, bool) else e
+                          for e in v)
+            # check here, with the full dotted name, before the nested set's
+            # own __post_init__ sees it under its short name
+            _check_value(ParamInfo(name=name, default=f.default, **_leaf_meta(f)), v)
+            kwargs[f.name] = v
+    return cls(**kwargs)
+
+
+def flatten(obj: Any, prefix: str = "") -> dict[str, Any]:
+    """Flat ``{dotted name: value}`` map of a parameter dataclass instance."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(obj):
+        name = f"{prefix}.{f.name}" if prefix else f.name
+        value = getattr(obj, f.name)
+        if _is_group(f):
+            out.update(flatten(value, name))
+        elif _leaf_meta(f) is not None:
+            out[name] = value
+    return out

@@ -1,0 +1,218 @@
+"""The rclpy edge shared by the bench nodes: parameters, QoS, messages.
+
+Only this module of the package imports rclpy; the nodes call it to declare
+their parameter dataclass, to make the QoS profile and to convert between
+channel vectors and ``JointState`` messages.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+from typing import Any, Callable, Iterator, Sequence
+
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange,
+                                ParameterDescriptor, SetParametersResult)
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.node import Node
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
+                       ReliabilityPolicy)
+from sensor_msgs.msg import JointState
+
+from hyst_interfaces.params import ParameterError, ParamInfo, build, describe
+from hyst_interfaces.stamps import join_ns, split_ns
+from hyst_interfaces.topics import QosSpec
+
+_BIG = 1e300
+
+
+def _descriptor(info: ParamInfo) -> ParameterDescriptor:
+    unit = f" [{info.unit}]" if info.unit else ""
+    d = ParameterDescriptor(description=f"{info.doc}{unit}",
+                            additional_constraints=f"range {info.range_text()}")
+    numeric = isinstance(info.default, (int, float)) and not isinstance(info.default, bool)
+    if numeric and (info.low is not None or info.high is not None):
+        lo = -_BIG if info.low is None else info.low
+        hi = _BIG if info.high is None else info.high
+        if isinstance(info.default, int):
+            d.integer_range = [IntegerRange(from_value=int(max(lo, -2**62)),
+                                            to_value=int(min(hi, 2**62)), step=1)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                         to_value=float(hi), step=0.0)]
+    return d
+
+
+def _default(info: ParamInfo) -> Any:
+    return list(info.default) if isinstance(info.default, tuple) else info.default
+
+
+def declare_parameter_set(node: Node, cls: type, prefix: str = "") -> Any:
+    """Declare every leaf of a parameter dataclass on ``node`` and build it.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node; overrides (``--params-file``, ``-p``) apply as usual.
+    cls : type
+        The frozen parameter dataclass (see :mod:`hyst_interfaces.params`).
+    prefix : str, optional
+        Prefix of the ROS parameter names.
+
+    Returns
+    -------
+    object
+        The frozen instance built from the declared values.
+
+    Raises
+    ------
+    ParameterError
+        When a value is out of range or of the wrong type; the message names
+        the parameter and its range.
+    """
+    infos = describe(cls, prefix)
+    values: dict[str, Any] = {}
+    for info in infos:
+        try:
+            p = node.declare_parameter(info.name, _default(info), _descriptor(info))
+        except InvalidParameterValueException as e:
+            raise ParameterError(
+                f"parameter '{info.name}' is outside its range {info.range_text()}: {e}"
+            ) from None
+        except Exception as e:  # wrong type of an override, from rclpy
+            raise ParameterError(
+                f"parameter '{info.name}' ({info.range_text()}): {e}") from None
+        values[info.name] = p.value
+    return build(cls, values, prefix)
+
+
+def watch_parameter_set(node: Node, cls: type, apply: Callable[[Any], None],
+                        prefix: str = "") -> None:
+    """Accept runtime parameter changes that keep the set valid.
+
+    rclpy already rejects a value outside its descriptor's range; this
+    callback also rejects choices and cross-parameter constraints, with the
+    reason, and hands the rebuilt frozen set to ``apply``.
+    """
+    names = {i.name for i in describe(cls, prefix)}
+
+    def on_set(params: Sequence) -> SetParametersResult:
+        ours = [p for p in params if p.name in names]
+        if not ours:
+            return SetParametersResult(successful=True)
+        values = {n: node.get_parameter(n).value for n in names}
+        values.update({p.name: p.value for p in ours})
+        try:
+            new = build(cls, values, prefix)
+        except ParameterError as e:
+            node.get_logger().warning(f"rejected parameter change: {e}")
+            return SetParametersResult(successful=False, reason=str(e))
+        apply(new)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+
+
+def qos_profile(spec: QosSpec) -> QoSProfile:
+    """The rclpy QoS profile of the bench topics."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=spec.depth,
+        reliability=ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.VOLATILE)
+
+
+def make_vector(t_ns: int, names: Sequence[str], values: Sequence[float],
+                frame_id: str = "") -> JointState:
+    """A ``JointState`` channel vector stamped with the sample time ``t_ns``."""
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = split_ns(t_ns)
+    msg.header.frame_id = frame_id
+    msg.name = list(names)
+    msg.position = [float(v) for v in values]
+    return msg
+
+
+def vector_stamp_ns(msg: JointState) -> int:
+    """Sample time of a channel vector, integer nanoseconds."""
+    return join_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
+
+
+@contextlib.contextmanager
+def ros_session(args: list[str] | None = None, **init_kwargs) -> Iterator[None]:
+    """``rclpy.init`` ... ``rclpy.try_shutdown`` as a context manager.
+
+    The ``with rclpy.init(args=args):`` form of newer rclpy releases; Jazzy's
+    rclpy (7.1) returns None from ``init``, so the bench uses this instead.
+    Keyword arguments go to ``rclpy.init`` (``context``, ``domain_id``,
+    ``signal_handler_options``).
+    """
+    import rclpy
+
+    rclpy.init(args=args, **init_kwargs)
+    try:
+        yield
+    finally:
+        rclpy.try_shutdown(context=init_kwargs.get("context"))
+
+
+def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
+             executor_name: str = "single_threaded") -> int:
+    """Standard ``main`` body of a bench node; returns the process exit code.
+
+    Initialises rclpy (``with ros_session(args)``), builds the node, and
+    spins it until it reports ``done`` (when it has that attribute) or the
+    context shuts down (SIGINT, SIGTERM). A :class:`ParameterError` while
+    building the node prints the parameter, its value and range and returns
+    2. The node's ``on_shutdown()``, when present, runs before it is
+    destroyed (a recorder finishes its bag there), and its ``exit_code``
+    attribute, when present, is returned.
+
+    Parameters
+    ----------
+    make_node : callable
+        Builds the node (called after ``rclpy.init``).
+    args : list of str, optional
+        Command-line arguments (``--ros-args ...``).
+    executor_name : {"single_threaded", "events"}
+        The executor to spin with.
+    """
+    import signal
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    code = 0
+    node = None
+    stopped_by: list[int] = []
+    # rclpy handles SIGINT (context shutdown); SIGTERM ends the loop below
+    with ros_session(args, signal_handler_options=rclpy.signals.SignalHandlerOptions.SIGINT):
+        previous = signal.signal(signal.SIGTERM, lambda signum, frame: stopped_by.append(signum))
+        try:
+            try:
+                node = make_node()
+            except (ParameterError, FileExistsError) as e:
+                print(f"invalid parameter: {e}", file=sys.stderr)
+                return 2
+            if executor_name == "events":
+                from rclpy.experimental import EventsExecutor
+                executor = EventsExecutor()
+            else:
+                executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            while rclpy.ok() and not stopped_by and not getattr(node, "done", False):
+                executor.spin_once(timeout_sec=0.1)
+            if getattr(node, "done", False):
+                # let the final messages leave before the context closes
+                executor.spin_once(timeout_sec=0.1)
+                code = int(getattr(node, "exit_code", 0))
+            else:
+                code = 128 + (stopped_by[0] if stopped_by else signal.SIGINT)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            code = 128 + signal.SIGINT
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+            if node is not None:
+                if hasattr(node, "on_shutdown"):
+                    node.on_shutdown()
+                node.destroy_node()
+    return code

@@ -1,0 +1,74 @@
+"""Topic names, message types, QoS and channel names of the bench.
+
+Channel map
+-----------
+Sensor, command, truth and controller-internal vectors travel as
+``sensor_msgs/msg/JointState`` used as a stamped, named channel vector:
+``name[i]`` is the channel, ``position[i]`` its value in SI units,
+``velocity`` and ``effort`` stay empty. ``header.stamp`` is the sample time;
+a command carries the stamp of the sensor sample it answers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+#: Simulated time, published by the plant in lockstep mode.
+CLOCK = "/clock"
+#: Plant -> controller: what the bench's sensors read at the sample time.
+SENSORS = "/bench/sensors"
+#: Controller -> plant: amplifier command voltages answering one sample.
+COMMAND = "/bench/command"
+#: Plant: the emulator's true state (for analysis only; no controller reads it).
+TRUTH = "/bench/truth"
+#: Controller: its internals (reference, force demand, currents, ...).
+INTERNALS = "/controller/internals"
+#: Both nodes: status, counters and run state as diagnostic_msgs.
+DIAGNOSTICS = "/diagnostics"
+
+JOINT_STATE = "sensor_msgs/msg/JointState"
+CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
+
+#: Every bench topic with its type, as the recorder subscribes to them.
+BENCH_TOPICS: dict[str, str] = {
+    CLOCK: CLOCK_TYPE,
+    SENSORS: JOINT_STATE,
+    COMMAND: JOINT_STATE,
+    TRUTH: JOINT_STATE,
+    INTERNALS: JOINT_STATE,
+    DIAGNOSTICS: DIAGNOSTIC_ARRAY,
+}
+
+
+@dataclass(frozen=True)
+class QosSpec:
+    """The QoS of the bench topics, in ROS terms.
+
+    Attributes
+    ----------
+    reliable : bool
+        Reliable (True) or best-effort delivery.
+    depth : int
+        History depth (KEEP_LAST); deep enough that a recorder running a
+        little behind the loop loses nothing.
+    """
+
+    reliable: bool = True
+    depth: int = 1000
+
+
+# Channel names. Values are SI: m, m/s^2, A, N, V.
+ENCODER_POSITION = "encoder_position"        # m, stage position (quantised)
+ACCELEROMETER = "accelerometer"              # m/s^2, stage acceleration
+COIL1_CURRENT = "coil1_current"              # A, current sense of coil 1
+COIL2_CURRENT = "coil2_current"              # A, current sense of coil 2
+LOAD_CELL_FORCE = "load_cell_force"          # N, force on the fixed target
+AMP1_VOLTAGE = "amp1_voltage"                # V, command of amplifier 1
+AMP2_VOLTAGE = "amp2_voltage"                # V, command of amplifier 2
+
+# Run states published on /diagnostics by the plant (key "state").
+STATE_RUNNING = "running"
+STATE_FINISHED = "finished"
+STATE_SAFE_STOP = "safe_stop"
+STATE_TIMEOUT = "command_timeout"

@@ -1,0 +1,318 @@
+"""The reluctance-actuator bench as a discrete-time system ``x+ = f(t, x, u)``, ``y = h(x, w)``.
+
+:class:`ReluctancePlantParams` is the top-level parameter set (the plant
+node's ROS parameters). :func:`discretise` turns it into a
+:class:`DiscretePlant` (the constants of the exact discretisation, computed
+once); :func:`plant_step` advances a :class:`PlantState` by one sample with the
+amplifier voltages held over it; :func:`plant_output` gives the sensor
+readings for given standard normal draws ``w``; :func:`plant_truth` the true
+physical quantities.
+
+One sample of ``sample_time_s`` is integrated in ``substeps`` equal substeps
+``h``. In each substep, in this order: the amplifier current (exact for the
+held voltage), the hysteresis operator on the new current, the actuator
+forces, the mass (exact for the force held over the substep; see
+:mod:`.reluctance` for the method and its order), and the sensor low-pass
+filters (exact for their input held over the substep). The amplifier and the
+hysteresis do not depend on the position, so they are evaluated for all
+substeps of a sample at once (the substep currents are monotone, so the
+hysteresis sees one monotone run per sample); the mass loop then runs over the
+substeps in order.
+
+Channels
+--------
+Sensors and commands use the names of :mod:`hyst_interfaces.topics`. Truth
+channels at sample ``k`` (SI units):
+
+``true_position``, ``true_velocity``, ``true_acceleration``
+    Stage position (m), velocity (m/s) and acceleration (m/s^2) at ``t_k``;
+    the acceleration is ``(F1 - F2 - c v)/m`` from the state at ``t_k``
+    (zero while pressed into an end stop).
+``true_coil<j>_current``
+    Coil current, A.
+``coil<j>_magnetising_current``
+    Hysteresis output ``y``, A.
+``actuator<j>_force``
+    Actuator force ``k y^2 / gap^2``, N.
+``gap<j>``
+    Air gap, m.
+``amp<j>_applied_voltage``
+    Voltage held over the interval ``[t_{k-1}, t_k)`` that led to this state
+    (after the delay, the safe state and the voltage clamp), V; 0 at k = 0.
+``end_stop``
+    +1 at the upper stop (gap 1 closed to the minimum), -1 at the lower stop,
+    0 otherwise (stage only).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from hyst_interfaces.params import ParameterError, check, group, param
+from hyst_interfaces.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE, COIL1_CURRENT,
+                                    COIL2_CURRENT, ENCODER_POSITION, LOAD_CELL_FORCE)
+
+from .amplifier import AmplifierParams, amplifier_substep_currents, decay_powers
+from .lambert_w import Y_LAST, LambertWParams, lambert_w_initial_state, lambert_w_monotone_block
+from .reluctance import (ActuatorParams, StageParams, integrate_stage, reluctance_force,
+                         stage_acceleration, stage_travel)
+from .sensors import SensorParams, lowpass_factor, sensor_reading
+
+STAGE = "stage"
+FIXED_TARGET = "fixed_target"
+
+STAGE_SENSOR_CHANNELS = (ENCODER_POSITION, ACCELEROMETER, COIL1_CURRENT, COIL2_CURRENT)
+STAGE_COMMAND_CHANNELS = (AMP1_VOLTAGE, AMP2_VOLTAGE)
+STAGE_TRUTH_CHANNELS = (
+    "true_position", "true_velocity", "true_acceleration",
+    "true_coil1_current", "true_coil2_current",
+    "coil1_magnetising_current", "coil2_magnetising_current",
+    "actuator1_force", "actuator2_force", "gap1", "gap2",
+    "amp1_applied_voltage", "amp2_applied_voltage", "end_stop",
+)
+FIXED_TARGET_SENSOR_CHANNELS = (LOAD_CELL_FORCE, COIL1_CURRENT)
+FIXED_TARGET_COMMAND_CHANNELS = (AMP1_VOLTAGE,)
+FIXED_TARGET_TRUTH_CHANNELS = (
+    "true_coil1_current", "coil1_magnetising_current", "actuator1_force", "gap1",
+    "amp1_applied_voltage",
+)
+
+
+@dataclass(frozen=True)
+class ReluctancePlantParams:
+    """Parameters of the plant node (the emulated bench).
+
+    Attributes
+    ----------
+    configuration : str
+        ``"stage"`` (example 2) or ``"fixed_target"`` (example 1).
+    sample_time_s : float
+        Sample time, s; a whole number of nanoseconds.
+    substeps : int
+        Integration substeps per sample.
+    delay_samples : int
+        Computation delay ``d``: the voltage over ``[t_k, t_{k+1})`` is the
+        command that answered sample ``k - d``.
+    duration_s : float
+        Run length, s.
+    seed : int
+        Seed of the sensor noise generator.
+    noise_enabled : bool
+        Sensor noise on or off (quantisation stays).
+    amplifier, hysteresis, actuator, stage, sensors
+        Parameter groups.
+    """
+
+    configuration: str = param(STAGE, "bench configuration: moving stage (example 2) or "
+                               "fixed target with load cell (example 1)",
+                               choices=(STAGE, FIXED_TARGET))
+    sample_time_s: float = param(0.5e-3, "sample time (whole number of ns)", "s", 1e-5, 1e-2)
+    substeps: int = param(10, "integration substeps per sample", "", 1, 1000)
+    delay_samples: int = param(1, "computation delay of the command", "samples", 0, 10)
+    duration_s: float = param(0.4, "run length", "s", 1e-3, 3600.0)
+    seed: int = param(0, "seed of the sensor noise generator", "", 0, 2**32 - 1)
+    noise_enabled: bool = param(True, "sensor noise on (quantisation always applies)")
+    amplifier: AmplifierParams = group(AmplifierParams)
+    hysteresis: LambertWParams = group(LambertWParams)
+    actuator: ActuatorParams = group(ActuatorParams)
+    stage: StageParams = group(StageParams)
+    sensors: SensorParams = group(SensorParams)
+
+    def __post_init__(self) -> None:
+        check(self)
+        dt_ns = self.sample_time_s * 1e9
+        if abs(dt_ns - round(dt_ns)) > 1e-6:
+            raise ParameterError(
+                f"parameter 'sample_time_s' = {self.sample_time_s!r} is not a whole number of "
+                f"nanoseconds; range [1e-05, 0.01] s")
+        if self.duration_s < self.sample_time_s:
+            raise ParameterError(
+                f"parameter 'duration_s' = {self.duration_s!r} is shorter than "
+                f"'sample_time_s' = {self.sample_time_s!r} s")
+
+
+class PlantState(NamedTuple):
+    """State of the bench at a sample instant (SI units).
+
+    Attributes
+    ----------
+    position, velocity : float
+        Stage position (m) and velocity (m/s); 0 for the fixed target.
+    current : numpy.ndarray, shape (n,)
+        Coil currents, A.
+    hysteresis : numpy.ndarray, shape (5, n)
+        Lambert-W operator states (see :mod:`.lambert_w`).
+    voltage : numpy.ndarray, shape (n,)
+        Voltages held over the last interval, V.
+    acc_filtered : float
+        Accelerometer low-pass state, m/s^2.
+    force_filtered : float
+        Load cell low-pass state, N.
+    """
+
+    position: float
+    velocity: float
+    current: np.ndarray
+    hysteresis: np.ndarray
+    voltage: np.ndarray
+    acc_filtered: float
+    force_filtered: float
+
+
+@dataclass(frozen=True, eq=False)
+class DiscretePlant:
+    """Constants of the discretised plant, computed once by :func:`discretise`."""
+
+    params: ReluctancePlantParams
+    is_stage: bool
+    n_coils: int
+    h: float
+    decay_powers: np.ndarray
+    x_min: float
+    x_max: float
+    acc_beta: float
+    load_beta: float
+    sensor_std: np.ndarray
+    sensor_resolution: np.ndarray
+    sensor_channels: tuple[str, ...]
+    command_channels: tuple[str, ...]
+    truth_channels: tuple[str, ...]
+
+
+def discretise(params: ReluctancePlantParams) -> DiscretePlant:
+    """Precompute the discretisation constants of ``params``.
+
+    Parameters
+    ----------
+    params : ReluctancePlantParams
+        Plant parameters.
+    """
+    is_stage = params.configuration == STAGE
+    h = params.sample_time_s / params.substeps
+    s = params.sensors
+    on = 1.0 if params.noise_enabled else 0.0
+    if is_stage:
+        std = [s.encoder.noise_std_m, s.accelerometer.noise_std_m_s2,
+               s.current_sense.noise_std_a, s.current_sense.noise_std_a]
+        res = [s.encoder.resolution_m, s.accelerometer.resolution_m_s2,
+               s.current_sense.resolution_a, s.current_sense.resolution_a]
+        channels = (STAGE_SENSOR_CHANNELS, STAGE_COMMAND_CHANNELS, STAGE_TRUTH_CHANNELS)
+    else:
+        std = [s.load_cell.noise_std_n, s.current_sense.noise_std_a]
+        res = [s.load_cell.resolution_n, s.current_sense.resolution_a]
+        channels = (FIXED_TARGET_SENSOR_CHANNELS, FIXED_TARGET_COMMAND_CHANNELS,
+                    FIXED_TARGET_TRUTH_CHANNELS)
+    x_min, x_max = stage_travel(params.actuator)
+    return DiscretePlant(
+        params=params, is_stage=is_stage, n_coils=2 if is_stage else 1, h=h,
+        decay_powers=decay_powers(params.amplifier, h, params.substeps),
+        x_min=x_min, x_max=x_max,
+        acc_beta=lowpass_factor(s.accelerometer.bandwidth_hz, h),
+        load_beta=lowpass_factor(s.load_cell.bandwidth_hz, h),
+        sensor_std=on * np.array(std), sensor_resolution=np.array(res),
+        sensor_channels=channels[0], command_channels=channels[1], truth_channels=channels[2])
+
+
+def initial_state(p: DiscretePlant) -> PlantState:
+    """Bench at rest: stage at x = 0, no current, demagnetised cores, filters at 0."""
+    n = p.n_coils
+    return PlantState(0.0, 0.0, np.zeros(n), lambert_w_initial_state(np.zeros(n)),
+                      np.zeros(n), 0.0, 0.0)
+
+
+def plant_step(t: float, x: PlantState, u: np.ndarray, p: DiscretePlant) -> PlantState:
+    """Advance the bench by one sample with the voltages ``u`` held (ZOH).
+
+    Parameters
+    ----------
+    t : float
+        Time of the sample, s (the plant is time invariant; kept for the
+        ``f(t, x, u, params)`` form).
+    x : PlantState
+        State at ``t``.
+    u : numpy.ndarray, shape (n,)
+        Amplifier voltages over ``[t, t + sample_time_s)``, V (clamped to the
+        voltage limit by the amplifier).
+    p : DiscretePlant
+        Discretised plant.
+
+    Returns
+    -------
+    PlantState
+        State at ``t + sample_time_s``.
+    """
+    pa = p.params
+    amp = pa.amplifier
+    limit = amp.voltage_limit_v
+    u = np.array([min(max(v, -limit), limit) for v in np.asarray(u, dtype=float).tolist()])
+    currents = amplifier_substep_currents(x.current, u, p.decay_powers, amp)
+    hyst, y = lambert_w_monotone_block(x.hysteresis, currents, pa.hysteresis)
+    act = pa.actuator
+    if p.is_stage:
+        y1, y2 = y.T.tolist()
+        pos, vel, acc_f = integrate_stage(
+            x.position, x.velocity, x.acc_filtered, y1, y2, p.h, act.k, act.gap1_0_m,
+            act.gap2_0_m, pa.stage.mass_kg, pa.stage.damping_n_s_per_m, p.x_min, p.x_max,
+            p.acc_beta)
+        return PlantState(pos, vel, currents[-1], hyst, u, acc_f, x.force_filtered)
+    force_f = x.force_filtered
+    beta = p.load_beta
+    for f in reluctance_force(y[:, 0], act.fixed_gap_m, act.k).tolist():
+        force_f += beta * (f - force_f)
+    return PlantState(0.0, 0.0, currents[-1], hyst, u, x.acc_filtered, force_f)
+
+
+def sensed_values(x: PlantState, p: DiscretePlant) -> np.ndarray:
+    """Noise-free, unquantised sensed quantities in sensor channel order."""
+    if p.is_stage:
+        return np.array((x.position, x.acc_filtered, x.current[0], x.current[1]))
+    return np.array((x.force_filtered, x.current[0]))
+
+
+def plant_output(x: PlantState, w: np.ndarray, p: DiscretePlant) -> np.ndarray:
+    """Sensor readings ``h(x, w)`` in sensor channel order.
+
+    Parameters
+    ----------
+    x : PlantState
+        State at the sample.
+    w : numpy.ndarray, shape (len(sensor_channels),)
+        Standard normal draws, one per channel (ignored where noise is off).
+    p : DiscretePlant
+        Discretised plant.
+    """
+    return sensor_reading(sensed_values(x, p), w, p.sensor_std, p.sensor_resolution)
+
+
+def plant_truth(x: PlantState, p: DiscretePlant) -> np.ndarray:
+    """True physical quantities in truth channel order (see module docstring)."""
+    act = p.params.actuator
+    y = x.hysteresis[Y_LAST]
+    if not p.is_stage:
+        force = reluctance_force(float(y[0]), act.fixed_gap_m, act.k)
+        return np.array((x.current[0], y[0], force, act.fixed_gap_m, x.voltage[0]))
+    pos = x.position
+    gap1, gap2 = act.gap1_0_m - pos, act.gap2_0_m + pos
+    f1 = reluctance_force(float(y[0]), gap1, act.k)
+    f2 = reluctance_force(float(y[1]), gap2, act.k)
+    st = p.params.stage
+    acc = stage_acceleration(pos, x.velocity, f1, f2, st.mass_kg, st.damping_n_s_per_m,
+                             p.x_min, p.x_max)
+    end_stop = 1.0 if pos >= p.x_max else (-1.0 if pos <= p.x_min else 0.0)
+    return np.array((pos, x.velocity, acc, x.current[0], x.current[1], y[0], y[1], f1, f2,
+                     gap1, gap2, x.voltage[0], x.voltage[1], end_stop))
+
+
+def samples_in_run(params: ReluctancePlantParams) -> int:
+    """Number of samples of a run: ``round(duration_s / sample_time_s)``, at least 1."""
+    return max(1, int(round(params.duration_s / params.sample_time_s)))
+
+
+__all__ = [
+    "STAGE", "FIXED_TARGET", "ReluctancePlantParams", "PlantState", "DiscretePlant",
+    "discretise", "initial_state", "plant_step", "plant_output", "plant_truth",
+    "sensed_values", "samples_in_run",
+]

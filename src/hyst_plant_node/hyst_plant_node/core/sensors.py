@@ -1,0 +1,141 @@
+"""Bench sensors: encoder, accelerometer, coil current sense, load cell.
+
+Every reading is ``quantise(value + noise_std * w, resolution)`` with ``w`` a
+standard normal draw supplied by the caller (noise as an explicit input, so a
+measurement is a pure function ``h(x, w, p)``). Quantisation rounds to the
+nearest multiple of the resolution (halves round up); a resolution of 0 means
+no quantisation. The accelerometer and the load cell have a first-order
+low-pass (bandwidth in Hz); its state lives in the plant state and is advanced
+with :func:`lowpass_factor`, exact for an input held over each substep.
+
+Bench choices (defaults)
+------------------------
+=================  ===========  ==============  ==============
+sensor             bandwidth    noise (rms)     resolution
+=================  ===========  ==============  ==============
+encoder            --           0               1 nm (paper)
+accelerometer      2 kHz        1e-3 m/s^2      1e-5 m/s^2
+coil current sense --           1e-4 A          1e-5 A
+load cell          5 kHz        0.01 N          1e-3 N
+=================  ===========  ==============  ==============
+
+They are typical of a piezoelectric accelerometer with a 24-bit acquisition,
+a Hall current clamp with a 16-bit ADC and a stiff piezo load cell; the
+encoder resolution is the paper's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hyst_interfaces.params import check, group, param
+
+
+@dataclass(frozen=True)
+class EncoderParams:
+    """Linear encoder of the stage position."""
+
+    resolution_m: float = param(1e-9, "position resolution (0: none)", "m", 0.0, 1e-3)
+    noise_std_m: float = param(0.0, "additive position noise, rms", "m", 0.0, 1e-3)
+
+    def __post_init__(self) -> None:
+        check(self)
+
+
+@dataclass(frozen=True)
+class AccelerometerParams:
+    """Accelerometer on the stage."""
+
+    bandwidth_hz: float = param(2000.0, "first-order low-pass bandwidth", "Hz", 1.0, 1e6)
+    noise_std_m_s2: float = param(1e-3, "additive noise, rms", "m/s^2", 0.0, 10.0)
+    resolution_m_s2: float = param(1e-5, "quantisation step (0: none)", "m/s^2", 0.0, 1.0)
+
+    def __post_init__(self) -> None:
+        check(self)
+
+
+@dataclass(frozen=True)
+class CurrentSenseParams:
+    """Coil current sense (same for every coil)."""
+
+    noise_std_a: float = param(1e-4, "additive noise, rms", "A", 0.0, 1.0)
+    resolution_a: float = param(1e-5, "quantisation step (0: none)", "A", 0.0, 0.1)
+
+    def __post_init__(self) -> None:
+        check(self)
+
+
+@dataclass(frozen=True)
+class LoadCellParams:
+    """Load cell under the fixed I-target."""
+
+    bandwidth_hz: float = param(5000.0, "first-order low-pass bandwidth", "Hz", 1.0, 1e6)
+    noise_std_n: float = param(0.01, "additive noise, rms", "N", 0.0, 100.0)
+    resolution_n: float = param(1e-3, "quantisation step (0: none)", "N", 0.0, 10.0)
+
+    def __post_init__(self) -> None:
+        check(self)
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """All bench sensors."""
+
+    encoder: EncoderParams = group(EncoderParams)
+    accelerometer: AccelerometerParams = group(AccelerometerParams)
+    current_sense: CurrentSenseParams = group(CurrentSenseParams)
+    load_cell: LoadCellParams = group(LoadCellParams)
+
+    def __post_init__(self) -> None:
+        check(self)
+
+
+def lowpass_factor(bandwidth_hz: float, h: float) -> float:
+    """Factor ``beta = 1 - exp(-2*pi*f*h)`` of the exact first-order low-pass update.
+
+    ``z += beta * (u - z)`` is exact for the input ``u`` held over ``h``.
+
+    Parameters
+    ----------
+    bandwidth_hz : float
+        Bandwidth ``f``, Hz.
+    h : float
+        Hold interval, s.
+    """
+    return -math.expm1(-2.0 * math.pi * bandwidth_hz * h)
+
+
+def quantise(value: np.ndarray | float, resolution: np.ndarray | float) -> np.ndarray:
+    """Round to the nearest multiple of ``resolution`` (halves up; 0: unchanged).
+
+    Parameters
+    ----------
+    value : array_like
+        Values.
+    resolution : array_like
+        Quantisation steps (>= 0), broadcast against ``value``.
+    """
+    res = np.asarray(resolution, dtype=float)
+    step = np.where(res > 0.0, res, 1.0)
+    return np.where(res > 0.0, step * np.floor(value / step + 0.5), value)
+
+
+def sensor_reading(value: np.ndarray, w: np.ndarray, noise_std: np.ndarray,
+                   resolution: np.ndarray) -> np.ndarray:
+    """Readings ``quantise(value + noise_std * w, resolution)``, elementwise.
+
+    Parameters
+    ----------
+    value : numpy.ndarray
+        Noise-free sensed quantities (SI).
+    w : numpy.ndarray
+        Standard normal draws, one per entry.
+    noise_std : numpy.ndarray
+        Noise standard deviations (0 where noise is off).
+    resolution : numpy.ndarray
+        Quantisation steps (0: none).
+    """
+    return quantise(value + noise_std * w, resolution)

@@ -1,0 +1,170 @@
+"""Stateful driver of the plant, shared by the ROS node and the direct (batch) loop.
+
+Both paths call the same three methods in the same order per sample,
+``measure()`` (and ``truth()``), then ``advance(u)``, so their results are
+bit-identical by construction.
+
+Timing and delay: at sample ``k`` (time ``t_k = k * dt``) the controller
+reads ``measure()`` and answers with a command ``u_k``. ``advance(u_k)`` holds
+the command that answered sample ``k - d`` (``d = delay_samples``; 0 V before
+any) over ``[t_k, t_{k+1})`` and integrates to ``t_{k+1}``.
+
+Bad commands: a command with a non-finite entry, the wrong length or an
+entry beyond the voltage limit latches the safe state: every amplifier gets
+0 V from that interval on (including commands already in the delay line),
+:attr:`PlantSimulator.fault` names the first reason, and
+:attr:`PlantSimulator.bad_commands` counts every bad command. The simulator
+never raises for a bad command value; the node decides to end the run.
+
+Noise: standard normal draws come from ``numpy.random.Generator(PCG64(seed))``
+in blocks of :data:`NOISE_BLOCK` samples; the draws of sample ``k`` are row
+``k mod NOISE_BLOCK`` of block ``k // NOISE_BLOCK``, so they depend on ``k``
+only, and ``measure()`` twice at the same ``k`` gives the same values.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from hyst_interfaces.stamps import ns_to_s, s_to_ns
+
+from .plant import (PlantState, ReluctancePlantParams, discretise, initial_state, plant_output,
+                    plant_step, plant_truth, samples_in_run)
+
+#: Samples of sensor noise drawn at once.
+NOISE_BLOCK = 1024
+
+
+class PlantSimulator:
+    """The emulated bench, advanced one sample at a time.
+
+    Parameters
+    ----------
+    params : ReluctancePlantParams
+        Plant parameters.
+
+    Attributes
+    ----------
+    sensor_channels, command_channels, truth_channels : tuple of str
+        Channel names of :meth:`measure`, :meth:`advance` and :meth:`truth`.
+    k : int
+        Current sample index.
+    dt_ns : int
+        Sample time, ns.
+    n_samples : int
+        Samples in a run of ``duration_s``.
+    state : PlantState
+        State at sample ``k``.
+    safe_state : bool
+        Latched after a bad command: all amplifiers at 0 V.
+    fault : str or None
+        Reason of the safe state.
+    bad_commands : int
+        Number of bad commands received.
+    """
+
+    def __init__(self, params: ReluctancePlantParams) -> None:
+        self.params = params
+        self.model = discretise(params)
+        self.sensor_channels = self.model.sensor_channels
+        self.command_channels = self.model.command_channels
+        self.truth_channels = self.model.truth_channels
+        self.dt_ns = s_to_ns(params.sample_time_s)
+        self.n_samples = samples_in_run(params)
+        self.state: PlantState = initial_state(self.model)
+        self.k = 0
+        self.safe_state = False
+        self.fault: str | None = None
+        self.bad_commands = 0
+        n = self.model.n_coils
+        self._zero = np.zeros(n)
+        self._pending: deque[np.ndarray] = deque(self._zero for _ in range(params.delay_samples))
+        self._voltage_limit = params.amplifier.voltage_limit_v
+        self._n_sensors = len(self.sensor_channels)
+        self._rng = np.random.Generator(np.random.PCG64(params.seed))
+        self._noise = np.zeros((NOISE_BLOCK, self._n_sensors))
+        self._noise_block = -1
+
+    @property
+    def t_ns(self) -> int:
+        """Time of sample ``k``, integer ns (``k * dt_ns``)."""
+        return self.k * self.dt_ns
+
+    @property
+    def finished(self) -> bool:
+        """True once ``n_samples`` commands have been applied."""
+        return self.k >= self.n_samples
+
+    def measure(self) -> np.ndarray:
+        """Sensor readings at sample ``k`` in :attr:`sensor_channels` order."""
+        return plant_output(self.state, self._noise_row(self.k), self.model)
+
+    def truth(self) -> np.ndarray:
+        """True quantities at sample ``k`` in :attr:`truth_channels` order."""
+        return plant_truth(self.state, self.model)
+
+    def advance(self, u: np.ndarray) -> None:
+        """Apply the delayed command and integrate from ``t_k`` to ``t_{k+1}``.
+
+        Parameters
+        ----------
+        u : numpy.ndarray
+            The command answering sample ``k``, V, in :attr:`command_channels`
+            order. A bad command latches the safe state (see module docstring).
+        """
+        command, reason = self._checked(u)
+        if command is None:
+            self.bad_commands += 1
+            self.enter_safe_state(reason)
+            command = self._zero
+        self._pending.append(command)
+        applied = self._pending.popleft()
+        if self.safe_state:
+            applied = self._zero
+        self.state = plant_step(ns_to_s(self.t_ns), self.state, applied, self.model)
+        self.k += 1
+
+    def enter_safe_state(self, reason: str) -> None:
+        """Latch the safe state (0 V on every amplifier); the first reason is kept.
+
+        Parameters
+        ----------
+        reason : str
+            Why, e.g. a bad command or a command timeout.
+        """
+        if not self.safe_state:
+            self.safe_state = True
+            self.fault = (f"sample {self.k} (t = {ns_to_s(self.t_ns):.6f} s): {reason}; "
+                          f"safe state, 0 V on every amplifier")
+
+    def _checked(self, u: object) -> tuple[np.ndarray | None, str]:
+        """The command as a new float array, or ``None`` and the reason it is bad."""
+        names = self.command_channels
+        try:
+            command = np.array(u, dtype=float)
+        except (TypeError, ValueError):
+            return None, f"command {u!r} is not numeric"
+        if command.shape != (len(names),):
+            return None, (f"command has shape {command.shape}, expected ({len(names)},) "
+                          f"for ({', '.join(names)})")
+        limit = self._voltage_limit
+        for name, value in zip(names, command.tolist()):
+            if not math.isfinite(value):
+                return None, f"command {name} = {value!r} is not finite"
+            if abs(value) > limit:
+                return None, (f"command {name} = {value!r} V is outside the voltage limit "
+                              f"[-{limit:g}, {limit:g}] V")
+        return command, ""
+
+    def _noise_row(self, k: int) -> np.ndarray:
+        """Standard normal draws of sample ``k`` (zeros when noise is off)."""
+        if not self.params.noise_enabled:
+            return self._noise[0]
+        block = k // NOISE_BLOCK  # k never decreases
+        while self._noise_block < block:
+            self._noise = self._rng.standard_normal((NOISE_BLOCK, self._n_sensors))
+            self._noise_block += 1
+        return self._noise[k % NOISE_BLOCK]

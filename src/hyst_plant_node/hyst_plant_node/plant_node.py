@@ -1,0 +1,312 @@
+"""The plant emulator node: the physical bench behind a ROS interface.
+
+The node declares the plant's parameter set, builds a
+:class:`~hyst_plant_node.core.simulator.PlantSimulator` once and converts
+messages at the edge. Two clocks:
+
+``lockstep``
+    Simulated time. The node publishes ``/clock`` and the sample, waits for
+    the command stamped with that sample's time, applies it and publishes the
+    next sample, so a run is deterministic and as fast as the graph allows.
+    A command that does not come within ``bench.command_timeout_s`` (wall
+    time) ends the run with state ``command_timeout``.
+``wallclock``
+    Real time. A loop thread ticks at the sample rate from the monotonic
+    clock; at each tick it applies the newest command (holding the last one
+    and counting a miss when the answer to the previous sample did not come),
+    publishes the sample and counts overruns. ``bench.max_missed_commands``
+    consecutive misses end the run with state ``command_timeout``.
+
+A command with a NaN, an infinity, a wrong channel list or a value beyond
+the amplifier's input range latches the plant's safe state (0 V on every
+amplifier) and ends the run with state ``safe_stop``. Every end publishes a
+final ``/diagnostics`` status that the recorder uses to finish the bag.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+
+from hyst_interfaces import topics
+from hyst_interfaces.params import check, param
+from hyst_interfaces.ros_edge import (declare_parameter_set, make_vector,
+                                      qos_profile, run_node, vector_stamp_ns)
+from hyst_interfaces.stamps import split_ns
+from hyst_interfaces.topics import QosSpec
+from hyst_plant_node.core import PlantSimulator, ReluctancePlantParams
+
+#: Exit codes of a run, shared by the nodes and the experiment runner.
+EXIT_CODES = {topics.STATE_FINISHED: 0, topics.STATE_SAFE_STOP: 3,
+              topics.STATE_TIMEOUT: 4}
+
+
+@dataclass(frozen=True)
+class BenchParams:
+    """How the plant node runs (the ``bench.*`` parameters).
+
+    Attributes are documented by their :func:`param` descriptions.
+    """
+
+    clock_mode: str = param("lockstep", "simulated lockstep time or wall-clock real time",
+                            choices=("lockstep", "wallclock"))
+    command_timeout_s: float = param(5.0, "lockstep: wall time to wait for a command", "s",
+                                     1e-3, 3600.0)
+    max_missed_commands: int = param(200, "wallclock: consecutive missed commands that end "
+                                     "the run", "", 1, 10**9)
+    wait_for_subscribers: int = param(2, "sensor subscribers (controller, recorder) to wait "
+                                      "for before the first sample", "", 0, 64)
+    start_timeout_s: float = param(30.0, "wall time to wait for the subscribers", "s",
+                                   0.1, 3600.0)
+    diagnostics_period_s: float = param(0.1, "period of the running /diagnostics status, "
+                                        "in the run's own time", "s", 1e-3, 3600.0)
+    qos_reliable: bool = param(True, "reliable (true) or best-effort bench topics")
+    qos_depth: int = param(1000, "history depth of the bench topics", "", 1, 100000)
+
+    def __post_init__(self) -> None:
+        check(self, "bench")
+
+
+class PlantNode(Node):
+    """ROS face of the plant emulator.
+
+    Attributes
+    ----------
+    done : bool
+        True once the run has ended (any state).
+    state : str
+        Run state: ``running``, ``finished``, ``safe_stop`` or
+        ``command_timeout``.
+    """
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("hyst_plant", **kwargs)
+        self.bench: BenchParams = declare_parameter_set(self, BenchParams, "bench")
+        self.params: ReluctancePlantParams = declare_parameter_set(self, ReluctancePlantParams)
+        self.sim = PlantSimulator(self.params)
+        self._dt_ns = self.sim.dt_ns
+        self._n_samples = self.sim.n_samples
+        self._diag_every = max(1, int(round(self.bench.diagnostics_period_s
+                                            / self.params.sample_time_s)))
+        qos = qos_profile(QosSpec(self.bench.qos_reliable, self.bench.qos_depth))
+        self._pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, qos)
+        self._pub_sensors = self.create_publisher(JointState, topics.SENSORS, qos)
+        self._pub_truth = self.create_publisher(JointState, topics.TRUTH, qos)
+        self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos)
+        self._sub_command = self.create_subscription(JointState, topics.COMMAND,
+                                                     self._on_command, qos)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._lockstep = self.bench.clock_mode == "lockstep"
+
+        # counters
+        self.samples_published = 0
+        self.commands_received = 0
+        self.stale_commands = 0
+        self.missed_commands = 0
+        self.overruns = 0
+        self.max_tick_s = 0.0
+        self.state = topics.STATE_RUNNING
+        self.fault: str | None = None
+        self.done = False
+        self._command_index: np.ndarray | None = None
+        self._latest: tuple[int, np.ndarray] | None = None  # wallclock: (stamp, u)
+        self._last_publish_wall = 0.0
+        self._loop_start_wall = 0.0
+        self._loop_wall_s = 0.0
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+
+        self._start_timer = self.create_timer(0.01, self._try_start, clock=self._steady)
+        self._start_deadline = time.monotonic() + self.bench.start_timeout_s
+        self._watchdog = None
+        self.get_logger().info(
+            f"plant '{self.params.configuration}' ready: dt={self.params.sample_time_s:g} s, "
+            f"{self._n_samples} samples, {self.bench.clock_mode}; waiting for "
+            f"{self.bench.wait_for_subscribers} sensor subscriber(s)")
+
+    # -- start ---------------------------------------------------------------
+    def _peers_ready(self) -> bool:
+        return (self._pub_sensors.get_subscription_count() >= self.bench.wait_for_subscribers
+                and (self.bench.wait_for_subscribers == 0
+                     or self._sub_command.get_publisher_count() >= 1))
+
+    def _try_start(self) -> None:
+        if not self._peers_ready():
+            if time.monotonic() > self._start_deadline:
+                self._start_timer.cancel()
+                self._end(topics.STATE_TIMEOUT,
+                          f"no controller/recorder after {self.bench.start_timeout_s:g} s")
+            return
+        self._start_timer.cancel()
+        self._loop_start_wall = time.monotonic()
+        if self._lockstep:
+            period = min(0.05, self.bench.command_timeout_s / 4)
+            self._watchdog = self.create_timer(period, self._check_timeout, clock=self._steady)
+            self._publish_sample()
+        else:
+            self._thread = threading.Thread(target=self._wallclock_loop, daemon=True,
+                                            name="plant-wallclock")
+            self._thread.start()
+
+    # -- publishing ----------------------------------------------------------
+    def _publish_sample(self) -> None:
+        t_ns = self.sim.t_ns
+        if self._lockstep:
+            c = ClockMsg()
+            c.clock.sec, c.clock.nanosec = split_ns(t_ns)
+            self._pub_clock.publish(c)
+        self._pub_sensors.publish(make_vector(t_ns, self.sim.sensor_channels, self.sim.measure()))
+        self._pub_truth.publish(make_vector(t_ns, self.sim.truth_channels, self.sim.truth()))
+        self.samples_published += 1
+        self._last_publish_wall = time.monotonic()
+        if self.sim.k % self._diag_every == 0:
+            self._publish_status(DiagnosticStatus.OK, "running")
+
+    def _publish_status(self, level: bytes, message: str) -> None:
+        st = DiagnosticStatus(level=level, name="hyst_plant", message=message,
+                              hardware_id=f"emulated {self.params.configuration} bench")
+        counts = {
+            "state": self.state, "samples": self.samples_published,
+            "clock_messages": self.samples_published if self._lockstep else 0,
+            "commands": self.commands_received, "stale_commands": self.stale_commands,
+            "missed_commands": self.missed_commands, "bad_commands": self.sim.bad_commands,
+            "overruns": self.overruns, "max_tick_s": f"{self.max_tick_s:.9f}",
+            "loop_wall_s": f"{self._loop_wall_s:.6f}", "sim_time_s": f"{self.sim.t_ns * 1e-9:.9f}",
+            "clock_mode": self.bench.clock_mode, "fault": self.fault or "",
+        }
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in counts.items()]
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp.sec, arr.header.stamp.nanosec = split_ns(self.sim.t_ns)
+        self._pub_diag.publish(arr)
+
+    # -- commands ------------------------------------------------------------
+    def _command_vector(self, msg: JointState) -> np.ndarray | None:
+        """Command values in the simulator's channel order, or None if malformed."""
+        if self._command_index is None or len(msg.name) != len(self._command_index):
+            try:
+                self._command_index = np.array(
+                    [list(msg.name).index(c) for c in self.sim.command_channels])
+            except ValueError:
+                self._command_index = None
+                return None
+        if len(msg.position) != len(msg.name):
+            return None
+        return np.asarray(msg.position, dtype=float)[self._command_index]
+
+    def _on_command(self, msg: JointState) -> None:
+        if self.done:
+            return
+        stamp = vector_stamp_ns(msg)
+        u = self._command_vector(msg)
+        if u is None:
+            # wrong channel list: the simulator's own check latches the safe state
+            u = np.full(len(self.sim.command_channels) + 1, np.nan)
+        if not self._lockstep:
+            self._latest = (stamp, u)
+            return
+        if stamp != self.sim.t_ns:
+            self.stale_commands += 1
+            self.get_logger().warning(
+                f"ignored command stamped {stamp} ns while waiting for {self.sim.t_ns} ns")
+            return
+        self.commands_received += 1
+        self.sim.advance(u)
+        if self.sim.safe_state:
+            self._end(topics.STATE_SAFE_STOP, self.sim.fault)
+        elif self.sim.k >= self._n_samples:
+            self._end(topics.STATE_FINISHED, None)
+        else:
+            self._publish_sample()
+
+    def _check_timeout(self) -> None:
+        if self.done:
+            return
+        waited = time.monotonic() - self._last_publish_wall
+        if waited > self.bench.command_timeout_s:
+            self._end(topics.STATE_TIMEOUT,
+                      f"no command for sample t={self.sim.t_ns * 1e-9:.6f} s within "
+                      f"bench.command_timeout_s={self.bench.command_timeout_s:g} s")
+
+    # -- wall-clock loop -----------------------------------------------------
+    def _wallclock_loop(self) -> None:
+        period = self._dt_ns * 1e-9
+        next_tick = time.monotonic()
+        missed_in_row = 0
+        held = np.zeros(len(self.sim.command_channels))
+        self._publish_sample()
+        while not self._stop.is_set():
+            next_tick += period
+            delay = next_tick - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            t0 = time.monotonic()
+            latest = self._latest
+            expected = self.sim.t_ns
+            if latest is not None and latest[0] == expected:
+                held = latest[1]
+                self.commands_received += 1
+                missed_in_row = 0
+            else:
+                self.missed_commands += 1
+                missed_in_row += 1
+            self.sim.advance(held)
+            if self.sim.safe_state:
+                self._end(topics.STATE_SAFE_STOP, self.sim.fault)
+                return
+            if missed_in_row >= self.bench.max_missed_commands:
+                self._end(topics.STATE_TIMEOUT,
+                          f"{missed_in_row} consecutive missed commands "
+                          f"(bench.max_missed_commands={self.bench.max_missed_commands})")
+                return
+            if self.sim.k >= self._n_samples:
+                self._end(topics.STATE_FINISHED, None)
+                return
+            self._publish_sample()
+            tick = time.monotonic() - t0
+            self.max_tick_s = max(self.max_tick_s, tick)
+            if time.monotonic() > next_tick + period:
+                self.overruns += 1
+                # resynchronise: skip the ticks that are already past
+                behind = time.monotonic() - next_tick
+                next_tick += period * int(behind // period)
+
+    # -- end -----------------------------------------------------------------
+    def _end(self, state: str, fault: str | None) -> None:
+        if self.done:
+            return
+        self.state = state
+        self.fault = fault
+        self._loop_wall_s = time.monotonic() - self._loop_start_wall if self._loop_start_wall else 0.0
+        self._stop.set()
+        if self._watchdog is not None:
+            self._watchdog.cancel()
+        level = DiagnosticStatus.OK if state == topics.STATE_FINISHED else DiagnosticStatus.ERROR
+        self._publish_status(level, fault or state)
+        log = self.get_logger().info if state == topics.STATE_FINISHED else self.get_logger().error
+        log(f"run ended: {state}{': ' + fault if fault else ''} after {self.samples_published} "
+            f"samples, {self.commands_received} commands, {self.missed_commands} missed, "
+            f"{self.stale_commands} stale, {self.overruns} overruns")
+        self.done = True
+
+    @property
+    def exit_code(self) -> int:
+        """Process exit code for the run's end state."""
+        return EXIT_CODES.get(self.state, 1)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the plant node until its run ends; the exit code tells how it ended."""
+    return run_node(PlantNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
