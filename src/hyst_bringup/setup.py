@@ -25,6 +25,7 @@ setup(
         'console_scripts': [
             'recorder = hyst_bringup.recorder_node:main',
             'hyst_experiment = hyst_bringup.experiment:main',
+            'hyst_params = hyst_bringup.param_docs:main',
         ],
     },
 )

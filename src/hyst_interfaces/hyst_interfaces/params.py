@@ -59,8 +59,12 @@ class ParamInfo:
         """Human-readable range, e.g. ``[0, 10] V`` or ``one of {a, b}``."""
         if self.choices:
             return "one of {" + ", ".join(self.choices) + "}"
+        if isinstance(self.default, bool):
+            return "true or false"
+        if isinstance(self.default, str):
+            return "any text"
         if self.low is None and self.high is None:
-            return "any value"
+            return "any number"
         lo = "-inf" if self.low is None else f"{self.low:g}"
         hi = "inf" if self.high is None else f"{self.high:g}"
         unit = f" {self.unit}" if self.unit else ""
