@@ -144,22 +144,20 @@ def test_recorder_params_check_the_run_name():
     assert default_run_name(datetime(2025, 3, 4, 5, 6, 7)) == "hyst_2025_03_04-05_06_07"
 
 
-def test_main_finishes_the_bag_on_sigterm(tmp_path):
-    src = Path(__file__).resolve().parents[2] / "src"
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(src / "hyst_bringup"), str(src / "hyst_interfaces")]))
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_main_finishes_the_bag_on_sigint_and_sigterm(tmp_path, signum):
     proc = subprocess.Popen(
         [sys.executable, "-m", "hyst_bringup.recorder_node", "--ros-args",
          "-p", f"output_dir:={tmp_path}", "-p", "run_name:=sig"],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
         mcap = tmp_path / "sig" / "sig_0.mcap"
         deadline = time.monotonic() + 10.0
         while not mcap.exists() and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.05)
         assert mcap.exists(), proc.stdout.read().decode() if proc.poll() is not None else ""
-        proc.send_signal(signal.SIGTERM)
-        assert proc.wait(timeout=10) == 128 + signal.SIGTERM
+        proc.send_signal(signum)
+        assert proc.wait(timeout=10) == 128 + signum
     finally:
         if proc.poll() is None:
             proc.kill()

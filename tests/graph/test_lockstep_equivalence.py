@@ -19,13 +19,18 @@ pytestmark = pytest.mark.ros
 OVERRIDES = ["hyst_plant.duration_s=0.2", "hyst_plant.seed=7"]
 
 
-@pytest.mark.parametrize("scenario", ["reluctance_stage_move", "reluctance_force_tracking"])
-def test_composed_graph_equals_direct_loop(tmp_path, capsys, scenario):
+@pytest.mark.parametrize("scenario, executor", [
+    ("reluctance_stage_move", "single_threaded"),
+    ("reluctance_stage_move", "events"),
+    ("reluctance_force_tracking", "single_threaded"),
+])
+def test_composed_graph_equals_direct_loop(tmp_path, capsys, scenario, executor):
     overrides = OVERRIDES
     if scenario == "reluctance_force_tracking":
         overrides = ["hyst_plant.duration_s=0.5", "hyst_plant.seed=7"]
-    args = [scenario, "--launch", "composed", "--bags-dir", str(tmp_path),
-            "--run-name", "run", "--json"] + [a for o in overrides for a in ("--set", o)]
+    args = [scenario, "--launch", "composed", "--executor", executor, "--bags-dir",
+            str(tmp_path), "--run-name", "run", "--json"] \
+        + [a for o in overrides for a in ("--set", o)]
     assert experiment.main(args) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["state"] == "finished"

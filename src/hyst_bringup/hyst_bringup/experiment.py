@@ -12,7 +12,7 @@ It waits for the plant to end the run and the recorder to finish the bag,
 stops the controller, and prints a summary read back from the bag
 (``--json`` for machines). Exit codes: 0 finished, 1 failure, 2 invalid
 scenario or parameter, 3 the plant ended in its safe state, 4 a command
-timed out, 130 stopped by SIGINT/SIGTERM.
+timed out, 130 or 143 stopped by SIGINT or SIGTERM (the bag is finished).
 """
 
 from __future__ import annotations
@@ -33,9 +33,9 @@ from hyst_bringup.scenarios import (CONTROLLER, PLANT, RECORDER,
                                     write_params_file)
 from hyst_bringup.summary import summarize
 from hyst_interfaces.params import ParameterError
-from hyst_interfaces.ros_edge import ros_session
+from hyst_interfaces.ros_edge import make_executor, ros_session
 
-EXIT_FAILURE, EXIT_INVALID, EXIT_INTERRUPTED = 1, 2, 130
+EXIT_FAILURE, EXIT_INVALID = 1, 2
 
 #: (package, executable, node name) of the bench processes, in start order.
 PROCESSES = (("hyst_bringup", "recorder", RECORDER),
@@ -75,11 +75,14 @@ class RunRequest:
 
 def _runtime_values(req: RunRequest) -> dict[str, dict]:
     lockstep = req.clock_mode == "lockstep"
+    recorder = {"use_sim_time": lockstep, "output_dir": str(req.bags_dir),
+                "run_name": req.run_name}
+    if req.launch_mode == "composed" and req.executor == "events":
+        recorder["source_timestamps"] = False  # no MessageInfo under this EventsExecutor
     return {
         PLANT: {"use_sim_time": lockstep, "bench.clock_mode": req.clock_mode},
         CONTROLLER: {"use_sim_time": lockstep},
-        RECORDER: {"use_sim_time": lockstep, "output_dir": str(req.bags_dir),
-                   "run_name": req.run_name},
+        RECORDER: recorder,
     }
 
 
@@ -92,13 +95,21 @@ def _executable(package: str, name: str) -> str:
 
 
 class _Stop:
-    """SIGINT/SIGTERM latch of the runner."""
+    """SIGINT/SIGTERM latch of the runner; remembers the first signal."""
 
     def __init__(self) -> None:
         self.requested = False
+        self.signum = signal.SIGINT
 
     def __call__(self, signum, frame) -> None:
+        if not self.requested:
+            self.signum = signum
         self.requested = True
+
+    @property
+    def exit_code(self) -> int:
+        """128 + the signal, as a shell reports it."""
+        return 128 + int(self.signum)
 
 
 def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
@@ -135,7 +146,7 @@ def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
                 p.kill()
                 p.wait()
     if stop.requested:
-        return EXIT_INTERRUPTED
+        return stop.exit_code
     if code is None:
         return EXIT_FAILURE
     if code == 0 and procs[RECORDER].returncode not in (0, None):
@@ -146,7 +157,6 @@ def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
 def run_composed(req: RunRequest, params_file: Path, stop: _Stop) -> int:
     """Run the three nodes in this process on one executor; return the plant's code."""
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
 
     from hyst_bringup.recorder_node import RecorderNode
     from hyst_controller_node.controller_node import ControllerNode
@@ -162,17 +172,14 @@ def run_composed(req: RunRequest, params_file: Path, stop: _Stop) -> int:
             nodes.append(ControllerNode())
             plant = PlantNode()
             nodes.append(plant)
-            if req.executor == "events":
-                from rclpy.experimental import EventsExecutor
-                executor = EventsExecutor()
-            else:
-                executor = SingleThreadedExecutor()
+            executor = make_executor(req.executor)
             for n in nodes:
                 executor.add_node(n)
             while not recorder.done and not stop.requested and time.monotonic() < deadline:
                 executor.spin_once(timeout_sec=0.1)
-            return EXIT_INTERRUPTED if stop.requested else plant.exit_code \
-                if recorder.done else EXIT_FAILURE
+            if stop.requested:
+                return stop.exit_code
+            return plant.exit_code if recorder.done else EXIT_FAILURE
         finally:
             for n in reversed(nodes):
                 if hasattr(n, "finish"):
@@ -230,12 +237,15 @@ def main(argv: list[str] | None = None) -> int:
     stop = _Stop()
     old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
     t0 = time.monotonic()
-    with tempfile.TemporaryDirectory(prefix="hyst_run_") as tmp:
+    with tempfile.TemporaryDirectory(prefix=f"hyst_run_{run_name}_") as tmp:
         params_file = write_params_file(scenario, Path(tmp) / "params.yaml",
                                         _runtime_values(req))
         try:
             run = run_processes if req.launch_mode == "process" else run_composed
             code = run(req, params_file, stop)
+        except Exception as e:  # a node or the middleware failed: report, keep the bag
+            print(f"hyst_experiment: run failed: {type(e).__name__}: {e}", file=sys.stderr)
+            code = EXIT_FAILURE
         finally:
             for s, h in old.items():
                 signal.signal(s, h)

@@ -72,6 +72,10 @@ class RecorderParams:
     qos_depth: int = param(1000, "history depth of the subscriptions", "", 1, 100000)
     end_timeout_s: float = param(5.0, "wall time to wait for the announced message counts "
                                  "after the plant's final state", "s", 0.0, 600.0)
+    source_timestamps: bool = param(True, "record each message's DDS source timestamp as its "
+                                    "publish time (needs MessageInfo callbacks, which this "
+                                    "rclpy's EventsExecutor cannot deliver; false: publish "
+                                    "time = log time)")
 
     def __post_init__(self) -> None:
         check(self)
@@ -125,23 +129,28 @@ class RecorderNode(Node):
         custom.update({f"hyst.recorder.{k}": str(v) for k, v in flatten(self.params).items()})
         self._writer = BagWriter(self.bag_dir, custom_data=custom)
         self._writer.open()
-
-        self._clock = self.get_clock()
-        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._lock = threading.Lock()
-        self._done = False
-        self._end_state: str | None = None
-        self._expected: dict[str, int] = {}
-        self._missing: dict[str, int] = {}
-        self._deadline = 0.0
-        self._end_timer = None
-        qos = qos_profile(QosSpec(self.params.qos_reliable, self.params.qos_depth))
-        self._subs = []
-        for topic, type_name in topics.BENCH_TOPICS.items():
-            self._writer.add_topic(TopicInfo(topic, type_name, qos))
-            self._subs.append(self.create_subscription(
-                _message_class(type_name), topic, partial(self._on_message, topic), qos,
-                raw=True))
+        try:
+            self._clock = self.get_clock()
+            self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self._lock = threading.Lock()
+            self._done = False
+            self._end_state: str | None = None
+            self._expected: dict[str, int] = {}
+            self._missing: dict[str, int] = {}
+            self._deadline = 0.0
+            self._end_timer = None
+            qos = qos_profile(QosSpec(self.params.qos_reliable, self.params.qos_depth))
+            self._subs = []
+            for topic, type_name in topics.BENCH_TOPICS.items():
+                self._writer.add_topic(TopicInfo(topic, type_name, qos))
+                callback = (partial(self._on_message, topic) if self.params.source_timestamps
+                            else partial(self._on_message_no_info, topic))
+                self._subs.append(self.create_subscription(
+                    _message_class(type_name), topic, callback, qos, raw=True))
+        except BaseException:
+            # interrupted (SIGINT) or failed half-way: still leave a readable bag
+            self._writer.finish()
+            raise
         self.get_logger().info(f"recording {len(self._subs)} topics into {self.bag_dir}")
 
     # -- state ---------------------------------------------------------------
@@ -171,6 +180,9 @@ class RecorderNode(Node):
         return self._end_state
 
     # -- recording -----------------------------------------------------------
+    def _on_message_no_info(self, topic: str, data: bytes) -> None:
+        self._on_message(topic, data, {})
+
     def _on_message(self, topic: str, data: bytes, info: dict) -> None:
         log_ns = self._clock.now().nanoseconds
         with self._lock:

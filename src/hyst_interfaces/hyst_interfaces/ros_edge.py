@@ -137,6 +137,31 @@ def vector_stamp_ns(msg: JointState) -> int:
     return join_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
 
 
+def make_executor(name: str = "single_threaded", context=None):
+    """The executor named ``single_threaded`` or ``events``.
+
+    ``rclpy.experimental.EventsExecutor`` calls ``faulthandler.enable()``,
+    which needs a real file behind ``sys.stderr``; under a captured stderr
+    (pytest, a notebook) it is given the process's original stderr.
+    """
+    from rclpy.executors import SingleThreadedExecutor
+
+    if name == "single_threaded":
+        return SingleThreadedExecutor(context=context)
+    if name != "events":
+        raise ValueError(f"unknown executor {name!r}; known: single_threaded, events")
+    from rclpy.experimental import EventsExecutor
+    captured = sys.stderr
+    try:
+        captured.fileno()
+    except (AttributeError, OSError, ValueError):
+        sys.stderr = sys.__stderr__
+    try:
+        return EventsExecutor(context=context)
+    finally:
+        sys.stderr = captured
+
+
 @contextlib.contextmanager
 def ros_session(args: list[str] | None = None, **init_kwargs) -> Iterator[None]:
     """``rclpy.init`` ... ``rclpy.try_shutdown`` as a context manager.
@@ -179,7 +204,7 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
     import signal
 
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
 
     code = 0
     node = None
@@ -193,11 +218,7 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
             except (ParameterError, FileExistsError) as e:
                 print(f"invalid parameter: {e}", file=sys.stderr)
                 return 2
-            if executor_name == "events":
-                from rclpy.experimental import EventsExecutor
-                executor = EventsExecutor()
-            else:
-                executor = SingleThreadedExecutor()
+            executor = make_executor(executor_name)
             executor.add_node(node)
             while rclpy.ok() and not stopped_by and not getattr(node, "done", False):
                 executor.spin_once(timeout_sec=0.1)
