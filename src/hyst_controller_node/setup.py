@@ -14,7 +14,8 @@ setup(
     zip_safe=True,
     maintainer='hyst bench maintainers',
     maintainer_email='bench@hyst-bench.org',
-    description='Real-time controller of the hysteresis HIL bench: position and current loops with hysteresis compensators.',
+    description=('Real-time controller of the hysteresis HIL bench: position and current'
+                 ' loops with hysteresis compensators.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

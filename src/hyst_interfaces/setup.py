@@ -14,11 +14,10 @@ setup(
     zip_safe=True,
     maintainer='hyst bench maintainers',
     maintainer_email='bench@hyst-bench.org',
-    description='Bench interface of the hysteresis HIL bench: topics, QoS, channel map, stamps and typed parameter sets.',
+    description=('Bench interface of the hysteresis HIL bench: topics, QoS, channel map,'
+                 ' stamps and typed parameter sets.'),
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [
-            
-        ],
+        'console_scripts': [],
     },
 )

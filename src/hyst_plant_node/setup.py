@@ -14,7 +14,8 @@ setup(
     zip_safe=True,
     maintainer='hyst bench maintainers',
     maintainer_email='bench@hyst-bench.org',
-    description='Plant emulator of the hysteresis HIL bench: power amplifier, hysteretic actuators, moving mass and sensors.',
+    description=('Plant emulator of the hysteresis HIL bench: power amplifier, '
+                 'hysteretic actuators, moving mass and sensors.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

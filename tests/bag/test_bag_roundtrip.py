@@ -189,7 +189,7 @@ def test_schema_text_holds_the_dependencies():
     assert text.startswith("# This is a message that holds data")
     blocks = text.split(f"\n{SEPARATOR}\n")
     assert [b.splitlines()[0] for b in blocks[1:]] == ["MSG: std_msgs/Header",
-                                                      "MSG: builtin_interfaces/Time"]
+                                                       "MSG: builtin_interfaces/Time"]
     assert "float64[] position" in blocks[0] and "uint32 nanosec" in blocks[2]
     diag = message_definition(topics.DIAGNOSTIC_ARRAY)
     heads = [line for line in diag.splitlines() if line.startswith("MSG: ")]

@@ -1,1 +1,3 @@
-"""Bring-up of the hysteresis HIL bench: scenarios, launch files, experiment runner, recorder, replay and analysis."""
+"""Bring-up of the hysteresis HIL bench: scenarios, launch files, experiment
+runner, recorder, replay and analysis.
+"""

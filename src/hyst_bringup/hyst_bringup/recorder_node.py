@@ -33,7 +33,6 @@ import json
 import sys
 import threading
 import time
-from dataclasses import dataclass
 from datetime import datetime
 from functools import partial
 from pathlib import Path
@@ -48,7 +47,7 @@ from rclpy.serialization import deserialize_message
 
 from hyst_bringup.bag.writer import BagWriter, TopicInfo
 from hyst_interfaces import topics
-from hyst_interfaces.params import ParameterError, check, flatten, param
+from hyst_interfaces.params import ParameterError, flatten, param, parameter_set
 from hyst_interfaces.ros_edge import declare_parameter_set, qos_profile, run_node
 from hyst_interfaces.topics import QosSpec
 
@@ -59,7 +58,7 @@ FINAL_STATES = frozenset({topics.STATE_FINISHED, topics.STATE_SAFE_STOP, topics.
 _CHECK_PERIOD_S = 0.01
 
 
-@dataclass(frozen=True)
+@parameter_set
 class RecorderParams:
     """Parameters of the recorder node.
 
@@ -77,8 +76,8 @@ class RecorderParams:
                                     "rclpy's EventsExecutor cannot deliver; false: publish "
                                     "time = log time)")
 
-    def __post_init__(self) -> None:
-        check(self)
+    def validate(self) -> None:
+        """Cross-parameter rules (after every range check)."""
         if not self.output_dir:
             raise ParameterError("parameter 'output_dir' must not be empty")
         if "/" in self.run_name or self.run_name in (".", ".."):

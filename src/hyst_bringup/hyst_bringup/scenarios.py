@@ -24,7 +24,7 @@ from typing import Any, Mapping
 import yaml
 
 from hyst_controller_node.controller_node import CONTROLLERS, ControllerNodeParams
-from hyst_interfaces.params import ParameterError, build, check, describe, flatten, param
+from hyst_interfaces.params import ParameterError, build, describe, flatten, param, parameter_set
 from hyst_plant_node.core import ReluctancePlantParams
 from hyst_plant_node.plant_node import BenchParams
 
@@ -34,7 +34,7 @@ PLANT, CONTROLLER, RECORDER, EXPERIMENT = ("hyst_plant", "hyst_controller",
 _ROS_BUILTIN = {"use_sim_time"}
 
 
-@dataclass(frozen=True)
+@parameter_set
 class ExperimentParams:
     """How the runner runs a scenario (section ``hyst_experiment``)."""
 
@@ -52,9 +52,6 @@ class ExperimentParams:
     tracking_unit: str = param("m", "unit of the tracked quantity", choices=("m", "N", "rad"))
     timeout_s: float = param(600.0, "wall time after which the runner stops the run", "s",
                              1.0, 86400.0)
-
-    def __post_init__(self) -> None:
-        check(self)
 
 
 @dataclass(frozen=True)

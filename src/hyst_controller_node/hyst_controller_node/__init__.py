@@ -1,1 +1,3 @@
-"""Real-time controller of the hysteresis HIL bench: position and current loops with hysteresis compensators."""
+"""Real-time controller of the hysteresis HIL bench: position and current loops
+with hysteresis compensators.
+"""

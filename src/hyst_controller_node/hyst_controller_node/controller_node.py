@@ -12,7 +12,6 @@ parameters and converts messages.
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
 
 import numpy as np
 from rclpy.node import Node
@@ -23,7 +22,7 @@ from hyst_controller_node.core.force_controller import (ForceController,
 from hyst_controller_node.core.stage_controller import (StageController,
                                                         StageControllerParams)
 from hyst_interfaces import topics
-from hyst_interfaces.params import check, param
+from hyst_interfaces.params import param, parameter_set
 from hyst_interfaces.ros_edge import (declare_parameter_set, make_vector,
                                       qos_profile, run_node, vector_stamp_ns,
                                       watch_parameter_set)
@@ -37,7 +36,7 @@ CONTROLLERS = {
 }
 
 
-@dataclass(frozen=True)
+@parameter_set
 class ControllerNodeParams:
     """Which controller runs and how it talks (top-level parameters)."""
 
@@ -46,9 +45,6 @@ class ControllerNodeParams:
                             choices=tuple(CONTROLLERS))
     qos_reliable: bool = param(True, "reliable (true) or best-effort bench topics")
     qos_depth: int = param(1000, "history depth of the bench topics", "", 1, 100000)
-
-    def __post_init__(self) -> None:
-        check(self)
 
 
 class ControllerNode(Node):

@@ -6,7 +6,9 @@ with :func:`group` (a nested parameter dataclass). The same metadata serves
 three purposes:
 
 * :func:`check` validates an instance and raises :class:`ParameterError`
-  naming the dotted parameter and its range (call it from ``__post_init__``);
+  naming the dotted parameter and its range; classes made with
+  :func:`parameter_set` run it when an instance is made, then their own
+  ``validate()`` for cross-parameter rules;
 * :func:`describe` lists the leaves with their dotted ROS names, so a node can
   declare each with a descriptor and range;
 * :func:`build` makes an instance from a flat ``{dotted name: value}`` map,
@@ -69,6 +71,35 @@ class ParamInfo:
         hi = "inf" if self.high is None else f"{self.high:g}"
         unit = f" {self.unit}" if self.unit else ""
         return f"[{lo}, {hi}]{unit}"
+
+
+def parameter_set(cls: type | None = None, *, prefix: str = "") -> Any:
+    """Class decorator: a frozen dataclass whose instances check themselves.
+
+    Making an instance checks every leaf's type and range (:func:`check`),
+    then calls the class's ``validate()`` method, if it has one, for rules
+    that tie several parameters together (raise :class:`ParameterError`
+    naming them).
+
+    Parameters
+    ----------
+    cls : type
+        The class body, made of :func:`param` and :func:`group` fields.
+    prefix : str, optional
+        Dotted prefix of the names in error messages, for a set that is
+        always declared under one (``bench`` for ``bench.*``).
+    """
+    def wrap(c: type) -> type:
+        def __post_init__(self) -> None:
+            check(self, prefix)
+            validate = getattr(self, "validate", None)
+            if validate is not None:
+                validate()
+
+        c.__post_init__ = __post_init__
+        return dataclass(frozen=True)(c)
+
+    return wrap if cls is None else wrap(cls)
 
 
 def param(default: Any, doc: str, unit: str = "", low: float | None = None,

@@ -1,1 +1,3 @@
-"""Plant emulator of the hysteresis HIL bench: power amplifier, hysteretic actuators, moving mass and sensors."""
+"""Plant emulator of the hysteresis HIL bench: power amplifier, hysteretic
+actuators, moving mass and sensors.
+"""

@@ -28,7 +28,6 @@ from __future__ import annotations
 import sys
 import threading
 import time
-from dataclasses import dataclass
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -38,7 +37,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from hyst_interfaces import topics
-from hyst_interfaces.params import check, param
+from hyst_interfaces.params import param, parameter_set
 from hyst_interfaces.ros_edge import (declare_parameter_set, make_vector,
                                       qos_profile, run_node, vector_stamp_ns)
 from hyst_interfaces.stamps import split_ns
@@ -50,7 +49,7 @@ EXIT_CODES = {topics.STATE_FINISHED: 0, topics.STATE_SAFE_STOP: 3,
               topics.STATE_TIMEOUT: 4}
 
 
-@dataclass(frozen=True)
+@parameter_set(prefix="bench")
 class BenchParams:
     """How the plant node runs (the ``bench.*`` parameters).
 
@@ -71,9 +70,6 @@ class BenchParams:
                                         "in the run's own time", "s", 1e-3, 3600.0)
     qos_reliable: bool = param(True, "reliable (true) or best-effort bench topics")
     qos_depth: int = param(1000, "history depth of the bench topics", "", 1, 100000)
-
-    def __post_init__(self) -> None:
-        check(self, "bench")
 
 
 class PlantNode(Node):
@@ -285,7 +281,8 @@ class PlantNode(Node):
             return
         self.state = state
         self.fault = fault
-        self._loop_wall_s = time.monotonic() - self._loop_start_wall if self._loop_start_wall else 0.0
+        if self._loop_start_wall:
+            self._loop_wall_s = time.monotonic() - self._loop_start_wall
         self._stop.set()
         if self._watchdog is not None:
             self._watchdog.cancel()

@@ -17,11 +17,10 @@ higher-order reversal curves inside them, as in liu2014 fig. 6/7.
 from __future__ import annotations
 
 import bisect
-from dataclasses import dataclass
 
 import numpy as np
 
-from hyst_interfaces.params import ParameterError, check, group, param
+from hyst_interfaces.params import ParameterError, group, param, parameter_set
 from hyst_interfaces.topics import AMP1_VOLTAGE, LOAD_CELL_FORCE
 
 from .current import (COMPENSATION_KINDS, current_for_force, make_compensator,
@@ -31,7 +30,7 @@ _DEFAULT_TIMES_S = (0.0, 4.0, 6.0, 7.0, 9.0, 10.4, 11.2, 11.6, 13.4, 14.0, 16.0)
 _DEFAULT_FORCES_N = (0.0, 200.0, 100.0, 150.0, 50.0, 120.0, 80.0, 100.0, 30.0, 60.0, 0.0)
 
 
-@dataclass(frozen=True)
+@parameter_set
 class ReferenceProfileParams:
     """Piecewise-linear reference force through breakpoints (held outside them)."""
 
@@ -40,13 +39,13 @@ class ReferenceProfileParams:
     forces_n: tuple = param(_DEFAULT_FORCES_N, "reference force at each breakpoint",
                             "N", 0.0, 250.0)
 
-    def __post_init__(self) -> None:
-        check(self)  # before converting: it accepts lists and names bad elements
+    def validate(self) -> None:
+        """Store the breakpoints as tuples of float (after the element checks)."""
         object.__setattr__(self, "times_s", tuple(float(v) for v in self.times_s))
         object.__setattr__(self, "forces_n", tuple(float(v) for v in self.forces_n))
 
 
-@dataclass(frozen=True)
+@parameter_set
 class ForceModelParams:
     """What the controller knows of the fixed-target bench."""
 
@@ -56,21 +55,15 @@ class ForceModelParams:
     transconductance_a_v: float = param(0.3, "amplifier gain g_hat (current per volt)",
                                         "A/V", 1e-3, 100.0)
 
-    def __post_init__(self) -> None:
-        check(self)
 
-
-@dataclass(frozen=True)
+@parameter_set
 class ForceLimitsParams:
     """Limits applied by the controller."""
 
     voltage_v: float = param(10.0, "amplifier command limit (symmetric)", "V", 0.1, 10.0)
 
-    def __post_init__(self) -> None:
-        check(self)
 
-
-@dataclass(frozen=True)
+@parameter_set
 class ForceControllerParams:
     """All parameters of the fixed-target force controller."""
 
@@ -80,8 +73,8 @@ class ForceControllerParams:
     model: ForceModelParams = group(ForceModelParams)
     limits: ForceLimitsParams = group(ForceLimitsParams)
 
-    def __post_init__(self) -> None:
-        check(self)
+    def validate(self) -> None:
+        """Cross-parameter rules (after every range check)."""
         check_reference(self.reference, "reference")
 
 

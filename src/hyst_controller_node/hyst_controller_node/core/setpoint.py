@@ -28,10 +28,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hyst_interfaces.params import check, param
+from hyst_interfaces.params import param, parameter_set
 
 
-@dataclass(frozen=True)
+@parameter_set
 class SetpointParams:
     """Point-to-point move of the stage."""
 
@@ -41,9 +41,6 @@ class SetpointParams:
     j_max_m_s3: float = param(200.0, "jerk limit", "m/s^3", 0.1, 1e5)
     t_start_s: float = param(0.05, "time the move starts", "s", 0.0, 1e4)
     x_start_m: float = param(0.0, "position before the move", "m", -1e-3, 1e-3)
-
-    def __post_init__(self) -> None:
-        check(self)
 
 
 @dataclass(frozen=True)

@@ -57,11 +57,10 @@ ends of the stroke; these gains (``kp = 4.5e5 N/m``) would then be unstable ther
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 
 import numpy as np
 
-from hyst_interfaces.params import ParameterError, check, group, param
+from hyst_interfaces.params import ParameterError, group, param, parameter_set
 from hyst_interfaces.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE,
                                     ENCODER_POSITION)
 
@@ -72,7 +71,7 @@ from .pid import PID_ZERO_STATE, max_derivative_filter_hz, pid_step
 from .setpoint import SetpointParams, plan_setpoint, setpoint
 
 
-@dataclass(frozen=True)
+@parameter_set
 class PositionPidParams:
     """Gains of the position PID (force per position error)."""
 
@@ -82,11 +81,8 @@ class PositionPidParams:
     derivative_filter_hz: float = param(600.0, "derivative filter corner frequency",
                                         "Hz", 1.0, 1e4)
 
-    def __post_init__(self) -> None:
-        check(self)
 
-
-@dataclass(frozen=True)
+@parameter_set
 class FeedforwardParams:
     """Acceleration feedforward ``gain * m_hat * a_ref(t + lead_s)`` and gap look-ahead."""
 
@@ -94,21 +90,15 @@ class FeedforwardParams:
     lead_s: float = param(0.75e-3, "look-ahead of the reference acceleration and of the "
                           "predicted gaps (1.5 samples)", "s", 0.0, 5e-3)
 
-    def __post_init__(self) -> None:
-        check(self)
 
-
-@dataclass(frozen=True)
+@parameter_set
 class AllocationParams:
     """Bias plus differential force split."""
 
     bias_force_n: float = param(15.0, "bias force F0 of each actuator", "N", 0.0, 100.0)
 
-    def __post_init__(self) -> None:
-        check(self)
 
-
-@dataclass(frozen=True)
+@parameter_set
 class StageModelParams:
     """What the controller knows of the stage bench (its own estimates)."""
 
@@ -120,11 +110,8 @@ class StageModelParams:
     transconductance_a_v: float = param(0.3, "amplifier gain g_hat (current per volt)",
                                         "A/V", 1e-3, 100.0)
 
-    def __post_init__(self) -> None:
-        check(self)
 
-
-@dataclass(frozen=True)
+@parameter_set
 class StageLimitsParams:
     """Limits applied by the controller."""
 
@@ -132,11 +119,8 @@ class StageLimitsParams:
     min_gap_m: float = param(1e-6, "smallest gap used by the current compensator",
                              "m", 1e-9, 1e-4)
 
-    def __post_init__(self) -> None:
-        check(self)
 
-
-@dataclass(frozen=True)
+@parameter_set
 class StageControllerParams:
     """All parameters of the stage position controller."""
 
@@ -149,8 +133,8 @@ class StageControllerParams:
     model: StageModelParams = group(StageModelParams)
     limits: StageLimitsParams = group(StageLimitsParams)
 
-    def __post_init__(self) -> None:
-        check(self)
+    def validate(self) -> None:
+        """Cross-parameter rules (after every range check)."""
         f_lim = max_derivative_filter_hz(self.sample_time_s)
         if self.pid.derivative_filter_hz > f_lim:
             raise ParameterError(

@@ -25,14 +25,13 @@ entry per amplifier).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
-from hyst_interfaces.params import check, param
+from hyst_interfaces.params import param, parameter_set
 
 
-@dataclass(frozen=True)
+@parameter_set
 class AmplifierParams:
     """Parameters of the power amplifiers (all amplifiers alike).
 
@@ -56,9 +55,6 @@ class AmplifierParams:
     current_limit_a: float = param(3.0, "coil current clamp", "A", 1e-3, 100.0)
     voltage_limit_v: float = param(10.0, "command voltage range +-limit", "V", 0.1, 100.0)
     ideal: bool = param(False, "ignore the amplifier lag (i = clamp(g*u)), as in the paper")
-
-    def __post_init__(self) -> None:
-        check(self)
 
 
 def _clamp(v: np.ndarray, limit: float) -> np.ndarray:

@@ -46,18 +46,17 @@ new reversal point.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from scipy.special import wrightomega
 
-from hyst_interfaces.params import check, param
+from hyst_interfaces.params import param, parameter_set
 
 #: Row indices of the operator state.
 R0, Y0, DIRECTION, R_LAST, Y_LAST = range(5)
 
 
-@dataclass(frozen=True)
+@parameter_set
 class LambertWParams:
     """Parameters of the Lambert-W hysteresis operator.
 
@@ -73,9 +72,6 @@ class LambertWParams:
                       "A", 1e-6, 10.0)
     l2: float = param(10.0, "smoothness: rate of convergence of a branch to its asymptote",
                       "1/A", 1e-3, 1e4)
-
-    def __post_init__(self) -> None:
-        check(self)
 
 
 def lambert_w_initial_state(r: float | np.ndarray = 0.0,

@@ -51,7 +51,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hyst_interfaces.params import ParameterError, check, group, param
+from hyst_interfaces.params import ParameterError, group, param, parameter_set
 from hyst_interfaces.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE, COIL1_CURRENT,
                                     COIL2_CURRENT, ENCODER_POSITION, LOAD_CELL_FORCE)
 
@@ -81,7 +81,7 @@ FIXED_TARGET_TRUTH_CHANNELS = (
 )
 
 
-@dataclass(frozen=True)
+@parameter_set
 class ReluctancePlantParams:
     """Parameters of the plant node (the emulated bench).
 
@@ -121,8 +121,8 @@ class ReluctancePlantParams:
     stage: StageParams = group(StageParams)
     sensors: SensorParams = group(SensorParams)
 
-    def __post_init__(self) -> None:
-        check(self)
+    def validate(self) -> None:
+        """Cross-parameter rules (after every range check)."""
         dt_ns = self.sample_time_s * 1e9
         if abs(dt_ns - round(dt_ns)) > 1e-6:
             raise ParameterError(

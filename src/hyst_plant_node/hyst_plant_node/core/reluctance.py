@@ -41,14 +41,13 @@ pole near 260 rad/s) ``h`` times the fastest mechanical rate is about 0.013.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 
 import numpy as np
 
-from hyst_interfaces.params import ParameterError, check, param
+from hyst_interfaces.params import ParameterError, param, parameter_set
 
 
-@dataclass(frozen=True)
+@parameter_set
 class ActuatorParams:
     """EI actuator constants and the gap geometry of both configurations.
 
@@ -73,8 +72,8 @@ class ActuatorParams:
     min_gap_m: float = param(5e-6, "mechanical end stop: smallest gap of the stage", "m",
                              1e-7, 1e-4)
 
-    def __post_init__(self) -> None:
-        check(self)
+    def validate(self) -> None:
+        """Cross-parameter rules (after every range check)."""
         for name in ("gap1_0_m", "gap2_0_m"):
             if getattr(self, name) <= self.min_gap_m:
                 raise ParameterError(
@@ -82,7 +81,7 @@ class ActuatorParams:
                     f"'actuator.min_gap_m' = {self.min_gap_m!r} m")
 
 
-@dataclass(frozen=True)
+@parameter_set
 class StageParams:
     """Moving mass of the stage configuration.
 
@@ -96,9 +95,6 @@ class StageParams:
 
     mass_kg: float = param(10.0, "stage mass", "kg", 1e-3, 1e3)
     damping_n_s_per_m: float = param(0.0, "viscous damping of the stage guide", "N s/m", 0.0, 1e5)
-
-    def __post_init__(self) -> None:
-        check(self)
 
 
 def reluctance_force(y: np.ndarray | float, gap: np.ndarray | float,

@@ -27,25 +27,21 @@ encoder resolution is the paper's.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
-from hyst_interfaces.params import check, group, param
+from hyst_interfaces.params import group, param, parameter_set
 
 
-@dataclass(frozen=True)
+@parameter_set
 class EncoderParams:
     """Linear encoder of the stage position."""
 
     resolution_m: float = param(1e-9, "position resolution (0: none)", "m", 0.0, 1e-3)
     noise_std_m: float = param(0.0, "additive position noise, rms", "m", 0.0, 1e-3)
 
-    def __post_init__(self) -> None:
-        check(self)
 
-
-@dataclass(frozen=True)
+@parameter_set
 class AccelerometerParams:
     """Accelerometer on the stage."""
 
@@ -53,22 +49,16 @@ class AccelerometerParams:
     noise_std_m_s2: float = param(1e-3, "additive noise, rms", "m/s^2", 0.0, 10.0)
     resolution_m_s2: float = param(1e-5, "quantisation step (0: none)", "m/s^2", 0.0, 1.0)
 
-    def __post_init__(self) -> None:
-        check(self)
 
-
-@dataclass(frozen=True)
+@parameter_set
 class CurrentSenseParams:
     """Coil current sense (same for every coil)."""
 
     noise_std_a: float = param(1e-4, "additive noise, rms", "A", 0.0, 1.0)
     resolution_a: float = param(1e-5, "quantisation step (0: none)", "A", 0.0, 0.1)
 
-    def __post_init__(self) -> None:
-        check(self)
 
-
-@dataclass(frozen=True)
+@parameter_set
 class LoadCellParams:
     """Load cell under the fixed I-target."""
 
@@ -76,11 +66,8 @@ class LoadCellParams:
     noise_std_n: float = param(0.01, "additive noise, rms", "N", 0.0, 100.0)
     resolution_n: float = param(1e-3, "quantisation step (0: none)", "N", 0.0, 10.0)
 
-    def __post_init__(self) -> None:
-        check(self)
 
-
-@dataclass(frozen=True)
+@parameter_set
 class SensorParams:
     """All bench sensors."""
 
@@ -88,9 +75,6 @@ class SensorParams:
     accelerometer: AccelerometerParams = group(AccelerometerParams)
     current_sense: CurrentSenseParams = group(CurrentSenseParams)
     load_cell: LoadCellParams = group(LoadCellParams)
-
-    def __post_init__(self) -> None:
-        check(self)
 
 
 def lowpass_factor(bandwidth_hz: float, h: float) -> float:
