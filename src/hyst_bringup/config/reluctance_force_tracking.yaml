@@ -6,6 +6,7 @@
 hyst_experiment:
   ros__parameters:
     description: "example-1 force tracking on a fixed target, no compensation"
+    analysis: force_tracking
     clock_mode: lockstep
     launch_mode: process
     tracking_reference: "/controller/internals:ref_force"
@@ -14,6 +15,7 @@ hyst_experiment:
 
 hyst_plant:
   ros__parameters:
+    plant: reluctance
     configuration: fixed_target
     sample_time_s: 0.0005
     duration_s: 16.0

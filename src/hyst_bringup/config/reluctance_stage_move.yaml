@@ -7,6 +7,7 @@
 hyst_experiment:
   ros__parameters:
     description: "example-2 stage move, baseline controller"
+    analysis: stage_move
     clock_mode: lockstep
     launch_mode: process
     tracking_reference: "/controller/internals:ref_position"
@@ -15,6 +16,7 @@ hyst_experiment:
 
 hyst_plant:
   ros__parameters:
+    plant: reluctance
     configuration: stage
     sample_time_s: 0.0005
     duration_s: 0.4

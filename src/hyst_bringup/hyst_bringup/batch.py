@@ -15,10 +15,10 @@ from typing import Any
 import numpy as np
 
 from hyst_bringup.scenarios import CONTROLLER, PLANT, Scenario
-from hyst_controller_node.controller_node import CONTROLLERS
+from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_interfaces.params import build, describe
 from hyst_interfaces.stamps import ns_to_s
-from hyst_plant_node.core import PlantSimulator, ReluctancePlantParams
+from hyst_plant_node.core.registry import PLANT_MODELS
 
 
 @dataclass(frozen=True)
@@ -49,13 +49,13 @@ class LoopRecord:
     fault: str | None
 
 
-def run_direct(sim: PlantSimulator, controller: Any, n_samples: int) -> LoopRecord:
+def run_direct(sim: Any, controller: Any, n_samples: int) -> LoopRecord:
     """Run plant and controller cores in lockstep for ``n_samples`` samples.
 
     Parameters
     ----------
-    sim : PlantSimulator
-        A fresh plant simulator.
+    sim : object
+        A fresh plant simulator (see :mod:`hyst_plant_node.core.registry`).
     controller : object
         A controller driver (``step(t, y) -> (u, internals)``,
         ``sensor_channels``, ``command_channels``, ``internal_channels``).
@@ -86,15 +86,16 @@ def run_direct(sim: PlantSimulator, controller: Any, n_samples: int) -> LoopReco
         internal_channels=tuple(controller.internal_channels), fault=sim.fault)
 
 
-def scenario_cores(scenario: Scenario) -> tuple[PlantSimulator, Any, int]:
+def _build(cls: type, values: dict[str, Any]) -> Any:
+    names = {i.name for i in describe(cls)}
+    return build(cls, {k: v for k, v in values.items() if k in names})
+
+
+def scenario_cores(scenario: Scenario) -> tuple[Any, Any, int]:
     """A fresh plant simulator, controller driver and sample count for a scenario."""
     plant_values = scenario.resolved[PLANT]
-    plant_names = {i.name for i in describe(ReluctancePlantParams)}
-    plant_params = build(ReluctancePlantParams,
-                         {k: v for k, v in plant_values.items() if k in plant_names})
+    plant = PLANT_MODELS[plant_values.get("plant", "reluctance")]
+    sim = plant.simulator(_build(plant.params, plant_values))
     ctl_values = scenario.resolved[CONTROLLER]
-    params_cls, driver_cls = CONTROLLERS[ctl_values["controller"]]
-    ctl_names = {i.name for i in describe(params_cls)}
-    ctl_params = build(params_cls, {k: v for k, v in ctl_values.items() if k in ctl_names})
-    n = int(round(plant_params.duration_s / plant_params.sample_time_s))
-    return PlantSimulator(plant_params), driver_cls(ctl_params), n
+    controller = CONTROLLERS[ctl_values["controller"]]
+    return sim, controller.driver(_build(controller.params, ctl_values)), sim.n_samples

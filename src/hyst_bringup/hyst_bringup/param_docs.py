@@ -12,20 +12,23 @@ import sys
 
 from hyst_bringup.recorder_node import RecorderParams
 from hyst_bringup.scenarios import ExperimentParams
-from hyst_controller_node.controller_node import CONTROLLERS, ControllerNodeParams
+from hyst_controller_node.core.registry import CONTROLLERS
+from hyst_controller_node.node_params import ControllerNodeParams
 from hyst_interfaces.params import describe
-from hyst_plant_node.core import ReluctancePlantParams
-from hyst_plant_node.plant_node import BenchParams
+from hyst_plant_node.core.registry import PLANT_MODELS
+from hyst_plant_node.node_params import BenchParams, PlantSelection
 
 #: (heading, node name, [(parameter set, prefix, note)]) in the order shown.
 SECTIONS = [
     ("Plant emulator", "hyst_plant", [
         (BenchParams, "bench", "how the node runs"),
-        (ReluctancePlantParams, "", "the reluctance-actuator bench")]),
+        (PlantSelection, "", "which plant model runs"),
+        *[(m.params, "", f"`plant: {name}`, {m.description}")
+          for name, m in PLANT_MODELS.items()]]),
     ("Controller", "hyst_controller", [
         (ControllerNodeParams, "", "which core runs"),
-        (CONTROLLERS["stage"][0], "", "`controller: stage`, the stage position loop"),
-        (CONTROLLERS["force"][0], "", "`controller: force`, the fixed-target force loop")]),
+        *[(m.params, "", f"`controller: {name}`, {m.description}")
+          for name, m in CONTROLLERS.items()]]),
     ("Recorder", "hyst_recorder", [(RecorderParams, "", "the bag")]),
     ("Experiment runner", "hyst_experiment", [(ExperimentParams, "", "how a scenario runs")]),
 ]

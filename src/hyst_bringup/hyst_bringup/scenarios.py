@@ -23,10 +23,11 @@ from typing import Any, Mapping
 
 import yaml
 
-from hyst_controller_node.controller_node import CONTROLLERS, ControllerNodeParams
+from hyst_controller_node.core.registry import CONTROLLERS
+from hyst_controller_node.node_params import ControllerNodeParams
 from hyst_interfaces.params import ParameterError, build, describe, flatten, param, parameter_set
-from hyst_plant_node.core import ReluctancePlantParams
-from hyst_plant_node.plant_node import BenchParams
+from hyst_plant_node.core.registry import PLANT_MODELS
+from hyst_plant_node.node_params import BenchParams, PlantSelection
 
 PLANT, CONTROLLER, RECORDER, EXPERIMENT = ("hyst_plant", "hyst_controller",
                                            "hyst_recorder", "hyst_experiment")
@@ -39,6 +40,8 @@ class ExperimentParams:
     """How the runner runs a scenario (section ``hyst_experiment``)."""
 
     description: str = param("", "one-line description of the experiment")
+    analysis: str = param("", "experiment type, names the analysis of its bags "
+                          "(hyst_bringup.analysis.registry; empty: none)")
     clock_mode: str = param("lockstep", "simulated lockstep or wall-clock real time",
                             choices=("lockstep", "wallclock"))
     launch_mode: str = param("process", "one process per node, or all composed in one "
@@ -103,15 +106,23 @@ def scenario_path(name_or_path: str) -> Path:
     raise FileNotFoundError(f"no scenario '{name_or_path}'; known: {', '.join(known)}")
 
 
+def _choice(values: Mapping[str, Any], name: str, default: str, known: Mapping[str, Any],
+            section: str) -> str:
+    kind = values.get(name, default)
+    if kind not in known:
+        raise ParameterError(f"parameter '{section}.{name}' = {kind!r} is not one of "
+                             f"{{{', '.join(known)}}}")
+    return kind
+
+
 def _node_classes(section: str, values: Mapping[str, Any]) -> list[tuple[type, str]]:
     if section == PLANT:
-        return [(BenchParams, "bench"), (ReluctancePlantParams, "")]
+        kind = _choice(values, "plant", PlantSelection().plant, PLANT_MODELS, section)
+        return [(BenchParams, "bench"), (PlantSelection, ""), (PLANT_MODELS[kind].params, "")]
     if section == CONTROLLER:
-        kind = values.get("controller", ControllerNodeParams().controller)
-        if kind not in CONTROLLERS:
-            raise ParameterError(f"parameter 'hyst_controller.controller' = {kind!r} is not "
-                                 f"one of {{{', '.join(CONTROLLERS)}}}")
-        return [(ControllerNodeParams, ""), (CONTROLLERS[kind][0], "")]
+        kind = _choice(values, "controller", ControllerNodeParams().controller, CONTROLLERS,
+                       section)
+        return [(ControllerNodeParams, ""), (CONTROLLERS[kind].params, "")]
     if section == RECORDER:
         from hyst_bringup.recorder_node import RecorderParams
         return [(RecorderParams, "")]

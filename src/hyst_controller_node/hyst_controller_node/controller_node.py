@@ -17,35 +17,14 @@ import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from hyst_controller_node.core.force_controller import (ForceController,
-                                                        ForceControllerParams)
-from hyst_controller_node.core.stage_controller import (StageController,
-                                                        StageControllerParams)
+from hyst_controller_node.core.registry import CONTROLLERS
+from hyst_controller_node.node_params import ControllerNodeParams
 from hyst_interfaces import topics
-from hyst_interfaces.params import param, parameter_set
 from hyst_interfaces.ros_edge import (declare_parameter_set, make_vector,
                                       qos_profile, run_node, vector_stamp_ns,
                                       watch_parameter_set)
 from hyst_interfaces.stamps import ns_to_s
 from hyst_interfaces.topics import QosSpec
-
-#: Controller cores by the ``controller`` parameter: (parameters, driver).
-CONTROLLERS = {
-    "stage": (StageControllerParams, StageController),
-    "force": (ForceControllerParams, ForceController),
-}
-
-
-@parameter_set
-class ControllerNodeParams:
-    """Which controller runs and how it talks (top-level parameters)."""
-
-    controller: str = param("stage", "controller core: position loop of the stage bench "
-                            "or force loop of the fixed-target bench",
-                            choices=tuple(CONTROLLERS))
-    qos_reliable: bool = param(True, "reliable (true) or best-effort bench topics")
-    qos_depth: int = param(1000, "history depth of the bench topics", "", 1, 100000)
-
 
 class ControllerNode(Node):
     """ROS face of a controller core.
@@ -61,10 +40,10 @@ class ControllerNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("hyst_controller", **kwargs)
         self.node_params: ControllerNodeParams = declare_parameter_set(self, ControllerNodeParams)
-        params_cls, driver_cls = CONTROLLERS[self.node_params.controller]
-        self.params = declare_parameter_set(self, params_cls)
-        self.core = driver_cls(self.params)
-        watch_parameter_set(self, params_cls, self._apply_params)
+        model = CONTROLLERS[self.node_params.controller]
+        self.params = declare_parameter_set(self, model.params)
+        self.core = model.driver(self.params)
+        watch_parameter_set(self, model.params, self._apply_params)
         qos = qos_profile(QosSpec(self.node_params.qos_reliable, self.node_params.qos_depth))
         self._pub_command = self.create_publisher(JointState, topics.COMMAND, qos)
         self._pub_internals = self.create_publisher(JointState, topics.INTERNALS, qos)

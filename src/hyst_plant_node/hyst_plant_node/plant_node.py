@@ -1,7 +1,7 @@
 """The plant emulator node: the physical bench behind a ROS interface.
 
 The node declares the plant's parameter set, builds a
-:class:`~hyst_plant_node.core.simulator.PlantSimulator` once and converts
+:mod:`plant model <hyst_plant_node.core.registry>` simulator once and converts
 messages at the edge. Two clocks:
 
 ``lockstep``
@@ -37,39 +37,16 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from hyst_interfaces import topics
-from hyst_interfaces.params import param, parameter_set
 from hyst_interfaces.ros_edge import (declare_parameter_set, make_vector,
                                       qos_profile, run_node, vector_stamp_ns)
 from hyst_interfaces.stamps import split_ns
 from hyst_interfaces.topics import QosSpec
-from hyst_plant_node.core import PlantSimulator, ReluctancePlantParams
+from hyst_plant_node.core.registry import PLANT_MODELS
+from hyst_plant_node.node_params import BenchParams, PlantSelection
 
 #: Exit codes of a run, shared by the nodes and the experiment runner.
 EXIT_CODES = {topics.STATE_FINISHED: 0, topics.STATE_SAFE_STOP: 3,
               topics.STATE_TIMEOUT: 4}
-
-
-@parameter_set(prefix="bench")
-class BenchParams:
-    """How the plant node runs (the ``bench.*`` parameters).
-
-    Attributes are documented by their :func:`param` descriptions.
-    """
-
-    clock_mode: str = param("lockstep", "simulated lockstep time or wall-clock real time",
-                            choices=("lockstep", "wallclock"))
-    command_timeout_s: float = param(5.0, "lockstep: wall time to wait for a command", "s",
-                                     1e-3, 3600.0)
-    max_missed_commands: int = param(200, "wallclock: consecutive missed commands that end "
-                                     "the run", "", 1, 10**9)
-    wait_for_subscribers: int = param(2, "sensor subscribers (controller, recorder) to wait "
-                                      "for before the first sample", "", 0, 64)
-    start_timeout_s: float = param(30.0, "wall time to wait for the subscribers", "s",
-                                   0.1, 3600.0)
-    diagnostics_period_s: float = param(0.1, "period of the running /diagnostics status, "
-                                        "in the run's own time", "s", 1e-3, 3600.0)
-    qos_reliable: bool = param(True, "reliable (true) or best-effort bench topics")
-    qos_depth: int = param(1000, "history depth of the bench topics", "", 1, 100000)
 
 
 class PlantNode(Node):
@@ -87,12 +64,14 @@ class PlantNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("hyst_plant", **kwargs)
         self.bench: BenchParams = declare_parameter_set(self, BenchParams, "bench")
-        self.params: ReluctancePlantParams = declare_parameter_set(self, ReluctancePlantParams)
-        self.sim = PlantSimulator(self.params)
+        self.model_name = declare_parameter_set(self, PlantSelection).plant
+        model = PLANT_MODELS[self.model_name]
+        self.params = declare_parameter_set(self, model.params)
+        self.sim = model.simulator(self.params)
         self._dt_ns = self.sim.dt_ns
         self._n_samples = self.sim.n_samples
         self._diag_every = max(1, int(round(self.bench.diagnostics_period_s
-                                            / self.params.sample_time_s)))
+                                            / (self.sim.dt_ns * 1e-9))))
         qos = qos_profile(QosSpec(self.bench.qos_reliable, self.bench.qos_depth))
         self._pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, qos)
         self._pub_sensors = self.create_publisher(JointState, topics.SENSORS, qos)
@@ -125,7 +104,7 @@ class PlantNode(Node):
         self._start_deadline = time.monotonic() + self.bench.start_timeout_s
         self._watchdog = None
         self.get_logger().info(
-            f"plant '{self.params.configuration}' ready: dt={self.params.sample_time_s:g} s, "
+            f"plant '{self.model_name}' ready: dt={self.sim.dt_ns * 1e-9:g} s, "
             f"{self._n_samples} samples, {self.bench.clock_mode}; waiting for "
             f"{self.bench.wait_for_subscribers} sensor subscriber(s)")
 
@@ -169,7 +148,7 @@ class PlantNode(Node):
 
     def _publish_status(self, level: bytes, message: str) -> None:
         st = DiagnosticStatus(level=level, name="hyst_plant", message=message,
-                              hardware_id=f"emulated {self.params.configuration} bench")
+                              hardware_id=f"emulated {self.model_name} bench")
         counts = {
             "state": self.state, "samples": self.samples_published,
             "clock_messages": self.samples_published if self._lockstep else 0,

@@ -1,0 +1,1 @@
+"""Analysis of bench bags: metrics and plots per experiment type."""

@@ -1,0 +1,33 @@
+"""Parameters of the plant node that are not physics (no rclpy)."""
+
+from __future__ import annotations
+
+from hyst_interfaces.params import param, parameter_set
+from hyst_plant_node.core.registry import PLANT_MODELS
+
+
+@parameter_set
+class PlantSelection:
+    """Which plant model the node emulates (top-level parameter ``plant``)."""
+
+    plant: str = param("reluctance", "plant model", choices=tuple(PLANT_MODELS))
+
+
+@parameter_set(prefix="bench")
+class BenchParams:
+    """How the plant node runs (the ``bench.*`` parameters)."""
+
+    clock_mode: str = param("lockstep", "simulated lockstep time or wall-clock real time",
+                            choices=("lockstep", "wallclock"))
+    command_timeout_s: float = param(5.0, "lockstep: wall time to wait for a command", "s",
+                                     1e-3, 3600.0)
+    max_missed_commands: int = param(200, "wallclock: consecutive missed commands that end "
+                                     "the run", "", 1, 10**9)
+    wait_for_subscribers: int = param(2, "sensor subscribers (controller, recorder) to wait "
+                                      "for before the first sample", "", 0, 64)
+    start_timeout_s: float = param(30.0, "wall time to wait for the subscribers", "s",
+                                   0.1, 3600.0)
+    diagnostics_period_s: float = param(0.1, "period of the running /diagnostics status, "
+                                        "in the run's own time", "s", 1e-3, 3600.0)
+    qos_reliable: bool = param(True, "reliable (true) or best-effort bench topics")
+    qos_depth: int = param(1000, "history depth of the bench topics", "", 1, 100000)
