@@ -1,0 +1,1 @@
+"""Benchmark commands: they print per-call costs (speed targets live here, not in tests)."""

@@ -1,0 +1,217 @@
+"""Raw rclpy ping-pong: the round-trip rate of this stack, the bench's baseline.
+
+Two nodes exchange one stamped ``sensor_msgs/JointState`` each way per
+round trip, shaped like the bench's sensor (4 channels) and command
+(2 channels) messages, with the bench's QoS. Configurations: the two nodes in
+two processes, or composed in one process, each with the
+``SingleThreadedExecutor`` or the ``EventsExecutor``, QoS reliable or best
+effort. ``python -m hyst_bringup.bench.pingpong`` prints round trips per
+second for each; :func:`measure` returns them for ``make bench``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass
+
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from hyst_interfaces.ros_edge import make_executor, make_vector, qos_profile, ros_session
+from hyst_interfaces.topics import QosSpec
+
+PING, PONG = "/bench_pingpong/ping", "/bench_pingpong/pong"
+SENSOR_NAMES = ("encoder_position", "accelerometer", "coil1_current", "coil2_current")
+COMMAND_NAMES = ("amp1_voltage", "amp2_voltage")
+
+
+@dataclass(frozen=True)
+class PingPongResult:
+    """One configuration's measurement.
+
+    Attributes
+    ----------
+    processes : int
+        1 (composed) or 2 (cross-process).
+    executor : str
+        ``single_threaded`` or ``events``.
+    reliable : bool
+        QoS reliability.
+    round_trips : int
+        Round trips timed (after a warm-up).
+    round_trips_per_s : float
+        The rate (NaN when the configuration stalled).
+    error : str
+        Why it stalled, empty when it ran.
+    """
+
+    processes: int
+    executor: str
+    reliable: bool
+    round_trips: int
+    round_trips_per_s: float
+    error: str = ""
+
+
+class Pong(Node):
+    """Answers every ping with a command-shaped message carrying its stamp."""
+
+    def __init__(self, qos: QosSpec) -> None:
+        super().__init__("bench_pong")
+        q = qos_profile(qos)
+        self._pub = self.create_publisher(JointState, PONG, q)
+        self.create_subscription(JointState, PING, self._on_ping, q)
+
+    def _on_ping(self, msg: JointState) -> None:
+        t_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        self._pub.publish(make_vector(t_ns, COMMAND_NAMES, (0.0, 0.0)))
+
+
+class Ping(Node):
+    """Sends a sensor-shaped message, and the next one when the answer comes."""
+
+    def __init__(self, qos: QosSpec, n: int) -> None:
+        super().__init__("bench_ping")
+        q = qos_profile(qos)
+        self._pub = self.create_publisher(JointState, PING, q)
+        self.create_subscription(JointState, PONG, self._on_pong, q)
+        self.n, self.k = n, 0
+        self.t_first = self.t_last = 0.0
+        self.warmup = max(10, n // 20)
+
+    def ready(self) -> bool:
+        """Both directions are matched."""
+        return (self._pub.get_subscription_count() > 0
+                and self.count_publishers(PONG) > 0)
+
+    def send(self) -> None:
+        """Send ping number ``k``."""
+        self._pub.publish(make_vector(self.k * 500_000, SENSOR_NAMES, (0.0, 0.0, 0.0, 0.0)))
+
+    def _on_pong(self, msg: JointState) -> None:
+        self.k += 1
+        if self.k == self.warmup:
+            self.t_first = time.perf_counter()
+        if self.k >= self.warmup + self.n:
+            self.t_last = time.perf_counter()
+            return
+        self.send()
+
+    @property
+    def done(self) -> bool:
+        """All timed round trips are back."""
+        return self.t_last > 0.0
+
+
+def _run_ping(executor_name: str, qos: QosSpec, n: int, with_pong: bool,
+              timeout_s: float = 120.0) -> float:
+    with ros_session():
+        executor = make_executor(executor_name)
+        ping = Ping(qos, n)
+        executor.add_node(ping)
+        pong = None
+        if with_pong:
+            pong = Pong(qos)
+            executor.add_node(pong)
+        deadline = time.monotonic() + timeout_s
+        while not ping.ready():
+            executor.spin_once(timeout_sec=0.01)
+            if time.monotonic() > deadline:
+                raise TimeoutError("ping and pong did not discover each other")
+        time.sleep(0.2)  # let discovery settle in both directions
+        ping.send()
+        while not ping.done:
+            executor.spin_once(timeout_sec=1.0)
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"stalled at round trip {ping.k}")
+        rate = n / (ping.t_last - ping.t_first)
+        for node in (ping, pong):
+            if node is not None:
+                node.destroy_node()
+        executor.shutdown()
+    return rate
+
+
+def measure(processes: int, executor: str, reliable: bool, n: int = 5000,
+            timeout_s: float = 30.0) -> PingPongResult:
+    """Round trips per second of one configuration.
+
+    Parameters
+    ----------
+    processes : {1, 2}
+        Composed in this process, or the pong in a child process.
+    executor : {"single_threaded", "events"}
+        The executor of both sides.
+    reliable : bool
+        QoS reliability of both topics.
+    n : int
+        Round trips to time.
+    timeout_s : float
+        Wall time after which the configuration counts as stalled.
+    """
+    qos = QosSpec(reliable=reliable, depth=1000 if reliable else 1)
+    pong = None
+    try:
+        if processes == 1:
+            rate = _run_ping(executor, qos, n, with_pong=True, timeout_s=timeout_s)
+        else:
+            pong = subprocess.Popen(
+                [sys.executable, "-m", "hyst_bringup.bench.pingpong", "--pong-only",
+                 "--executor", executor] + ([] if reliable else ["--best-effort"]))
+            rate = _run_ping(executor, qos, n, with_pong=False, timeout_s=timeout_s)
+    except TimeoutError as e:
+        return PingPongResult(processes, executor, reliable, n, float("nan"), str(e))
+    finally:
+        if pong is not None:
+            pong.terminate()
+            try:
+                pong.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                pong.kill()
+                pong.wait()
+    return PingPongResult(processes, executor, reliable, n, rate)
+
+
+def _serve_pong(executor_name: str, qos: QosSpec) -> None:
+    with ros_session():
+        executor = make_executor(executor_name)
+        node = Pong(qos)
+        executor.add_node(node)
+        try:
+            executor.spin()
+        except Exception:  # terminated: the context is shut down under us
+            pass
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the ping-pong rates of every configuration (or serve as the pong)."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("-n", type=int, default=5000, help="round trips per configuration")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--pong-only", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--executor", default="single_threaded", help=argparse.SUPPRESS)
+    p.add_argument("--best-effort", action="store_true", help=argparse.SUPPRESS)
+    a = p.parse_args(argv)
+    if a.pong_only:
+        _serve_pong(a.executor, QosSpec(reliable=not a.best_effort,
+                                        depth=1 if a.best_effort else 1000))
+        return 0
+    results = [measure(procs, ex, rel, a.n) for procs in (2, 1)
+               for ex in ("single_threaded", "events") for rel in (True, False)]
+    if a.json:
+        print(json.dumps([asdict(r) for r in results], indent=2))
+    else:
+        print(f"{'processes':>9} {'executor':>16} {'QoS':>12} {'round trips/s':>14}")
+        for r in results:
+            qos = "reliable" if r.reliable else "best effort"
+            print(f"{r.processes:>9} {r.executor:>16} {qos:>12} {r.round_trips_per_s:>14.0f}"
+                  + (f"  ({r.error})" if r.error else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
