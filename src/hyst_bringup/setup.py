@@ -26,6 +26,13 @@ setup(
             'recorder = hyst_bringup.recorder_node:main',
             'hyst_experiment = hyst_bringup.experiment:main',
             'hyst_params = hyst_bringup.param_docs:main',
+            'hyst_results_reluctance = hyst_bringup.results.reluctance:main',
+            'hyst_bench_mnn = hyst_bringup.bench.mnn:main',
+            'hyst_characterise = hyst_bringup.characterise:main',
+            'hyst_analyze = hyst_bringup.tools.analyze:main',
+            'hyst_replay = hyst_bringup.tools.replay:main',
+            'hyst_bag_info = hyst_bringup.tools.bag_info:main',
+            'hyst_bench_bag = hyst_bringup.bench.bag_read:main',
         ],
     },
 )

@@ -149,11 +149,13 @@ def test_main_finishes_the_bag_on_sigint_and_sigterm(tmp_path, signum):
          "-p", f"output_dir:={tmp_path}", "-p", "run_name:=sig"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:
-        mcap = tmp_path / "sig" / "sig_0.mcap"
-        deadline = time.monotonic() + 10.0
-        while not mcap.exists() and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert mcap.exists(), proc.stdout.read().decode() if proc.poll() is not None else ""
+        # wait until it records (its start-up log line), then stop it
+        seen = b""
+        for line in proc.stdout:
+            seen += line
+            if b"recording" in line:
+                break
+        assert b"recording" in seen, seen.decode()
         proc.send_signal(signum)
         assert proc.wait(timeout=10) == 128 + signum
     finally:

@@ -110,7 +110,7 @@ def test_lists_become_tuples_of_float():
     ({"reference.times_s": [0.0, 1.0], "reference.forces_n": [-1.0, 3.0]},
      r"'reference\.forces_n' = -1\.0 is outside its range"),
     ({"model.gap_m": 0.0}, r"'model\.gap_m' = 0\.0 is outside its range \[1e-06, 0\.002\] m"),
-    ({"compensation": "lssvm"}, r"'compensation' = 'lssvm' is not one of \{none\}"),
+    ({"compensation": "lssvm"}, r"'compensation' = 'lssvm' is not one of \{none, mnn\}"),
 ])
 def test_parameter_errors_name_the_dotted_parameter(values, text):
     with pytest.raises(ParameterError, match=text):

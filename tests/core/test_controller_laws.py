@@ -105,4 +105,4 @@ def test_no_compensation_and_factory():
     assert c.step(0.1, 15.0, 14.0, 0.5) == 0.0
     c.reset()
     with pytest.raises(ValueError, match="mnn"):
-        make_compensator("mnn")
+        make_compensator("lssvm")

@@ -152,7 +152,7 @@ def test_every_parameter_has_a_range_and_a_doc():
     ("pid.kp", -1.0, r"'pid\.kp' = -1\.0 is outside its range \[0, 1e\+08\] N/m"),
     ("model.mass_kg", 0.0, r"'model\.mass_kg'.*\[0\.001, 1000\] kg"),
     ("setpoint.j_max_m_s3", 1e9, r"'setpoint\.j_max_m_s3'.*m/s\^3"),
-    ("compensation", "mnn", r"'compensation' = 'mnn' is not one of \{none\}"),
+    ("compensation", "lssvm", r"'compensation' = 'lssvm' is not one of \{none, mnn\}"),
     ("pid.derivative_filter_hz", 700.0, r"'pid\.derivative_filter_hz' = 700\.0 must be <= "),
     ("setpoint.distance_m", 500e-6, r"'setpoint\.distance_m' = 0\.0005 ends the move"),
     ("setpoint.x_start_m", -60e-6, r"'setpoint\.x_start_m' = -6e-05 must lie inside"),

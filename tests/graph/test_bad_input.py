@@ -124,7 +124,7 @@ def test_stale_command_is_counted_and_ignored(graph, tmp_path):
     (PlantNode, "configuration", "rotary", "one of {stage, fixed_target}"),
     (PlantNode, "sample_time_s", 3.333333333e-4, "whole number"),
     (ControllerNode, "pid.kp", -1.0, "[0, 1e+08] N/m"),
-    (ControllerNode, "controller", "magic", "one of {stage, force}"),
+    (ControllerNode, "controller", "magic", "one of {stage, force, open_loop_sine}"),
 ])
 def test_invalid_parameter_at_start_names_it_and_its_range(graph, node_cls, name, value, text):
     with pytest.raises(ParameterError) as info:

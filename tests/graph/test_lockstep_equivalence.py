@@ -19,15 +19,18 @@ pytestmark = pytest.mark.ros
 OVERRIDES = ["hyst_plant.duration_s=0.2", "hyst_plant.seed=7"]
 
 
-@pytest.mark.parametrize("scenario, executor", [
-    ("reluctance_stage_move", "single_threaded"),
-    ("reluctance_stage_move", "events"),
-    ("reluctance_force_tracking", "single_threaded"),
+@pytest.mark.parametrize("scenario, executor, compensation", [
+    ("reluctance_stage_move", "single_threaded", "none"),
+    ("reluctance_stage_move", "events", "none"),
+    ("reluctance_force_tracking", "single_threaded", "none"),
+    ("reluctance_stage_move", "events", "mnn"),
+    ("reluctance_force_tracking", "events", "mnn"),
 ])
-def test_composed_graph_equals_direct_loop(tmp_path, capsys, scenario, executor):
+def test_composed_graph_equals_direct_loop(tmp_path, capsys, scenario, executor, compensation):
     overrides = OVERRIDES
     if scenario == "reluctance_force_tracking":
         overrides = ["hyst_plant.duration_s=0.5", "hyst_plant.seed=7"]
+    overrides = overrides + [f"hyst_controller.compensation={compensation}"]
     args = [scenario, "--launch", "composed", "--executor", executor, "--bags-dir",
             str(tmp_path), "--run-name", "run", "--json"] \
         + [a for o in overrides for a in ("--set", o)]

@@ -2,11 +2,13 @@
 # A jerk-limited 350 um move (10 mm/s, 1 m/s^2, 200 m/s^3) starting at 50 ms,
 # 10 kg stage, 0.5 ms sampling, bias force 15 N on both actuators, 1 nm
 # encoder, noisy accelerometer; baseline PID with acceleration feedforward
-# and the nonlinear current compensator, no hysteresis compensation.
+# and the nonlinear current compensator; hysteresis compensation `none` here,
+# `mnn` (one adaptive MNN per actuator, fed by m_hat * accelerometer) with
+# `hyst_experiment ... --compensation mnn`; gamma_w = 0.001 as in example 1.
 # A ROS 2 params file: every node reads its own section.
 hyst_experiment:
   ros__parameters:
-    description: "example-2 stage move, baseline controller"
+    description: "example-2 stage move"
     analysis: stage_move
     clock_mode: lockstep
     launch_mode: process
@@ -47,3 +49,10 @@ hyst_controller:
       t_start_s: 0.05
     allocation:
       bias_force_n: 15.0
+    mnn:
+      hidden_units: 40
+      gamma_w: 0.001
+      gamma_v: 0.01
+      force_scale_n: 200.0
+      delay_samples: 2
+      sensitivity_floor_n_a: 40.0

@@ -32,6 +32,7 @@ from hyst_bringup.scenarios import (CONTROLLER, PLANT, RECORDER,
                                     Scenario, bags_root, load_scenario,
                                     write_params_file)
 from hyst_bringup.summary import summarize
+from hyst_controller_node.core.current import COMPENSATION_KINDS
 from hyst_interfaces.params import ParameterError
 from hyst_interfaces.ros_edge import make_executor, ros_session
 
@@ -208,6 +209,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="executor of the composed mode")
     p.add_argument("--set", metavar="NODE.PARAM=VALUE", action="append", default=[],
                    help="override a parameter, e.g. hyst_plant.seed=3 (repeatable)")
+    p.add_argument("--compensation", choices=COMPENSATION_KINDS,
+                   help="current compensator; short for --set hyst_controller.compensation=...")
     p.add_argument("--run-name", help="bag folder name (default: <scenario>_<time>)")
     p.add_argument("--bags-dir", type=Path, help="folder of the bags (default: bags/)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -218,7 +221,10 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_experiment``."""
     args = build_parser().parse_args(argv)
     try:
-        scenario = load_scenario(args.scenario, args.set)
+        overrides = list(args.set)
+        if args.compensation:
+            overrides.append(f"{CONTROLLER}.compensation={args.compensation}")
+        scenario = load_scenario(args.scenario, overrides)
     except (ParameterError, FileNotFoundError) as e:
         print(f"hyst_experiment: {e}", file=sys.stderr)
         return EXIT_INVALID

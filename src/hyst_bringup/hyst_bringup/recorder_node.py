@@ -146,11 +146,12 @@ class RecorderNode(Node):
                             else partial(self._on_message_no_info, topic))
                 self._subs.append(self.create_subscription(
                     _message_class(type_name), topic, callback, qos, raw=True))
+            self.get_logger().info(f"recording {len(self._subs)} topics into {self.bag_dir}")
         except BaseException:
             # interrupted (SIGINT) or failed half-way: still leave a readable bag
+            self._writer.set_custom_data("hyst.end_state", "interrupted")
             self._writer.finish()
             raise
-        self.get_logger().info(f"recording {len(self._subs)} topics into {self.bag_dir}")
 
     # -- state ---------------------------------------------------------------
     @property

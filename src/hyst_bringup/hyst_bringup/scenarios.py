@@ -23,6 +23,7 @@ from typing import Any, Mapping
 
 import yaml
 
+from hyst_bringup.analysis.registry import ANALYSES
 from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_controller_node.node_params import ControllerNodeParams
 from hyst_interfaces.params import ParameterError, build, describe, flatten, param, parameter_set
@@ -55,6 +56,13 @@ class ExperimentParams:
     tracking_unit: str = param("m", "unit of the tracked quantity", choices=("m", "N", "rad"))
     timeout_s: float = param(600.0, "wall time after which the runner stops the run", "s",
                              1.0, 86400.0)
+
+    def validate(self) -> None:
+        """Cross-parameter rules: ``analysis`` names a registered experiment type (or none)."""
+        if self.analysis and self.analysis not in ANALYSES:
+            raise ParameterError(
+                f"parameter 'analysis' = {self.analysis!r} is not one of "
+                f"{{{', '.join(sorted(ANALYSES))}}} (or empty)")
 
 
 @dataclass(frozen=True)

@@ -58,7 +58,7 @@ class QosSpec:
     depth: int = 1000
 
 
-# Channel names. Values are SI: m, m/s^2, A, N, V.
+# Channel names. Values are SI: m, m/s^2, rad, A, N, V.
 ENCODER_POSITION = "encoder_position"        # m, stage position (quantised)
 ACCELEROMETER = "accelerometer"              # m/s^2, stage acceleration
 COIL1_CURRENT = "coil1_current"              # A, current sense of coil 1
@@ -66,6 +66,9 @@ COIL2_CURRENT = "coil2_current"              # A, current sense of coil 2
 LOAD_CELL_FORCE = "load_cell_force"          # N, force on the fixed target
 AMP1_VOLTAGE = "amp1_voltage"                # V, command of amplifier 1
 AMP2_VOLTAGE = "amp2_voltage"                # V, command of amplifier 2
+ENCODER_ANGLE = "encoder_angle"              # rad, LATM shaft angle (incremental encoder)
+CURRENT_CLAMP = "current_clamp"              # A, LATM coil current (current clamp)
+AMP_VOLTAGE = "amp_voltage"                  # V, command of the LATM current amplifier
 
 # Run states published on /diagnostics by the plant (key "state").
 STATE_RUNNING = "running"

@@ -25,6 +25,9 @@ import yaml
 
 #: Experiment type -> module that analyses it.
 ANALYSES: dict[str, str] = {
+    "force_tracking": "hyst_bringup.analysis.reluctance",
+    "stage_move": "hyst_bringup.analysis.reluctance",
+    "characterisation": "hyst_bringup.analysis.latm",
 }
 
 

@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
+import zstandard  # noqa: F401  (mcap.writer imports it lazily; here, not mid-open)
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
 from hyst_bringup.bag.schemas import message_definition, type_hash
@@ -153,17 +154,19 @@ class BagWriter:
         rosbag2 ``custom_data`` of ``metadata.yaml``; see :meth:`set_custom_data`.
     ros_distro : str, optional
         ``ros_distro`` of ``metadata.yaml``; default ``$ROS_DISTRO`` or ``jazzy``.
+    file_name : str, optional
+        Name of the MCAP file; default ``<name>_0.mcap``.
     """
 
     def __init__(self, bag_dir: Path | str, *, chunk_size: int = DEFAULT_CHUNK_SIZE,
                  compression: str = "zstd", custom_data: Mapping[str, str] | None = None,
-                 ros_distro: str | None = None) -> None:
+                 ros_distro: str | None = None, file_name: str | None = None) -> None:
         if compression not in _COMPRESSION:
             raise ValueError(f"compression '{compression}' is not one of {sorted(_COMPRESSION)}")
         if chunk_size < 1024:
             raise ValueError(f"chunk_size {chunk_size} B is below 1024 B")
         self.bag_dir = Path(bag_dir)
-        self.mcap_path = self.bag_dir / f"{self.bag_dir.name}_0.mcap"
+        self.mcap_path = self.bag_dir / (file_name or f"{self.bag_dir.name}_0.mcap")
         self.metadata_path = self.bag_dir / "metadata.yaml"
         self._chunk_size = int(chunk_size)
         self._compression = compression
@@ -176,6 +179,7 @@ class BagWriter:
         self._channel: dict[str, int] = {}
         self._schema: dict[str, int] = {}
         self._count: dict[str, int] = {}
+        self._hash: dict[str, str] = {}
         self._t_min = 0
         self._t_max = 0
         self._n = 0
@@ -202,10 +206,16 @@ class BagWriter:
                     "choose another run name or remove it")
         self.bag_dir.mkdir(parents=True, exist_ok=True)
         self._file = _UnbufferedFile(self.mcap_path)
-        self._mcap = Writer(self._file, chunk_size=self._chunk_size,
-                            compression=_COMPRESSION[self._compression])
-        self._mcap.start(profile="ros2", library=f"hyst_bringup {LIBRARY_IDENTIFIER}")
         self._state = "open"
+        try:
+            self._mcap = Writer(self._file, chunk_size=self._chunk_size,
+                                compression=_COMPRESSION[self._compression])
+            self._mcap.start(profile="ros2", library=f"hyst_bringup {LIBRARY_IDENTIFIER}")
+        except BaseException:
+            # interrupted (SIGINT) before the header was written: still close
+            # the file and describe the bag
+            self.finish()
+            raise
         return self
 
     def __enter__(self) -> "BagWriter":
@@ -222,11 +232,24 @@ class BagWriter:
         return self._mcap
 
     # -- content ----------------------------------------------------------------
-    def add_topic(self, topic: TopicInfo) -> None:
+    def add_topic(self, topic: TopicInfo, *, definition: bytes | None = None,
+                  topic_type_hash: str | None = None) -> None:
         """Register a topic (its schema once per type, then its channel).
 
         Adding the same :class:`TopicInfo` again does nothing; another one
         under a known name raises ``ValueError``.
+
+        Parameters
+        ----------
+        topic : TopicInfo
+            The topic.
+        definition : bytes, optional
+            The ``ros2msg`` schema data of the type (used the first time the
+            type is added); default the installed definition
+            (:func:`~hyst_bringup.bag.schemas.message_definition`). The
+            repair passes the schema of the file it rewrites.
+        topic_type_hash : str, optional
+            ``RIHS01_...`` hash of the type; default the installed one.
         """
         mcap = self._require_open()
         known = self._topics.get(topic.name)
@@ -236,15 +259,16 @@ class BagWriter:
             return
         schema_id = self._schema.get(topic.type)
         if schema_id is None:
-            schema_id = mcap.register_schema(
-                name=topic.type, encoding="ros2msg",
-                data=message_definition(topic.type).encode("utf-8"))
+            data = (definition if definition is not None
+                    else message_definition(topic.type).encode("utf-8"))
+            schema_id = mcap.register_schema(name=topic.type, encoding="ros2msg", data=data)
             self._schema[topic.type] = schema_id
+        digest = type_hash(topic.type) if topic_type_hash is None else topic_type_hash
+        self._hash[topic.name] = digest
         self._channel[topic.name] = mcap.register_channel(
             topic=topic.name, message_encoding=topic.serialization_format,
             schema_id=schema_id,
-            metadata={"offered_qos_profiles": topic.qos,
-                      "topic_type_hash": type_hash(topic.type)})
+            metadata={"offered_qos_profiles": topic.qos, "topic_type_hash": digest})
         self._topics[topic.name] = topic
         self._count[topic.name] = 0
 
@@ -319,7 +343,7 @@ class BagWriter:
                 "type": t.type,
                 "serialization_format": t.serialization_format,
                 "offered_qos_profiles": yaml.safe_load(t.qos) or [],
-                "type_description_hash": type_hash(t.type),
+                "type_description_hash": self._hash[t.name],
             },
             "message_count": self._count[t.name],
         } for t in self._topics.values()]
@@ -356,8 +380,9 @@ class BagWriter:
         info = self.metadata()
         try:
             try:
-                self._mcap.add_metadata("rosbag2", {"serialized_metadata": _dump(info)})
-                self._mcap.finish()
+                if self._mcap is not None:
+                    self._mcap.add_metadata("rosbag2", {"serialized_metadata": _dump(info)})
+                    self._mcap.finish()
             finally:
                 self._file.close()
         finally:

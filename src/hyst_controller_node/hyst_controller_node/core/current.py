@@ -10,6 +10,9 @@ A current compensator adds ``i_c`` to ``i_d`` to cancel what the inverse
 misses (the hysteresis). The controller calls one compensator per actuator,
 every sample, through :class:`CurrentCompensator`; the amplifier command is
 then ``u = (i_d + i_c) / g_hat``, saturated to the amplifier input range.
+The compensators are ``none`` (``i_c = 0``) and ``mnn``, the adaptive
+multilayer NN of :mod:`.mnn`; their parameters are the ``mnn.*`` group of
+both controllers.
 """
 
 from __future__ import annotations
@@ -17,8 +20,10 @@ from __future__ import annotations
 import math
 from typing import Protocol
 
+from .mnn import MnnCompensator, MnnParams
+
 #: Names of the available current compensators (``compensation`` parameter).
-COMPENSATION_KINDS: tuple[str, ...] = ("none",)
+COMPENSATION_KINDS: tuple[str, ...] = ("none", "mnn")
 
 
 def current_for_force(f: float, gap: float, k_hat: float) -> float:
@@ -103,6 +108,14 @@ class CurrentCompensator(Protocol):
         """Back to the initial state (e.g. zero weights)."""
         ...
 
+    def set_params(self, params: MnnParams, current_limit_a: float) -> None:
+        """Take changed compensator parameters at runtime (learned state kept where it fits)."""
+        ...
+
+    def norms(self) -> tuple[float, float]:
+        """Sizes of the learned state, ``(||W||_2 [A], ||V||_F)``; zeros when there is none."""
+        ...
+
 
 class NoCompensation:
     """The ``none`` compensator: ``i_c = 0`` always."""
@@ -115,14 +128,27 @@ class NoCompensation:
     def reset(self) -> None:
         """Nothing to reset."""
 
+    def set_params(self, params: MnnParams, current_limit_a: float) -> None:
+        """Nothing to configure."""
 
-def make_compensator(kind: str) -> CurrentCompensator:
+    def norms(self) -> tuple[float, float]:
+        """No learned state: ``(0, 0)``."""
+        return 0.0, 0.0
+
+
+def make_compensator(kind: str, params: MnnParams | None = None,
+                     current_limit_a: float = math.inf) -> CurrentCompensator:
     """Make one compensator of the named kind.
 
     Parameters
     ----------
     kind : str
         One of :data:`COMPENSATION_KINDS`.
+    params : MnnParams, optional
+        Parameters of the ``mnn`` compensator (default: its defaults).
+    current_limit_a : float, optional
+        Largest total coil current the amplifier command allows, ``g_hat
+        u_max`` [A]; the compensator keeps ``i_d + i_c`` inside ``[0, limit]``.
 
     Raises
     ------
@@ -131,5 +157,7 @@ def make_compensator(kind: str) -> CurrentCompensator:
     """
     if kind == "none":
         return NoCompensation()
+    if kind == "mnn":
+        return MnnCompensator(params if params is not None else MnnParams(), current_limit_a)
     raise ValueError(f"unknown current compensator {kind!r}; "
                      f"known: {', '.join(COMPENSATION_KINDS)}")

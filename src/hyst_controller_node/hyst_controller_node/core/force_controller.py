@@ -2,11 +2,19 @@
 
 The I-target is held at a fixed gap ``xg`` and a load cell measures the
 force. The controller tracks a piecewise-linear reference force open loop
-with the nonlinear current compensator, ``i_d = xg sqrt(F_ref / k_hat)``,
-plus the current compensator ``i_c`` (``none``: 0); the command is
+with the nonlinear current compensator, ``i_d = xg sqrt(F_d / k_hat)``,
+plus the current compensator ``i_c`` (``none``: 0, ``mnn``: the adaptive net
+of :mod:`.mnn`, fed with the load-cell force); the command is
 ``u = (i_d + i_c) / g_hat``, saturated. The measured force only feeds the
 compensator and the internals (force error), so without compensation the
 force error is the hysteresis of the actuator.
+
+The demand is the reference taken ``reference.lead_s`` ahead, ``F_d(t_k) =
+F_ref(t_k + lead)``: the command of ``t_k`` drives the coil over
+``[t_(k+1), t_(k+2))`` and the load cell at ``t_(k+2)`` reads its force, so
+with ``lead = 2`` samples the force measured at ``t_k`` answers the demand
+``F_ref(t_k)`` and ``force_error = F_ref(t_k) - F(t_k)`` is the aligned error
+(0 keeps the old behaviour: a 2-sample lag, 0.05 N on a 50 N/s ramp).
 
 The default reference (0-200 N over 16 s) first rises along the major loop
 to 200 N, then reverses at 100, 150, 50, 120, 80, 100, 30 and 60 N before
@@ -25,6 +33,7 @@ from hyst_interfaces.topics import AMP1_VOLTAGE, LOAD_CELL_FORCE
 
 from .current import (COMPENSATION_KINDS, current_for_force, make_compensator,
                       voltage_for_current)
+from .mnn import MnnParams
 
 _DEFAULT_TIMES_S = (0.0, 4.0, 6.0, 7.0, 9.0, 10.4, 11.2, 11.6, 13.4, 14.0, 16.0)
 _DEFAULT_FORCES_N = (0.0, 200.0, 100.0, 150.0, 50.0, 120.0, 80.0, 100.0, 30.0, 60.0, 0.0)
@@ -38,6 +47,8 @@ class ReferenceProfileParams:
                            "s", 0.0, 1e4)
     forces_n: tuple = param(_DEFAULT_FORCES_N, "reference force at each breakpoint",
                             "N", 0.0, 250.0)
+    lead_s: float = param(0.0, "look-ahead of the demand: F_d(t) = F_ref(t + lead_s) "
+                          "(2 samples align it with the delayed load cell)", "s", 0.0, 0.1)
 
     def validate(self) -> None:
         """Store the breakpoints as tuples of float (after the element checks)."""
@@ -72,6 +83,7 @@ class ForceControllerParams:
     reference: ReferenceProfileParams = group(ReferenceProfileParams)
     model: ForceModelParams = group(ForceModelParams)
     limits: ForceLimitsParams = group(ForceLimitsParams)
+    mnn: MnnParams = group(MnnParams)
 
     def validate(self) -> None:
         """Cross-parameter rules (after every range check)."""
@@ -133,10 +145,14 @@ def reference_force(t: float, times: tuple[float, ...], forces: tuple[float, ...
     return f0 + (f1 - f0) * (t - t0) / (t1 - t0)
 
 
-#: Names of the internals vector of :class:`ForceController`, in order.
+#: Names of the internals vector of :class:`ForceController`, in order:
+#: ``ref_force`` is ``F_ref(t_k)``, ``force_demand`` the demand ``F_d`` of the
+#: command (the reference ``lead_s`` ahead), ``force_error`` is ``F_ref(t_k) -
+#: F(t_k)``, ``mnn_w_norm`` and ``mnn_v_norm`` the compensator's weight norms
+#: (0 without one).
 FORCE_INTERNAL_CHANNELS: tuple[str, ...] = (
     "ref_force", "measured_force", "force_error", "current_demand",
-    "current_compensation", "voltage",
+    "current_compensation", "voltage", "force_demand", "mnn_w_norm", "mnn_v_norm",
 )
 
 
@@ -167,11 +183,15 @@ class ForceController:
         """Take a new parameter set (a runtime change); the compensator state is kept.
 
         A change of ``compensation`` starts the new compensator from its
-        initial state.
+        initial state; changed ``mnn.*`` values go to the running one.
         """
+        i_max = params.model.transconductance_a_v * params.limits.voltage_v
         if self._comp is None or params.compensation != self.params.compensation:
-            self._comp = make_compensator(params.compensation)
+            self._comp = make_compensator(params.compensation, params.mnn, i_max)
+        else:
+            self._comp.set_params(params.mnn, i_max)
         self.params = params
+        self._lead = params.reference.lead_s
         self._times = params.reference.times_s
         self._forces = params.reference.forces_n
         self._gap = params.model.gap_m
@@ -202,8 +222,11 @@ class ForceController:
         """
         f_meas = float(y[0])
         f_ref = reference_force(t, self._times, self._forces)
-        i_d = current_for_force(f_ref, self._gap, self._k_hat)
-        i_c = self._comp.step(t, f_ref, f_meas, i_d)
+        f_d = reference_force(t + self._lead, self._times, self._forces) \
+            if self._lead > 0.0 else f_ref
+        i_d = current_for_force(f_d, self._gap, self._k_hat)
+        i_c = self._comp.step(t, f_d, f_meas, i_d)
         u = voltage_for_current(i_d + i_c, self._g_hat, self._u_max)
-        internals = np.array((f_ref, f_meas, f_ref - f_meas, i_d, i_c, u))
+        w_norm, v_norm = self._comp.norms()
+        internals = np.array((f_ref, f_meas, f_ref - f_meas, i_d, i_c, u, f_d, w_norm, v_norm))
         return np.array((u,)), internals

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from .force_controller import ForceController, ForceControllerParams
+from .open_loop import OpenLoopSine, OpenLoopSineParams
 from .stage_controller import StageController, StageControllerParams
 
 
@@ -42,4 +43,7 @@ CONTROLLERS: dict[str, ControllerModel] = {
     "force": ControllerModel(
         ForceControllerParams, ForceController,
         "fixed-target force loop: reference profile, nonlinear current compensator"),
+    "open_loop_sine": ControllerModel(
+        OpenLoopSineParams, OpenLoopSine,
+        "open-loop stepped-amplitude sine of a current command (LATM characterisation)"),
 }

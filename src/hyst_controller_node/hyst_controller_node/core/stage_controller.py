@@ -13,9 +13,12 @@ Per sample ``t`` with the measured position ``x`` and acceleration ``a_m``:
    ``i_d = gap sqrt(F / k_hat)`` per actuator (:mod:`.current`). Without the
    prediction the gap is 1.5 samples old: at 10 mm/s that is 7.5 um, a
    force error of ``2 F0 * 7.5 um / 50 um = 4.5 N`` on actuator 2;
-5. current compensator ``i_c`` per actuator (seam for the MNN; ``none``
-   gives 0). The accelerometer only measures the net force ``m_hat a_m``;
-   it is attributed to the actuators by the same bias split as the demand;
+5. current compensator ``i_c`` per actuator (``none``: 0; ``mnn``: one
+   adaptive net per actuator, :mod:`.mnn`, parameters ``mnn.*``). The
+   accelerometer only measures the net force ``m_hat a_m``; it is attributed
+   to the actuators by the same bias split as the demand, so both nets learn
+   from the net force error (``eps1 = -eps2 = (F_d - m_hat a_m)/2`` inside
+   the bias range) and the common-mode force is not observed;
 6. amplifier commands ``u = (i_d + i_c) / g_hat``, saturated to ``+-limits.voltage_v``.
 
 PID gains and how they were chosen
@@ -67,6 +70,7 @@ from hyst_interfaces.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE,
 from .allocation import split_force
 from .current import (COMPENSATION_KINDS, current_for_force, make_compensator,
                       voltage_for_current)
+from .mnn import MnnParams
 from .pid import PID_ZERO_STATE, max_derivative_filter_hz, pid_step
 from .setpoint import SetpointParams, plan_setpoint, setpoint
 
@@ -132,6 +136,7 @@ class StageControllerParams:
     allocation: AllocationParams = group(AllocationParams)
     model: StageModelParams = group(StageModelParams)
     limits: StageLimitsParams = group(StageLimitsParams)
+    mnn: MnnParams = group(MnnParams)
 
     def validate(self) -> None:
         """Cross-parameter rules (after every range check)."""
@@ -161,6 +166,7 @@ STAGE_INTERNAL_CHANNELS: tuple[str, ...] = (
     "gap1", "gap2", "measured_force", "force1_measured", "force2_measured",
     "current1_demand", "current2_demand",
     "current1_compensation", "current2_compensation", "voltage1", "voltage2",
+    "mnn1_w_norm", "mnn1_v_norm", "mnn2_w_norm", "mnn2_v_norm",
 )
 
 
@@ -182,7 +188,8 @@ class StageController:
         Channels of the returned internals vector; ``gap1``, ``gap2`` are
         the predicted gaps the current compensator used, ``measured_force``
         is ``m_hat`` times the accelerometer, ``force1_measured`` and
-        ``force2_measured`` its bias split.
+        ``force2_measured`` its bias split, ``mnn<j>_w_norm`` and
+        ``mnn<j>_v_norm`` the weight norms of actuator j's compensator.
     plan : SetpointPlan
         The planned move (segment boundaries for settling-time analysis).
     """
@@ -201,11 +208,15 @@ class StageController:
         """Take a new parameter set (a runtime change); the loop state is kept.
 
         A change of ``compensation`` starts the new compensators from their
-        initial state.
+        initial state; changed ``mnn.*`` values go to the running ones.
         """
+        i_max = params.model.transconductance_a_v * params.limits.voltage_v
         if self._comp1 is None or params.compensation != self.params.compensation:
-            self._comp1 = make_compensator(params.compensation)
-            self._comp2 = make_compensator(params.compensation)
+            self._comp1 = make_compensator(params.compensation, params.mnn, i_max)
+            self._comp2 = make_compensator(params.compensation, params.mnn, i_max)
+        else:
+            self._comp1.set_params(params.mnn, i_max)
+            self._comp2.set_params(params.mnn, i_max)
         self.params = params
         self.plan = plan_setpoint(params.setpoint)
         self._dt = params.sample_time_s
@@ -265,6 +276,9 @@ class StageController:
         ic2 = self._comp2.step(t, f2, f2_meas, i2)
         u1 = voltage_for_current(i1 + ic1, self._g_hat, self._u_max)
         u2 = voltage_for_current(i2 + ic2, self._g_hat, self._u_max)
+        w1, v1 = self._comp1.norms()
+        w2, v2 = self._comp2.norms()
         internals = np.array((r, v_r, a_r, e, f_fb, f_d, f1, f2, gap1, gap2,
-                              f_meas, f1_meas, f2_meas, i1, i2, ic1, ic2, u1, u2))
+                              f_meas, f1_meas, f2_meas, i1, i2, ic1, ic2, u1, u2,
+                              w1, v1, w2, v2))
         return np.array((u1, u2)), internals

@@ -1,13 +1,17 @@
-"""Pure plant core of the reluctance-actuator bench (no rclpy).
+"""Pure plant cores of the benches (no rclpy).
 
 Modules: :mod:`.amplifier` (voltage to current), :mod:`.lambert_w` (hysteresis
-operator), :mod:`.reluctance` (force law, stage and end stops),
+operator), :mod:`.jiles_atherton` (Jiles-Atherton model), :mod:`.backlash`
+(play operator), :mod:`.reluctance` (force law, stage and end stops),
 :mod:`.sensors` (readings with explicit noise), :mod:`.plant` (the
-discrete-time system and its parameters), :mod:`.simulator` (the stateful
-driver shared by the ROS node and the batch loop).
+reluctance bench as a discrete-time system and its parameters),
+:mod:`.latm` (the limited-angle torque motor bench), :mod:`.simulator` (the
+stateful drivers shared by the ROS node and the batch loop),
+:mod:`.registry` (the plant models by name).
 """
 
+from .latm import LatmPlantParams, LatmSimulator
 from .plant import ReluctancePlantParams
 from .simulator import PlantSimulator
 
-__all__ = ["PlantSimulator", "ReluctancePlantParams"]
+__all__ = ["LatmPlantParams", "LatmSimulator", "PlantSimulator", "ReluctancePlantParams"]

@@ -19,6 +19,11 @@ substeps of a sample at once (the substep currents are monotone, so the
 hysteresis sees one monotone run per sample); the mass loop then runs over the
 substeps in order.
 
+The core hysteresis is the Lambert-W operator (``hysteresis.model:
+lambert_w``, the default) or a Jiles-Atherton model (``hysteresis.model:
+ja``, :class:`.jiles_atherton.JaCoreParams`); both give ``y`` for the force
+law and see the same monotone substep currents.
+
 Channels
 --------
 Sensors and commands use the names of :mod:`hyst_interfaces.topics`. Truth
@@ -47,7 +52,7 @@ channels at sample ``k`` (SI units):
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -56,6 +61,7 @@ from hyst_interfaces.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE, C
                                     COIL2_CURRENT, ENCODER_POSITION, LOAD_CELL_FORCE)
 
 from .amplifier import AmplifierParams, amplifier_substep_currents, decay_powers
+from .jiles_atherton import JaCoreParams, ja_core_initial_state, ja_core_monotone_block
 from .lambert_w import Y_LAST, LambertWParams, lambert_w_initial_state, lambert_w_monotone_block
 from .reluctance import (ActuatorParams, StageParams, integrate_stage, reluctance_force,
                          stage_acceleration, stage_travel)
@@ -79,6 +85,30 @@ FIXED_TARGET_TRUTH_CHANNELS = (
     "true_coil1_current", "coil1_magnetising_current", "actuator1_force", "gap1",
     "amp1_applied_voltage",
 )
+
+
+LAMBERT_W = "lambert_w"
+JILES_ATHERTON = "ja"
+
+
+@parameter_set
+class CoreHysteresisParams(LambertWParams):
+    """Core hysteresis of the actuators: the Lambert-W operator (default) or a JA model.
+
+    Attributes
+    ----------
+    l1, l2 : float
+        Lambert-W parameters (see :class:`.lambert_w.LambertWParams`).
+    model : str
+        ``"lambert_w"`` (liu2014) or ``"ja"`` (:mod:`.jiles_atherton`, output
+        ``y`` = the magnetising-current equivalent).
+    ja : JaCoreParams
+        JA parameters, used when ``model`` is ``"ja"``.
+    """
+
+    model: str = param(LAMBERT_W, "core hysteresis model: Lambert-W operator or "
+                       "Jiles-Atherton", choices=(LAMBERT_W, JILES_ATHERTON))
+    ja: JaCoreParams = group(JaCoreParams)
 
 
 @parameter_set
@@ -116,22 +146,41 @@ class ReluctancePlantParams:
     seed: int = param(0, "seed of the sensor noise generator", "", 0, 2**32 - 1)
     noise_enabled: bool = param(True, "sensor noise on (quantisation always applies)")
     amplifier: AmplifierParams = group(AmplifierParams)
-    hysteresis: LambertWParams = group(LambertWParams)
+    hysteresis: CoreHysteresisParams = group(CoreHysteresisParams)
     actuator: ActuatorParams = group(ActuatorParams)
     stage: StageParams = group(StageParams)
     sensors: SensorParams = group(SensorParams)
 
     def validate(self) -> None:
         """Cross-parameter rules (after every range check)."""
-        dt_ns = self.sample_time_s * 1e9
-        if abs(dt_ns - round(dt_ns)) > 1e-6:
-            raise ParameterError(
-                f"parameter 'sample_time_s' = {self.sample_time_s!r} is not a whole number of "
-                f"nanoseconds; range [1e-05, 0.01] s")
-        if self.duration_s < self.sample_time_s:
-            raise ParameterError(
-                f"parameter 'duration_s' = {self.duration_s!r} is shorter than "
-                f"'sample_time_s' = {self.sample_time_s!r} s")
+        check_run_timing(self, "[1e-05, 0.01] s")
+
+
+def check_run_timing(params: Any, sample_time_range: str) -> None:
+    """Rules of ``sample_time_s`` and ``duration_s`` that every plant model shares.
+
+    Parameters
+    ----------
+    params : parameter set
+        Has ``sample_time_s`` and ``duration_s``, s.
+    sample_time_range : str
+        The range of ``sample_time_s`` as the error message shows it.
+
+    Raises
+    ------
+    ParameterError
+        If the sample time is not a whole number of nanoseconds or the run is
+        shorter than one sample.
+    """
+    dt_ns = params.sample_time_s * 1e9
+    if abs(dt_ns - round(dt_ns)) > 1e-6:
+        raise ParameterError(
+            f"parameter 'sample_time_s' = {params.sample_time_s!r} is not a whole number of "
+            f"nanoseconds; range {sample_time_range}")
+    if params.duration_s < params.sample_time_s:
+        raise ParameterError(
+            f"parameter 'duration_s' = {params.duration_s!r} is shorter than "
+            f"'sample_time_s' = {params.sample_time_s!r} s")
 
 
 class PlantState(NamedTuple):
@@ -144,7 +193,9 @@ class PlantState(NamedTuple):
     current : numpy.ndarray, shape (n,)
         Coil currents, A.
     hysteresis : numpy.ndarray, shape (5, n)
-        Lambert-W operator states (see :mod:`.lambert_w`).
+        Core hysteresis states (see :mod:`.lambert_w`, or
+        :func:`.jiles_atherton.ja_core_monotone_block`); row ``Y_LAST`` is
+        the output ``y`` in both.
     voltage : numpy.ndarray, shape (n,)
         Voltages held over the last interval, V.
     acc_filtered : float
@@ -168,6 +219,7 @@ class DiscretePlant:
 
     params: ReluctancePlantParams
     is_stage: bool
+    ja_core: bool
     n_coils: int
     h: float
     decay_powers: np.ndarray
@@ -207,7 +259,8 @@ def discretise(params: ReluctancePlantParams) -> DiscretePlant:
                     FIXED_TARGET_TRUTH_CHANNELS)
     x_min, x_max = stage_travel(params.actuator)
     return DiscretePlant(
-        params=params, is_stage=is_stage, n_coils=2 if is_stage else 1, h=h,
+        params=params, is_stage=is_stage, ja_core=params.hysteresis.model == JILES_ATHERTON,
+        n_coils=2 if is_stage else 1, h=h,
         decay_powers=decay_powers(params.amplifier, h, params.substeps),
         x_min=x_min, x_max=x_max,
         acc_beta=lowpass_factor(s.accelerometer.bandwidth_hz, h),
@@ -219,7 +272,8 @@ def discretise(params: ReluctancePlantParams) -> DiscretePlant:
 def initial_state(p: DiscretePlant) -> PlantState:
     """Bench at rest: stage at x = 0, no current, demagnetised cores, filters at 0."""
     n = p.n_coils
-    return PlantState(0.0, 0.0, np.zeros(n), lambert_w_initial_state(np.zeros(n)),
+    core = ja_core_initial_state(n) if p.ja_core else lambert_w_initial_state(np.zeros(n))
+    return PlantState(0.0, 0.0, np.zeros(n), core,
                       np.zeros(n), 0.0, 0.0)
 
 
@@ -249,7 +303,10 @@ def plant_step(t: float, x: PlantState, u: np.ndarray, p: DiscretePlant) -> Plan
     limit = amp.voltage_limit_v
     u = np.array([min(max(v, -limit), limit) for v in np.asarray(u, dtype=float).tolist()])
     currents = amplifier_substep_currents(x.current, u, p.decay_powers, amp)
-    hyst, y = lambert_w_monotone_block(x.hysteresis, currents, pa.hysteresis)
+    if p.ja_core:
+        hyst, y = ja_core_monotone_block(x.hysteresis, currents, pa.hysteresis.ja)
+    else:
+        hyst, y = lambert_w_monotone_block(x.hysteresis, currents, pa.hysteresis)
     act = pa.actuator
     if p.is_stage:
         y1, y2 = y.T.tolist()
@@ -312,7 +369,8 @@ def samples_in_run(params: ReluctancePlantParams) -> int:
 
 
 __all__ = [
-    "STAGE", "FIXED_TARGET", "ReluctancePlantParams", "PlantState", "DiscretePlant",
+    "STAGE", "FIXED_TARGET", "LAMBERT_W", "JILES_ATHERTON", "CoreHysteresisParams",
+    "ReluctancePlantParams", "PlantState", "DiscretePlant",
     "discretise", "initial_state", "plant_step", "plant_output", "plant_truth",
-    "sensed_values", "samples_in_run",
+    "sensed_values", "samples_in_run", "check_run_timing",
 ]

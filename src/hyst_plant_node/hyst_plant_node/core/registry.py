@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable
 
+from .latm import LatmPlantParams, LatmSimulator
 from .plant import ReluctancePlantParams
 from .simulator import PlantSimulator
 
@@ -41,4 +42,8 @@ PLANT_MODELS: dict[str, PlantModel] = {
         ReluctancePlantParams, PlantSimulator,
         "EI reluctance actuators with Lambert-W hysteresis: a moving stage or a fixed "
         "target with a load cell (Liu et al. 2014)"),
+    "latm": PlantModel(
+        LatmPlantParams, LatmSimulator,
+        "limited-angle torque motor: current amplifier, backlash dispersion, Jiles-Atherton "
+        "hysteresis, rotor, incremental encoder (ja_nn paper)"),
 }

@@ -1,4 +1,11 @@
-"""Stateful driver of the plant, shared by the ROS node and the direct (batch) loop.
+"""Stateful drivers of the plant, shared by the ROS node and the direct (batch) loop.
+
+:class:`SampledPlant` is the part every plant model shares: sample counting,
+the computation delay line, the command check with its latched safe state
+and the sensor noise blocks. A model subclasses it and supplies three
+methods, ``_output(w)``, ``_truth()`` and ``_integrate(t, u)``
+(:class:`PlantSimulator`: the reluctance bench; :class:`.latm.LatmSimulator`:
+the limited-angle torque motor).
 
 Both paths call the same three methods in the same order per sample,
 ``measure()`` (and ``truth()``), then ``advance(u)``, so their results are
@@ -12,8 +19,8 @@ any) over ``[t_k, t_{k+1})`` and integrates to ``t_{k+1}``.
 Bad commands: a command with a non-finite entry, the wrong length or an
 entry beyond the voltage limit latches the safe state: every amplifier gets
 0 V from that interval on (including commands already in the delay line),
-:attr:`PlantSimulator.fault` names the first reason, and
-:attr:`PlantSimulator.bad_commands` counts every bad command. The simulator
+:attr:`SampledPlant.fault` names the first reason, and
+:attr:`SampledPlant.bad_commands` counts every bad command. The simulator
 never raises for a bad command value; the node decides to end the run.
 
 Noise: standard normal draws come from ``numpy.random.Generator(PCG64(seed))``
@@ -25,7 +32,9 @@ only, and ``measure()`` twice at the same ``k`` gives the same values.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from collections import deque
+from typing import Any
 
 import numpy as np
 
@@ -38,26 +47,29 @@ from .plant import (PlantState, ReluctancePlantParams, discretise, initial_state
 NOISE_BLOCK = 1024
 
 
-class PlantSimulator:
-    """The emulated bench, advanced one sample at a time.
+class SampledPlant(ABC):
+    """What every emulated bench shares, advanced one sample at a time.
 
     Parameters
     ----------
-    params : ReluctancePlantParams
-        Plant parameters.
+    params : parameter set
+        The model's parameters; must have ``sample_time_s``, ``duration_s``,
+        ``delay_samples``, ``seed`` and ``noise_enabled``.
+    sensor_channels, command_channels, truth_channels : tuple of str
+        Channel names of :meth:`measure`, :meth:`advance` and :meth:`truth`.
+    voltage_limit : float
+        Largest accepted ``|command|``, V.
 
     Attributes
     ----------
     sensor_channels, command_channels, truth_channels : tuple of str
-        Channel names of :meth:`measure`, :meth:`advance` and :meth:`truth`.
+        As given.
     k : int
         Current sample index.
     dt_ns : int
         Sample time, ns.
     n_samples : int
         Samples in a run of ``duration_s``.
-    state : PlantState
-        State at sample ``k``.
     safe_state : bool
         Latched after a bad command: all amplifiers at 0 V.
     fault : str or None
@@ -66,28 +78,41 @@ class PlantSimulator:
         Number of bad commands received.
     """
 
-    def __init__(self, params: ReluctancePlantParams) -> None:
+    def __init__(self, params: Any, sensor_channels: tuple[str, ...],
+                 command_channels: tuple[str, ...], truth_channels: tuple[str, ...],
+                 voltage_limit: float) -> None:
         self.params = params
-        self.model = discretise(params)
-        self.sensor_channels = self.model.sensor_channels
-        self.command_channels = self.model.command_channels
-        self.truth_channels = self.model.truth_channels
+        self.sensor_channels = sensor_channels
+        self.command_channels = command_channels
+        self.truth_channels = truth_channels
         self.dt_ns = s_to_ns(params.sample_time_s)
         self.n_samples = samples_in_run(params)
-        self.state: PlantState = initial_state(self.model)
         self.k = 0
         self.safe_state = False
         self.fault: str | None = None
         self.bad_commands = 0
-        n = self.model.n_coils
-        self._zero = np.zeros(n)
+        self._zero = np.zeros(len(command_channels))
         self._pending: deque[np.ndarray] = deque(self._zero for _ in range(params.delay_samples))
-        self._voltage_limit = params.amplifier.voltage_limit_v
-        self._n_sensors = len(self.sensor_channels)
+        self._voltage_limit = voltage_limit
+        self._n_sensors = len(sensor_channels)
         self._rng = np.random.Generator(np.random.PCG64(params.seed))
         self._noise = np.zeros((NOISE_BLOCK, self._n_sensors))
         self._noise_block = -1
 
+    # -- the model's part -----------------------------------------------------
+    @abstractmethod
+    def _output(self, w: np.ndarray) -> np.ndarray:
+        """Sensor readings of the current state for the standard normal draws ``w``."""
+
+    @abstractmethod
+    def _truth(self) -> np.ndarray:
+        """True quantities of the current state."""
+
+    @abstractmethod
+    def _integrate(self, t: float, u: np.ndarray) -> None:
+        """Advance the state from ``t`` by one sample with the voltages ``u`` held."""
+
+    # -- the driver interface -------------------------------------------------
     @property
     def t_ns(self) -> int:
         """Time of sample ``k``, integer ns (``k * dt_ns``)."""
@@ -100,11 +125,11 @@ class PlantSimulator:
 
     def measure(self) -> np.ndarray:
         """Sensor readings at sample ``k`` in :attr:`sensor_channels` order."""
-        return plant_output(self.state, self._noise_row(self.k), self.model)
+        return self._output(self._noise_row(self.k))
 
     def truth(self) -> np.ndarray:
         """True quantities at sample ``k`` in :attr:`truth_channels` order."""
-        return plant_truth(self.state, self.model)
+        return self._truth()
 
     def advance(self, u: np.ndarray) -> None:
         """Apply the delayed command and integrate from ``t_k`` to ``t_{k+1}``.
@@ -124,7 +149,7 @@ class PlantSimulator:
         applied = self._pending.popleft()
         if self.safe_state:
             applied = self._zero
-        self.state = plant_step(ns_to_s(self.t_ns), self.state, applied, self.model)
+        self._integrate(ns_to_s(self.t_ns), applied)
         self.k += 1
 
     def enter_safe_state(self, reason: str) -> None:
@@ -168,3 +193,35 @@ class PlantSimulator:
             self._noise = self._rng.standard_normal((NOISE_BLOCK, self._n_sensors))
             self._noise_block += 1
         return self._noise[k % NOISE_BLOCK]
+
+
+class PlantSimulator(SampledPlant):
+    """The emulated reluctance-actuator bench (see :mod:`.plant`).
+
+    Parameters
+    ----------
+    params : ReluctancePlantParams
+        Plant parameters.
+
+    Attributes
+    ----------
+    model : DiscretePlant
+        The discretised plant.
+    state : PlantState
+        State at sample ``k``.
+    """
+
+    def __init__(self, params: ReluctancePlantParams) -> None:
+        self.model = discretise(params)
+        super().__init__(params, self.model.sensor_channels, self.model.command_channels,
+                         self.model.truth_channels, params.amplifier.voltage_limit_v)
+        self.state: PlantState = initial_state(self.model)
+
+    def _output(self, w: np.ndarray) -> np.ndarray:
+        return plant_output(self.state, w, self.model)
+
+    def _truth(self) -> np.ndarray:
+        return plant_truth(self.state, self.model)
+
+    def _integrate(self, t: float, u: np.ndarray) -> None:
+        self.state = plant_step(t, self.state, u, self.model)

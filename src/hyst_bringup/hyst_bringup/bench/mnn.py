@@ -1,0 +1,51 @@
+"""``hyst_bench_mnn``: per-step cost of the MNN current compensator (forward plus update).
+
+Steps one :class:`~hyst_controller_node.core.mnn.MnnCompensator` with a
+force demand and a measured force that keep the update active (a 50 N/s ramp
+with a load-cell-sized error), after a warm-up, and prints the median over
+repeats of the mean cost per ``step`` call in microseconds, for a few hidden
+layer sizes (the default ``l = 40`` first).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+
+from hyst_controller_node.core.mnn import MnnCompensator, MnnParams
+
+
+def step_cost_us(hidden_units: int, steps: int, repeats: int) -> float:
+    """Median over ``repeats`` of the mean wall time of one ``step`` [us]."""
+    comp = MnnCompensator(MnnParams(hidden_units=hidden_units), current_limit_a=3.0)
+    dt = 0.5e-3
+    for k in range(1000):
+        comp.step(k * dt, 50.0, 49.9, 1.4)
+    costs = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for k in range(steps):
+            f = 20.0 + 0.025 * k
+            comp.step(k * dt, f, f - 0.05, 1.0)
+        costs.append((time.perf_counter() - t0) / steps * 1e6)
+    return statistics.median(costs)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``hyst_bench_mnn``."""
+    p = argparse.ArgumentParser(prog="hyst_bench_mnn", description=__doc__.split("\n\n")[0])
+    p.add_argument("--steps", type=int, default=20000, help="steps per repeat")
+    p.add_argument("--repeats", type=int, default=5, help="repeats (the median is printed)")
+    p.add_argument("--hidden-units", type=int, nargs="+", default=[40, 10, 128])
+    args = p.parse_args(argv)
+    print("MNN compensator, forward plus update per step (median of "
+          f"{args.repeats} x {args.steps} steps):")
+    for l in args.hidden_units:
+        print(f"  l = {l:4d}: {step_cost_us(l, args.steps, args.repeats):7.2f} us/step")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,234 @@
+"""``hyst_characterise``: the LATM characterisation at every dispersion, one bag each.
+
+Runs the scenario ``latm_characterise`` (open-loop stepped-amplitude sine)
+through the node graph once per backlash width (default 0, 5, ..., 50 mA:
+the paper's 11 data sets), in composed mode on the events executor (the
+fastest graph mode, bit-identical to process mode), writing the bags
+``<bags-dir>/<name>/d<width in mA>mA``. ``--jobs N`` runs N at once, each on
+its own ROS domain (``ROS_DOMAIN_ID`` + slot, or a random domain in 1-101
+when unset; discovery localhost-only unless ``ROS_AUTOMATIC_DISCOVERY_RANGE``
+is set). The plant's ``duration_s`` is set to the signal's length unless
+``--set hyst_plant.duration_s=...`` is given. Then it exports the data set
+(:mod:`hyst_bringup.identification.dataset`) to
+``<bags-dir>/<name>/dataset.npz`` and, with ``--report DIR``, writes
+``DIR/<name>.md`` and its figure (loops at 0, 25 and 50 mA as in the
+paper's figure 2); the run summaries and the runs' wall time go to
+``runs.json`` in the bags' folder. ``--report-only`` redoes the export and
+the report from existing bags. Exit code 0 when every run finished, else the
+first failing run's code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import random
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from hyst_bringup.scenarios import CONTROLLER, bags_root, load_scenario
+from hyst_controller_node.core.open_loop import OpenLoopSineParams
+from hyst_interfaces.params import ParameterError, build, describe
+
+SCENARIO = "latm_characterise"
+#: The paper's dispersions: 0 to 50 mA in 5 mA steps.
+DEFAULT_DISPERSIONS_MA = tuple(range(0, 55, 5))
+#: Dispersions shown in the loop figure (the paper's figure 2).
+FIGURE_DISPERSIONS_MA = (0, 25, 50)
+#: Run summaries and the wall time of the runs, in the bags' folder.
+RUNS_FILE = "runs.json"
+
+
+def run_name(dispersion_ma: float) -> str:
+    """Bag folder name of one dispersion, e.g. ``d05mA``."""
+    if dispersion_ma == int(dispersion_ma):
+        return f"d{int(dispersion_ma):02d}mA"
+    return f"d{dispersion_ma:g}mA".replace(".", "p")
+
+
+def signal_duration_s(overrides: list[str]) -> float:
+    """Length of the open-loop signal of the scenario with ``overrides``, s."""
+    values = load_scenario(SCENARIO, overrides).resolved[CONTROLLER]
+    names = {i.name for i in describe(OpenLoopSineParams)}
+    p = build(OpenLoopSineParams, {k: v for k, v in values.items() if k in names})
+    return p.start_s + p.signal_duration_s
+
+
+def _command(bags: Path, dispersion_ma: float, overrides: list[str]) -> list[str]:
+    sets = [f"hyst_plant.backlash.width_a={dispersion_ma * 1e-3!r}", *overrides]
+    return [sys.executable, "-m", "hyst_bringup.experiment", SCENARIO, "--launch", "composed",
+            "--executor", "events", "--bags-dir", str(bags), "--run-name",
+            run_name(dispersion_ma), "--json"] + [a for s in sets for a in ("--set", s)]
+
+
+def check_run(summary: dict, n_samples: int) -> str:
+    """Why a finished run's bag is not a clean characterisation ("" when it is).
+
+    A run on a ROS domain that another graph also uses receives foreign
+    commands (counted as stale) or samples; its bag must not be used.
+    """
+    if summary.get("exit_code", 1) != 0:
+        return f"exit code {summary.get('exit_code')}, state {summary.get('state')}"
+    stale = summary.get("counters", {}).get("stale_commands", 0)
+    if stale or summary.get("steps") != n_samples or summary.get("commands") != n_samples:
+        return (f"{summary.get('steps')} samples and {summary.get('commands')} commands "
+                f"recorded for {n_samples}, {stale} stale commands: another graph on the "
+                f"same ROS domain?")
+    return ""
+
+
+def run_all(bags: Path, dispersions_ma: list[float], overrides: list[str],
+            jobs: int) -> dict[float, dict]:
+    """Run every dispersion; returns each run's JSON summary (or its exit code)."""
+    # each slot on its own domain, local to this machine, so that parallel runs (and
+    # other graphs on the default domain 0) never see each other
+    base = int(os.environ.get("ROS_DOMAIN_ID") or random.SystemRandom().randint(1, 101 - jobs))
+    pending = list(dispersions_ma)
+    running: dict[int, tuple[float, subprocess.Popen]] = {}
+    results: dict[float, dict] = {}
+    while pending or running:
+        for slot in range(jobs):
+            if slot not in running and pending:
+                d = pending.pop(0)
+                env = dict(os.environ, ROS_DOMAIN_ID=str((base + slot) % 102))
+                env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+                running[slot] = (d, subprocess.Popen(_command(bags, d, overrides), env=env,
+                                                     stdout=subprocess.PIPE,
+                                                     stderr=subprocess.DEVNULL, text=True))
+        time.sleep(0.05)
+        for slot, (d, proc) in list(running.items()):
+            if proc.poll() is not None:
+                out = proc.stdout.read()
+                proc.stdout.close()
+                try:
+                    results[d] = json.loads(out)
+                except json.JSONDecodeError:
+                    results[d] = {"exit_code": proc.returncode, "state": "no summary"}
+                print(f"hyst_characterise: {run_name(d)} {results[d].get('state')} "
+                      f"(exit {proc.returncode})", file=sys.stderr)
+                del running[slot]
+    return results
+
+
+def write_report(folder: Path, report_dir: Path, name: str, command: str) -> Path:
+    """Write ``report_dir/<name>.md`` and the loop figure from every bag in ``folder``."""
+    from hyst_bringup.analysis.latm import metrics, plot_loops
+
+    found = [p for p in folder.iterdir() if (p / "metadata.yaml").exists()]
+    rows = sorted(((metrics(p), p) for p in found), key=lambda r: r[0]["dispersion_a"])
+    by_ma = {round(1e3 * m["dispersion_a"]): p for m, p in rows}
+    shown = [by_ma[d] for d in FIGURE_DISPERSIONS_MA if d in by_ma]
+    report_dir.mkdir(parents=True, exist_ok=True)
+    fig = plot_loops(shown, report_dir / f"{name}_loops.png",
+                     "LATM loops with emulated dispersion (cf. ja_nn paper, fig. 2)")
+    first = rows[0][0]
+    runs = json.loads((folder / RUNS_FILE).read_text()) if (folder / RUNS_FILE).exists() else {}
+    loop_wall = [runs.get("summaries", {}).get(p.name, {}).get("loop_wall_s", math.nan)
+                 for _, p in rows]
+    commands = runs.get("commands", [])
+    amplitudes = [lp["amplitude_a"] for lp in first["loops"]]
+    lines = [
+        f"# LATM characterisation ({name})", "",
+        f"Generated by `{command}`; do not edit by hand. The numbers come from",
+        "the bags (encoder angle, clamp current, played command) through",
+        "`hyst_bringup.analysis.latm`.", "",
+        f"- {len(rows)} bags, {first['samples']} samples each at "
+        f"{first['sample_time_s'] * 1e3:g} ms; amplitudes "
+        f"{', '.join(f'{a:g}' for a in amplitudes)} A",
+        f"- loop wall time per run (composed graph, events executor): "
+        f"{min(loop_wall):.0f} to {max(loop_wall):.0f} s; wall time of the run "
+        f"command(s): " + ", ".join(f"{c['wall_s']:.0f} s for {len(c['runs'])} runs with "
+                                    f"{c['jobs']} at once" for c in commands), "",
+        f"![loops at {', '.join(map(str, FIGURE_DISPERSIONS_MA))} mA]({fig.name})", "",
+        "Loop of the last period at each amplitude: height = peak-to-peak encoder angle,",
+        "width = clamp current between the rising and the falling branch at 0 rad.", "",
+        "| dispersion [mA] | " + " | ".join(f"height @ {a:g} A [deg]" for a in amplitudes)
+        + " | " + " | ".join(f"width @ {a:g} A [mA]" for a in amplitudes)
+        + " | samples / amplitude |",
+        "| --- |" + " --- |" * (2 * len(amplitudes) + 1),
+    ]
+    for m, _ in rows:
+        heights = " | ".join(f"{math.degrees(lp['height_rad']):.2f}" for lp in m["loops"])
+        widths = " | ".join(f"{1e3 * lp['width_a']:.1f}" for lp in m["loops"])
+        counts = sorted({lp["samples"] for lp in m["loops"]})
+        lines.append(f"| {1e3 * m['dispersion_a']:g} | {heights} | {widths} | "
+                     f"{', '.join(map(str, counts))} |")
+    path = report_dir / f"{name}.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command-line interface."""
+    p = argparse.ArgumentParser(prog="hyst_characterise", description=__doc__.split("\n\n")[0])
+    p.add_argument("--name", default="latm_characterisation",
+                   help="folder of the bags under --bags-dir (default %(default)s)")
+    p.add_argument("--bags-dir", type=Path, help="folder of the bags (default: bags/)")
+    p.add_argument("--dispersions-ma", type=float, nargs="+",
+                   default=list(DEFAULT_DISPERSIONS_MA),
+                   help="backlash widths in mA (default 0 5 ... 50)")
+    p.add_argument("--jobs", type=int, default=1, help="runs at once (default 1)")
+    p.add_argument("--set", metavar="NODE.PARAM=VALUE", action="append", default=[],
+                   help="override a scenario parameter (repeatable)")
+    p.add_argument("--report", type=Path, metavar="DIR",
+                   help="write DIR/<name>.md and its figures")
+    p.add_argument("--report-only", action="store_true",
+                   help="no runs: export and report the bags already in the folder")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``hyst_characterise``."""
+    args = build_parser().parse_args(argv)
+    t0 = time.monotonic()
+    overrides = list(args.set)
+    try:
+        if not any(o.startswith("hyst_plant.duration_s=") for o in overrides):
+            overrides.append(f"hyst_plant.duration_s={signal_duration_s(overrides)!r}")
+        load_scenario(SCENARIO, overrides)
+    except (ParameterError, FileNotFoundError) as e:
+        print(f"hyst_characterise: {e}", file=sys.stderr)
+        return 2
+    folder = (args.bags_dir or bags_root()).resolve() / args.name
+    bags = [folder / run_name(d) for d in args.dispersions_ma]
+    if not args.report_only:
+        existing = [b.name for b in bags if b.exists()]
+        if existing:
+            print(f"hyst_characterise: {folder} already holds {', '.join(existing)}",
+                  file=sys.stderr)
+            return 2
+        folder.mkdir(parents=True, exist_ok=True)
+        results = run_all(folder, args.dispersions_ma, overrides, max(1, args.jobs))
+        n_samples = round(signal_duration_s(overrides) / load_scenario(
+            SCENARIO, overrides).resolved["hyst_plant"]["sample_time_s"])
+        problems = {d: check_run(results[d], n_samples) for d in args.dispersions_ma}
+        runs_file = folder / RUNS_FILE
+        record = json.loads(runs_file.read_text()) if runs_file.exists() else {"commands": []}
+        record["commands"].append({"wall_s": time.monotonic() - t0, "jobs": args.jobs,
+                                   "runs": [run_name(d) for d in args.dispersions_ma]})
+        record.setdefault("summaries", {}).update(
+            {run_name(d): results[d] for d in args.dispersions_ma})
+        runs_file.write_text(json.dumps(record, indent=2))
+        bad = {d: why for d, why in problems.items() if why}
+        for d, why in bad.items():
+            print(f"hyst_characterise: {run_name(d)} is not usable: {why}", file=sys.stderr)
+        if bad:
+            return 1
+    from hyst_bringup.identification.dataset import export_dataset
+    dataset = export_dataset(bags, folder / "dataset.npz")
+    print(f"hyst_characterise: data set {dataset}", file=sys.stderr)
+    if args.report:
+        command = "hyst_characterise " + " ".join(argv if argv is not None else sys.argv[1:])
+        report = write_report(folder, args.report.resolve(), args.name, command)
+        print(f"hyst_characterise: report {report}", file=sys.stderr)
+    print(f"hyst_characterise: {len(bags)} bags, {time.monotonic() - t0:.1f} s",
+          file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

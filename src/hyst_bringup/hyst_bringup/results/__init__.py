@@ -1,0 +1,1 @@
+"""Result generators: rerun an experiment family and write its document under docs/results."""

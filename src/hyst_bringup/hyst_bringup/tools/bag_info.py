@@ -1,0 +1,136 @@
+"""``hyst_bag_info``: what a bag holds, like ``ros2 bag info``, and ``--repair``.
+
+The figures are counted from the MCAP file itself (one streaming pass, see
+:func:`hyst_bringup.bag.info.scan_bag`), so a bag cut short is described
+too; ``metadata.yaml`` is checked against the rosbag2 Jazzy format and
+against those counts. ``--repair`` rewrites a bag cut short (its writer
+killed) into a complete one and keeps the original as ``<file>.orig`` (see
+:mod:`hyst_bringup.bag.repair`). Exit codes: 0 a complete bag with valid
+metadata (or repaired), 1 a bag cut short or with metadata problems, 2 no
+bag at the path.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from datetime import datetime, timezone
+from pathlib import Path
+
+from hyst_bringup.bag.info import BagStats, metadata_problems, scan_bag
+from hyst_bringup.bag.repair import repair_bag
+
+_NS_PER_S = 1_000_000_000
+
+
+def _time(ns: int) -> str:
+    stamp = datetime.fromtimestamp(ns // _NS_PER_S, tz=timezone.utc)
+    frac = f"{ns % _NS_PER_S:09d}"
+    return f"{stamp:%b %d %Y %H:%M:%S}.{frac} ({ns // _NS_PER_S}.{frac})"
+
+
+def _size(n: int) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if n < 1024 or unit == "GiB":
+            return f"{n:.1f} {unit}" if unit != "B" else f"{n} B"
+        n /= 1024
+    return f"{n} B"
+
+
+def _qos(profiles: list) -> str:
+    if not profiles:
+        return "-"
+    return "; ".join(f"{q.get('reliability')}, {q.get('durability')}, "
+                     f"{q.get('history')} {q.get('depth')}" for q in profiles)
+
+
+def consistency_problems(stats: BagStats) -> list[str]:
+    """``metadata.yaml`` against the MCAP file: format, counts, times, files."""
+    if stats.metadata is None:
+        return ["no metadata.yaml (the writer did not finish; --repair writes one)"]
+    meta = stats.metadata
+    problems = metadata_problems(meta)
+    if meta.get("message_count") != stats.message_count:
+        problems.append(f"metadata.yaml counts {meta.get('message_count')} messages, "
+                        f"the MCAP file holds {stats.message_count}")
+    for t in meta.get("topics_with_message_count") or []:
+        name = (t.get("topic_metadata") or {}).get("name")
+        found = stats.topics.get(name)
+        if found is None:
+            problems.append(f"metadata.yaml names topic {name}, the MCAP file has no channel")
+        elif t.get("message_count") != found.count:
+            problems.append(f"{name}: metadata.yaml counts {t.get('message_count')}, "
+                            f"the MCAP file holds {found.count}")
+    if stats.message_count and (meta.get("starting_time") or {}).get(
+            "nanoseconds_since_epoch") != stats.start_ns:
+        problems.append("metadata.yaml starting_time is not the first message's time")
+    return problems
+
+
+def table(stats: BagStats, problems: list[str]) -> str:
+    """The ``ros2 bag info`` style text."""
+    meta = stats.metadata or {}
+    lines = [
+        f"Files:             {', '.join(name for name, _ in stats.files)}",
+        f"Bag size:          {_size(stats.size_bytes)}",
+        f"Storage id:        {meta.get('storage_identifier', 'mcap')} "
+        f"(profile {stats.profile or '-'}, chunks {stats.chunks} "
+        f"{'/'.join(c or 'none' for c in stats.compression) or '-'})",
+        f"ROS Distro:        {meta.get('ros_distro', '-')}",
+        f"Duration:          {(stats.end_ns - stats.start_ns) / 1e9:.9f}s",
+        f"Start:             {_time(stats.start_ns)}",
+        f"End:               {_time(stats.end_ns)}",
+        f"Messages:          {stats.message_count}",
+        f"Complete:          {'yes' if stats.complete else 'no: cut short, '}"
+        + ("" if stats.complete else f"{stats.readable_bytes} readable bytes "
+           "(hyst_bag_info --repair)"),
+    ]
+    for i, t in enumerate(stats.topics.values()):
+        head = "Topic information: " if i == 0 else " " * 19
+        rate = f"{t.rate_hz:.1f} Hz" if t.rate_hz == t.rate_hz else "-"
+        lines.append(f"{head}Topic: {t.name} | Type: {t.type} | Count: {t.count} | "
+                     f"Rate: {rate} | Serialization Format: {t.serialization_format} | "
+                     f"QoS: {_qos(t.qos)}")
+    lines.append(f"Metadata:          {'rosbag2 v9 ok' if not problems else 'PROBLEMS'}")
+    lines += [f"  - {p}" for p in problems]
+    return "\n".join(lines)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command-line interface."""
+    p = argparse.ArgumentParser(prog="hyst_bag_info", description=__doc__.split("\n\n")[0])
+    p.add_argument("bag", type=Path, help="bag folder (or .mcap file)")
+    p.add_argument("--json", action="store_true", help="print as JSON")
+    p.add_argument("--repair", action="store_true",
+                   help="rewrite a bag cut short (summary, index, metadata.yaml); "
+                        "keeps the original as <file>.orig")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``hyst_bag_info``."""
+    args = build_parser().parse_args(argv)
+    try:
+        if args.repair:
+            report = repair_bag(args.bag)
+            if report.repaired:
+                print(f"repaired {report.bag}: {report.messages} messages, "
+                      f"{report.dropped_bytes} bytes after the last complete record dropped, "
+                      f"original kept as {report.original.name}", file=sys.stderr)
+            else:
+                print(f"{args.bag} is complete; nothing to repair", file=sys.stderr)
+        stats = scan_bag(args.bag)
+    except (FileNotFoundError, FileExistsError, ValueError) as e:
+        print(f"hyst_bag_info: {e}", file=sys.stderr)
+        return 2
+    problems = consistency_problems(stats)
+    if args.json:
+        print(json.dumps(dict(stats.as_dict(), problems=problems), indent=2))
+    else:
+        print(table(stats, problems))
+    return 0 if stats.complete and not problems else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

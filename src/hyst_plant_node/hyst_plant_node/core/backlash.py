@@ -1,0 +1,92 @@
+"""Backlash (play operator): the emulated dispersion of the LATM bench (ja_nn paper, 2.2).
+
+A play operator of width ``w`` maps an input ``x`` to an output ``y`` that
+holds while the input moves inside the band ``[y - w/2, y + w/2]`` and is
+dragged by the input at the band's edge::
+
+    y_k = min(max(y_{k-1}, x_k - w/2), x_k + w/2)
+
+This is the exact operator for an input that is monotone between the
+samples it is evaluated at (the output only depends on the input's
+extremes). ``w = 0`` is the identity. After a reversal the output holds
+until the input has moved back by ``w``, so a backlash before a hysteretic
+motor widens its loop by ``w`` and lowers its height (the output peaks at
+``x_max - w/2``), as the paper's figure 2 shows. Widths 0 to 50 mA in 5 mA
+steps make the paper's 11 dispersion data sets.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hyst_interfaces.params import param, parameter_set
+
+
+@parameter_set
+class BacklashParams:
+    """Width of the play band (the emulated dispersion).
+
+    Attributes
+    ----------
+    width_a : float
+        Full width ``w`` of the play band, A: after a reversal the output
+        holds until the input has moved back by ``w``.
+    """
+
+    width_a: float = param(0.0, "full width of the backlash play band (dispersion)", "A",
+                           0.0, 1.0)
+
+
+def play(y: float, x: float, half_width: float) -> float:
+    """One step of the play operator.
+
+    Parameters
+    ----------
+    y : float
+        Previous output.
+    x : float
+        New input (same unit as ``y``).
+    half_width : float
+        Half the band width, ``w/2`` (>= 0).
+
+    Returns
+    -------
+    float
+        New output ``min(max(y, x - w/2), x + w/2)``.
+    """
+    lower = x - half_width
+    if y < lower:
+        return lower
+    upper = x + half_width
+    if y > upper:
+        return upper
+    return y
+
+
+def play_sequence(x: np.ndarray, width: float, y0: float = 0.0) -> np.ndarray:
+    """Play operator applied to a whole input sequence.
+
+    Parameters
+    ----------
+    x : array_like, shape (N,)
+        Input samples.
+    width : float
+        Full band width ``w``.
+    y0 : float, optional
+        Output before the first sample.
+
+    Returns
+    -------
+    numpy.ndarray, shape (N,)
+        Output samples.
+    """
+    half = 0.5 * width
+    out = np.empty(len(x))
+    y = y0
+    for j, v in enumerate(np.asarray(x, dtype=float).tolist()):
+        y = play(y, v, half)
+        out[j] = y
+    return out
+
+
+__all__ = ["BacklashParams", "play", "play_sequence"]

@@ -1,0 +1,310 @@
+"""Jiles-Atherton (JA) direct hysteresis model (ja_nn paper eq. 2, NOTES section 3).
+
+Input: a current ``i`` (A). Output: ``theta = mu0 * (H + M) + offset`` (the
+paper's eq. 2a-2b with ``mu0`` as an output gain). With
+
+* ``H = ki * i`` (A/m), the effective field ``He = H + alpha * M``,
+* the anhysteretic ``Man = Ms * L(He / a)``, ``L(x) = coth(x) - 1/x``,
+* ``delta = sign(dH)`` (+1 rising, -1 falling),
+* ``eta = Man - M + k c delta dMan/dHe``,
+
+the magnetisation obeys ``dM/dH = eta / (k delta - alpha eta)``. This is the
+classical JA law ``dM/dHe = (Man - M)/(k delta) + c dMan/dHe`` with the
+reversible fraction ``c`` written into ``eta`` and the chain rule through
+``He`` solved for ``dM/dH``.
+
+Numerics
+--------
+Langevin series
+    ``L`` and ``L'`` cancel catastrophically near ``x = 0``; for ``|x| <``
+    :data:`SERIES_LIMIT` they use their Taylor series (error below 1e-16
+    relative), elsewhere the closed forms (``L' = 1/x^2 - 1/sinh^2 x``).
+Irreversible clamp
+    Just after a reversal ``(Man - M) * delta < 0``: the irreversible term
+    would then drive M away from Man and give a negative susceptibility. As
+    in the standard model the irreversible term is dropped there and only
+    the reversible one acts, ``dM/dH = c L'' / (1 - alpha c L'')`` with
+    ``L'' = dMan/dHe``.
+Input increments
+    A move from ``H0`` to ``H1`` is integrated in ``n = ceil(|H1 - H0| /
+    max_field_step)`` equal steps of the classical fourth-order Runge-Kutta
+    method in ``H`` (``delta`` fixed over the move), so the loop does not
+    depend on how the input is sampled in time: a move split into pieces
+    gives the same ``M`` to the integration error (the tests compare two
+    sample times). The model is rate independent: only the path of ``H``
+    matters, never its speed.
+
+Well-posedness (:meth:`JilesAthertonParams.validate`): ``alpha Ms / (3a) < 1``
+(a single-valued anhysteretic: ``dMan/dHe <= Ms/(3a)``) and ``k > alpha
+(2 Ms + k c Ms / (3a))``, which keeps ``k delta - alpha eta`` of the sign of
+``delta`` for every ``|M| <= Ms`` (no negative or infinite susceptibility).
+
+The default parameters are the LATM bench's truth (see :mod:`.latm`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hyst_interfaces.params import ParameterError, param, parameter_set
+
+#: Below this ``|x|`` the Langevin function and its derivative use their series.
+SERIES_LIMIT = 0.1
+
+
+@parameter_set
+class JilesAthertonParams:
+    """The eight parameters of the JA direct model plus its integration step.
+
+    Defaults: the LATM bench's truth (a loop of about +-20 deg at 0.5 A with
+    a coercive current near 26 mA; see :mod:`.latm`).
+
+    Attributes
+    ----------
+    ms : float
+        Saturation magnetisation ``Ms``, A/m.
+    a : float
+        Anhysteretic shape factor, A/m.
+    k : float
+        Pinning (energy-loss) constant, A/m.
+    c : float
+        Reversibility factor (0: all irreversible).
+    alpha : float
+        Mean-field (inter-domain coupling) constant.
+    ki : float
+        Current gain ``H = ki i``, A/m per A (1/m).
+    mu0 : float
+        Output gain ``theta = mu0 (H + M) + offset`` (the paper's ``mu0``
+        used as a gain), rad per A/m.
+    offset : float
+        Output offset (the paper's ``Delta``), rad.
+    max_field_step : float
+        Largest ``H`` increment of one integration step, A/m.
+    """
+
+    ms: float = param(1.2e6, "saturation magnetisation Ms", "A/m", 1.0, 1e8)
+    a: float = param(1000.0, "anhysteretic shape factor a", "A/m", 1e-3, 1e7)
+    k: float = param(550.0, "pinning (energy-loss) constant k", "A/m", 1e-3, 1e7)
+    c: float = param(0.25, "reversibility factor c", "", 0.0, 0.99)
+    alpha: float = param(2e-5, "mean-field constant alpha", "", 0.0, 1.0)
+    ki: float = param(1.5e4, "current gain H = ki * i", "1/m", 1e-3, 1e9)
+    mu0: float = param(3.4e-7, "output gain theta = mu0 (H + M) + offset", "rad m/A",
+                       1e-15, 1e3)
+    offset: float = param(0.0, "output offset Delta", "rad", -10.0, 10.0)
+    max_field_step: float = param(2.0, "largest H increment of one integration step",
+                                  "A/m", 1e-6, 1e6)
+
+    def validate(self) -> None:
+        """Well-posedness of the model (see the module docstring)."""
+        chi_an = self.ms / (3.0 * self.a)
+        if self.alpha * chi_an >= 1.0:
+            raise ParameterError(
+                f"parameters 'alpha' = {self.alpha!r}, 'ms' = {self.ms!r}, 'a' = {self.a!r}: "
+                f"alpha*ms/(3a) = {self.alpha * chi_an:g} must be < 1 (multi-valued "
+                f"anhysteretic)")
+        if self.k <= self.alpha * (2.0 * self.ms + self.k * self.c * chi_an):
+            raise ParameterError(
+                f"parameters 'k' = {self.k!r}, 'alpha' = {self.alpha!r}: k must exceed "
+                f"alpha*(2 ms + k c ms/(3a)) = "
+                f"{self.alpha * (2.0 * self.ms + self.k * self.c * chi_an):g} A/m "
+                f"(otherwise the susceptibility can turn negative or infinite)")
+
+
+def langevin(x: float) -> float:
+    """Langevin function ``L(x) = coth(x) - 1/x`` (series near 0)."""
+    if abs(x) < SERIES_LIMIT:
+        x2 = x * x
+        return x * (1.0 / 3.0 - x2 * (1.0 / 45.0 - x2 * (2.0 / 945.0 - x2 / 4725.0)))
+    return 1.0 / math.tanh(x) - 1.0 / x
+
+
+def langevin_derivative(x: float) -> float:
+    """``L'(x) = 1 - coth^2(x) + 1/x^2 = 1/x^2 - 1/sinh^2(x)`` (series near 0)."""
+    if abs(x) < SERIES_LIMIT:
+        x2 = x * x
+        return 1.0 / 3.0 - x2 * (1.0 / 15.0 - x2 * (2.0 / 189.0 - x2 / 675.0))
+    inv = 1.0 / x
+    if abs(x) > 300.0:  # 1/sinh^2 below 1e-260
+        return inv * inv
+    s = 1.0 / math.sinh(x)
+    return inv * inv - s * s
+
+
+def ja_slope(h: float, m: float, delta: float, p: JilesAthertonParams) -> float:
+    """Differential susceptibility ``dM/dH`` at ``(H, M)`` moving in ``delta``.
+
+    Parameters
+    ----------
+    h : float
+        Field ``H``, A/m.
+    m : float
+        Magnetisation ``M``, A/m.
+    delta : float
+        +1 for a rising, -1 for a falling field.
+    p : JilesAthertonParams
+        Model parameters.
+
+    Returns
+    -------
+    float
+        ``dM/dH`` (dimensionless), with the irreversible clamp applied.
+    """
+    x = (h + p.alpha * m) / p.a
+    man = p.ms * langevin(x)
+    dman = p.ms / p.a * langevin_derivative(x)
+    rev = p.k * p.c * delta * dman
+    if (man - m) * delta > 0.0:
+        eta = man - m + rev
+    else:  # clamp: no irreversible change away from the anhysteretic
+        eta = rev
+    return eta / (p.k * delta - p.alpha * eta)
+
+
+def ja_advance(h0: float, m0: float, h1: float, p: JilesAthertonParams) -> float:
+    """Magnetisation after a monotone field move from ``h0`` to ``h1``.
+
+    Classical RK4 in ``H`` over ``ceil(|h1 - h0| / max_field_step)`` equal
+    steps, ``delta = sign(h1 - h0)``.
+
+    Parameters
+    ----------
+    h0, m0 : float
+        Field and magnetisation at the start, A/m.
+    h1 : float
+        Field at the end, A/m.
+    p : JilesAthertonParams
+        Model parameters.
+
+    Returns
+    -------
+    float
+        Magnetisation at ``h1``, A/m (``m0`` if ``h1 == h0``).
+    """
+    dh = h1 - h0
+    if dh == 0.0:
+        return m0
+    delta = 1.0 if dh > 0.0 else -1.0
+    n = max(1, math.ceil(abs(dh) / p.max_field_step))
+    step = dh / n
+    half = 0.5 * step
+    m = m0
+    for j in range(n):
+        h = h0 + j * step
+        s1 = ja_slope(h, m, delta, p)
+        s2 = ja_slope(h + half, m + half * s1, delta, p)
+        s3 = ja_slope(h + half, m + half * s2, delta, p)
+        s4 = ja_slope(h + step, m + step * s3, delta, p)
+        m += step / 6.0 * (s1 + 2.0 * s2 + 2.0 * s3 + s4)
+    return m
+
+
+def ja_output(h: float, m: float, p: JilesAthertonParams) -> float:
+    """Model output ``mu0 (H + M) + offset``."""
+    return p.mu0 * (h + m) + p.offset
+
+
+@parameter_set
+class JaCoreParams(JilesAthertonParams):
+    """JA model as the core hysteresis of the reluctance actuator (``hysteresis.model: ja``).
+
+    The output is the magnetising-current equivalent ``y = mu0 (H + M) +
+    offset`` (A) of a coil current ``r`` (A), the quantity the force law
+    ``F = k y^2 / xg^2`` uses. Defaults: ``y`` about equal to ``r`` on the
+    first rise (``y(2 A) = 2 A``), saturating above about 2 A (``y(2.5 A)``
+    about 2.43 A), a loop about 33 mA wide at 1 A (the Lambert-W default is
+    40 mA), remanence about 17 mA.
+    """
+
+    ms: float = param(1.6e6, "saturation magnetisation Ms", "A/m", 1.0, 1e8)
+    a: float = param(2000.0, "anhysteretic shape factor a", "A/m", 1e-3, 1e7)
+    k: float = param(20.0, "pinning (energy-loss) constant k", "A/m", 1e-3, 1e7)
+    c: float = param(0.2, "reversibility factor c", "", 0.0, 0.99)
+    alpha: float = param(1e-6, "mean-field constant alpha", "", 0.0, 1.0)
+    ki: float = param(1000.0, "current gain H = ki * r", "1/m", 1e-3, 1e9)
+    mu0: float = param(4.0e-6, "output gain y = mu0 (H + M) + offset", "A/(A/m)", 1e-15, 1e3)
+    offset: float = param(0.0, "output offset", "A", -10.0, 10.0)
+
+
+#: Row indices of the JA core state (the rows 3 and 4 match :mod:`.lambert_w`).
+JA_H, JA_M, JA_DIRECTION, JA_R_LAST, JA_Y_LAST = range(5)
+
+
+def ja_core_initial_state(n: int) -> np.ndarray:
+    """State of ``n`` demagnetised JA cores at zero current, shape ``(5, n)``."""
+    return np.zeros((5, n))
+
+
+def ja_core_monotone_block(x: np.ndarray, r: np.ndarray,
+                           p: JilesAthertonParams) -> tuple[np.ndarray, np.ndarray]:
+    """Advance independent JA cores over a block of substep currents.
+
+    Parameters
+    ----------
+    x : numpy.ndarray, shape (5, n)
+        Core states (rows ``H, M, direction, r_last, y_last``).
+    r : numpy.ndarray, shape (S, n)
+        ``S`` successive currents of each core, A.
+    p : JilesAthertonParams
+        Model parameters (shared by all cores).
+
+    Returns
+    -------
+    x_new : numpy.ndarray, shape (5, n)
+        States after the last row.
+    y : numpy.ndarray, shape (S, n)
+        Outputs ``mu0 (H + M) + offset``.
+    """
+    hs, ms, ds, r_last, y_last = (list(row) for row in x.tolist())
+    y = np.empty(r.shape)
+    for j, column in enumerate(r.T.tolist()):
+        h, m = hs[j], ms[j]
+        for s, current in enumerate(column):
+            h_new = p.ki * current
+            if h_new != h:
+                ds[j] = 1.0 if h_new > h else -1.0
+                m = ja_advance(h, m, h_new, p)
+                h = h_new
+            y[s, j] = p.mu0 * (h + m) + p.offset
+        hs[j], ms[j], r_last[j], y_last[j] = h, m, column[-1], float(y[-1, j])
+    return np.array([hs, ms, ds, r_last, y_last]), y
+
+
+def ja_sequence(i: np.ndarray, p: JilesAthertonParams, h0: float = 0.0,
+                m0: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Response of the model to a current sequence, from the state ``(h0, m0)``.
+
+    Consecutive samples are joined by monotone moves (:func:`ja_advance`).
+
+    Parameters
+    ----------
+    i : array_like, shape (N,)
+        Current samples, A.
+    p : JilesAthertonParams
+        Model parameters.
+    h0, m0 : float, optional
+        Initial field and magnetisation, A/m (default: demagnetised at 0).
+
+    Returns
+    -------
+    theta : numpy.ndarray, shape (N,)
+        Output ``mu0 (H + M) + offset``.
+    h, m : numpy.ndarray, shape (N,)
+        Field and magnetisation, A/m.
+    """
+    currents = np.asarray(i, dtype=float).ravel()
+    hs = p.ki * currents
+    ms = np.empty_like(hs)
+    h, m = h0, m0
+    for j, h_new in enumerate(hs.tolist()):
+        m = ja_advance(h, m, h_new, p)
+        h = h_new
+        ms[j] = m
+    return p.mu0 * (hs + ms) + p.offset, hs, ms
+
+
+__all__ = ["SERIES_LIMIT", "JilesAthertonParams", "JaCoreParams", "langevin",
+           "langevin_derivative", "ja_slope", "ja_advance", "ja_output", "ja_sequence",
+           "JA_H", "JA_M", "JA_DIRECTION", "JA_R_LAST", "JA_Y_LAST", "ja_core_initial_state",
+           "ja_core_monotone_block"]

@@ -1,0 +1,388 @@
+"""The limited-angle torque motor (LATM) bench of the ja_nn paper (NOTES section 3).
+
+Signal chain of one sample (the command ``u`` held over ``[t_k, t_{k+1})``)::
+
+    u [V] -> current amplifier -> i_a [A] -> backlash (dispersion) -> i_m [A]
+          -> Jiles-Atherton -> theta_eq [rad] -> rotor -> theta [rad] -> encoder
+
+Amplifier
+    :mod:`.amplifier`'s first-order current loop (exact for the held
+    command), here 10 kHz, 0.05 A/V (10 V gives the maximum current of
+    0.5 A), 0.6 A clamp. The current clamp sensor measures ``i_a``, the
+    amplifier output: the emulated backlash belongs to the "dispersed
+    motor", so a loop plotted against the measured current widens with the
+    dispersion as in the paper's figure 2.
+Backlash
+    :func:`.backlash.play` of width ``backlash.width_a`` (0-50 mA), applied
+    to the sample's end current; exact, because ``i_a`` is monotone within
+    a sample (a first-order lag towards a held target).
+Jiles-Atherton
+    :mod:`.jiles_atherton` with ``H = ki i_m`` integrated in field steps of
+    at most ``ja.max_field_step`` from ``H_k`` to ``H_{k+1}`` (one monotone
+    move per sample), giving the magnetic equilibrium angle
+    ``theta_eq = mu0 (H + M) + offset``. The defaults are the bench's truth:
+    Ms = 1.2e6 A/m, a = 1000 A/m, k = 550 A/m, c = 0.25, alpha = 2e-5,
+    ki = 1.5e4 /m, mu0 = 3.4e-7 rad m/A, offset 0: a loop of about +-20 deg
+    at the maximum current of 0.5 A, close to saturation there (M about
+    0.86 Ms), a coercive current of about 26 mA, and visible minor loops
+    at smaller amplitudes.
+Rotor
+    ``theta_eq`` is where the coil torque balances the restoring torque of
+    the permanent-magnet bridge; the rotor (inertia ``J`` on that magnetic
+    spring ``K``, viscous and eddy-current damping ``b``) follows it as a
+    second-order low-pass::
+
+        J theta'' + b theta' + K (theta - theta_eq) = 0
+        theta'' = wn^2 (theta_eq - theta) - 2 zeta wn theta'
+
+    parameterised by ``wn = 2 pi f_n`` and ``zeta`` (the only combinations
+    the motion depends on). Why: the shaft cannot jump with the magnetic
+    state, and a rotor with inertia is what makes the plant rate dependent
+    at all; the paper reports it rate independent below 10 Hz, which needs
+    a rotor much faster than 10 Hz. A small, galvanometer-like LATM rotor
+    (``J`` about 1e-7 kg m^2 on a bridge stiffness of about 16 N m/rad) has
+    ``f_n`` near 2 kHz; ``zeta`` 0.7 (eddy currents, bearings) settles it
+    without ringing. Defaults ``f_n = 2000`` Hz, ``zeta = 0.7``: the
+    low-frequency lag is ``2 zeta / wn`` = 0.11 ms, so at 7.5 Hz and the full
+    0.5 A the loop differs from the 0.5 Hz loop by less than 0.5 deg at equal
+    current even where it is steepest (a current shift of about 2.6 mA,
+    against a loop width of about 55 mA; a test checks it). The rotor is
+    integrated exactly for ``theta_eq`` varying linearly over the sample
+    (first-order hold between the sample's two JA outputs), so the mechanics
+    do not depend on the
+    sample time either.
+Encoder
+    Incremental, ``counts_per_rev`` = 6000 (0.06 deg = 1.047e-3 rad),
+    zero at ``theta = 0``: the reading is ``theta`` rounded to the nearest
+    count, no noise.
+Current clamp
+    ``i_a`` plus white noise (0.2 mA rms) rounded to 0.05 mA; its bandwidth
+    is far above the LATM's, as in the paper, so no filter.
+
+Sampling 0.1 ms (the paper's real-time machine), a computation delay of
+one sample, as for the reluctance bench.
+
+Channels
+--------
+Sensors: ``encoder_angle`` [rad], ``current_clamp`` [A]. Command:
+``amp_voltage`` [V]. Truth at sample ``k`` (SI units):
+
+``true_angle``, ``true_velocity``
+    Shaft angle (rad) and angular velocity (rad/s).
+``equilibrium_angle``
+    JA output ``theta_eq``, rad.
+``amplifier_current``
+    Amplifier output ``i_a`` (what the clamp measures), A.
+``motor_current``
+    Current after the backlash ``i_m``, A.
+``field_h``, ``magnetisation_m``
+    JA field ``H`` and magnetisation ``M``, A/m.
+``amp_applied_voltage``
+    Voltage held over ``[t_{k-1}, t_k)`` (after the delay, the safe state
+    and the clamp), V; 0 at k = 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from scipy.linalg import expm
+
+from hyst_interfaces.params import group, param, parameter_set
+from hyst_interfaces.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
+
+from .amplifier import AmplifierParams, amplifier_decay
+from .backlash import BacklashParams, play
+from .jiles_atherton import JilesAthertonParams, ja_advance
+from .plant import check_run_timing
+from .sensors import sensor_reading
+from .simulator import SampledPlant
+
+LATM_SENSOR_CHANNELS = (ENCODER_ANGLE, CURRENT_CLAMP)
+LATM_COMMAND_CHANNELS = (AMP_VOLTAGE,)
+LATM_TRUTH_CHANNELS = (
+    "true_angle", "true_velocity", "equilibrium_angle", "amplifier_current", "motor_current",
+    "field_h", "magnetisation_m", "amp_applied_voltage",
+)
+
+
+@parameter_set
+class LatmAmplifierParams(AmplifierParams):
+    """The LATM's current amplifier: :class:`.amplifier.AmplifierParams` with its defaults."""
+
+    bandwidth_hz: float = param(1e4, "cut-off of the amplifier current loop", "Hz", 1.0, 1e6)
+    transconductance_a_per_v: float = param(0.05, "gain from command voltage to current",
+                                            "A/V", 1e-4, 10.0)
+    current_limit_a: float = param(0.6, "amplifier current clamp", "A", 1e-3, 100.0)
+
+
+@parameter_set
+class RotorParams:
+    """Rotor on the magnetic spring of the permanent-magnet bridge (second order).
+
+    Attributes
+    ----------
+    natural_frequency_hz : float
+        ``f_n = sqrt(K/J) / (2 pi)``, Hz.
+    damping_ratio : float
+        ``zeta = b / (2 sqrt(K J))``.
+    """
+
+    natural_frequency_hz: float = param(2000.0, "natural frequency of the rotor on the "
+                                        "magnetic spring", "Hz", 1.0, 1e5)
+    damping_ratio: float = param(0.7, "damping ratio of the rotor", "", 0.01, 10.0)
+
+
+@parameter_set
+class LatmEncoderParams:
+    """Incremental shaft encoder."""
+
+    counts_per_rev: int = param(6000, "encoder counts per revolution", "1/rev", 1, 10**9)
+
+
+@parameter_set
+class CurrentClampParams:
+    """Current clamp on the motor lead (amplifier output)."""
+
+    noise_std_a: float = param(2e-4, "additive noise, rms", "A", 0.0, 0.1)
+    resolution_a: float = param(5e-5, "quantisation step (0: none)", "A", 0.0, 0.1)
+
+
+@parameter_set
+class LatmSensorParams:
+    """The LATM bench's sensors."""
+
+    encoder: LatmEncoderParams = group(LatmEncoderParams)
+    current_clamp: CurrentClampParams = group(CurrentClampParams)
+
+
+@parameter_set
+class LatmPlantParams:
+    """Parameters of the plant node for ``plant: latm``.
+
+    Attributes
+    ----------
+    sample_time_s : float
+        Sample time, s; a whole number of nanoseconds.
+    delay_samples : int
+        Computation delay of the command, samples.
+    duration_s : float
+        Run length, s.
+    seed : int
+        Seed of the sensor noise generator.
+    noise_enabled : bool
+        Sensor noise on or off (quantisation stays).
+    amplifier, backlash, ja, rotor, sensors
+        Parameter groups.
+    """
+
+    sample_time_s: float = param(1e-4, "sample time (whole number of ns)", "s", 1e-6, 1e-2)
+    delay_samples: int = param(1, "computation delay of the command", "samples", 0, 10)
+    duration_s: float = param(25.0, "run length", "s", 1e-3, 3600.0)
+    seed: int = param(0, "seed of the sensor noise generator", "", 0, 2**32 - 1)
+    noise_enabled: bool = param(True, "sensor noise on (quantisation always applies)")
+    amplifier: LatmAmplifierParams = group(LatmAmplifierParams)
+    backlash: BacklashParams = group(BacklashParams)
+    ja: JilesAthertonParams = group(JilesAthertonParams)
+    rotor: RotorParams = group(RotorParams)
+    sensors: LatmSensorParams = group(LatmSensorParams)
+
+    def validate(self) -> None:
+        """Cross-parameter rules (after every range check)."""
+        check_run_timing(self, "[1e-06, 0.01] s")
+
+
+class LatmState(NamedTuple):
+    """State of the LATM bench at a sample instant (SI units).
+
+    Attributes
+    ----------
+    current : float
+        Amplifier output ``i_a``, A.
+    motor_current : float
+        Backlash output ``i_m``, A.
+    h, m : float
+        JA field and magnetisation, A/m.
+    angle, velocity : float
+        Shaft angle (rad) and velocity (rad/s).
+    voltage : float
+        Voltage held over the last interval, V.
+    """
+
+    current: float
+    motor_current: float
+    h: float
+    m: float
+    angle: float
+    velocity: float
+    voltage: float
+
+
+@dataclass(frozen=True, eq=False)
+class DiscreteLatm:
+    """Constants of the discretised LATM bench, computed once by :func:`discretise_latm`.
+
+    ``phi`` is the rotor's transition matrix over one sample, ``gamma0`` and
+    ``gamma1`` its input vectors for the first-order hold
+    ``x+ = phi x + gamma0 theta_eq,k + gamma1 (theta_eq,k+1 - theta_eq,k)``.
+    """
+
+    params: LatmPlantParams
+    decay: float
+    half_width: float
+    phi: tuple[float, float, float, float]
+    gamma0: tuple[float, float]
+    gamma1: tuple[float, float]
+    sensor_std: np.ndarray
+    sensor_resolution: np.ndarray
+
+
+def rotor_discretisation(p: RotorParams, dt: float) -> tuple[tuple, tuple, tuple]:
+    """Exact first-order-hold discretisation of the rotor over ``dt``.
+
+    Parameters
+    ----------
+    p : RotorParams
+        Rotor parameters.
+    dt : float
+        Sample time, s.
+
+    Returns
+    -------
+    phi : tuple of 4 float
+        Transition matrix, row major.
+    gamma0, gamma1 : tuple of 2 float
+        Input vectors of ``theta_eq,k`` and of its change over the sample.
+    """
+    wn = 2.0 * math.pi * p.natural_frequency_hz
+    a = np.zeros((4, 4))
+    a[0, 1] = 1.0
+    a[1, 0], a[1, 1], a[1, 2] = -wn * wn, -2.0 * p.damping_ratio * wn, wn * wn
+    a[2, 3] = 1.0 / dt  # the input ramps by its change over one sample
+    e = expm(a * dt)
+    return (tuple(e[:2, :2].ravel().tolist()), tuple(e[:2, 2].tolist()),
+            tuple(e[:2, 3].tolist()))
+
+
+def discretise_latm(params: LatmPlantParams) -> DiscreteLatm:
+    """Precompute the discretisation constants of ``params``.
+
+    Parameters
+    ----------
+    params : LatmPlantParams
+        Plant parameters.
+    """
+    dt = params.sample_time_s
+    s = params.sensors
+    on = 1.0 if params.noise_enabled else 0.0
+    phi, gamma0, gamma1 = rotor_discretisation(params.rotor, dt)
+    return DiscreteLatm(
+        params=params, decay=amplifier_decay(params.amplifier, dt),
+        half_width=0.5 * params.backlash.width_a, phi=phi, gamma0=gamma0, gamma1=gamma1,
+        sensor_std=on * np.array([0.0, s.current_clamp.noise_std_a]),
+        sensor_resolution=np.array([2.0 * math.pi / s.encoder.counts_per_rev,
+                                    s.current_clamp.resolution_a]))
+
+
+def latm_initial_state(p: DiscreteLatm) -> LatmState:
+    """Bench at rest: no current, demagnetised core, shaft at ``theta_eq(0) = offset``."""
+    return LatmState(0.0, 0.0, 0.0, 0.0, p.params.ja.offset, 0.0, 0.0)
+
+
+def equilibrium_angle(x: LatmState, ja: JilesAthertonParams) -> float:
+    """JA output ``theta_eq = mu0 (H + M) + offset`` of a state, rad."""
+    return ja.mu0 * (x.h + x.m) + ja.offset
+
+
+def latm_step(t: float, x: LatmState, u: np.ndarray, p: DiscreteLatm) -> LatmState:
+    """Advance the LATM bench by one sample with the command ``u`` held (ZOH).
+
+    Parameters
+    ----------
+    t : float
+        Time of the sample, s (time invariant; kept for the ``f(t, x, u)`` form).
+    x : LatmState
+        State at ``t``.
+    u : numpy.ndarray, shape (1,)
+        Amplifier command over ``[t, t + sample_time_s)``, V (clamped to the
+        voltage limit).
+    p : DiscreteLatm
+        Discretised bench.
+
+    Returns
+    -------
+    LatmState
+        State at ``t + sample_time_s``.
+    """
+    pa = p.params
+    amp, ja = pa.amplifier, pa.ja
+    limit = amp.voltage_limit_v
+    v = min(max(float(u[0]), -limit), limit)
+    target = amp.transconductance_a_per_v * v  # exact first-order lag (see .amplifier)
+    i_lim = amp.current_limit_a
+    current = min(max(target + (x.current - target) * p.decay, -i_lim), i_lim)
+    motor = play(x.motor_current, current, p.half_width)
+    h = ja.ki * motor
+    m = ja_advance(x.h, x.m, h, ja)
+    eq0 = ja.mu0 * (x.h + x.m) + ja.offset
+    eq1 = ja.mu0 * (h + m) + ja.offset
+    f, g0, g1 = p.phi, p.gamma0, p.gamma1
+    d_eq = eq1 - eq0
+    angle = f[0] * x.angle + f[1] * x.velocity + g0[0] * eq0 + g1[0] * d_eq
+    velocity = f[2] * x.angle + f[3] * x.velocity + g0[1] * eq0 + g1[1] * d_eq
+    return LatmState(current, motor, h, m, angle, velocity, v)
+
+
+def latm_output(x: LatmState, w: np.ndarray, p: DiscreteLatm) -> np.ndarray:
+    """Sensor readings (encoder angle, clamp current) for standard normal draws ``w``."""
+    return sensor_reading(np.array((x.angle, x.current)), w, p.sensor_std, p.sensor_resolution)
+
+
+def latm_truth(x: LatmState, p: DiscreteLatm) -> np.ndarray:
+    """True quantities in :data:`LATM_TRUTH_CHANNELS` order."""
+    return np.array((x.angle, x.velocity, equilibrium_angle(x, p.params.ja), x.current,
+                     x.motor_current, x.h, x.m, x.voltage))
+
+
+class LatmSimulator(SampledPlant):
+    """The emulated LATM bench (driver of ``plant: latm``).
+
+    Parameters
+    ----------
+    params : LatmPlantParams
+        Plant parameters.
+
+    Attributes
+    ----------
+    model : DiscreteLatm
+        The discretised bench.
+    state : LatmState
+        State at sample ``k``.
+    """
+
+    def __init__(self, params: LatmPlantParams) -> None:
+        self.model = discretise_latm(params)
+        super().__init__(params, LATM_SENSOR_CHANNELS, LATM_COMMAND_CHANNELS,
+                         LATM_TRUTH_CHANNELS, params.amplifier.voltage_limit_v)
+        self.state = latm_initial_state(self.model)
+
+    def _output(self, w: np.ndarray) -> np.ndarray:
+        return latm_output(self.state, w, self.model)
+
+    def _truth(self) -> np.ndarray:
+        return latm_truth(self.state, self.model)
+
+    def _integrate(self, t: float, u: np.ndarray) -> None:
+        self.state = latm_step(t, self.state, u, self.model)
+
+
+__all__ = [
+    "LATM_SENSOR_CHANNELS", "LATM_COMMAND_CHANNELS", "LATM_TRUTH_CHANNELS",
+    "LatmAmplifierParams", "RotorParams", "LatmEncoderParams", "CurrentClampParams",
+    "LatmSensorParams", "LatmPlantParams", "LatmState", "DiscreteLatm", "rotor_discretisation",
+    "discretise_latm", "latm_initial_state", "equilibrium_angle", "latm_step", "latm_output",
+    "latm_truth", "LatmSimulator",
+]

@@ -1,0 +1,164 @@
+"""The fast bag path: streaming scan, vectorised channel vectors, bag info, repair."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+from rclpy.serialization import serialize_message
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+from sensor_msgs.msg import JointState
+
+from hyst_bringup.bag import BagWriter, TopicInfo, iter_raw_messages, read_channel_vectors
+from hyst_bringup.bag.info import metadata_problems, scan_bag
+from hyst_bringup.bag.reader import _decode_each, joint_state_layout, read_metadata
+from hyst_bringup.bag.repair import needs_repair, repair_bag
+from hyst_bringup.tools import bag_info
+from hyst_interfaces import topics
+from hyst_interfaces.ros_edge import make_vector
+
+from test_bag_roundtrip import BENCH_QOS, KILLED_WRITER, SRC, T0, write_sensor_bag
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+def test_vectorised_read_equals_message_by_message_decoding(tmp_path):
+    bag = tmp_path / "fast"
+    rng = np.random.default_rng(1)
+    values = rng.standard_normal((500, 4))
+    values[7, 2] = np.nan
+    values[8, 0] = -0.0
+    names = ("encoder_position", "accelerometer", "coil1_current", "coil2_current")
+    with BagWriter(bag, chunk_size=2048) as w:
+        w.add_topic(TopicInfo(topics.SENSORS, topics.JOINT_STATE, BENCH_QOS))
+        for k in range(500):
+            msg = make_vector(3 * 10**9 + 500_000 * k, names, values[k])
+            w.write(topics.SENSORS, serialize_message(msg), T0 + k, T0 + k)
+    fast = read_channel_vectors(bag, topics.SENSORS)
+    slow = _decode_each(bag, topics.SENSORS)
+    assert fast.names == slow.names == names
+    np.testing.assert_array_equal(fast.t_ns, slow.t_ns)
+    assert fast.t_ns[1] == 3 * 10**9 + 500_000
+    # bit for bit, NaN and -0.0 included
+    np.testing.assert_array_equal(fast.values.view(np.int64), slow.values.view(np.int64))
+    np.testing.assert_array_equal(fast.values.view(np.int64), values.view(np.int64))
+
+
+def test_layout_parser_and_fallbacks(tmp_path):
+    data = bytes(serialize_message(make_vector(5, ("a", "bcd"), [1.0, 2.0], frame_id="xy")))
+    names, offset, n, fixed = joint_state_layout(data)
+    assert (names, n) == (("a", "bcd"), 2)
+    assert np.frombuffer(data, "<f8", 2, offset).tolist() == [1.0, 2.0]
+    full = bytes(serialize_message(JointState(name=["a"], position=[1.0], velocity=[2.0])))
+    assert joint_state_layout(full) is None
+    # frame ids of other lengths, then velocity filled: decoded message by message
+    bag = tmp_path / "mixed"
+    with BagWriter(bag) as w:
+        w.add_topic(TopicInfo(topics.TRUTH, topics.JOINT_STATE, BENCH_QOS))
+        for k in range(30):
+            msg = make_vector(k, ("a", "b"), [k, -k], frame_id="f" * (k % 3))
+            if k == 20:
+                msg.velocity = [1.0, 2.0]
+            w.write(topics.TRUTH, serialize_message(msg), T0 + k, T0 + k)
+    cv = read_channel_vectors(bag, topics.TRUTH)
+    assert cv.column("b").tolist() == [-k for k in range(30)]
+    with BagWriter(tmp_path / "renamed") as w:
+        w.add_topic(TopicInfo(topics.TRUTH, topics.JOINT_STATE, BENCH_QOS))
+        for k, names in enumerate((("a", "b"), ("a", "b"), ("a", "c"))):
+            w.write(topics.TRUTH, serialize_message(make_vector(k, names, [1.0, 2.0])), k, k)
+    with pytest.raises(ValueError, match="channels change at message 2"):
+        read_channel_vectors(tmp_path / "renamed", topics.TRUTH)
+
+
+def test_raw_messages_are_the_written_bytes(tmp_path):
+    written = []
+    with BagWriter(tmp_path / "raw", chunk_size=1024) as w:
+        w.add_topic(TopicInfo(topics.SENSORS, topics.JOINT_STATE, BENCH_QOS))
+        for k in range(120):
+            written.append(bytes(serialize_message(make_vector(k, ("a",), [k / 3]))))
+            w.write(topics.SENSORS, written[-1], T0 + 10 * k, T0 + 10 * k - 3, sequence=k)
+    raw = list(iter_raw_messages(tmp_path / "raw"))
+    assert [m.data for m in raw] == written
+    assert (raw[5].log_time_ns, raw[5].publish_time_ns, raw[5].sequence, raw[5].topic) == \
+        (T0 + 50, T0 + 47, 5, topics.SENSORS)
+    assert list(iter_raw_messages(tmp_path / "raw", ["/other"])) == []
+
+
+def test_metadata_follows_the_jazzy_format(tmp_path):
+    w = write_sensor_bag(tmp_path / "meta", 10)
+    w.finish()
+    info = read_metadata(tmp_path / "meta")
+    assert metadata_problems(info) == []
+    broken = json.loads(json.dumps(info))
+    broken["topics_with_message_count"][0]["topic_metadata"]["offered_qos_profiles"][0][
+        "reliability"] = 1  # the version-8 integer form
+    del broken["ros_distro"]
+    broken["message_count"] = 11
+    problems = metadata_problems(broken)
+    assert any("reliability" in p for p in problems)
+    assert any("ros_distro" in p for p in problems)
+    assert any("sum of the topics" in p for p in problems)
+
+
+def _killed_bag(tmp_path, n=3000):
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(SRC / "hyst_bringup"), str(SRC / "hyst_interfaces")]))
+    proc = subprocess.run([sys.executable, "-c", KILLED_WRITER, str(tmp_path / "k"), str(n)],
+                          env=env, capture_output=True, timeout=30)
+    assert proc.returncode == -9, proc.stderr.decode()
+    return tmp_path / "k"
+
+
+def test_bag_info_and_repair_of_a_killed_writer(tmp_path, capsys):
+    bag = _killed_bag(tmp_path)
+    with pytest.warns(RuntimeWarning, match="ends early"):
+        readable = [m.data for m in iter_raw_messages(bag)]
+    assert 2000 < len(readable) < 3000
+    stats = scan_bag(bag)
+    assert not stats.complete and stats.message_count == len(readable)
+    assert needs_repair(bag)
+    with pytest.raises(Exception):  # a seeking reader refuses the cut file
+        with Reader(bag):
+            pass
+    assert bag_info.main([str(bag)]) == 1
+    assert "cut short" in capsys.readouterr().out
+
+    assert bag_info.main([str(bag), "--repair", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["complete"] and out["problems"] == [] and out["message_count"] == len(readable)
+    assert (bag / "k_0.mcap.orig").is_file() and not needs_repair(bag)
+    info = read_metadata(bag)
+    assert info["message_count"] == len(readable) and metadata_problems(info) == []
+    assert info["custom_data"]["hyst.repaired_from"] == "k_0.mcap.orig"
+    with Reader(bag) as r:  # the independent reader takes the repaired bag, same messages
+        assert r.message_count == len(readable)
+        got = [raw for _, _, raw in r.messages()]
+        (conn,) = r.connections
+        assert conn.msgtype == topics.CLOCK_TYPE
+        secs = [TYPESTORE.deserialize_cdr(raw, conn.msgtype).clock.sec for raw in got]
+    assert got == readable and secs == list(range(len(readable)))
+    assert repair_bag(bag).repaired is False  # complete now: nothing to do
+    with pytest.raises(FileExistsError, match="earlier repair"):
+        repair_bag(bag, force=True)
+
+
+def test_bag_info_table_of_a_complete_bag(tmp_path, capsys):
+    w = write_sensor_bag(tmp_path / "ok", 50)
+    w.finish()
+    assert bag_info.main([str(tmp_path / "ok")]) == 0
+    text = capsys.readouterr().out
+    assert "Messages:          50" in text and "rosbag2 v9 ok" in text
+    assert "Topic: /bench/sensors | Type: sensor_msgs/msg/JointState | Count: 50" in text
+    assert "reliable, volatile, keep_last 1000" in text
+    assert bag_info.main([str(tmp_path / "nope")]) == 2
+    meta = yaml.safe_load((tmp_path / "ok" / "metadata.yaml").read_text())
+    meta["rosbag2_bagfile_information"]["message_count"] = 49
+    (tmp_path / "ok" / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    assert bag_info.main([str(tmp_path / "ok")]) == 1
+    assert "metadata.yaml counts 49 messages, the MCAP file holds 50" in capsys.readouterr().out
