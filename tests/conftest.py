@@ -1,12 +1,16 @@
-"""Test isolation: every test session gets its own ROS domain, localhost only.
+"""Test isolation: the test session reserves its own ROS domain, localhost only.
 
 Tests that start nodes (in-process or as child processes) inherit these
-variables, so parallel test runs on one machine never see each other.
+variables. The domain id is reserved with a lock file
+(:mod:`hyst_interfaces.domains`) for the whole session, so parallel test
+runs and bench runs on one machine never share a domain.
 """
 
 import os
-import random
 
-os.environ["ROS_DOMAIN_ID"] = str(random.SystemRandom().randint(1, 101))
+from hyst_interfaces.domains import reserve_domain
+
+_RESERVATION = reserve_domain()
+os.environ["ROS_DOMAIN_ID"] = str(_RESERVATION.domain_id)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import random
+import os
 import signal
 import subprocess
 import sys
@@ -50,7 +50,7 @@ def run_fake_plant(tmp_path, monkeypatch, n: int, announced: int, end_timeout_s:
     """Publish ``n`` samples and commands, then a final status announcing ``announced``."""
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=random.SystemRandom().randint(1, 200))
+    rclpy.init(context=ctx, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
     executor = SingleThreadedExecutor(context=ctx)
     nodes = []
     try:

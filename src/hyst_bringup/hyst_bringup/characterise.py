@@ -5,9 +5,7 @@ through the node graph once per backlash width (default 0, 5, ..., 50 mA:
 the paper's 11 data sets), in composed mode on the events executor (the
 fastest graph mode, bit-identical to process mode), writing the bags
 ``<bags-dir>/<name>/d<width in mA>mA``. ``--jobs N`` runs N at once, each on
-its own ROS domain (``ROS_DOMAIN_ID`` + slot, or a random domain in 1-101
-when unset; discovery localhost-only unless ``ROS_AUTOMATIC_DISCOVERY_RANGE``
-is set). The plant's ``duration_s`` is set to the signal's length unless
+a ROS domain it reserves for itself (:mod:`hyst_interfaces.domains`). The plant's ``duration_s`` is set to the signal's length unless
 ``--set hyst_plant.duration_s=...`` is given. Then it exports the data set
 (:mod:`hyst_bringup.identification.dataset`) to
 ``<bags-dir>/<name>/dataset.npz`` and, with ``--report DIR``, writes
@@ -24,7 +22,6 @@ import argparse
 import json
 import math
 import os
-import random
 import subprocess
 import sys
 import time
@@ -84,9 +81,9 @@ def check_run(summary: dict, n_samples: int) -> str:
 def run_all(bags: Path, dispersions_ma: list[float], overrides: list[str],
             jobs: int) -> dict[float, dict]:
     """Run every dispersion; returns each run's JSON summary (or its exit code)."""
-    # each slot on its own domain, local to this machine, so that parallel runs (and
-    # other graphs on the default domain 0) never see each other
-    base = int(os.environ.get("ROS_DOMAIN_ID") or random.SystemRandom().randint(1, 101 - jobs))
+    # no ROS_DOMAIN_ID for the runs: each hyst_experiment reserves a domain of its own
+    # (hyst_interfaces.domains), so parallel runs and other graphs never see each other
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
     pending = list(dispersions_ma)
     running: dict[int, tuple[float, subprocess.Popen]] = {}
     results: dict[float, dict] = {}
@@ -94,8 +91,6 @@ def run_all(bags: Path, dispersions_ma: list[float], overrides: list[str],
         for slot in range(jobs):
             if slot not in running and pending:
                 d = pending.pop(0)
-                env = dict(os.environ, ROS_DOMAIN_ID=str((base + slot) % 102))
-                env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
                 running[slot] = (d, subprocess.Popen(_command(bags, d, overrides), env=env,
                                                      stdout=subprocess.PIPE,
                                                      stderr=subprocess.DEVNULL, text=True))

@@ -8,6 +8,9 @@ the plant, the controller and the recorder
   (``lib/<pkg>/<executable> --ros-args --params-file ...``), or
 * ``--launch composed``: as three nodes in this process on one executor.
 
+Unless ``ROS_DOMAIN_ID`` is set, the run reserves a ROS domain id that no
+other bench run on this machine holds (:mod:`hyst_interfaces.domains`), with
+localhost-only discovery, so concurrent runs never see each other's topics.
 It waits for the plant to end the run and the recorder to finish the bag,
 stops the controller, and prints a summary read back from the bag
 (``--json`` for machines). Exit codes: 0 finished, 1 failure, 2 invalid
@@ -18,7 +21,9 @@ timed out, 130 or 143 stopped by SIGINT or SIGTERM (the bag is finished).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import shutil
 import signal
 import subprocess
@@ -33,6 +38,7 @@ from hyst_bringup.scenarios import (CONTROLLER, PLANT, RECORDER,
                                     write_params_file)
 from hyst_bringup.summary import summarize
 from hyst_controller_node.core.current import COMPENSATION_KINDS
+from hyst_interfaces.domains import isolate_run
 from hyst_interfaces.params import ParameterError
 from hyst_interfaces.ros_edge import make_executor, ros_session
 
@@ -243,7 +249,10 @@ def main(argv: list[str] | None = None) -> int:
     stop = _Stop()
     old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
     t0 = time.monotonic()
-    with tempfile.TemporaryDirectory(prefix=f"hyst_run_{run_name}_") as tmp:
+    # a domain of its own unless ROS_DOMAIN_ID was chosen: concurrent runs never meet
+    domain = isolate_run()
+    with domain or contextlib.nullcontext(), \
+            tempfile.TemporaryDirectory(prefix=f"hyst_run_{run_name}_") as tmp:
         params_file = write_params_file(scenario, Path(tmp) / "params.yaml",
                                         _runtime_values(req))
         try:
@@ -264,11 +273,13 @@ def main(argv: list[str] | None = None) -> int:
     summary = summarize(req.bag, exp.tracking_reference, exp.tracking_output, exp.tracking_unit)
     if args.json:
         out = {"scenario": scenario.name, "launch_mode": req.launch_mode,
+               "ros_domain_id": int(os.environ["ROS_DOMAIN_ID"]),
                "clock_mode": req.clock_mode, "executor": req.executor,
                "wall_total_s": wall, "exit_code": code, **summary.as_dict()}
         print(json.dumps(out, indent=2))
     else:
-        print(f"scenario          {scenario.name} ({req.launch_mode}, {req.clock_mode})")
+        print(f"scenario          {scenario.name} ({req.launch_mode}, {req.clock_mode}, "
+              f"ROS domain {os.environ['ROS_DOMAIN_ID']})")
         print(summary.table())
         print(f"total wall time   {wall:.2f} s (start-up and shut-down included)")
     return code

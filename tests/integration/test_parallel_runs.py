@@ -1,0 +1,52 @@
+"""Two bench runs at the same time on one machine do not cross-talk.
+
+Each ``hyst_experiment`` reserves a ROS domain of its own when
+``ROS_DOMAIN_ID`` is unset. The control case forces both runs onto one
+domain and shows that the check below does see cross-talk there.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+#: Short runs; a run that cross-talk stalls is stopped by the runner after 15 s.
+SETS = ["--set", "hyst_plant.duration_s=0.5", "--set", "hyst_experiment.timeout_s=15"]
+
+
+def _two_runs(tmp_path, env):
+    procs = [subprocess.Popen(
+        ["hyst_experiment", "reluctance_stage_move", "--launch", "composed", "--executor",
+         "events", "--bags-dir", str(tmp_path), "--run-name", f"run{i}", "--json", *SETS],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for i in (0, 1)]
+    return [(p.wait(timeout=120), *p.communicate()) for p in procs]
+
+
+def _clean(out: str) -> bool:
+    try:
+        s = json.loads(out)
+    except json.JSONDecodeError:  # no summary: the run failed
+        return False
+    return (s["exit_code"] == 0 and s["steps"] == s["commands"] == 1000
+            and s["counters"]["stale_commands"] == 0)
+
+
+def test_parallel_runs_reserve_different_domains_and_stay_apart(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+    results = _two_runs(tmp_path, env)
+    for code, out, err in results:
+        assert code == 0, err
+        assert _clean(out), out
+    assert len({json.loads(out)["ros_domain_id"] for _, out, _ in results}) == 2
+
+
+def test_control_runs_forced_onto_one_domain_do_cross_talk(tmp_path):
+    env = dict(os.environ)  # the session's one reserved domain for both runs
+    results = _two_runs(tmp_path, env)
+    assert not all(code == 0 and _clean(out) for code, out, _ in results), \
+        "two graphs on one domain should have seen each other"
