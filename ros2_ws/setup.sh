@@ -33,7 +33,8 @@ fi
 build_inputs() {
   cd "$root/src"
   find . \( -name package.xml -o -name setup.py -o -name setup.cfg \
-            -o -path '*/resource/*' -o -path '*/config/*' -o -path '*/launch/*' \) \
+            -o -path '*/resource/*' -o -path '*/config/*' -o -path '*/launch/*' \
+            -o -path '*/models/*' \) \
        -type f | LC_ALL=C sort | xargs sha256sum
 }
 src_hash="$(build_inputs | sha256sum | cut -c1-32)"

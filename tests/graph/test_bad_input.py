@@ -11,6 +11,7 @@ from sensor_msgs.msg import JointState
 from hyst_bringup.bag import read_channel_vectors, read_messages, read_metadata
 from hyst_bringup.recorder_node import RecorderNode
 from hyst_controller_node.controller_node import ControllerNode
+from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_interfaces import topics
 from hyst_interfaces.params import ParameterError
 from hyst_interfaces.ros_edge import make_vector, qos_profile, vector_stamp_ns
@@ -100,7 +101,7 @@ def test_stale_command_is_counted_and_ignored(graph, tmp_path):
         def _on_sensors(self, msg):
             t_ns = vector_stamp_ns(msg)
             if self.k == 2:  # a command for a sample that does not exist, then the right one
-                self._pub.publish(make_vector(t_ns + 1, (topics.AMP1_VOLTAGE,
+                self._pub.publish(make_vector(t_ns - 1, (topics.AMP1_VOLTAGE,
                                                          topics.AMP2_VOLTAGE), [9.0, 9.0]))
             self.k += 1
             self._pub.publish(make_vector(t_ns, (topics.AMP1_VOLTAGE, topics.AMP2_VOLTAGE),
@@ -124,7 +125,7 @@ def test_stale_command_is_counted_and_ignored(graph, tmp_path):
     (PlantNode, "configuration", "rotary", "one of {stage, fixed_target}"),
     (PlantNode, "sample_time_s", 3.333333333e-4, "whole number"),
     (ControllerNode, "pid.kp", -1.0, "[0, 1e+08] N/m"),
-    (ControllerNode, "controller", "magic", "one of {stage, force, open_loop_sine}"),
+    (ControllerNode, "controller", "magic", "one of {" + ", ".join(CONTROLLERS) + "}"),
 ])
 def test_invalid_parameter_at_start_names_it_and_its_range(graph, node_cls, name, value, text):
     with pytest.raises(ParameterError) as info:

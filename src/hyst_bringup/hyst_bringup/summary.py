@@ -38,7 +38,12 @@ class RunSummary:
     unit : str
         Unit of the tracked quantity.
     counters : dict
-        The plant's counters (missed, stale and bad commands, overruns).
+        The plant's counters (missed, stale, future and bad commands,
+        overruns) and the controller's (``controller_*``: bad and stale
+        samples, commands dropped by fault injection, sensor timeouts).
+    round_trip_s : dict
+        Round-trip latency, publishing a sample to receiving its command:
+        ``mean``, ``p99``, ``max`` [s] (empty when the bag has none).
     """
 
     bag: str
@@ -54,6 +59,7 @@ class RunSummary:
     rms_error: float
     unit: str
     counters: dict
+    round_trip_s: dict
 
     def as_dict(self) -> dict:
         """Plain dict for ``--json``."""
@@ -74,15 +80,18 @@ class RunSummary:
             f"rms error         {self.rms_error * scale:.4f} {shown}",
             "counters          " + ", ".join(f"{k} {v}" for k, v in self.counters.items()),
         ]
+        if self.round_trip_s:
+            lines.append("round trip        " + ", ".join(
+                f"{k} {v * 1e3:.3f} ms" for k, v in self.round_trip_s.items()))
         return "\n".join(lines)
 
 
-def _final_plant_status(bag: Path) -> dict[str, str]:
-    last: dict[str, str] = {}
+def final_statuses(bag: Path) -> dict[str, dict[str, str]]:
+    """The last ``/diagnostics`` key-values of every status name in ``bag``."""
+    last: dict[str, dict[str, str]] = {}
     for rec in read_messages(bag, topics=[topics.DIAGNOSTICS]):
         for st in rec.message.status:
-            if st.name == "hyst_plant":
-                last = {kv.key: kv.value for kv in st.values}
+            last[st.name] = {kv.key: kv.value for kv in st.values}
     return last
 
 
@@ -110,14 +119,21 @@ def tracking_error(bag: Path, reference: str, output: str) -> tuple[np.ndarray, 
 
 def summarize(bag: Path, reference: str, output: str, unit: str) -> RunSummary:
     """Summary of the run recorded in ``bag``."""
-    status = _final_plant_status(bag)
+    statuses = final_statuses(bag)
+    status = statuses.get("hyst_plant", {})
+    controller = statuses.get("hyst_controller", {})
     t, e = tracking_error(bag, reference, output)
     n_sensors = len(read_channel_vectors(bag, topics.SENSORS).t_ns)
     n_commands = len(read_channel_vectors(bag, topics.COMMAND).t_ns)
     sim_time = float(status.get("sim_time_s", "nan"))
     wall = float(status.get("loop_wall_s", "nan"))
     counters = {k: int(status[k]) for k in ("missed_commands", "stale_commands",
-                                            "bad_commands", "overruns") if k in status}
+                                            "future_commands", "bad_commands", "overruns")
+                if k in status}
+    counters.update({f"controller_{k}": int(controller[k]) for k in (
+        "bad_samples", "stale_samples", "dropped_commands", "sensor_timeouts") if k in controller})
+    round_trip = {k: float(status[f"rtt_{k}_s"]) for k in ("mean", "p99", "max")
+                  if f"rtt_{k}_s" in status}
     ae = np.abs(e)
     return RunSummary(
         bag=str(bag), state=status.get("state", "unknown"), fault=status.get("fault", ""),
@@ -126,4 +142,4 @@ def summarize(bag: Path, reference: str, output: str, unit: str) -> RunSummary:
         max_abs_error=float(ae.max()) if ae.size else float("nan"),
         final_abs_error=float(ae[-1]) if ae.size else float("nan"),
         rms_error=float(np.sqrt(np.mean(e * e))) if ae.size else float("nan"),
-        unit=unit, counters=counters)
+        unit=unit, counters=counters, round_trip_s=round_trip)

@@ -7,13 +7,34 @@ amplifier command on ``/bench/command``, stamped with the time of the sample
 it answers, and its internals on ``/controller/internals``. The control law
 itself lives in :mod:`hyst_controller_node.core`; this module only declares
 parameters and converts messages.
+
+Guards at the edge:
+
+* a sensor sample that lacks a channel or holds a NaN or an infinity is
+  counted (``bad_samples``) and answered with 0 V on every amplifier (the
+  core does not see it); a sample stamped at or before the previous one is
+  counted (``stale_samples``) and ignored;
+* a steady-clock watchdog: no sensor sample for ``sensor_timeout_s`` after the
+  first one stops the output (state ``sensor_timeout``) until samples come
+  again;
+* ``fault_injection.drop_probability`` drops computed commands on purpose
+  (seeded), to test the plant's handling of lost messages.
+
+The node's state and counters go to ``/diagnostics`` (status
+``hyst_controller``) every ``diagnostics_period_s`` of steady time and at
+every change of state.
 """
 
 from __future__ import annotations
 
+import math
+import random
 import sys
+import time
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -23,8 +44,12 @@ from hyst_interfaces import topics
 from hyst_interfaces.ros_edge import (declare_parameter_set, make_vector,
                                       qos_profile, run_node, vector_stamp_ns,
                                       watch_parameter_set)
-from hyst_interfaces.stamps import ns_to_s
+from hyst_interfaces.stamps import ns_to_s, split_ns
 from hyst_interfaces.topics import QosSpec
+
+#: Controller states on /diagnostics (key ``state``).
+STATE_WAITING, STATE_RUNNING, STATE_SENSOR_TIMEOUT = "waiting", "running", "sensor_timeout"
+
 
 class ControllerNode(Node):
     """ROS face of a controller core.
@@ -34,7 +59,15 @@ class ControllerNode(Node):
     steps : int
         Control steps computed.
     bad_samples : int
-        Sensor messages that lacked a channel the controller needs.
+        Sensor messages that lacked a channel or held a non-finite value.
+    stale_samples : int
+        Sensor messages stamped at or before the previous one (ignored).
+    dropped_commands : int
+        Commands dropped by fault injection.
+    sensor_timeouts : int
+        Times the sensor stream stopped for ``sensor_timeout_s``.
+    state : str
+        ``waiting`` (no sample yet), ``running`` or ``sensor_timeout``.
     """
 
     def __init__(self, **kwargs) -> None:
@@ -47,11 +80,28 @@ class ControllerNode(Node):
         qos = qos_profile(QosSpec(self.node_params.qos_reliable, self.node_params.qos_depth))
         self._pub_command = self.create_publisher(JointState, topics.COMMAND, qos)
         self._pub_internals = self.create_publisher(JointState, topics.INTERNALS, qos)
+        self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos)
         self._sub = self.create_subscription(JointState, topics.SENSORS, self._on_sensors, qos)
         self._sensor_index: np.ndarray | None = None
         self._sensor_names: list[str] | None = None
+        self._zero = [0.0] * len(self.core.command_channels)
+        self._nan_internals = [math.nan] * len(self.core.internal_channels)
+        faults = self.node_params.fault_injection
+        self._drop_p = faults.drop_probability
+        self._drop_rng = random.Random(faults.seed)
         self.steps = 0
         self.bad_samples = 0
+        self.stale_samples = 0
+        self.dropped_commands = 0
+        self.sensor_timeouts = 0
+        self.state = STATE_WAITING
+        self._last_stamp = -1
+        self._last_sample_wall = 0.0
+        self._last_status_wall = 0.0
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        period = min(0.05, self.node_params.sensor_timeout_s / 4,
+                     self.node_params.diagnostics_period_s)
+        self._watchdog = self.create_timer(period, self._check_sensors, clock=steady)
         self.get_logger().info(
             f"controller '{self.node_params.controller}' ready, reads "
             f"{', '.join(self.core.sensor_channels)}")
@@ -75,18 +125,100 @@ class ControllerNode(Node):
                 return None
         if len(msg.position) != len(names):
             return None
-        return np.asarray(msg.position, dtype=float)[self._sensor_index]
+        y = np.asarray(msg.position, dtype=float)[self._sensor_index]
+        if not all(math.isfinite(v) for v in y.tolist()):
+            self.get_logger().error(f"sensor sample holds a non-finite value: {y.tolist()}",
+                                    throttle_duration_sec=1.0)
+            return None
+        return y
 
     def _on_sensors(self, msg: JointState) -> None:
+        t_ns = vector_stamp_ns(msg)
+        if t_ns <= self._last_stamp:
+            self.stale_samples += 1
+            return
+        self._last_stamp = t_ns
+        self._last_sample_wall = time.monotonic()
+        if self.state != STATE_RUNNING:
+            if self.state == STATE_WAITING:
+                self._await_command_subscribers()
+            self._set_state(STATE_RUNNING, "sensor stream running")
         y = self._sensor_vector(msg)
         if y is None:
             self.bad_samples += 1
-            return
-        t_ns = vector_stamp_ns(msg)
-        u, internals = self.core.step(ns_to_s(t_ns), y)
-        self._pub_command.publish(make_vector(t_ns, self.core.command_channels, u))
+            u, internals = self._zero, self._nan_internals  # safe output, nothing computed
+        else:
+            u, internals = self.core.step(ns_to_s(t_ns), y)
+            self.steps += 1
+        if self._drop_p and self._drop_rng.random() < self._drop_p:
+            self.dropped_commands += 1
+        else:
+            self._pub_command.publish(make_vector(t_ns, self.core.command_channels, u))
         self._pub_internals.publish(make_vector(t_ns, self.core.internal_channels, internals))
-        self.steps += 1
+
+    def _await_command_subscribers(self) -> None:
+        """Before the first command: wait until every known command subscriber is matched.
+
+        Discovery is not symmetric: the plant may see this node's command
+        publisher, and send its first sample, before this publisher has
+        matched the plant's subscription; a command published then is lost
+        (volatile QoS) and a lockstep run stalls. So the first answer waits
+        until the nodes that publish the sensor samples are known command
+        subscribers and every known command subscriber is matched, at most
+        ``sensor_timeout_s`` (DDS discovers in its own threads).
+        """
+        deadline = time.monotonic() + self.node_params.sensor_timeout_s
+        while time.monotonic() < deadline:
+            sources = {(i.node_namespace, i.node_name)
+                       for i in self.get_publishers_info_by_topic(topics.SENSORS)}
+            readers = self.get_subscriptions_info_by_topic(topics.COMMAND)
+            names = {(i.node_namespace, i.node_name) for i in readers}
+            # the nodes that send the samples are known as command subscribers, and every
+            # known command subscriber is matched
+            if sources and sources <= names and \
+                    self._pub_command.get_subscription_count() >= len(readers):
+                return
+            time.sleep(0.001)
+        self.get_logger().warning(
+            f"first command sent before every subscriber of {topics.COMMAND} was matched "
+            f"({self._pub_command.get_subscription_count()} of "
+            f"{self.count_subscribers(topics.COMMAND)})")
+
+    # -- watchdog and status -------------------------------------------------
+    def _check_sensors(self) -> None:
+        now = time.monotonic()
+        silent = now - self._last_sample_wall
+        if self.state == STATE_RUNNING and silent > self.node_params.sensor_timeout_s:
+            self.sensor_timeouts += 1
+            self._set_state(STATE_SENSOR_TIMEOUT,
+                            f"no sensor sample for {silent:.3f} s (sensor_timeout_s="
+                            f"{self.node_params.sensor_timeout_s:g} s); output stopped")
+        elif now - self._last_status_wall >= self.node_params.diagnostics_period_s:
+            self._publish_status("")
+
+    def _set_state(self, state: str, message: str) -> None:
+        self.state = state
+        if state == STATE_RUNNING:  # rclpy wants one severity per call site
+            self.get_logger().info(message)
+        else:
+            self.get_logger().error(message)
+        self._publish_status(message)
+
+    def _publish_status(self, message: str) -> None:
+        self._last_status_wall = time.monotonic()
+        timed_out = self.state == STATE_SENSOR_TIMEOUT
+        level = DiagnosticStatus.ERROR if timed_out else DiagnosticStatus.OK
+        counts = {"state": self.state, "steps": self.steps, "bad_samples": self.bad_samples,
+                  "stale_samples": self.stale_samples,
+                  "dropped_commands": self.dropped_commands,
+                  "sensor_timeouts": self.sensor_timeouts,
+                  "last_sample_stamp_ns": self._last_stamp}
+        st = DiagnosticStatus(level=level, name="hyst_controller", message=message or self.state,
+                              hardware_id=f"controller {self.node_params.controller}")
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in counts.items()]
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp.sec, arr.header.stamp.nanosec = split_ns(max(self._last_stamp, 0))
+        self._pub_diag.publish(arr)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -3,7 +3,19 @@
 from __future__ import annotations
 
 from hyst_controller_node.core.registry import CONTROLLERS
-from hyst_interfaces.params import param, parameter_set
+from hyst_interfaces.params import group, param, parameter_set
+
+
+@parameter_set(prefix="fault_injection")
+class FaultInjectionParams:
+    """Faults the controller node injects on purpose, for reliability tests.
+
+    Off by default; never set them on a real bench.
+    """
+
+    drop_probability: float = param(0.0, "fault injection: probability that a computed "
+                                    "command is not published (seeded draws)", "", 0.0, 1.0)
+    seed: int = param(0, "fault injection: seed of the drop draws", "", 0, 2**31 - 1)
 
 
 @parameter_set
@@ -13,3 +25,9 @@ class ControllerNodeParams:
     controller: str = param("stage", "controller core", choices=tuple(CONTROLLERS))
     qos_reliable: bool = param(True, "reliable (true) or best-effort bench topics")
     qos_depth: int = param(1000, "history depth of the bench topics", "", 1, 100000)
+    sensor_timeout_s: float = param(0.5, "steady (wall) time without a sensor sample after "
+                                    "which the controller stops its output and reports "
+                                    "sensor_timeout on /diagnostics", "s", 1e-3, 3600.0)
+    diagnostics_period_s: float = param(0.1, "steady (wall) time between /diagnostics "
+                                        "statuses", "s", 1e-3, 3600.0)
+    fault_injection: FaultInjectionParams = group(FaultInjectionParams)

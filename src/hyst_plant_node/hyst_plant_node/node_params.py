@@ -23,11 +23,19 @@ class BenchParams:
                                      1e-3, 3600.0)
     max_missed_commands: int = param(200, "wallclock: consecutive missed commands that end "
                                      "the run", "", 1, 10**9)
+    missed_command_policy: str = param(
+        "safe", "wallclock: what drives the amplifiers over a sample whose command has not "
+        "come at the next tick: 0 V (safe) or the last command (hold)",
+        choices=("safe", "hold"))
     wait_for_subscribers: int = param(2, "sensor subscribers (controller, recorder) to wait "
                                       "for before the first sample", "", 0, 64)
     start_timeout_s: float = param(30.0, "wall time to wait for the subscribers", "s",
                                    0.1, 3600.0)
     diagnostics_period_s: float = param(0.1, "period of the running /diagnostics status, "
                                         "in the run's own time", "s", 1e-3, 3600.0)
+    final_ack_timeout_s: float = param(2.0, "at the end of a run: wall time to wait until "
+                                       "every reliable subscriber has acknowledged the last "
+                                       "messages (so a recorder gets the whole run)", "s",
+                                       0.0, 60.0)
     qos_reliable: bool = param(True, "reliable (true) or best-effort bench topics")
     qos_depth: int = param(1000, "history depth of the bench topics", "", 1, 100000)

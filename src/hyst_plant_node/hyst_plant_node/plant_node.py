@@ -12,15 +12,27 @@ messages at the edge. Two clocks:
     time) ends the run with state ``command_timeout``.
 ``wallclock``
     Real time. A loop thread ticks at the sample rate from the monotonic
-    clock; at each tick it applies the newest command (holding the last one
-    and counting a miss when the answer to the previous sample did not come),
-    publishes the sample and counts overruns. ``bench.max_missed_commands``
-    consecutive misses end the run with state ``command_timeout``.
+    clock; at each tick it applies the answer to the previous sample, or, when
+    it has not come, counts a miss and applies 0 V
+    (``bench.missed_command_policy: safe``, so a controller that dies leaves
+    the amplifiers at 0 V from the first sample it fails to answer) or the
+    last command (``hold``); then it publishes the sample and counts overruns.
+    ``bench.max_missed_commands`` consecutive misses end the run with state
+    ``command_timeout``.
+
+A command stamped before the newest sample is counted as stale, one stamped
+after it as a future command; both are ignored. The round-trip latency
+(monotonic wall time from publishing a sample to receiving its answer) is
+published with the counters as ``rtt_mean_s``, ``rtt_p99_s`` and
+``rtt_max_s``.
 
 A command with a NaN, an infinity, a wrong channel list or a value beyond
 the amplifier's input range latches the plant's safe state (0 V on every
 amplifier) and ends the run with state ``safe_stop``. Every end publishes a
-final ``/diagnostics`` status that the recorder uses to finish the bag.
+final ``/diagnostics`` status that the recorder uses to finish the bag, and
+waits (at most ``bench.final_ack_timeout_s``) until every reliable
+subscriber has acknowledged it and the last samples, so a process that exits
+right after the run loses nothing in flight.
 """
 
 from __future__ import annotations
@@ -32,6 +44,7 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
@@ -47,6 +60,40 @@ from hyst_plant_node.node_params import BenchParams, PlantSelection
 #: Exit codes of a run, shared by the nodes and the experiment runner.
 EXIT_CODES = {topics.STATE_FINISHED: 0, topics.STATE_SAFE_STOP: 3,
               topics.STATE_TIMEOUT: 4}
+
+
+class RoundTripTimes:
+    """Round-trip latencies of a run in a buffer allocated once.
+
+    Parameters
+    ----------
+    capacity : int
+        Most latencies kept (one per sample of the run).
+    """
+
+    def __init__(self, capacity: int) -> None:
+        self._values = np.empty(max(1, capacity))
+        self.n = 0
+
+    def add(self, latency_s: float) -> None:
+        """Record one round trip [s] (beyond the capacity it is dropped)."""
+        if self.n < len(self._values):
+            self._values[self.n] = latency_s
+            self.n += 1
+
+    def stats(self, percentile: bool = True) -> dict[str, str]:
+        """``rtt_samples`` and the mean, maximum and 99th percentile [s] as text.
+
+        ``percentile=False`` leaves out the percentile (it sorts the buffer).
+        """
+        if self.n == 0:
+            return {"rtt_samples": "0"}
+        v = self._values[:self.n]
+        out = {"rtt_samples": str(self.n), "rtt_mean_s": f"{float(v.mean()):.9f}",
+               "rtt_max_s": f"{float(v.max()):.9f}"}
+        if percentile:
+            out["rtt_p99_s"] = f"{float(np.percentile(v, 99)):.9f}"
+        return out
 
 
 class PlantNode(Node):
@@ -86,7 +133,11 @@ class PlantNode(Node):
         self.samples_published = 0
         self.commands_received = 0
         self.stale_commands = 0
+        self.future_commands = 0
         self.missed_commands = 0
+        self.rtt = RoundTripTimes(self._n_samples + 1)
+        self._published_t_ns = -1       # stamp of the newest published sample
+        self._published_wall = 0.0      # monotonic time it was published
         self.overruns = 0
         self.max_tick_s = 0.0
         self.state = topics.STATE_RUNNING
@@ -139,7 +190,11 @@ class PlantNode(Node):
             c = ClockMsg()
             c.clock.sec, c.clock.nanosec = split_ns(t_ns)
             self._pub_clock.publish(c)
-        self._pub_sensors.publish(make_vector(t_ns, self.sim.sensor_channels, self.sim.measure()))
+        sensors = make_vector(t_ns, self.sim.sensor_channels, self.sim.measure())
+        # set before publishing: the answer may arrive before publish() returns
+        self._published_t_ns = t_ns
+        self._published_wall = time.monotonic()
+        self._pub_sensors.publish(sensors)
         self._pub_truth.publish(make_vector(t_ns, self.sim.truth_channels, self.sim.truth()))
         self.samples_published += 1
         self._last_publish_wall = time.monotonic()
@@ -153,10 +208,12 @@ class PlantNode(Node):
             "state": self.state, "samples": self.samples_published,
             "clock_messages": self.samples_published if self._lockstep else 0,
             "commands": self.commands_received, "stale_commands": self.stale_commands,
+            "future_commands": self.future_commands,
             "missed_commands": self.missed_commands, "bad_commands": self.sim.bad_commands,
             "overruns": self.overruns, "max_tick_s": f"{self.max_tick_s:.9f}",
             "loop_wall_s": f"{self._loop_wall_s:.6f}", "sim_time_s": f"{self.sim.t_ns * 1e-9:.9f}",
             "clock_mode": self.bench.clock_mode, "fault": self.fault or "",
+            **self.rtt.stats(percentile=self.done or self.state != topics.STATE_RUNNING),
         }
         st.values = [KeyValue(key=k, value=str(v)) for k, v in counts.items()]
         arr = DiagnosticArray(status=[st])
@@ -181,17 +238,23 @@ class PlantNode(Node):
         if self.done:
             return
         stamp = vector_stamp_ns(msg)
+        expected = self._published_t_ns
+        if stamp != expected:
+            if stamp > expected:
+                self.future_commands += 1
+            else:
+                self.stale_commands += 1
+            self.get_logger().warning(
+                f"ignored command stamped {stamp} ns while waiting for {expected} ns",
+                throttle_duration_sec=1.0)
+            return
+        self.rtt.add(time.monotonic() - self._published_wall)
         u = self._command_vector(msg)
         if u is None:
             # wrong channel list: the simulator's own check latches the safe state
             u = np.full(len(self.sim.command_channels) + 1, np.nan)
         if not self._lockstep:
             self._latest = (stamp, u)
-            return
-        if stamp != self.sim.t_ns:
-            self.stale_commands += 1
-            self.get_logger().warning(
-                f"ignored command stamped {stamp} ns while waiting for {self.sim.t_ns} ns")
             return
         self.commands_received += 1
         self.sim.advance(u)
@@ -216,7 +279,9 @@ class PlantNode(Node):
         period = self._dt_ns * 1e-9
         next_tick = time.monotonic()
         missed_in_row = 0
-        held = np.zeros(len(self.sim.command_channels))
+        zero = np.zeros(len(self.sim.command_channels))
+        hold = self.bench.missed_command_policy == "hold"
+        held = zero
         self._publish_sample()
         while not self._stop.is_set():
             next_tick += period
@@ -233,6 +298,8 @@ class PlantNode(Node):
             else:
                 self.missed_commands += 1
                 missed_in_row += 1
+                if not hold:
+                    held = zero
             self.sim.advance(held)
             if self.sim.safe_state:
                 self._end(topics.STATE_SAFE_STOP, self.sim.fault)
@@ -267,10 +334,15 @@ class PlantNode(Node):
             self._watchdog.cancel()
         level = DiagnosticStatus.OK if state == topics.STATE_FINISHED else DiagnosticStatus.ERROR
         self._publish_status(level, fault or state)
+        deadline = time.monotonic() + self.bench.final_ack_timeout_s
+        for pub in (self._pub_diag, self._pub_sensors, self._pub_truth, self._pub_clock):
+            left = max(0.0, deadline - time.monotonic())
+            pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
         log = self.get_logger().info if state == topics.STATE_FINISHED else self.get_logger().error
         log(f"run ended: {state}{': ' + fault if fault else ''} after {self.samples_published} "
             f"samples, {self.commands_received} commands, {self.missed_commands} missed, "
-            f"{self.stale_commands} stale, {self.overruns} overruns")
+            f"{self.stale_commands} stale, {self.future_commands} future, "
+            f"{self.overruns} overruns")
         self.done = True
 
     @property

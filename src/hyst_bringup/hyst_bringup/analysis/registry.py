@@ -28,6 +28,8 @@ ANALYSES: dict[str, str] = {
     "force_tracking": "hyst_bringup.analysis.reluctance",
     "stage_move": "hyst_bringup.analysis.reluctance",
     "characterisation": "hyst_bringup.analysis.latm",
+    "latm_sine": "hyst_bringup.analysis.latm_control",
+    "latm_steps": "hyst_bringup.analysis.latm_control",
 }
 
 

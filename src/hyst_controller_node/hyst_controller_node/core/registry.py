@@ -13,6 +13,7 @@ from typing import Any, Callable
 
 from .force_controller import ForceController, ForceControllerParams
 from .open_loop import OpenLoopSine, OpenLoopSineParams
+from .pi_feedforward import LatmPiController, LatmPiParams
 from .stage_controller import StageController, StageControllerParams
 
 
@@ -46,4 +47,8 @@ CONTROLLERS: dict[str, ControllerModel] = {
     "open_loop_sine": ControllerModel(
         OpenLoopSineParams, OpenLoopSine,
         "open-loop stepped-amplitude sine of a current command (LATM characterisation)"),
+    "latm_pi": ControllerModel(
+        LatmPiParams, LatmPiController,
+        "LATM angle loop: PI with anti-windup plus an inverse-hysteresis feedforward "
+        "(none, Jiles-Atherton or neural network)"),
 }

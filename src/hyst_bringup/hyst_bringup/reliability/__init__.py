@@ -1,0 +1,1 @@
+"""Reliability: fault scenarios with separate processes and the reliability report."""

@@ -1,0 +1,346 @@
+"""Process-level fault scenarios: kill a node, lose messages, check the bag.
+
+Each scenario starts the bench's nodes as separate processes
+(:class:`~hyst_bringup.reliability.bench.BenchProcesses`), injects one fault
+and returns a :class:`FaultOutcome`: the checks that say whether the bench
+behaved as specified, what was measured, and how many messages the bag lost
+(announced by the plant, not recorded). ``tests/reliability`` runs each once;
+``hyst_reliability`` runs each N times and writes ``docs/RELIABILITY.md``.
+
+Runs use the fixed-target scenario (one amplifier) with 2 ms sampling in
+wall-clock mode (a rate this machine sustains) and are cut short by the
+fault, so each takes a few seconds.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import time
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from hyst_bringup.bag import iter_raw_messages, read_channel_vectors, read_messages, read_metadata
+from hyst_bringup.bag.repair import needs_repair, repair_bag
+from hyst_bringup.reliability.bench import BenchProcesses
+from hyst_bringup.scenarios import CONTROLLER, PLANT, RECORDER
+from hyst_bringup.summary import final_statuses, summarize
+from hyst_interfaces import topics
+
+SCENARIO = "reluctance_force_tracking"
+#: Wall-clock runs: 2 ms sampling for plant and controller.
+WALLCLOCK = ["hyst_plant.sample_time_s=0.002", "hyst_controller.sample_time_s=0.002"]
+#: Bag bytes that show samples are flowing (the first zstd chunks are on disk).
+FLOWING_BYTES = 40_000
+#: Truth sample j shows the voltage applied over [t_(j-1), t_j): the command
+#: answering sample k drives truth sample k + delay_samples + 1 (delay 1).
+APPLIED_OFFSET = 2
+
+
+@dataclass
+class FaultOutcome:
+    """What one fault run did.
+
+    Attributes
+    ----------
+    name : str
+        Scenario name.
+    checks : dict of str to bool
+        Each specified behaviour and whether it held.
+    measures : dict of str to float
+        Figures of the run (latencies, counts).
+    lost : int
+        Messages the plant announced that the bag lacks (recorder's
+        ``hyst.missing_counts``); -1 when the bag carries no announcement.
+    detail : str
+        What went wrong, for a failed check.
+    """
+
+    name: str
+    checks: dict[str, bool] = field(default_factory=dict)
+    measures: dict[str, float] = field(default_factory=dict)
+    lost: int = 0
+    detail: str = ""
+
+    @property
+    def survived(self) -> bool:
+        """True when every check held."""
+        return bool(self.checks) and all(self.checks.values())
+
+    def failed(self) -> list[str]:
+        """Names of the checks that did not hold."""
+        return [k for k, v in self.checks.items() if not v]
+
+
+def _readable(bag: Path) -> bool:
+    """The independent ``rosbags`` reader opens the bag and reads every message."""
+    from rosbags.rosbag2 import Reader
+    try:
+        with Reader(bag) as reader:
+            return reader.message_count > 0 and \
+                sum(1 for _ in reader.messages()) == reader.message_count
+    except Exception:
+        return False
+
+
+def _lost(bag: Path, controller_killed: bool = False) -> int:
+    """Messages announced by the plant that the bag lacks; -1 without an announcement.
+
+    The recorder expects one ``/controller/internals`` message per command;
+    a controller killed between publishing a command and its internals never
+    sends the last one, so with ``controller_killed`` one missing internals
+    message is not a loss.
+    """
+    custom = read_metadata(bag).get("custom_data") or {}
+    if "hyst.missing_counts" not in custom:
+        return -1
+    missing = json.loads(custom["hyst.missing_counts"])
+    if controller_killed and missing.get(topics.INTERNALS) == 1:
+        del missing[topics.INTERNALS]
+    return int(sum(missing.values()))
+
+
+def _dt_ns(bag: Path) -> int:
+    t = read_channel_vectors(bag, topics.SENSORS).t_ns
+    return int(t[1] - t[0])
+
+
+def controller_killed_wallclock(workdir: Path) -> FaultOutcome:
+    """SIGKILL the controller mid-run in wall-clock mode.
+
+    Specified: the amplifier is at 0 V from the first sample the missing
+    command should have driven (``missed_command_policy: safe``), the run
+    ends with ``command_timeout`` (exit 4) after
+    ``bench.max_missed_commands`` misses, the bag is complete and readable.
+    """
+    out = FaultOutcome("controller killed (wall clock)")
+    with BenchProcesses(SCENARIO, WALLCLOCK + ["hyst_plant.duration_s=4.0",
+                                               "hyst_plant.bench.max_missed_commands=100"],
+                        workdir, "wallclock") as b:
+        flowing = b.wait_for_bag_bytes(FLOWING_BYTES, 30)
+        b.signal(CONTROLLER, signal.SIGKILL)
+        plant = b.wait(PLANT, 15)
+        recorder = b.wait(RECORDER, 15)
+    out.checks["samples flowed before the kill"] = flowing
+    out.checks["plant exit code 4 (command_timeout)"] = plant == 4
+    # exit 1 when the controller died between a command and its internals (see _lost)
+    out.checks["recorder finished the bag"] = recorder in (0, 1)
+    out.checks["bag readable by rosbags"] = _readable(b.bag)
+    if not out.checks["bag readable by rosbags"]:
+        return out
+    status = final_statuses(b.bag).get("hyst_plant", {})
+    out.checks["final state command_timeout"] = status.get("state") == topics.STATE_TIMEOUT
+    dt = _dt_ns(b.bag)
+    commands = read_channel_vectors(b.bag, topics.COMMAND).t_ns
+    out.checks["commands flowed before the kill"] = commands.size > 0
+    if not commands.size:
+        return out
+    k_last = int(commands[-1] // dt)
+    truth = read_channel_vectors(b.bag, topics.TRUTH)
+    applied = truth.column("amp1_applied_voltage")
+    first_safe = k_last + 1 + APPLIED_OFFSET  # the sample the first missing command drives
+    after = applied[first_safe:]
+    out.checks["0 V from the first unanswered sample on"] = after.size > 0 and bool(
+        np.all(after == 0.0))
+    out.measures["samples at 0 V before the end"] = float(after.size)
+    out.measures["missed commands"] = float(status.get("missed_commands", "nan"))
+    out.lost = _lost(b.bag, controller_killed=True)
+    out.checks["no message lost"] = out.lost == 0
+    return out
+
+
+def controller_killed_lockstep(workdir: Path) -> FaultOutcome:
+    """SIGKILL the controller mid-run in lockstep.
+
+    Specified: the plant ends with ``command_timeout`` (exit 4) after
+    ``bench.command_timeout_s``, its fault names that parameter, and the bag
+    holds every sample up to the unanswered one.
+    """
+    out = FaultOutcome("controller killed (lockstep)")
+    timeout = 0.5
+    with BenchProcesses(SCENARIO, ["hyst_plant.duration_s=3.0",
+                                   f"hyst_plant.bench.command_timeout_s={timeout}"],
+                        workdir, "lockstep") as b:
+        flowing = b.wait_for_bag_bytes(FLOWING_BYTES, 30)
+        t_kill = b.signal(CONTROLLER, signal.SIGKILL)
+        plant = b.wait(PLANT, 15)
+        t_end = time.monotonic()
+        recorder = b.wait(RECORDER, 15)
+    out.checks["samples flowed before the kill"] = flowing
+    out.checks["plant exit code 4 (command_timeout)"] = plant == 4
+    out.checks["recorder finished the bag"] = recorder in (0, 1)  # see controller_killed_wallclock
+    out.checks["bag readable by rosbags"] = _readable(b.bag)
+    if not out.checks["bag readable by rosbags"]:
+        return out
+    status = final_statuses(b.bag).get("hyst_plant", {})
+    out.checks["fault names bench.command_timeout_s"] = \
+        "bench.command_timeout_s" in status.get("fault", "")
+    # the bag's completeness against these counts is the "no message lost" check
+    out.checks["every sample answered but the last"] = \
+        int(status.get("samples", -1)) == int(status.get("commands", -1)) + 1
+    out.measures["kill to plant exit [s]"] = t_end - t_kill
+    out.lost = _lost(b.bag, controller_killed=True)
+    out.checks["no message lost"] = out.lost == 0
+    return out
+
+
+def plant_killed(workdir: Path) -> FaultOutcome:
+    """SIGKILL the plant mid-run (wall clock); the controller's watchdog must see it.
+
+    Specified: within ``sensor_timeout_s`` (plus one watchdog period) of the
+    last sensor sample the controller reports ``sensor_timeout`` on
+    ``/diagnostics`` and publishes no further command; it keeps running.
+    """
+    out = FaultOutcome("plant killed")
+    timeout = 0.2
+    period = min(0.05, timeout / 4)
+    with BenchProcesses(SCENARIO, WALLCLOCK + ["hyst_plant.duration_s=4.0",
+                                               f"hyst_controller.sensor_timeout_s={timeout}"],
+                        workdir, "wallclock") as b:
+        flowing = b.wait_for_bag_bytes(FLOWING_BYTES, 30)
+        b.signal(PLANT, signal.SIGKILL)
+        deadline = time.monotonic() + timeout + 5.0  # generous: the machine may be loaded
+        while "output stopped" not in b.log(CONTROLLER) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        time.sleep(0.3)  # the status reaches the recorder
+        controller_alive = b.procs[CONTROLLER].poll() is None
+        b.signal(RECORDER, signal.SIGINT)  # no final plant status will come: finish now
+        b.wait(RECORDER, 15)
+    out.checks["samples flowed before the kill"] = flowing
+    out.checks["controller still running"] = controller_alive
+    out.checks["bag readable by rosbags"] = _readable(b.bag)
+    if not out.checks["bag readable by rosbags"]:
+        return out
+    last_sensor = max(m.publish_time_ns for m in read_messages(b.bag, [topics.SENSORS]))
+    last_command = max(m.publish_time_ns for m in read_messages(b.bag, [topics.COMMAND]))
+    reports = [m.publish_time_ns for m in read_messages(b.bag, [topics.DIAGNOSTICS])
+               for st in m.message.status if st.name == "hyst_controller"
+               and {kv.key: kv.value for kv in st.values}.get("state") == "sensor_timeout"]
+    out.checks["controller reported sensor_timeout"] = bool(reports)
+    if reports:
+        latency = (reports[0] - last_sensor) * 1e-9
+        out.measures["detection after the last sample [s]"] = latency
+        out.checks[f"detected within sensor_timeout_s + {period:g} s"] = \
+            timeout <= latency <= timeout + period + 0.05
+    out.checks["no command after the last sample"] = last_command - last_sensor < 0.05e9
+    out.lost = -1  # the plant never announced its counts
+    return out
+
+
+def recorder_sigkill(workdir: Path) -> FaultOutcome:
+    """SIGKILL the recorder mid-run (lockstep); the bag is read and repaired.
+
+    Specified: the cut bag reads up to its last complete chunk, ``repair``
+    makes it a complete bag with the same messages, and they are an unbroken
+    prefix of the run (sensor samples 0, 1, ..., n-1).
+    """
+    out = FaultOutcome("recorder killed (SIGKILL)")
+    with BenchProcesses(SCENARIO, ["hyst_plant.duration_s=3.0"], workdir, "lockstep") as b:
+        flowing = b.wait_for_bag_bytes(2 * FLOWING_BYTES, 30)
+        b.signal(RECORDER, signal.SIGKILL)
+        b.wait(RECORDER, 15)
+    out.checks["samples flowed before the kill"] = flowing
+    out.checks["the cut bag needs repair"] = needs_repair(b.bag)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        readable = sum(1 for _ in iter_raw_messages(b.bag))
+    report = repair_bag(b.bag)
+    out.checks["repair made it complete"] = bool(report.repaired) and not needs_repair(b.bag)
+    out.checks["bag readable by rosbags"] = _readable(b.bag)
+    meta = read_metadata(b.bag)
+    out.checks["repaired bag keeps every readable message"] = meta["message_count"] == readable
+    t = read_channel_vectors(b.bag, topics.SENSORS).t_ns
+    out.checks["sensor samples an unbroken prefix"] = t.size > 0 and bool(
+        np.all(t == np.arange(t.size) * (t[1] - t[0])))
+    out.measures["messages kept"] = float(readable)
+    out.lost = -1  # the recorder died: nothing announced
+    return out
+
+
+def message_loss(workdir: Path, drop_probability: float = 0.05) -> FaultOutcome:
+    """Best-effort QoS with commands dropped by fault injection, wall clock.
+
+    Specified: the plant holds the last command over every sample it missed
+    (``missed_command_policy: hold``), counts the misses, finishes the run,
+    and the counts appear in the bag and in the summary.
+    """
+    out = FaultOutcome(f"message loss (best effort, {drop_probability:.0%} dropped)")
+    sets = WALLCLOCK + [
+        "hyst_plant.duration_s=0.5", "hyst_plant.bench.missed_command_policy=hold",
+        "hyst_plant.bench.qos_reliable=false", "hyst_controller.qos_reliable=false",
+        "hyst_recorder.qos_reliable=false",
+        f"hyst_controller.fault_injection.drop_probability={drop_probability}",
+        "hyst_controller.fault_injection.seed=1"]
+    with BenchProcesses(SCENARIO, sets, workdir, "wallclock") as b:
+        plant = b.wait(PLANT, 30)
+        recorder = b.wait(RECORDER, 15)
+    out.checks["plant finished (exit 0)"] = plant == 0
+    out.checks["recorder finished the bag"] = recorder is not None
+    out.checks["bag readable by rosbags"] = _readable(b.bag)
+    if not out.checks["bag readable by rosbags"]:
+        return out
+    summary = summarize(b.bag, "/controller/internals:ref_force",
+                        "/bench/truth:actuator1_force", "N")
+    missed = summary.counters.get("missed_commands", -1)
+    dropped = summary.counters.get("controller_dropped_commands", -1)
+    out.checks["misses and drops in the summary"] = missed >= 0 and dropped >= 0
+    out.checks["every drop counted as a miss"] = 0 < dropped <= missed
+    dt = _dt_ns(b.bag)
+    cmd = read_channel_vectors(b.bag, topics.COMMAND)
+    commanded = dict(zip((cmd.t_ns // dt).tolist(), cmd.column("amp1_voltage").tolist()))
+    applied = read_channel_vectors(b.bag, topics.TRUTH).column("amp1_applied_voltage").tolist()
+    held = violations = 0
+    for j in range(APPLIED_OFFSET + 1, len(applied)):
+        u = commanded.get(j - APPLIED_OFFSET)
+        if u is not None and applied[j] == u:
+            continue
+        if applied[j] == applied[j - 1]:
+            held += 1
+        else:
+            violations += 1
+    out.checks["missed samples hold the last command"] = violations == 0 and held > 0
+    out.measures.update({"missed commands": float(missed), "dropped commands": float(dropped),
+                         "held samples": float(held), "overruns": float(
+                             summary.counters.get("overruns", -1))})
+    out.lost = _lost(b.bag)
+    return out
+
+
+def nominal_lockstep(workdir: Path) -> FaultOutcome:
+    """No fault: the baseline lockstep run, for the messages-lost count.
+
+    Specified: the run finishes (exit 0), the bag holds every message the
+    plant announced, and the summary reports the round-trip latency.
+    """
+    out = FaultOutcome("no fault (lockstep baseline)")
+    with BenchProcesses(SCENARIO, ["hyst_plant.duration_s=0.25"], workdir, "lockstep") as b:
+        plant = b.wait(PLANT, 60)
+        recorder = b.wait(RECORDER, 15)
+    out.checks["plant finished (exit 0)"] = plant == 0
+    # exit 1: finished with messages missing (counted by "no message lost")
+    out.checks["recorder finished the bag"] = recorder in (0, 1)
+    out.checks["bag readable by rosbags"] = _readable(b.bag)
+    if out.checks["bag readable by rosbags"]:
+        out.lost = _lost(b.bag)
+        out.checks["no message lost"] = out.lost == 0
+        rtt = summarize(b.bag, "/controller/internals:ref_force",
+                        "/bench/truth:actuator1_force", "N").round_trip_s
+        out.checks["summary reports the round trip"] = set(rtt) == {"mean", "p99", "max"} \
+            and 0 < rtt["mean"] <= rtt["p99"] <= rtt["max"]
+        out.measures.update({f"round trip {k} [ms]": v * 1e3 for k, v in rtt.items()})
+    return out
+
+
+#: Every fault scenario, by the name the report uses.
+FAULTS: dict[str, Callable[[Path], FaultOutcome]] = {
+    "nominal_lockstep": nominal_lockstep,
+    "controller_killed_wallclock": controller_killed_wallclock,
+    "controller_killed_lockstep": controller_killed_lockstep,
+    "plant_killed": plant_killed,
+    "recorder_sigkill": recorder_sigkill,
+    "message_loss": message_loss,
+}

@@ -1,0 +1,99 @@
+"""``hyst_tune_latm``: PI gains of the LATM loop by ITAE on steps (ja_nn section 3.1).
+
+Runs the twenty-step reference (the controller's default levels, each held
+``--hold-s``, default 0.1 s: the loop settles in a few ms) at one dispersion
+with one feedforward through the batch path, for every pair of a grid of
+``kp`` and ``ki`` (multiples of the paper's Kp = 20, Ki = 3500 read as mV of
+command per degree: see :mod:`hyst_controller_node.core.pi_feedforward`),
+and prints the ITAE of each (:func:`~hyst_bringup.analysis.latm_control.step_itae`;
+``inf`` when the run is unstable by the criterion of
+:mod:`hyst_bringup.analysis.latm_control`: saturated or chattering).
+The table and the best pair go to ``<out>/tune.json``, which the LATM
+results document quotes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import multiprocessing
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hyst_bringup.analysis.latm_control import stability, step_itae
+from hyst_bringup.identification.progress import ProgressBar
+from hyst_bringup.results.latm import Case, Timing, run_case
+from hyst_bringup.scenarios import bags_root
+from hyst_controller_node.core.pi_feedforward import PAPER_KI_A_PER_RAD_S, PAPER_KP_A_PER_RAD
+
+#: Grid multiples of the paper's gains (kp beyond 16x limit-cycles on the steps, and a
+#: limit cycle makes the plant's JA integration slow: thousands of substeps per sample).
+KP_MULTIPLES = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0)
+KI_MULTIPLES = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
+
+
+def itae_of(job: tuple) -> float:
+    """ITAE of one (kp, ki) pair, ``inf`` when unstable."""
+    kp, ki, feedforward, dispersion_ma, hold = job
+    rec = run_case(Case("steps", feedforward, dispersion_ma), Timing(step_hold_s=hold),
+                   [f"hyst_controller.pi.kp={kp!r}", f"hyst_controller.pi.ki={ki!r}"])
+    names = rec.internal_channels
+    if stability(rec.internals[:, names.index("saturated")],
+                 rec.internals[:, names.index("voltage")])["unstable"]:
+        return math.inf
+    angle = rec.sensors[:, rec.sensor_channels.index("encoder_angle")]
+    return step_itae(rec.t_ns * 1e-9, rec.internals[:, names.index("ref_angle")], angle)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``hyst_tune_latm``."""
+    p = argparse.ArgumentParser(prog="hyst_tune_latm", description=__doc__.split("\n\n")[0])
+    p.add_argument("--feedforward", choices=("none", "ja", "nn"), default="ja")
+    p.add_argument("--dispersion-ma", type=float, default=25.0)
+    p.add_argument("--hold-s", type=float, default=0.1)
+    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--out", type=Path, help="folder of tune.json (default bags/latm_sweep)")
+    args = p.parse_args(argv)
+    kps = [m * PAPER_KP_A_PER_RAD for m in KP_MULTIPLES]
+    kis = [m * PAPER_KI_A_PER_RAD_S for m in KI_MULTIPLES]
+    jobs = [(kp, ki, args.feedforward, args.dispersion_ma, args.hold_s) for kp in kps
+            for ki in kis]
+    bar = ProgressBar("hyst_tune_latm", len(jobs))
+    t0 = time.monotonic()
+    with multiprocessing.get_context("fork").Pool(args.jobs) as pool:
+        itae = []
+        for j, v in enumerate(pool.imap(itae_of, jobs), start=1):
+            itae.append(v)
+            bar.update(j)
+    bar.close()
+    table = np.array(itae).reshape(len(kps), len(kis))
+    best = np.unravel_index(np.argmin(table), table.shape)
+    print(f"ITAE [rad s^2], {args.feedforward} feedforward, {args.dispersion_ma:g} mA, "
+          f"20 steps of {args.hold_s:g} s; rows kp, columns ki (x the paper's gains read "
+          f"as mV/deg: kp {PAPER_KP_A_PER_RAD:.4g} A/rad, ki {PAPER_KI_A_PER_RAD_S:.4g} "
+          f"A/(rad s))")
+    print("kp \\ ki  " + " ".join(f"{m:>9g}" for m in KI_MULTIPLES))
+    for m, row in zip(KP_MULTIPLES, table):
+        print(f"{m:>8g}  " + " ".join(f"{v:9.3g}" for v in row))
+    kp_best, ki_best = kps[best[0]], kis[best[1]]
+    print(f"best: kp = {kp_best:.4g} A/rad ({KP_MULTIPLES[best[0]]:g} x), ki = {ki_best:.4g} "
+          f"A/(rad s) ({KI_MULTIPLES[best[1]]:g} x), ITAE {table[best]:.4g}; "
+          f"{time.monotonic() - t0:.0f} s")
+    out = (args.out or bags_root() / "latm_sweep").resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "tune.json").write_text(json.dumps({
+        "feedforward": args.feedforward, "dispersion_ma": args.dispersion_ma,
+        "hold_s": args.hold_s, "kp_multiples": KP_MULTIPLES, "ki_multiples": KI_MULTIPLES,
+        "kp": kps, "ki": kis,
+        "itae": [[None if math.isinf(v) else v for v in row] for row in table.tolist()],
+        "best": {"kp": kp_best, "ki": ki_best, "kp_multiple": KP_MULTIPLES[best[0]],
+                 "ki_multiple": KI_MULTIPLES[best[1]], "itae": float(table[best])}}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
