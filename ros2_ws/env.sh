@@ -16,4 +16,7 @@ for _hyst_pkg in "$_hyst_ws"/install/*/; do
 done
 export PATH
 export HYST_BENCH_ROOT="$(dirname "$_hyst_ws")"
+# UDP only: Fast DDS 2.14's shared-memory transport can stop delivering a topic
+# (see hyst_interfaces/domains.py); override by setting it before sourcing
+export FASTDDS_BUILTIN_TRANSPORTS="${FASTDDS_BUILTIN_TRANSPORTS:-UDPv4}"
 unset _hyst_ws _hyst_pkg _hyst_name

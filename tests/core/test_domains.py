@@ -48,12 +48,14 @@ def test_an_id_held_by_another_process_is_skipped_until_it_exits():
 
 
 def test_isolate_run_respects_a_chosen_domain_and_fills_in_an_unset_one():
-    chosen = {"ROS_DOMAIN_ID": "7"}
-    assert isolate_run(chosen) is None and chosen == {"ROS_DOMAIN_ID": "7"}
+    chosen = {"ROS_DOMAIN_ID": "7", "FASTDDS_BUILTIN_TRANSPORTS": "SHM"}
+    assert isolate_run(chosen) is None
+    assert chosen == {"ROS_DOMAIN_ID": "7", "FASTDDS_BUILTIN_TRANSPORTS": "SHM"}
     env: dict = {}
     held = isolate_run(env)
     try:
         assert env["ROS_DOMAIN_ID"] == str(held.domain_id)
         assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+        assert env["FASTDDS_BUILTIN_TRANSPORTS"] == "UDPv4"
     finally:
         held.release()

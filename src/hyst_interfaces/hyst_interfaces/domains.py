@@ -77,6 +77,14 @@ def reserve_domain(first: int = FIRST_ID, last: int = LAST_ID,
                        f"process (lock files in {LOCK_DIR})")
 
 
+#: Fast DDS transports of the bench: UDP only. Fast DDS 2.14's shared-memory
+#: transport can stop delivering a topic to a reader for the rest of a run,
+#: notably after other participants were killed (eProsima/Fast-DDS issues
+#: 5053, 5469, 5759); the bench saw recorders lose the tail of a topic that
+#: way. Set FASTDDS_BUILTIN_TRANSPORTS yourself to choose otherwise.
+BENCH_TRANSPORTS = "UDPv4"
+
+
 def isolate_run(environ: dict | None = None) -> DomainReservation | None:
     """Give this process (and its children) a reserved domain, unless one is set.
 
@@ -84,7 +92,9 @@ def isolate_run(environ: dict | None = None) -> DomainReservation | None:
     machine, or by a test session that reserved one), it is respected and
     nothing is reserved. Otherwise a free id is reserved and exported, and
     discovery is limited to this machine unless
-    ``ROS_AUTOMATIC_DISCOVERY_RANGE`` says otherwise.
+    ``ROS_AUTOMATIC_DISCOVERY_RANGE`` says otherwise. In both cases the
+    bench's Fast DDS transports (:data:`BENCH_TRANSPORTS`) apply unless
+    ``FASTDDS_BUILTIN_TRANSPORTS`` is set.
 
     Returns
     -------
@@ -92,6 +102,7 @@ def isolate_run(environ: dict | None = None) -> DomainReservation | None:
         The reservation to hold for the run, None when the environment chose.
     """
     env = os.environ if environ is None else environ
+    env.setdefault("FASTDDS_BUILTIN_TRANSPORTS", BENCH_TRANSPORTS)
     if env.get("ROS_DOMAIN_ID"):
         return None
     reservation = reserve_domain()
