@@ -21,7 +21,8 @@ class BenchParams:
                             choices=("lockstep", "wallclock"))
     command_timeout_s: float = param(5.0, "lockstep: wall time to wait for a command", "s",
                                      1e-3, 3600.0)
-    max_missed_commands: int = param(200, "wallclock: consecutive missed commands that end "
+    max_missed_commands: int = param(200, "wallclock: consecutive missed commands (after the "
+                                     "first answer) that end "
                                      "the run", "", 1, 10**9)
     missed_command_policy: str = param(
         "safe", "wallclock: what drives the amplifiers over a sample whose command has not "

@@ -304,7 +304,15 @@ class PlantNode(Node):
             if self.sim.safe_state:
                 self._end(topics.STATE_SAFE_STOP, self.sim.fault)
                 return
-            if missed_in_row >= self.bench.max_missed_commands:
+            if self.commands_received == 0:
+                # a controller still starting up (matching, first sample) gets the
+                # start timeout; the miss limit is for one that stopped answering
+                if missed_in_row * period >= self.bench.start_timeout_s:
+                    self._end(topics.STATE_TIMEOUT,
+                              f"no command since the start within "
+                              f"bench.start_timeout_s={self.bench.start_timeout_s:g} s")
+                    return
+            elif missed_in_row >= self.bench.max_missed_commands:
                 self._end(topics.STATE_TIMEOUT,
                           f"{missed_in_row} consecutive missed commands "
                           f"(bench.max_missed_commands={self.bench.max_missed_commands})")
