@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hyst_controller_node.core.ja_inverse import (JaInverse, JaInverseModel, ja_inverse_sequence,
+from hyst_controller_node.core.ja_inverse import (JaInverseModel, ja_inverse_sequence,
                                                   ja_inverse_slope, load_ja_model, save_ja_model)
 from hyst_controller_node.core.model_files import ModelFileError
 from hyst_controller_node.core.nn_inverse import (NnFeatures, NnInverse, NnInverseModel,

@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 from hyst_controller_node.core.allocation import split_force
 from hyst_controller_node.core.current import current_for_force, voltage_for_current
 from hyst_controller_node.core.mnn import MnnCompensator, MnnParams
-from hyst_controller_node.core.open_loop import (OpenLoopModelParams, OpenLoopSine,
+from hyst_controller_node.core.open_loop import (AmplifierModelParams, OpenLoopSine,
                                                  OpenLoopSineParams, stepped_sine)
 from hyst_controller_node.core.pid import PID_ZERO_STATE, max_derivative_filter_hz, pid_step
 from hyst_controller_node.core.setpoint import SetpointParams, plan_setpoint, setpoint_array
@@ -126,7 +126,7 @@ def test_mnn_output_and_weights_stay_in_their_boxes(hidden, gamma_w, gamma_v, i_
 def test_open_loop_signal_stays_in_the_command_range(f, amplitudes, periods, start, t):
     p = OpenLoopSineParams(frequency_hz=f, amplitudes_a=tuple(amplitudes),
                            periods_per_amplitude=periods, start_s=start,
-                           model=OpenLoopModelParams())
+                           model=AmplifierModelParams())
     i_ref, amplitude = stepped_sine(t, p)
     assert math.isfinite(i_ref) and abs(i_ref) <= amplitude <= max(amplitudes)
     u, internals = OpenLoopSine(p).step(t, np.zeros(2))

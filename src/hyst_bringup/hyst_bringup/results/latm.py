@@ -29,14 +29,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import multiprocessing
 import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import numpy as np
 
 from hyst_bringup.analysis.latm_control import sine_metrics, step_metrics
 from hyst_bringup.batch import run_direct, scenario_cores

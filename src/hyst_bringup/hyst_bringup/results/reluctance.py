@@ -254,8 +254,8 @@ def write_document(bags_dir: Path, out: Path, seeds: list[int]) -> Path:
     ]
     for key, scenario, title in EXPERIMENTS:
         lines += [f"## {title}", "", f"Scenario `{scenario}`.", ""]
-        bags = {f"without MNN": bags_dir / run_name(key, "none", seeds[0]),
-                f"with MNN": bags_dir / run_name(key, "mnn", seeds[0])}
+        bags = {"without MNN": bags_dir / run_name(key, "none", seeds[0]),
+                "with MNN": bags_dir / run_name(key, "mnn", seeds[0])}
         if key.startswith("force"):
             lines += force_tables(m, key, seeds)
             figs = ana.plot_force_tracking(bags, fig_dir, f"{stem}_{key}")

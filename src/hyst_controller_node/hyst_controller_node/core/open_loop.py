@@ -30,8 +30,8 @@ _BOUNDARY_EPS = 1e-9
 
 
 @parameter_set
-class OpenLoopModelParams:
-    """What the signal generator knows of the bench."""
+class AmplifierModelParams:
+    """What the LATM's real-time machine knows of the amplifier (shared by its controllers)."""
 
     transconductance_a_per_v: float = param(0.05, "amplifier gain g_hat (current per volt)",
                                             "A/V", 1e-4, 10.0)
@@ -66,7 +66,7 @@ class OpenLoopSineParams:
     periods_per_amplitude: int = param(5, "whole periods at each amplitude", "", 1, 100000)
     start_s: float = param(0.0, "time of the first period (zero command before)", "s",
                            0.0, 3600.0)
-    model: OpenLoopModelParams = group(OpenLoopModelParams)
+    model: AmplifierModelParams = group(AmplifierModelParams)
 
     def validate(self) -> None:
         """At least one amplitude, each reachable within the command range."""
@@ -173,5 +173,5 @@ class OpenLoopSine:
         return np.array((u,)), np.array((i_ref, amplitude, u))
 
 
-__all__ = ["OpenLoopModelParams", "OpenLoopSineParams", "stepped_sine",
+__all__ = ["AmplifierModelParams", "OpenLoopSineParams", "stepped_sine",
            "OPEN_LOOP_INTERNAL_CHANNELS", "OpenLoopSine"]

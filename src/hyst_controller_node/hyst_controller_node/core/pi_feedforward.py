@@ -47,6 +47,7 @@ from hyst_interfaces.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
 
 from .ja_inverse import JaInverse, load_ja_model
 from .nn_inverse import NnInverse, load_nn_model
+from .open_loop import AmplifierModelParams
 
 _BOUNDARY_EPS = 1e-9
 #: The paper's gains read as mV per degree, in SI (see the module docstring).
@@ -126,16 +127,6 @@ class LatmPiGains:
 
 
 @parameter_set
-class LatmControllerModelParams:
-    """What the controller knows of the amplifier."""
-
-    transconductance_a_per_v: float = param(0.05, "amplifier gain g_hat (current per volt)",
-                                            "A/V", 1e-4, 10.0)
-    voltage_limit_v: float = param(10.0, "amplifier command range (symmetric)", "V",
-                                   0.1, 10.0)
-
-
-@parameter_set
 class LatmPiParams:
     """Parameters of ``controller: latm_pi``.
 
@@ -164,7 +155,7 @@ class LatmPiParams:
                                      "integration step", "rad", 1e-7, 0.1)
     pi: LatmPiGains = group(LatmPiGains)
     reference: LatmReferenceParams = group(LatmReferenceParams)
-    model: LatmControllerModelParams = group(LatmControllerModelParams)
+    model: AmplifierModelParams = group(AmplifierModelParams)
 
 
 def make_feedforward(p: LatmPiParams):
@@ -270,5 +261,5 @@ class LatmPiController:
 
 
 __all__ = ["PAPER_KP_A_PER_RAD", "PAPER_KI_A_PER_RAD_S", "DEFAULT_STEP_LEVELS_DEG",
-           "LatmReferenceParams", "latm_reference", "LatmPiGains", "LatmControllerModelParams",
+           "LatmReferenceParams", "latm_reference", "LatmPiGains", "AmplifierModelParams",
            "LatmPiParams", "make_feedforward", "LATM_PI_INTERNAL_CHANNELS", "LatmPiController"]
