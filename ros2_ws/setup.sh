@@ -14,6 +14,10 @@ root="$(dirname "$ws")"
 venv="$ws/.venv"
 python="${PYTHON:-python3}"
 
+# One set-up at a time (parallel `make` runs share the venv and the install space).
+exec 9>"$ws/.setup.lock"
+flock 9
+
 if [ ! -x "$venv/bin/python" ]; then
   echo "[setup] creating virtual environment $venv"
   "$python" -m venv "$venv"
