@@ -3,7 +3,7 @@ SHELL := /bin/bash
 ENV := source ros2_ws/env.sh &&
 PYTEST_ARGS ?=
 
-.PHONY: setup demo test test-all clean-bags clean
+.PHONY: setup demo test test-all bench compare clean-bags clean
 
 setup:
 	@bash ros2_ws/setup.sh
@@ -20,6 +20,20 @@ test: setup
 # Everything, including the long experiments.
 test-all: setup
 	@$(ENV) python -m pytest tests $(PYTEST_ARGS)
+
+# Every benchmark side by side in one run; writes docs/PERFORMANCE.md (about
+# 5 min on 2 cores; BENCH_ARGS=--quick for a short smoke run).
+BENCH_ARGS ?=
+bench: setup
+	@$(ENV) HYST_BENCH_COMMAND="make bench $(BENCH_ARGS)" hyst_bench $(BENCH_ARGS)
+
+# The comparison of the hysteresis compensators (docs/results/compare.md):
+# identify and tune every compensator for every plant (model files and
+# config/compare_*.yaml), install them, run every case (about 15 min on 2 cores).
+compare: setup
+	@$(ENV) OPENBLAS_NUM_THREADS=1 nice -n 10 hyst_compare --identify --docs docs/results
+	@bash ros2_ws/setup.sh
+	@$(ENV) nice -n 10 hyst_compare --report docs/results
 
 clean-bags:
 	rm -rf bags/*/

@@ -15,7 +15,8 @@ from hyst_bringup.identification.nn_train import (split_indices, torch_predict,
 from hyst_bringup.identification.pso import pso_minimise
 from hyst_controller_node.core.ja_inverse import JaInverseModel, load_ja_model
 from hyst_controller_node.core.nn_inverse import (load_nn_model, nn_feature_sequence,
-                                                  nn_predict, save_nn_model)
+                                                  nn_network_features, nn_predict,
+                                                  save_nn_model)
 from hyst_plant_node.core.backlash import play_sequence
 from hyst_plant_node.core.jiles_atherton import JilesAthertonParams, ja_sequence
 
@@ -88,7 +89,8 @@ def test_numpy_inference_matches_the_torch_model_on_the_test_set(trained, tmp_pa
     # the float32 network itself (as trained) agrees to its own precision
     import torch
     with torch.no_grad():
-        xn = torch.from_numpy(((tr.x_test - model.x_mean) / model.x_scale).astype(np.float32))
+        z = nn_network_features(tr.x_test, model.lag_limit)
+        xn = torch.from_numpy(((z - model.x_mean) / model.x_scale).astype(np.float32))
         out32 = tr.net(xn)[:, 0].numpy().astype(float) * model.y_scale + model.y_mean
     np.testing.assert_allclose(ours, out32, atol=1e-5 * np.max(np.abs(ours)))
     assert len(tr.x_test) == pytest.approx(0.15 * 24000, abs=500)
@@ -123,3 +125,14 @@ def test_committed_model_files_load_and_match_torch():
     x = nn_feature_sequence(angle, direction)
     np.testing.assert_allclose(nn_predict(model, x), torch_predict(net, model, x), rtol=1e-6,
                                atol=1e-12)
+
+
+def test_training_features_are_the_controllers_online_features():
+    """The same rule in training (measured angle) and in the loop (reference)."""
+    from hyst_bringup.identification.nn_train import run_features
+    from hyst_controller_node.core.nn_inverse import NnFeatures
+
+    angle, _, _ = _synthetic_run(0.03, 6000)
+    online = NnFeatures()
+    np.testing.assert_array_equal(run_features(angle),
+                                  np.array([online.step(v) for v in angle.tolist()]))

@@ -12,7 +12,8 @@ from hyst_controller_node.core.ja_inverse import (JaInverseModel, ja_inverse_seq
 from hyst_controller_node.core.model_files import ModelFileError
 from hyst_controller_node.core.nn_inverse import (NnFeatures, NnInverse, NnInverseModel,
                                                   load_nn_model, nn_feature_sequence,
-                                                  nn_predict, save_nn_model)
+                                                  nn_network_features, nn_predict,
+                                                  save_nn_model)
 from hyst_controller_node.core.pi_feedforward import (LATM_PI_INTERNAL_CHANNELS,
                                                       LatmPiController, LatmPiParams,
                                                       LatmReferenceParams, latm_reference)
@@ -72,7 +73,8 @@ def _random_nn(hidden=16, seed=0) -> NnInverseModel:
     rng = np.random.default_rng(seed)
     return NnInverseModel(rng.normal(size=(hidden, 5)), rng.normal(size=hidden),
                           rng.normal(size=hidden) * 0.1, 0.05, rng.normal(size=5) * 0.1,
-                          rng.uniform(0.1, 1.0, 5), 0.01, 0.2)
+                          rng.uniform(0.1, 1.0, 5), 0.01, 0.2, np.array([2e-3, 4e-3]),
+                          2 * np.pi / 6000)
 
 
 def test_nn_online_step_equals_the_batch_prediction(tmp_path):
@@ -80,9 +82,39 @@ def test_nn_online_step_equals_the_batch_prediction(tmp_path):
     theta = 0.2 * np.sin(np.linspace(0, 6, 300))
     inv = NnInverse(model)
     online = np.array([inv.step(v) for v in theta])
+    # the online path reads the angle as the encoder would: rounded to the resolution
+    res = model.input_resolution
+    counts = res * np.floor(theta / res + 0.5)
+    assert np.any(counts != theta)
     f = NnFeatures()
-    batch = nn_predict(model, np.array([f.step(v) for v in theta]))
+    batch = nn_predict(model, np.array([f.step(v) for v in counts]))
     np.testing.assert_allclose(online, batch, rtol=1e-12, atol=1e-15)
+
+
+def test_nn_lag_inputs_are_limited_to_the_training_range():
+    """A reference step reads as the fastest move of the training data, not beyond."""
+    model = _random_nn()
+    l1, l2 = model.lag_limit
+    x = np.array([[0.2, 0.2 - 0.3, 0.2 - 0.3, 0.0, 1.0],   # a 0.3 rad step
+                  [0.2, 0.2 - l1, 0.2 - l2, 0.0, 1.0],     # the limits themselves
+                  [0.2, 0.2 - 0.5 * l1, 0.2 - 0.5 * l2, 0.0, 1.0]])  # inside: unchanged
+    z = nn_network_features(x, model.lag_limit)
+    np.testing.assert_allclose(z[0], z[1], rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(z[2], x[2])
+    i = nn_predict(model, x)
+    assert i[0] == pytest.approx(i[1], abs=1e-12) and i[2] != pytest.approx(i[1], abs=1e-9)
+    # online: the step sample of the controller's path gives the same current
+    res = model.input_resolution
+    low, high = -100 * res, 200 * res  # whole counts
+    inv = NnInverse(model)
+    inv.step(low)
+    inv.step(low)
+    f = NnFeatures()
+    f.step(low)
+    f.step(low)
+    x = np.array([f.step(high)])
+    assert x[0, 1] == low  # the raw lag: 300 counts away
+    assert inv.step(high) == pytest.approx(float(nn_predict(model, x)[0]), rel=1e-12)
 
 
 @pytest.mark.parametrize("change, message", [
@@ -94,7 +126,10 @@ def test_nn_online_step_equals_the_batch_prediction(tmp_path):
     ({"w2": np.full(16, np.nan)}, "'w2' is not finite"),
     ({"format": np.array("hyst_ja_inverse")}, "format 'hyst_ja_inverse', expected "
                                               "'hyst_nn_inverse'"),
-    ({"format_version": np.int64(2)}, "format version 2, expected 1"),
+    ({"format_version": np.int64(1)}, "format version 1, expected 2"),
+    ({"lag_limit": None}, "'lag_limit' is missing"),
+    ({"lag_limit": np.array([1e-3, 0.0])}, "'lag_limit' must be > 0"),
+    ({"input_resolution": None}, "'input_resolution' is missing"),
 ])
 def test_a_mismatching_nn_model_file_is_refused(tmp_path, change, message):
     good = tmp_path / "good.npz"
@@ -185,3 +220,25 @@ def test_registry_entry():
     p = LatmPiParams()
     assert (p.pi.kp * 0.05 * 180 / math.pi / 0.05 ** 2) > 0  # defaults build
     assert p.pi.ki / p.pi.kp == pytest.approx(175.0)  # the paper's ratio
+
+
+def test_inline_ja_inverse_advance_is_bit_identical_to_the_slope_form():
+    from hyst_controller_node.core.ja_inverse import ja_inverse_advance
+
+    rng = np.random.default_rng(4)
+    b, m = 0.0, 0.0
+    for b1 in (0.3 * np.sin(np.linspace(0, 15, 800)) + rng.uniform(-3e-3, 3e-3, 800)).tolist():
+        db = b1 - b
+        delta = 1.0 if db > 0.0 else -1.0
+        n = max(1, math.ceil(abs(db) / 1e-3))
+        step, ref = db / n, m
+        for j in range(n if db != 0.0 else 0):
+            bj = b + j * step
+            s1 = ja_inverse_slope(bj, ref, delta, TRUTH_MODEL)
+            s2 = ja_inverse_slope(bj + 0.5 * step, ref + 0.5 * step * s1, delta, TRUTH_MODEL)
+            s3 = ja_inverse_slope(bj + 0.5 * step, ref + 0.5 * step * s2, delta, TRUTH_MODEL)
+            s4 = ja_inverse_slope(bj + step, ref + step * s3, delta, TRUTH_MODEL)
+            ref += step / 6.0 * (s1 + 2.0 * s2 + 2.0 * s3 + s4)
+        m_new = ja_inverse_advance(b, m, b1, TRUTH_MODEL, 1e-3)
+        assert m_new == ref
+        b, m = b1, m_new

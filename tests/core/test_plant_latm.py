@@ -137,3 +137,48 @@ def test_loop_is_rate_independent_below_10_hz():
     assert diff < RATE_TOLERANCE_RAD
     # the rotor lag is what is left: a visible but small difference, not zero
     assert diff > math.radians(0.05)
+
+
+# -- the hot path is the reference arithmetic, bit for bit ----------------------
+def _reference_advance(h0, m0, h1, p):
+    """RK4 through ja_slope, as the model is written in its docstring."""
+    from hyst_plant_node.core.jiles_atherton import ja_slope
+
+    dh = h1 - h0
+    if dh == 0.0:
+        return m0
+    delta = 1.0 if dh > 0.0 else -1.0
+    n = max(1, math.ceil(abs(dh) / p.max_field_step))
+    step, m = dh / n, m0
+    for j in range(n):
+        h = h0 + j * step
+        s1 = ja_slope(h, m, delta, p)
+        s2 = ja_slope(h + 0.5 * step, m + 0.5 * step * s1, delta, p)
+        s3 = ja_slope(h + 0.5 * step, m + 0.5 * step * s2, delta, p)
+        s4 = ja_slope(h + step, m + step * s3, delta, p)
+        m += step / 6.0 * (s1 + 2.0 * s2 + 2.0 * s3 + s4)
+    return m
+
+
+def test_inline_ja_advance_and_scalar_sensors_are_bit_identical():
+    from hyst_plant_node.core.jiles_atherton import JilesAthertonParams, ja_advance
+    from hyst_plant_node.core.latm import latm_output
+    from hyst_plant_node.core.sensors import sensor_reading
+
+    p = JilesAthertonParams()
+    rng = np.random.default_rng(5)
+    h, m = 0.0, 0.0
+    for h1 in (7000.0 * np.sin(np.linspace(0, 20, 1500)) + rng.uniform(-40, 40, 1500)).tolist():
+        got = ja_advance(h, m, h1, p)
+        assert got == _reference_advance(h, m, h1, p)
+        h, m = h1, got
+    sim = make(noise_enabled=True)
+    for v in (0.0, 3.0, 9.5, -7.0):
+        for _ in range(50):
+            w = sim._noise_row(sim.k)
+            x = sim.state
+            expected = sensor_reading(np.array((x.angle, x.current)), w, sim.model.sensor_std,
+                                      sim.model.sensor_resolution)
+            np.testing.assert_array_equal(latm_output(x, w, sim.model).view(np.int64),
+                                          expected.view(np.int64))
+            sim.advance(np.array([v]))

@@ -46,3 +46,30 @@ def test_characterisation_loop_plays_whole_periods_per_amplitude():
     assert np.max(truth["motor_current"]) == pytest.approx(0.5 - 0.025, abs=1e-3)
     assert np.max(np.degrees(truth["true_angle"])) == pytest.approx(20.0, abs=1.0)
     assert math.isclose(np.max(rec.commands), 10.0, rel_tol=1e-6)
+
+
+def test_batch_path_without_truth_records_the_same_samples():
+    ctl = OpenLoopSineParams(amplitudes_a=(0.3,), periods_per_amplitude=1, frequency_hz=10.0)
+    plant = build(LatmPlantParams, {"duration_s": 0.1, "backlash.width_a": 0.02})
+    full = run_direct(LatmSimulator(plant), OpenLoopSine(ctl), 1000)
+    lean = run_direct(LatmSimulator(plant), OpenLoopSine(ctl), 1000, truth=False)
+    assert lean.truth.shape == (0, len(full.truth_channels))
+    for a, b in ((full.sensors, lean.sensors), (full.commands, lean.commands),
+                 (full.internals, lean.internals), (full.t_ns, lean.t_ns)):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_batch_characterisation_data_set(tmp_path):
+    """hyst_characterise --batch: one run per (dispersion, frequency), the 1 Hz run as named."""
+    from hyst_bringup.characterise import main
+    from hyst_bringup.identification.dataset import load_dataset
+
+    sets = ["--set", "hyst_controller.amplitudes_a=[0.3]", "--set",
+            "hyst_controller.periods_per_amplitude=1"]
+    assert main(["--batch", "--bags-dir", str(tmp_path), "--name", "b", "--jobs", "1",
+                 "--dispersions-ma", "0", "20", "--frequencies-hz", "1", "10"] + sets) == 0
+    data = load_dataset(tmp_path / "b" / "dataset.npz")
+    assert list(data["run_name"]) == ["d00mA", "d00mA_f10Hz", "d20mA", "d20mA_f10Hz"]
+    np.testing.assert_array_equal(data["run_frequency_hz"], [1.0, 10.0, 1.0, 10.0])
+    np.testing.assert_array_equal(np.diff(data["run_start"]), [10000, 1000, 10000])
+    assert data["angle"].size == 22000

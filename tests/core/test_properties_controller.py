@@ -24,7 +24,9 @@ from hyst_controller_node.core.mnn import MnnCompensator, MnnParams
 from hyst_controller_node.core.open_loop import (AmplifierModelParams, OpenLoopSine,
                                                  OpenLoopSineParams, stepped_sine)
 from hyst_controller_node.core.pid import PID_ZERO_STATE, max_derivative_filter_hz, pid_step
-from hyst_controller_node.core.setpoint import SetpointParams, plan_setpoint, setpoint_array
+from hyst_controller_node.core.setpoint import (MIN_DISTANCE_M, SetpointParams, plan_setpoint,
+                                                setpoint_array)
+from hyst_interfaces.params import ParameterError, describe
 
 #: Fixed examples in the test suite (reproducible); random ones when the reliability
 #: report (hyst_reliability) sets HYST_HYPOTHESIS_RANDOM=1 for its repetitions.
@@ -48,13 +50,19 @@ def test_pid_output_is_finite_and_within_its_bound(kp, ki, kd, dt, f_frac, e):
         assert math.isfinite(u) and abs(u) <= bound * (1 + 1e-9) + 1e-300
 
 
-# a move of at least 1 pm (or none): below that the plan divides by an underflowed peak
-# velocity, see test_setpoint_plans_a_subnormal_move
-distances = st.one_of(st.just(0.0), st.floats(1e-12, 1e-3), st.floats(-1e-3, -1e-12))
-setpoints = st.builds(SetpointParams, distance_m=distances,
-                      v_max_m_s=st.floats(1e-4, 1.0), a_max_m_s2=st.floats(1e-2, 100.0),
-                      j_max_m_s3=st.floats(1.0, 1e5), t_start_s=st.floats(0.0, 0.1),
-                      x_start_m=st.floats(-1e-3, 1e-3))
+def _range(name: str) -> st.SearchStrategy[float]:
+    """Every value the parameter set accepts for ``name`` (its declared range)."""
+    info = next(i for i in describe(SetpointParams) if i.name == name)
+    return st.floats(info.low, info.high)
+
+
+# the whole declared ranges; a move is none or at least MIN_DISTANCE_M long
+_d = _range("distance_m")
+distances = st.one_of(st.just(0.0), _d.filter(lambda d: abs(d) >= MIN_DISTANCE_M),
+                      st.sampled_from([MIN_DISTANCE_M, -MIN_DISTANCE_M]))
+setpoints = st.builds(SetpointParams, distance_m=distances, v_max_m_s=_range("v_max_m_s"),
+                      a_max_m_s2=_range("a_max_m_s2"), j_max_m_s3=_range("j_max_m_s3"),
+                      t_start_s=st.floats(0.0, 0.1), x_start_m=_range("x_start_m"))
 
 
 @FAST
@@ -62,7 +70,8 @@ setpoints = st.builds(SetpointParams, distance_m=distances,
 def test_setpoint_keeps_its_limits_and_ends_at_the_target(p):
     plan = plan_setpoint(p)
     t_end = plan.t_decel_end_s
-    assume(t_end < 100.0)
+    assert math.isfinite(t_end)
+    assume(t_end < 100.0)  # slow limits: long moves, too many samples to check here
     t = np.linspace(0.0, t_end + 0.01, 2001)
     x, v, a, j = setpoint_array(t, plan)
     assert all(np.all(np.isfinite(s)) for s in (x, v, a, j))
@@ -75,13 +84,21 @@ def test_setpoint_keeps_its_limits_and_ends_at_the_target(p):
     assert abs(x[-1] - (p.x_start_m + p.distance_m)) <= 1e-12 + 1e-9 * abs(p.distance_m)
 
 
-@pytest.mark.xfail(strict=True, raises=ZeroDivisionError,
-                   reason="found by hypothesis: setpoint.distance_m = 5e-324 is in range, but "
-                          "plan_setpoint divides by the underflowed peak acceleration; the "
-                          "range or the planner should exclude it (remove this marker then)")
-def test_setpoint_plans_a_subnormal_move():
-    plan_setpoint(SetpointParams(distance_m=5e-324, v_max_m_s=1.0, a_max_m_s2=1.0,
-                                 j_max_m_s3=1.0, t_start_s=0.0))
+@pytest.mark.parametrize("d", [5e-324, -5e-324, 1e-300, 0.99e-12])
+def test_setpoint_rejects_a_move_shorter_than_a_picometre(d):
+    """Found by hypothesis: a 5e-324 m move divided by an underflowed peak acceleration."""
+    with pytest.raises(ParameterError, match=r"'setpoint\.distance_m' .* use 0 \(no move\)"):
+        SetpointParams(distance_m=d)
+
+
+@pytest.mark.parametrize("v, a, j", [(1e-6, 1e-3, 0.1), (1.0, 100.0, 1e5), (1e-6, 100.0, 1e5),
+                                     (1.0, 1e-3, 0.1)])
+def test_the_shortest_move_plans_finitely_at_the_extreme_limits(v, a, j):
+    for d in (MIN_DISTANCE_M, -MIN_DISTANCE_M):
+        plan = plan_setpoint(SetpointParams(distance_m=d, v_max_m_s=v, a_max_m_s2=a,
+                                            j_max_m_s3=j, t_start_s=0.0))
+        assert 0.0 < plan.t_decel_end_s < math.inf and 0.0 < plan.v_peak_m_s <= v
+        assert plan.x_end_m == d
 
 
 @FAST

@@ -24,7 +24,9 @@ from hyst_plant_node.core.backlash import play, play_sequence
 from hyst_plant_node.core.jiles_atherton import JaCoreParams, ja_sequence
 from hyst_plant_node.core.lambert_w import (LambertWParams, R0, Y0, lambert_w_initial_state,
                                             lambert_w_step)
-from hyst_plant_node.core.sensors import lowpass_factor, quantise
+from hyst_interfaces.params import ParameterError, describe
+from hyst_plant_node.core.sensors import (AccelerometerParams, CurrentSenseParams, EncoderParams,
+                                          LoadCellParams, lowpass_factor, quantise)
 
 #: Fixed examples in the test suite (reproducible); random ones when the reliability
 #: report (hyst_reliability) sets HYST_HYPOTHESIS_RANDOM=1 for its repetitions.
@@ -118,17 +120,27 @@ def test_amplifier_current_is_finite_clamped_and_approaches_its_target(p, i0, u,
     assert abs(i1 - target) <= abs(i0 - target) + 1e-12
 
 
-@pytest.mark.xfail(strict=True, reason="found by hypothesis: a resolution of 5e-324 is in "
-                   "range but quantise() overflows to inf; the resolution ranges should start "
-                   "at a physical step (remove this marker then)")
-def test_quantiser_with_a_subnormal_step_stays_finite():
-    with np.errstate(over="ignore"):
-        assert math.isfinite(float(quantise(1.0, 5e-324)))
+#: Every sensor resolution parameter: (set, field).
+RESOLUTIONS = [(EncoderParams, "resolution_m"), (AccelerometerParams, "resolution_m_s2"),
+               (CurrentSenseParams, "resolution_a"), (LoadCellParams, "resolution_n")]
+SMALLEST_STEP = min(next(i.low for i in describe(cls) if i.name == name)
+                    for cls, name in RESOLUTIONS)
+LARGEST_STEP = max(next(i.high for i in describe(cls) if i.name == name)
+                   for cls, name in RESOLUTIONS)
 
 
-# steps of at least 1e-15 (or none): see test_quantiser_with_a_subnormal_step_stays_finite
+@pytest.mark.parametrize("cls, name", RESOLUTIONS)
+def test_a_subnormal_sensor_resolution_is_rejected_naming_it(cls, name):
+    """Found by hypothesis: a 5e-324 step made quantise() overflow to inf."""
+    with pytest.raises(ParameterError, match=name):
+        cls(**{name: 5e-324})
+    assert next(i.low for i in describe(cls) if i.name == name) >= 1e-12
+
+
+# every resolution the parameter sets accept (and 0, the quantiser's "none")
 @FAST
-@given(v=st.floats(-1e3, 1e3), res=st.one_of(st.just(0.0), st.floats(1e-15, 1.0)),
+@given(v=st.floats(-1e3, 1e3),
+       res=st.one_of(st.just(0.0), st.floats(SMALLEST_STEP, LARGEST_STEP)),
        f=st.floats(1.0, 1e6),
        h=st.floats(1e-7, 1.0))
 def test_quantiser_error_is_half_a_step_and_lowpass_factor_is_a_fraction(v, res, f, h):

@@ -49,7 +49,7 @@ class LoopRecord:
     fault: str | None
 
 
-def run_direct(sim: Any, controller: Any, n_samples: int) -> LoopRecord:
+def run_direct(sim: Any, controller: Any, n_samples: int, *, truth: bool = True) -> LoopRecord:
     """Run plant and controller cores in lockstep for ``n_samples`` samples.
 
     Parameters
@@ -62,24 +62,34 @@ def run_direct(sim: Any, controller: Any, n_samples: int) -> LoopRecord:
     n_samples : int
         Samples to run; the run stops earlier if the plant enters its safe
         state.
+    truth : bool, optional
+        Record the plant's truth (default). ``False`` skips ``sim.truth()``
+        (a read-only view of the state: the other records do not change) and
+        leaves ``truth`` with no rows, for sweeps that only need the sensors
+        and the controller's internals.
     """
-    index = np.array([sim.sensor_channels.index(c) for c in controller.sensor_channels])
+    index = [sim.sensor_channels.index(c) for c in controller.sensor_channels]
+    identity = index == list(range(len(sim.sensor_channels)))
+    index = np.array(index)
     t, ys, zs, us, ws = [], [], [], [], []
+    measure, advance, step = sim.measure, sim.advance, controller.step
+    read_truth = sim.truth if truth else None
     for _ in range(n_samples):
         t_ns = sim.t_ns
-        y = sim.measure()
-        z = sim.truth()
-        u, w = controller.step(ns_to_s(t_ns), y[index])
+        y = measure()
+        if read_truth is not None:
+            zs.append(read_truth())
+        u, w = step(ns_to_s(t_ns), y if identity else y[index])
         t.append(t_ns)
         ys.append(y)
-        zs.append(z)
         us.append(u)
         ws.append(w)
-        sim.advance(u)
+        advance(u)
         if sim.safe_state:
             break
+    truth_rows = np.array(zs) if truth else np.empty((0, len(sim.truth_channels)))
     return LoopRecord(
-        t_ns=np.array(t, dtype=np.int64), sensors=np.array(ys), truth=np.array(zs),
+        t_ns=np.array(t, dtype=np.int64), sensors=np.array(ys), truth=truth_rows,
         commands=np.array(us), internals=np.array(ws),
         sensor_channels=tuple(sim.sensor_channels), truth_channels=tuple(sim.truth_channels),
         command_channels=tuple(controller.command_channels),

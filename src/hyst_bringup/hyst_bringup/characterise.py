@@ -14,6 +14,13 @@ paper's figure 2); the run summaries and the runs' wall time go to
 ``runs.json`` in the bags' folder. ``--report-only`` redoes the export and
 the report from existing bags. Exit code 0 when every run finished, else the
 first failing run's code.
+
+``--frequencies-hz`` adds runs at other sine frequencies (the identification
+excitation; bags ``d<width>mA_f<f>Hz``, 1 Hz keeps the paper's name).
+``--batch`` runs the same scenarios through the batch path
+(:func:`hyst_bringup.batch.run_direct`: the graph's cores, the same samples
+bit for bit, as ``tests/integration/test_latm_characterise.py`` checks) in
+``--jobs`` processes and writes only the data set, no bags (no report).
 """
 
 from __future__ import annotations
@@ -40,11 +47,59 @@ FIGURE_DISPERSIONS_MA = (0, 25, 50)
 RUNS_FILE = "runs.json"
 
 
-def run_name(dispersion_ma: float) -> str:
-    """Bag folder name of one dispersion, e.g. ``d05mA``."""
+def run_name(dispersion_ma: float, frequency_hz: float = 1.0) -> str:
+    """Bag folder name of one dispersion, e.g. ``d05mA`` (1 Hz) or ``d05mA_f2p5Hz``."""
     if dispersion_ma == int(dispersion_ma):
-        return f"d{int(dispersion_ma):02d}mA"
-    return f"d{dispersion_ma:g}mA".replace(".", "p")
+        name = f"d{int(dispersion_ma):02d}mA"
+    else:
+        name = f"d{dispersion_ma:g}mA".replace(".", "p")
+    if frequency_hz != 1.0:
+        name += f"_f{frequency_hz:g}Hz".replace(".", "p")
+    return name
+
+
+def run_overrides(dispersion_ma: float, frequency_hz: float, overrides: list[str]) -> list[str]:
+    """Scenario overrides of one run (the plant's duration follows the signal)."""
+    sets = [f"hyst_plant.backlash.width_a={dispersion_ma * 1e-3!r}"]
+    if frequency_hz != 1.0:
+        sets.append(f"hyst_controller.frequency_hz={frequency_hz!r}")
+    sets += [o for o in overrides if not o.startswith("hyst_plant.duration_s=")]
+    given = [o for o in overrides if o.startswith("hyst_plant.duration_s=")]
+    return sets + (given or [f"hyst_plant.duration_s={signal_duration_s(sets)!r}"])
+
+
+def _batch_run(job: tuple[float, float, list[str]]):
+    from hyst_bringup.batch import run_direct, scenario_cores
+    from hyst_bringup.identification.dataset import run_from_record
+
+    dispersion_ma, frequency_hz, overrides = job
+    scenario = load_scenario(SCENARIO, run_overrides(dispersion_ma, frequency_hz, overrides))
+    sim, controller, n = scenario_cores(scenario)
+    rec = run_direct(sim, controller, n)
+    if rec.fault or len(rec.t_ns) != n:
+        raise RuntimeError(f"{run_name(dispersion_ma, frequency_hz)}: {len(rec.t_ns)} of {n} "
+                           f"samples, fault {rec.fault}")
+    return run_from_record(run_name(dispersion_ma, frequency_hz), dispersion_ma * 1e-3,
+                           frequency_hz, sim.params.sample_time_s, rec)
+
+
+def run_batch(folder: Path, dispersions_ma: list[float], frequencies_hz: list[float],
+              overrides: list[str], jobs: int) -> Path:
+    """Every (dispersion, frequency) through the batch path; writes ``dataset.npz``."""
+    import multiprocessing
+
+    from hyst_bringup.identification.dataset import export_runs
+    from hyst_bringup.identification.progress import ProgressBar
+
+    work = [(d, f, list(overrides)) for d in dispersions_ma for f in frequencies_hz]
+    bar = ProgressBar("hyst_characterise", len(work))
+    runs = []
+    with multiprocessing.get_context("fork").Pool(jobs) as pool:
+        for done, run in enumerate(pool.imap(_batch_run, work), start=1):
+            runs.append(run)
+            bar.update(done, run.name)
+    bar.close()
+    return export_runs(runs, folder / "dataset.npz")
 
 
 def signal_duration_s(overrides: list[str]) -> float:
@@ -166,6 +221,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dispersions-ma", type=float, nargs="+",
                    default=list(DEFAULT_DISPERSIONS_MA),
                    help="backlash widths in mA (default 0 5 ... 50)")
+    p.add_argument("--frequencies-hz", type=float, nargs="+", default=[1.0],
+                   help="sine frequencies, one run each per dispersion (default 1: the "
+                   "paper's)")
+    p.add_argument("--batch", action="store_true",
+                   help="run through the batch path (no bags): write the data set only")
     p.add_argument("--jobs", type=int, default=1, help="runs at once (default 1)")
     p.add_argument("--set", metavar="NODE.PARAM=VALUE", action="append", default=[],
                    help="override a scenario parameter (repeatable)")
@@ -189,6 +249,21 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hyst_characterise: {e}", file=sys.stderr)
         return 2
     folder = (args.bags_dir or bags_root()).resolve() / args.name
+    if args.batch:
+        if args.report or args.report_only:
+            print("hyst_characterise: --batch writes no bags, so no report", file=sys.stderr)
+            return 2
+        folder.mkdir(parents=True, exist_ok=True)
+        dataset = run_batch(folder, args.dispersions_ma, args.frequencies_hz, list(args.set),
+                            max(1, args.jobs))
+        print(f"hyst_characterise: data set {dataset} ({time.monotonic() - t0:.1f} s)",
+              file=sys.stderr)
+        return 0
+    if args.frequencies_hz != [1.0]:
+        print("hyst_characterise: --frequencies-hz other than 1 needs --batch (the graph "
+              "runs use the scenario's frequency; pass --set hyst_controller.frequency_hz=F "
+              "and another --name instead)", file=sys.stderr)
+        return 2
     bags = [folder / run_name(d) for d in args.dispersions_ma]
     if not args.report_only:
         existing = [b.name for b in bags if b.exists()]

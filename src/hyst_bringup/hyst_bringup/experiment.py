@@ -8,6 +8,12 @@ the plant, the controller and the recorder
   (``lib/<pkg>/<executable> --ros-args --params-file ...``), or
 * ``--launch composed``: as three nodes in this process on one executor.
 
+``--executor`` (or the scenario's ``executor``) chooses the rclpy executor:
+the one executor of the composed mode, or the executor of the plant and
+controller processes (the recorder process keeps the SingleThreadedExecutor:
+under rclpy 7.1's EventsExecutor a recorder in its own process loses
+messages of a bench run).
+
 Unless ``ROS_DOMAIN_ID`` is set, the run reserves a ROS domain id that no
 other bench run on this machine holds (:mod:`hyst_interfaces.domains`), with
 localhost-only discovery, so concurrent runs never see each other's topics.
@@ -36,13 +42,59 @@ from pathlib import Path
 from hyst_bringup.scenarios import (CONTROLLER, PLANT, RECORDER,
                                     Scenario, bags_root, load_scenario,
                                     write_params_file)
-from hyst_bringup.summary import summarize
+from hyst_bringup.summary import final_statuses, summarize
 from hyst_controller_node.core.current import COMPENSATION_KINDS
 from hyst_interfaces.domains import isolate_run
 from hyst_interfaces.params import ParameterError
 from hyst_interfaces.ros_edge import make_executor, ros_session
 
 EXIT_FAILURE, EXIT_INVALID = 1, 2
+#: Wall time the recorder process gets after the plant process ended [s].
+RECORDER_GRACE_S = 30.0
+
+#: Timing keys of the plant's (wall clock) and the controller's final /diagnostics status.
+PLANT_TIMING = ("ticks", "period_mean_s", "period_min_s", "period_max_s", "jitter_p50_s",
+                "jitter_p99_s", "jitter_max_s", "exec_min_s", "exec_mean_s", "exec_p99_s",
+                "exec_max_s")
+CONTROLLER_TIMING = ("exec_min_s", "exec_mean_s", "exec_max_s", "sample_interval_max_s")
+
+
+def run_timing(bag: Path) -> dict[str, dict[str, float]]:
+    """The loop timing the nodes published on ``/diagnostics``, from their final statuses.
+
+    ``plant``: wall-clock mode only (achieved period, jitter, tick execution
+    time [s], ``ticks``); ``controller``: execution time of a step and the
+    longest gap between samples [s].
+    """
+    st = final_statuses(bag)
+    out = {}
+    for name, keys, who in (("hyst_plant", PLANT_TIMING, "plant"),
+                            ("hyst_controller", CONTROLLER_TIMING, "controller")):
+        values = {k: float(st.get(name, {})[k]) for k in keys if k in st.get(name, {})}
+        if values:
+            out[who] = values
+    return out
+
+
+def timing_lines(timing: dict[str, dict[str, float]]) -> list[str]:
+    """Human-readable lines of :func:`run_timing` (us)."""
+    lines = []
+    p = timing.get("plant")
+    if p:
+        us = {k: v * 1e6 for k, v in p.items() if k.endswith("_s")}
+        lines.append(f"loop period       mean {us['period_mean_s']:.1f} us (min "
+                     f"{us['period_min_s']:.1f}, max {us['period_max_s']:.1f}), "
+                     f"{int(p['ticks'])} ticks")
+        if "jitter_p50_s" in us:
+            lines.append(f"loop jitter       p50 {us['jitter_p50_s']:.1f} us, p99 "
+                         f"{us['jitter_p99_s']:.1f} us, max {us['jitter_max_s']:.1f} us")
+        lines.append(f"plant tick        min {us['exec_min_s']:.1f} us, mean "
+                     f"{us['exec_mean_s']:.1f} us, max {us['exec_max_s']:.1f} us")
+    c = timing.get("controller")
+    if c and "exec_mean_s" in c:
+        lines.append(f"controller step   min {c['exec_min_s'] * 1e6:.1f} us, mean "
+                     f"{c['exec_mean_s'] * 1e6:.1f} us, max {c['exec_max_s'] * 1e6:.1f} us")
+    return lines
 
 #: (package, executable, node name) of the bench processes, in start order.
 PROCESSES = (("hyst_bringup", "recorder", RECORDER),
@@ -86,9 +138,14 @@ def _runtime_values(req: RunRequest) -> dict[str, dict]:
                 "run_name": req.run_name}
     if req.launch_mode == "composed" and req.executor == "events":
         recorder["source_timestamps"] = False  # no MessageInfo under this EventsExecutor
+        recorder["drain_queues"] = False  # it dispatches each message cheaply itself
+    # Only the recorder reads simulated time (the log time of its messages). The plant
+    # is the source of /clock and the controller works from the sample stamps and a
+    # steady-clock watchdog; under use_sim_time each would take every /clock message
+    # (a delivery and a Python callback per sample) for nothing.
     return {
-        PLANT: {"use_sim_time": lockstep, "bench.clock_mode": req.clock_mode},
-        CONTROLLER: {"use_sim_time": lockstep},
+        PLANT: {"use_sim_time": False, "bench.clock_mode": req.clock_mode},
+        CONTROLLER: {"use_sim_time": False},
         RECORDER: recorder,
     }
 
@@ -125,11 +182,24 @@ def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
     deadline = time.monotonic() + req.scenario.experiment.timeout_s
     try:
         for package, exe, node in PROCESSES:
-            cmd = [_executable(package, exe), "--ros-args", "--params-file", str(params_file)]
+            # the recorder keeps the SingleThreadedExecutor: under this rclpy's
+            # EventsExecutor a recorder in its own process loses messages
+            executor = "single_threaded" if node == RECORDER else req.executor
+            cmd = [_executable(package, exe), "--executor", executor,
+                   "--ros-args", "--params-file", str(params_file)]
             # own session: the runner decides the stop order; node output to stderr
             procs[node] = subprocess.Popen(cmd, stdout=sys.stderr, start_new_session=True)
         plant, recorder = procs[PLANT], procs[RECORDER]
+        plant_ended = None
         while plant.poll() is None or recorder.poll() is None:
+            if plant.poll() is not None and plant_ended is None:
+                plant_ended = time.monotonic()
+            if plant_ended is not None and time.monotonic() > plant_ended + RECORDER_GRACE_S:
+                # the recorder never saw the plant's final status (lost in flight):
+                # stop it, it finishes the bag and names what it lacks
+                print(f"hyst_experiment: the recorder did not finish within "
+                      f"{RECORDER_GRACE_S:g} s of the plant's end; stopping it", file=sys.stderr)
+                break
             early = [n for n, p in procs.items() if p.poll() not in (None, 0)
                      and not (n == PLANT and recorder.poll() is None)]
             if stop.requested or time.monotonic() > deadline or early:
@@ -212,7 +282,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--clock", choices=("lockstep", "wallclock"),
                    help="override the scenario's clock_mode")
     p.add_argument("--executor", choices=("single_threaded", "events"),
-                   help="executor of the composed mode")
+                   help="executor of every node (composed: the one executor; process: each "
+                        "process's)")
     p.add_argument("--set", metavar="NODE.PARAM=VALUE", action="append", default=[],
                    help="override a parameter, e.g. hyst_plant.seed=3 (repeatable)")
     p.add_argument("--compensation", choices=COMPENSATION_KINDS,
@@ -271,16 +342,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hyst_experiment: no bag was written at {req.bag}", file=sys.stderr)
         return code or EXIT_FAILURE
     summary = summarize(req.bag, exp.tracking_reference, exp.tracking_output, exp.tracking_unit)
+    timing = run_timing(req.bag)
     if args.json:
         out = {"scenario": scenario.name, "launch_mode": req.launch_mode,
                "ros_domain_id": int(os.environ["ROS_DOMAIN_ID"]),
                "clock_mode": req.clock_mode, "executor": req.executor,
-               "wall_total_s": wall, "exit_code": code, **summary.as_dict()}
+               "wall_total_s": wall, "exit_code": code, **summary.as_dict(),
+               "timing": timing}
         print(json.dumps(out, indent=2))
     else:
         print(f"scenario          {scenario.name} ({req.launch_mode}, {req.clock_mode}, "
               f"ROS domain {os.environ['ROS_DOMAIN_ID']})")
         print(summary.table())
+        for line in timing_lines(timing):
+            print(line)
         print(f"total wall time   {wall:.2f} s (start-up and shut-down included)")
     return code
 

@@ -8,8 +8,10 @@ best-effort ``/clock`` source such as ``ros2 bag play --clock`` is then not
 recorded unless ``qos_reliable`` is false). Each message goes into the bag
 unchanged with
 
-* ``log_time`` = the node clock when the callback runs (simulated time under
-  ``use_sim_time``, else wall time), as ``ros2 bag record`` stamps it;
+* ``log_time`` = the node clock when the message is taken (wall time), or,
+  under ``use_sim_time``, the newest ``/clock`` time the recorder has taken
+  (the simulated time at which the message arrived), as ``ros2 bag record``
+  stamps it;
 * ``publish_time`` = the publisher's DDS source timestamp (wall time), which
   Jazzy's rclpy hands to a two-argument subscription callback in its
   ``MessageInfo``; the log time when that is missing.
@@ -24,12 +26,23 @@ time, until it holds at least that many messages on each topic
 or samples when absent; ``/bench/command``, ``/controller/internals``:
 commands), finishes the bag, logs what it got against what was announced and
 sets :attr:`RecorderNode.done`.
+
+Cost: the bench publishes five messages per sample, and rclpy's
+``SingleThreadedExecutor`` rebuilds its wait set for every message it
+delivers, which cost the recorder more than writing the bag. So each
+callback, after writing its message, drains every subscription (takes
+whatever messages are already queued, in topic order) before it returns to
+the executor: one wake-up per burst instead of one per message. Their log
+time is the clock when they are taken. ``drain_queues: false`` turns this
+off; the runner does so under the EventsExecutor, which dispatches every
+message cheaply itself.
 """
 
 from __future__ import annotations
 
 import importlib
 import json
+import struct
 import sys
 import threading
 import time
@@ -56,6 +69,11 @@ PLANT_STATUS = "hyst_plant"
 #: Plant states that end a run.
 FINAL_STATES = frozenset({topics.STATE_FINISHED, topics.STATE_SAFE_STOP, topics.STATE_TIMEOUT})
 _CHECK_PERIOD_S = 0.01
+#: ``builtin_interfaces/Time`` of a serialised ``rosgraph_msgs/Clock`` (after the CDR header).
+_STAMP = struct.Struct("<iI")
+#: Longest wait for the controller's writers before subscribing to the samples [s]
+#: (see :meth:`RecorderNode._subscribe_sensors`).
+SENSORS_GATE_TIMEOUT_S = 10.0
 
 
 @parameter_set
@@ -75,6 +93,9 @@ class RecorderParams:
                                     "publish time (needs MessageInfo callbacks, which this "
                                     "rclpy's EventsExecutor cannot deliver; false: publish "
                                     "time = log time)")
+    drain_queues: bool = param(True, "after each message, take every message already queued "
+                               "on the subscriptions (one executor wake-up per burst; for the "
+                               "SingleThreadedExecutor, false under the EventsExecutor)")
 
     def validate(self) -> None:
         """Cross-parameter rules (after every range check)."""
@@ -130,6 +151,10 @@ class RecorderNode(Node):
         self._writer.open()
         try:
             self._clock = self.get_clock()
+            # under use_sim_time the log time is the newest /clock this recorder took (its
+            # own /clock subscription, so a drained burst is stamped as it arrived)
+            self._sim_time = bool(self.get_parameter("use_sim_time").value)
+            self._sim_ns = self._clock.now().nanoseconds if self._sim_time else 0
             self._steady = Clock(clock_type=ClockType.STEADY_TIME)
             self._lock = threading.Lock()
             self._done = False
@@ -139,14 +164,19 @@ class RecorderNode(Node):
             self._deadline = 0.0
             self._end_timer = None
             qos = qos_profile(QosSpec(self.params.qos_reliable, self.params.qos_depth))
+            self._qos = qos
             self._subs = []
+            self._topic_subs = []
             for topic, type_name in topics.BENCH_TOPICS.items():
                 self._writer.add_topic(TopicInfo(topic, type_name, qos))
-                callback = (partial(self._on_message, topic) if self.params.source_timestamps
-                            else partial(self._on_message_no_info, topic))
-                self._subs.append(self.create_subscription(
-                    _message_class(type_name), topic, callback, qos, raw=True))
-            self.get_logger().info(f"recording {len(self._subs)} topics into {self.bag_dir}")
+                if topic != topics.SENSORS:
+                    self._subscribe(topic)
+            # reliability fix (H3): see _subscribe_sensors
+            self._sensors_deadline = time.monotonic() + SENSORS_GATE_TIMEOUT_S
+            self._sensors_timer = self.create_timer(_CHECK_PERIOD_S, self._subscribe_sensors,
+                                                    clock=self._steady)
+            self.get_logger().info(f"recording {len(topics.BENCH_TOPICS)} topics into "
+                                   f"{self.bag_dir}")
         except BaseException:
             # interrupted (SIGINT) or failed half-way: still leave a readable bag
             self._writer.set_custom_data("hyst.end_state", "interrupted")
@@ -179,12 +209,60 @@ class RecorderNode(Node):
         """The plant's final state, None before it was seen."""
         return self._end_state
 
+    # -- subscribing ---------------------------------------------------------
+    def _subscribe(self, topic: str) -> None:
+        """Subscribe to ``topic`` (raw); the drain visits the topics in their bag order."""
+        callback = (partial(self._on_message, topic) if self.params.source_timestamps
+                    else partial(self._on_message_no_info, topic))
+        sub = self.create_subscription(_message_class(topics.BENCH_TOPICS[topic]), topic,
+                                       callback, self._qos, raw=True)
+        self._subs.append(sub)
+        order = list(topics.BENCH_TOPICS)
+        self._topic_subs = sorted([*self._topic_subs, (topic, sub)],
+                                  key=lambda ts: order.index(ts[0]))
+
+    def _subscribe_sensors(self) -> None:
+        """Subscribe to the sensor samples once the controller's writers are matched.
+
+        The plant starts its run when its sensor subscribers (controller and
+        recorder) are there; it cannot see whether the recorder has matched the
+        controller's writers, which DDS discovers pair by pair. On a loaded
+        machine the recorder then missed every ``/bench/command`` and
+        ``/controller/internals`` message of some runs. So the recorder's
+        sensor subscription, which the plant waits for, comes only once its
+        command and internals readers each have a matched publisher (or after
+        :data:`SENSORS_GATE_TIMEOUT_S`, with a warning, for a bench without a
+        controller).
+        """
+        gated = [sub for topic, sub in self._topic_subs
+                 if topic in (topics.COMMAND, topics.INTERNALS)]
+        matched = all(sub.get_publisher_count() >= 1 for sub in gated)
+        if not matched and time.monotonic() < self._sensors_deadline:
+            return
+        self._sensors_timer.cancel()
+        if not matched:
+            self.get_logger().warning(
+                f"no publisher of {topics.COMMAND} and {topics.INTERNALS} matched after "
+                f"{SENSORS_GATE_TIMEOUT_S:g} s; subscribing to {topics.SENSORS} anyway")
+        self._subscribe(topics.SENSORS)
+
     # -- recording -----------------------------------------------------------
     def _on_message_no_info(self, topic: str, data: bytes) -> None:
         self._on_message(topic, data, {})
 
     def _on_message(self, topic: str, data: bytes, info: dict) -> None:
-        log_ns = self._clock.now().nanoseconds
+        self._record(topic, data, info)
+        if self.params.drain_queues:
+            self._drain()
+
+    def _record(self, topic: str, data: bytes, info: dict) -> None:
+        if self._sim_time:
+            if topic == topics.CLOCK and len(data) >= 12:
+                sec, nanosec = _STAMP.unpack_from(data, 4)
+                self._sim_ns = max(self._sim_ns, sec * 1_000_000_000 + nanosec)
+            log_ns = self._sim_ns
+        else:
+            log_ns = self._clock.now().nanoseconds
         with self._lock:
             if self._done:
                 return
@@ -192,6 +270,22 @@ class RecorderNode(Node):
                                info.get("publication_sequence_number") or 0)
         if topic == topics.DIAGNOSTICS and self._end_state is None:
             self._on_diagnostics(data)
+
+    def _drain(self, limit: int = 10000) -> None:
+        """Take and record the messages already queued on every subscription."""
+        taken = 1
+        while taken and limit > 0 and not self._done:
+            taken = 0
+            for topic, sub in self._topic_subs:
+                try:
+                    with sub.handle:
+                        got = sub.handle.take_message(sub.msg_type, sub.raw)
+                except Exception:  # destroyed under us (shutdown): stop draining
+                    return
+                if got is not None:
+                    taken += 1
+                    self._record(topic, got[0], got[1] if self.params.source_timestamps else {})
+            limit -= taken
 
     def _on_diagnostics(self, data: bytes) -> None:
         arr = deserialize_message(data, DiagnosticArray)

@@ -22,7 +22,14 @@ Guards at the edge:
 
 The node's state and counters go to ``/diagnostics`` (status
 ``hyst_controller``) every ``diagnostics_period_s`` of steady time and at
-every change of state.
+every change of state, with the execution time of a sample (control step and
+publishing: ``exec_min_s``, ``exec_mean_s``, ``exec_max_s``) and the longest
+wall time between two samples (``sample_interval_max_s``).
+
+Messages of the fixed channel layout are parsed and serialised by
+:class:`~hyst_interfaces.ros_edge.VectorCodec` (no per-message rclpy
+conversion); a sensor message of another layout is deserialised and looked
+up by channel name.
 """
 
 from __future__ import annotations
@@ -36,12 +43,13 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_controller_node.node_params import ControllerNodeParams
 from hyst_interfaces import topics
-from hyst_interfaces.ros_edge import (declare_parameter_set, make_vector,
+from hyst_interfaces.ros_edge import (VectorCodec, declare_parameter_set,
                                       qos_profile, run_node, vector_stamp_ns,
                                       watch_parameter_set)
 from hyst_interfaces.stamps import ns_to_s, split_ns
@@ -81,7 +89,16 @@ class ControllerNode(Node):
         self._pub_command = self.create_publisher(JointState, topics.COMMAND, qos)
         self._pub_internals = self.create_publisher(JointState, topics.INTERNALS, qos)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos)
-        self._sub = self.create_subscription(JointState, topics.SENSORS, self._on_sensors, qos)
+        # the hot path: fixed-layout messages serialised and parsed by codecs (no
+        # per-message rclpy conversion); a sample of another layout is deserialised
+        self._sub = self.create_subscription(JointState, topics.SENSORS, self._on_sensor_data,
+                                             qos, raw=True)
+        # the layout of the incoming samples (the plant's channel list, which may hold
+        # more channels than this controller reads), learnt from the first sample
+        self._sensor_codec: VectorCodec | None = None
+        self._sensor_pick: np.ndarray | None = None
+        self._command_codec = VectorCodec(self.core.command_channels)
+        self._internals_codec = VectorCodec(self.core.internal_channels)
         self._sensor_index: np.ndarray | None = None
         self._sensor_names: list[str] | None = None
         self._zero = [0.0] * len(self.core.command_channels)
@@ -98,6 +115,12 @@ class ControllerNode(Node):
         self._last_stamp = -1
         self._last_sample_wall = 0.0
         self._last_status_wall = 0.0
+        # execution time of a sample (control step and publishing), monotonic [s]
+        self._exec_min = math.inf
+        self._exec_max = 0.0
+        self._exec_sum = 0.0
+        self._exec_n = 0
+        self._interval_max = 0.0
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         period = min(0.05, self.node_params.sensor_timeout_s / 4,
                      self.node_params.diagnostics_period_s)
@@ -132,18 +155,51 @@ class ControllerNode(Node):
             return None
         return y
 
+    def _on_sensor_data(self, data: bytes) -> None:
+        decoded = self._sensor_codec.decode(data) if self._sensor_codec is not None else None
+        if decoded is None:
+            msg = deserialize_message(data, JointState)
+            self._learn_sensor_layout(msg)
+            self._on_sensors(msg)
+            return
+        t_ns, y = decoded
+        y = y[self._sensor_pick]
+        if not math.isfinite(float(y.sum())):  # NaN or infinity somewhere
+            self.get_logger().error(f"sensor sample holds a non-finite value: {y.tolist()}",
+                                    throttle_duration_sec=1.0)
+            y = None
+        self._on_sample(t_ns, y)
+
+    def _learn_sensor_layout(self, msg: JointState) -> None:
+        """Parse the next samples of this layout with a codec (when it has every channel)."""
+        names = tuple(msg.name)
+        if len(msg.position) != len(names) or msg.velocity or msg.effort \
+                or not set(self.core.sensor_channels) <= set(names):
+            return
+        self._sensor_codec = VectorCodec(names, msg.header.frame_id)
+        self._sensor_pick = np.array([names.index(c) for c in self.core.sensor_channels])
+
     def _on_sensors(self, msg: JointState) -> None:
+        """Handle a deserialised sensor message (the codec's fallback path)."""
         t_ns = vector_stamp_ns(msg)
+        self._on_sample(t_ns, self._sensor_vector(msg) if t_ns > self._last_stamp else None)
+
+    def _on_sample(self, t_ns: int, y: np.ndarray | None) -> None:
+        """A sensor sample stamped ``t_ns`` [ns]; ``y`` in channel order, None if malformed."""
         if t_ns <= self._last_stamp:
             self.stale_samples += 1
             return
+        t0 = time.monotonic()
+        if self._last_stamp >= 0:
+            self._interval_max = max(self._interval_max, t0 - self._last_sample_wall)
         self._last_stamp = t_ns
-        self._last_sample_wall = time.monotonic()
+        self._last_sample_wall = t0
         if self.state != STATE_RUNNING:
             if self.state == STATE_WAITING:
                 self._await_command_subscribers()
+                # the wait may take up to sensor_timeout_s: the watchdog counts from now
+                self._last_sample_wall = time.monotonic()
             self._set_state(STATE_RUNNING, "sensor stream running")
-        y = self._sensor_vector(msg)
         if y is None:
             self.bad_samples += 1
             u, internals = self._zero, self._nan_internals  # safe output, nothing computed
@@ -153,8 +209,15 @@ class ControllerNode(Node):
         if self._drop_p and self._drop_rng.random() < self._drop_p:
             self.dropped_commands += 1
         else:
-            self._pub_command.publish(make_vector(t_ns, self.core.command_channels, u))
-        self._pub_internals.publish(make_vector(t_ns, self.core.internal_channels, internals))
+            self._pub_command.publish(self._command_codec.encode(t_ns, u))
+        self._pub_internals.publish(self._internals_codec.encode(t_ns, internals))
+        dt = time.monotonic() - t0
+        self._exec_n += 1
+        self._exec_sum += dt
+        if dt < self._exec_min:
+            self._exec_min = dt
+        if dt > self._exec_max:
+            self._exec_max = dt
 
     def _await_command_subscribers(self) -> None:
         """Before the first command: wait until every known command subscriber is matched.
@@ -213,6 +276,11 @@ class ControllerNode(Node):
                   "dropped_commands": self.dropped_commands,
                   "sensor_timeouts": self.sensor_timeouts,
                   "last_sample_stamp_ns": self._last_stamp}
+        if self._exec_n:
+            counts.update(exec_min_s=f"{self._exec_min:.9f}",
+                          exec_mean_s=f"{self._exec_sum / self._exec_n:.9f}",
+                          exec_max_s=f"{self._exec_max:.9f}",
+                          sample_interval_max_s=f"{self._interval_max:.9f}")
         st = DiagnosticStatus(level=level, name="hyst_controller", message=message or self.state,
                               hardware_id=f"controller {self.node_params.controller}")
         st.values = [KeyValue(key=k, value=str(v)) for k, v in counts.items()]

@@ -69,6 +69,8 @@ AMP2_VOLTAGE = "amp2_voltage"                # V, command of amplifier 2
 ENCODER_ANGLE = "encoder_angle"              # rad, LATM shaft angle (incremental encoder)
 CURRENT_CLAMP = "current_clamp"              # A, LATM coil current (current clamp)
 AMP_VOLTAGE = "amp_voltage"                  # V, command of the LATM current amplifier
+DISPLACEMENT = "displacement"                # m, output of a hysteretic stage (e.g. capacitive sensor)
+DRIVE_VOLTAGE = "drive_voltage"              # V, input of a hysteretic stage (e.g. piezo amplifier)
 
 # Run states published on /diagnostics by the plant (key "state").
 STATE_RUNNING = "running"

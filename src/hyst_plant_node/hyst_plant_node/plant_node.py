@@ -26,6 +26,17 @@ after it as a future command; both are ignored. The round-trip latency
 published with the counters as ``rtt_mean_s``, ``rtt_p99_s`` and
 ``rtt_max_s``.
 
+In wall-clock mode the ``/diagnostics`` status also carries the loop's
+timing (:class:`TickTimes`): achieved period (``period_mean_s``, ``_min_s``,
+``_max_s``), jitter, the tick's start minus its scheduled time
+(``jitter_mean_s``, ``jitter_max_s``, and in the final status
+``jitter_p50_s``, ``jitter_p99_s``), and the tick's execution time
+(``exec_min_s``, ``exec_mean_s``, ``exec_max_s``, final: ``exec_p99_s``).
+
+The sensor, truth and clock messages are serialised, and the commands
+parsed, by the codecs of :mod:`hyst_interfaces.ros_edge` (fixed layout, no
+per-message rclpy conversion); a command of another layout is deserialised.
+
 A command with a NaN, an infinity, a wrong channel list or a value beyond
 the amplifier's input range latches the plant's safe state (0 V on every
 amplifier) and ends the run with state ``safe_stop``. Every end publishes a
@@ -37,6 +48,7 @@ right after the run loses nothing in flight.
 
 from __future__ import annotations
 
+import math
 import sys
 import threading
 import time
@@ -46,11 +58,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from hyst_interfaces import topics
-from hyst_interfaces.ros_edge import (declare_parameter_set, make_vector,
+from hyst_interfaces.ros_edge import (ClockCodec, VectorCodec, declare_parameter_set,
                                       qos_profile, run_node, vector_stamp_ns)
 from hyst_interfaces.stamps import split_ns
 from hyst_interfaces.topics import QosSpec
@@ -96,6 +109,80 @@ class RoundTripTimes:
         return out
 
 
+class TickTimes:
+    """Wall-clock loop timing of a run in buffers allocated once.
+
+    Per tick: its start time, its lateness against the schedule (jitter) and
+    its execution time (apply the command, integrate, publish). Running
+    minima, maxima and sums are kept per tick, so a periodic status costs
+    nothing in the loop; the percentiles (sorting the buffers) are computed
+    for the final status only.
+
+    Parameters
+    ----------
+    capacity : int
+        Most ticks kept for the percentiles.
+    """
+
+    def __init__(self, capacity: int) -> None:
+        self._late = np.empty(max(1, capacity))
+        self._exec = np.empty(max(1, capacity))
+        self.n = 0
+        self._kept = 0
+        self._first = self._last = 0.0
+        self._p_min, self._p_max = math.inf, 0.0
+        self._l_sum, self._l_max = 0.0, -math.inf
+        self._e_sum, self._e_min, self._e_max = 0.0, math.inf, 0.0
+
+    def add(self, start_s: float, late_s: float, exec_s: float) -> None:
+        """One tick: monotonic start [s], lateness [s], execution time [s]."""
+        if self.n:
+            period = start_s - self._last
+            if period < self._p_min:
+                self._p_min = period
+            if period > self._p_max:
+                self._p_max = period
+        else:
+            self._first = start_s
+        self._last = start_s
+        self.n += 1
+        self._l_sum += late_s
+        if late_s > self._l_max:
+            self._l_max = late_s
+        self._e_sum += exec_s
+        if exec_s < self._e_min:
+            self._e_min = exec_s
+        if exec_s > self._e_max:
+            self._e_max = exec_s
+        if self._kept < len(self._late):
+            self._late[self._kept] = late_s
+            self._exec[self._kept] = exec_s
+            self._kept += 1
+
+    def stats(self, percentile: bool = True) -> dict[str, str]:
+        """Achieved period, jitter and execution time [s] as text (empty before 2 ticks).
+
+        Keys: ``ticks``, ``period_mean_s``, ``period_min_s``, ``period_max_s``,
+        ``jitter_mean_s``, ``jitter_max_s``, ``exec_min_s``, ``exec_mean_s``,
+        ``exec_max_s``, and with ``percentile`` (sorts the buffers, for the
+        final status) ``jitter_p50_s``, ``jitter_p99_s``, ``exec_p99_s``.
+        Jitter is the tick's start minus its scheduled time.
+        """
+        n = self.n
+        if n < 2:
+            return {}
+        out = {"period_mean_s": (self._last - self._first) / (n - 1),
+               "period_min_s": self._p_min, "period_max_s": self._p_max,
+               "jitter_mean_s": self._l_sum / n, "jitter_max_s": self._l_max,
+               "exec_min_s": self._e_min, "exec_mean_s": self._e_sum / n,
+               "exec_max_s": self._e_max}
+        if percentile:
+            late, ex = self._late[:self._kept], self._exec[:self._kept]
+            p50, p99 = np.percentile(late, [50, 99])
+            out.update(jitter_p50_s=p50, jitter_p99_s=p99, exec_p99_s=np.percentile(ex, 99))
+        return {"ticks": str(n), **{k: f"{float(v):.9f}" for k, v in out.items()}}
+
+
 class PlantNode(Node):
     """ROS face of the plant emulator.
 
@@ -124,8 +211,14 @@ class PlantNode(Node):
         self._pub_sensors = self.create_publisher(JointState, topics.SENSORS, qos)
         self._pub_truth = self.create_publisher(JointState, topics.TRUTH, qos)
         self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos)
+        # the hot path: messages of fixed layout serialised and parsed by codecs
+        # (no per-message rclpy conversion); any other layout is deserialised
         self._sub_command = self.create_subscription(JointState, topics.COMMAND,
-                                                     self._on_command, qos)
+                                                     self._on_command_data, qos, raw=True)
+        self._clock_codec = ClockCodec()
+        self._sensor_codec = VectorCodec(self.sim.sensor_channels)
+        self._truth_codec = VectorCodec(self.sim.truth_channels)
+        self._command_codec = VectorCodec(self.sim.command_channels)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._lockstep = self.bench.clock_mode == "lockstep"
 
@@ -136,6 +229,7 @@ class PlantNode(Node):
         self.future_commands = 0
         self.missed_commands = 0
         self.rtt = RoundTripTimes(self._n_samples + 1)
+        self.ticks = TickTimes(1 if self.bench.clock_mode == "lockstep" else self._n_samples + 1)
         self._published_t_ns = -1       # stamp of the newest published sample
         self._published_wall = 0.0      # monotonic time it was published
         self.overruns = 0
@@ -187,15 +281,13 @@ class PlantNode(Node):
     def _publish_sample(self) -> None:
         t_ns = self.sim.t_ns
         if self._lockstep:
-            c = ClockMsg()
-            c.clock.sec, c.clock.nanosec = split_ns(t_ns)
-            self._pub_clock.publish(c)
-        sensors = make_vector(t_ns, self.sim.sensor_channels, self.sim.measure())
+            self._pub_clock.publish(self._clock_codec.encode(t_ns))
+        sensors = self._sensor_codec.encode(t_ns, self.sim.measure())
         # set before publishing: the answer may arrive before publish() returns
         self._published_t_ns = t_ns
         self._published_wall = time.monotonic()
         self._pub_sensors.publish(sensors)
-        self._pub_truth.publish(make_vector(t_ns, self.sim.truth_channels, self.sim.truth()))
+        self._pub_truth.publish(self._truth_codec.encode(t_ns, self.sim.truth()))
         self.samples_published += 1
         self._last_publish_wall = time.monotonic()
         if self.sim.k % self._diag_every == 0:
@@ -215,6 +307,8 @@ class PlantNode(Node):
             "clock_mode": self.bench.clock_mode, "fault": self.fault or "",
             **self.rtt.stats(percentile=self.done or self.state != topics.STATE_RUNNING),
         }
+        if not self._lockstep:
+            counts.update(self.ticks.stats(percentile=self.state != topics.STATE_RUNNING))
         st.values = [KeyValue(key=k, value=str(v)) for k, v in counts.items()]
         arr = DiagnosticArray(status=[st])
         arr.header.stamp.sec, arr.header.stamp.nanosec = split_ns(self.sim.t_ns)
@@ -234,10 +328,28 @@ class PlantNode(Node):
             return None
         return np.asarray(msg.position, dtype=float)[self._command_index]
 
+    def _on_command_data(self, data: bytes) -> None:
+        if self.done:
+            return
+        decoded = self._command_codec.decode(data)
+        if decoded is not None:
+            self._on_command_vector(*decoded)
+            return
+        msg = deserialize_message(data, JointState)
+        stamp = vector_stamp_ns(msg)
+        u = self._command_vector(msg) if stamp == self._published_t_ns else None
+        self._on_command_vector(stamp, u)
+
     def _on_command(self, msg: JointState) -> None:
+        """Handle a deserialised command message (the codec's fallback path)."""
         if self.done:
             return
         stamp = vector_stamp_ns(msg)
+        self._on_command_vector(stamp, self._command_vector(msg)
+                                if stamp == self._published_t_ns else None)
+
+    def _on_command_vector(self, stamp: int, u: np.ndarray | None) -> None:
+        """A command stamped ``stamp`` [ns]; ``u`` in channel order, None if malformed."""
         expected = self._published_t_ns
         if stamp != expected:
             if stamp > expected:
@@ -249,7 +361,6 @@ class PlantNode(Node):
                 throttle_duration_sec=1.0)
             return
         self.rtt.add(time.monotonic() - self._published_wall)
-        u = self._command_vector(msg)
         if u is None:
             # wrong channel list: the simulator's own check latches the safe state
             u = np.full(len(self.sim.command_channels) + 1, np.nan)
@@ -289,6 +400,7 @@ class PlantNode(Node):
             if delay > 0:
                 time.sleep(delay)
             t0 = time.monotonic()
+            late = t0 - next_tick
             latest = self._latest
             expected = self.sim.t_ns
             if latest is not None and latest[0] == expected:
@@ -322,6 +434,7 @@ class PlantNode(Node):
                 return
             self._publish_sample()
             tick = time.monotonic() - t0
+            self.ticks.add(t0, late, tick)
             self.max_tick_s = max(self.max_tick_s, tick)
             if time.monotonic() > next_tick + period:
                 self.overruns += 1

@@ -1,13 +1,17 @@
 """``hyst_bench_latm``: cost of the LATM test matrix and of the NN training.
 
-Prints
+Prints (and :func:`measure` returns as rows for ``docs/PERFORMANCE.md``)
 
-* the batch path's cost per sample (plant + controller + loop) for each
-  feedforward, measured now on a 1 Hz sine at 25 mA (``--samples`` samples),
-  and the full matrix's size and its wall time on ``--jobs`` processes
-  estimated from that cost;
-* the wall time of the last sweep (``results.json`` of ``hyst_sweep``) and
-  the NN training time recorded in the model file (``hyst_identify``);
+* the batch path's cost per sample (plant + controller + loop, no ROS) for
+  each feedforward, measured now on a 1 Hz sine at 25 mA (``--samples``
+  samples; CPU time of this process, so other load on the machine inflates
+  it less than wall time would), and the full matrix's size and its wall
+  time on ``--jobs`` processes estimated from that cost;
+* the wall time of the last sweep (``results.json`` of ``hyst_sweep``, with
+  the machine's load average during it) against the 10-minute target;
+* the NN training time recorded in the model file (``hyst_identify``), per
+  epoch and scaled to an epoch of 2.75 million samples, against the
+  5-minute target, and its peak memory;
 * with ``--epoch``: the time of one training epoch on the data set, measured
   now.
 """
@@ -18,19 +22,25 @@ import argparse
 import json
 import sys
 import time
+from typing import Any
 
 import numpy as np
 
 from hyst_bringup.results.latm import Case, case_overrides, matrix, run_case
 from hyst_bringup.scenarios import bags_root
 
+#: Issue 7's targets.
+SWEEP_TARGET_S = 600.0
+TRAINING_TARGET_S = 300.0
+PAPER_SAMPLES = 2_750_000
+
 
 def batch_cost_us(feedforward: str, samples: int) -> float:
-    """Wall time per sample of the batch path on a 1 Hz sine at 25 mA, us."""
-    t0 = time.perf_counter()
+    """CPU time per sample of the batch path on a 1 Hz sine at 25 mA, us."""
+    t0 = time.process_time()
     rec = run_case(Case("sine", feedforward, 25.0, 1.0),
-                   extra=[f"hyst_plant.duration_s={samples * 1e-4!r}"])
-    return 1e6 * (time.perf_counter() - t0) / len(rec.t_ns)
+                   extra=[f"hyst_plant.duration_s={samples * 1e-4!r}"], truth=False)
+    return 1e6 * (time.process_time() - t0) / len(rec.t_ns)
 
 
 def matrix_samples(quick: bool) -> int:
@@ -45,40 +55,92 @@ def matrix_samples(quick: bool) -> int:
     return total
 
 
+def _row(figure: str, value: Any, unit: str, target: float | None = None,
+         note: str = "") -> dict[str, Any]:
+    met = None if target is None or value is None else bool(value <= target)
+    return {"figure": figure, "value": value, "unit": unit, "target": target,
+            "target_met": met, "note": note}
+
+
+def measure(samples: int = 20000, jobs: int = 2) -> list[dict[str, Any]]:
+    """The LATM figures of issue 7 as rows (plain JSON types).
+
+    Parameters
+    ----------
+    samples : int
+        Samples of each batch-path cost measurement.
+    jobs : int
+        Processes the matrix estimate assumes.
+
+    Returns
+    -------
+    list of dict
+        ``figure``, ``value``, ``unit``, ``target`` (or None), ``target_met``
+        (or None), ``note``.
+    """
+    rows = []
+    costs = {ff: batch_cost_us(ff, samples) for ff in ("none", "ja", "nn")}
+    for ff, c in costs.items():
+        rows.append(_row(f"LATM batch path, feedforward {ff} (1 Hz, 25 mA)", round(c, 2),
+                         "us per sample (CPU)", 20.0 if ff == "nn" else None,
+                         "plant + latm_pi + loop bookkeeping, no ROS"))
+    n = matrix_samples(False)
+    per = float(np.mean([costs["ja"], costs["nn"]]))
+    rows.append(_row("LATM matrix, estimated from the 1 Hz cost", round(n * per * 1e-6 / jobs, 1),
+                     "s", SWEEP_TARGET_S, f"{len(matrix(False)[0])} runs, {n:,} samples, "
+                     f"{jobs} processes"))
+    results = bags_root() / "latm_sweep" / "results.json"
+    if results.exists():
+        r = json.loads(results.read_text())
+        load = r.get("load_average")
+        rows.append(_row("LATM matrix, last sweep (wall)", round(r["wall_s"], 1), "s",
+                         SWEEP_TARGET_S if not r.get("quick") else None,
+                         f"`{r['command']}`: {r['samples']:,} samples, {r['jobs']} processes, "
+                         f"{r['us_per_sample_per_job']:.1f} us per sample per process"
+                         + (f", load average {load[0]:.1f} -> {load[1]:.1f}" if load else "")))
+    from hyst_bringup.identification.identify import NN_FILE, default_models_dir
+    nn_file = default_models_dir() / NN_FILE
+    if nn_file.exists():
+        with np.load(nn_file) as f:
+            train_s, epochs = float(f["train_time_s"]), int(f["train_loss"].size)
+            per_epoch, n_samples = float(f["seconds_per_epoch"]), int(f["samples"])
+            rss = float(f["train_peak_rss_mib"]) if "train_peak_rss_mib" in f.files else None
+        rows.append(_row("NN training (recorded in the model file)", round(train_s, 1), "s",
+                         None, f"{epochs} epochs of {n_samples:,} samples, "
+                         f"{per_epoch:.2f} s per epoch"))
+        scaled = train_s * PAPER_SAMPLES / n_samples
+        rows.append(_row("NN training scaled to 2.75 M samples", round(scaled, 1), "s",
+                         TRAINING_TARGET_S, "same epochs, time proportional to the samples"))
+        if rss is not None:
+            rows.append(_row("NN training peak memory (process RSS)", round(rss, 1), "MiB"))
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_bench_latm``."""
     p = argparse.ArgumentParser(prog="hyst_bench_latm", description=__doc__.split("\n\n")[0])
     p.add_argument("--samples", type=int, default=20000)
     p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--json", action="store_true", help="print the rows as JSON")
     p.add_argument("--epoch", action="store_true", help="time one NN training epoch")
     args = p.parse_args(argv)
-    costs = {ff: batch_cost_us(ff, args.samples) for ff in ("none", "ja", "nn")}
-    for ff, c in costs.items():
-        print(f"batch path, feedforward {ff:>4}: {c:6.1f} us per sample")
-    n = matrix_samples(False)
-    per = float(np.mean([costs["ja"], costs["nn"]]))
-    print(f"full matrix: {len(matrix(False)[0])} runs, {n:,} samples: about "
-          f"{n * per * 1e-6 / args.jobs / 60:.1f} min on {args.jobs} processes "
-          f"(quick: {matrix_samples(True):,} samples)")
-    results = bags_root() / "latm_sweep" / "results.json"
-    if results.exists():
-        r = json.loads(results.read_text())
-        print(f"last sweep ({r['command']}): {r['wall_s']:.1f} s wall, {r['samples']:,} "
-              f"samples, {r['jobs']} processes, {r['us_per_sample_per_job']:.1f} us per "
-              f"sample per process")
-    from hyst_bringup.identification.identify import NN_FILE, default_dataset, default_models_dir
-    nn_file = default_models_dir() / NN_FILE
-    if nn_file.exists():
-        with np.load(nn_file) as f:
-            print(f"NN training (recorded in {nn_file.name}): {float(f['train_time_s']):.1f} s, "
-                  f"{f['train_loss'].size} epochs, {float(f['seconds_per_epoch']):.2f} s per "
-                  f"epoch, {int(f['samples']):,} samples")
+    rows = measure(args.samples, args.jobs)
+    if args.json:
+        print(json.dumps(rows, indent=1))
+    else:
+        for r in rows:
+            target = "" if r["target"] is None else (
+                f"  (target <= {r['target']:g}: {'met' if r['target_met'] else 'NOT met'})")
+            print(f"{r['figure']}: {r['value']} {r['unit']}{target}"
+                  + (f"; {r['note']}" if r["note"] else ""))
     if args.epoch:
         from hyst_bringup.identification.dataset import load_dataset
+        from hyst_bringup.identification.identify import default_dataset
         from hyst_bringup.identification.nn_train import dataset_features, train_nn_inverse
         x, y = dataset_features(load_dataset(default_dataset()))
         tr = train_nn_inverse(x, y, max_epochs=1, verbose=False)
-        print(f"NN training, one epoch measured now: {tr.train_time_s:.2f} s")
+        print(f"NN training, one epoch of {len(y):,} samples measured now: "
+              f"{tr.train_time_s:.2f} s")
     return 0
 
 

@@ -7,6 +7,12 @@ two processes, or composed in one process, each with the
 ``SingleThreadedExecutor`` or the ``EventsExecutor``, QoS reliable or best
 effort. ``python -m hyst_bringup.bench.pingpong`` prints round trips per
 second for each; :func:`measure` returns them for ``make bench``.
+
+Both sides spin with ``spin_once(timeout)``. With rclpy 7.1.6 a pong that
+calls ``EventsExecutor.spin()`` in its own process never answers the first
+ping (and does not react to SIGTERM), while ``spin_once`` on the same
+executor works; so the cross-process EventsExecutor figure is measured with
+``spin_once`` on both sides, as the bench nodes spin.
 """
 
 from __future__ import annotations
@@ -177,12 +183,17 @@ def measure(processes: int, executor: str, reliable: bool, n: int = 5000,
 
 
 def _serve_pong(executor_name: str, qos: QosSpec) -> None:
+    import rclpy
+
     with ros_session():
         executor = make_executor(executor_name)
         node = Pong(qos)
         executor.add_node(node)
         try:
-            executor.spin()
+            # spin_once, not spin(): this rclpy's EventsExecutor.spin() never delivers
+            # a message from another process (and ignores SIGTERM while it blocks)
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
         except Exception:  # terminated: the context is shut down under us
             pass
 

@@ -1,10 +1,12 @@
 """The LATM characterisation data set: arrays exported from characterisation bags.
 
 :func:`export_dataset` reads the bags of ``hyst_characterise`` (one per
-dispersion) and writes one ``.npz`` file (``numpy.savez_compressed``) that
-identification reads with :func:`load_dataset`. Format version 1; every
-per-sample array has one entry per recorded sample, runs concatenated in
-order of increasing dispersion:
+dispersion and test frequency), or the runs of its batch path
+(:func:`run_from_record`: the same cores, the same samples bit for bit), and
+writes one ``.npz`` file (``numpy.savez_compressed``) that identification
+reads with :func:`load_dataset`. Format version 2; every per-sample array has
+one entry per recorded sample, runs concatenated in order of increasing
+dispersion, then frequency:
 
 =====================  ========  =====  =============================================
 key                    dtype     unit   content
@@ -20,9 +22,10 @@ key                    dtype     unit   content
 ``t_s``                float64   s      sample time within its run
 ``run_start``          int64     --     index of each run's first sample, shape (R,)
 ``run_dispersion_a``   float64   A      each run's dispersion, shape (R,)
+``run_frequency_hz``   float64   Hz     each run's sine frequency, shape (R,)
 ``run_name``           str       --     each run's bag folder name, shape (R,)
 ``sample_time_s``      float64   s      sample time (scalar)
-``format_version``     int64     --     1
+``format_version``     int64     --     2
 =====================  ========  =====  =============================================
 
 Only what a real bench records goes in (sensor readings and the played
@@ -42,7 +45,7 @@ from hyst_bringup.bag.reader import read_channel_vectors
 from hyst_interfaces import topics
 from hyst_interfaces.topics import CURRENT_CLAMP, ENCODER_ANGLE
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -55,6 +58,8 @@ class CharacterisationRun:
         Bag folder name.
     dispersion_a : float
         Backlash width of the run, A.
+    frequency_hz : float
+        Frequency of the run's sine, Hz.
     sample_time_s : float
         Sample time, s.
     t_s, current, angle, direction, amplitude_a : numpy.ndarray
@@ -63,6 +68,7 @@ class CharacterisationRun:
 
     name: str
     dispersion_a: float
+    frequency_hz: float
     sample_time_s: float
     t_s: np.ndarray
     current: np.ndarray
@@ -120,9 +126,27 @@ def load_run(bag: Path) -> CharacterisationRun:
     ref = internals.column("ref_current")
     return CharacterisationRun(
         name=bag.name, dispersion_a=_plant_value(params, "backlash.width_a"),
+        frequency_hz=float(params.get("hyst_controller", {}).get("frequency_hz", 1.0)),
         sample_time_s=_plant_value(params, "sample_time_s"), t_s=sensors.t_s,
         current=sensors.column(CURRENT_CLAMP), angle=sensors.column(ENCODER_ANGLE),
         direction=command_direction(ref), amplitude_a=internals.column("ref_amplitude"))
+
+
+def run_from_record(name: str, dispersion_a: float, frequency_hz: float, sample_time_s: float,
+                    rec) -> CharacterisationRun:
+    """The run of a batch-path record (:class:`hyst_bringup.batch.LoopRecord`).
+
+    The batch path gives the node graph's samples bit for bit (tested), so
+    this is the run :func:`load_run` reads from the bag of the same scenario.
+    """
+    names = rec.internal_channels
+    return CharacterisationRun(
+        name=name, dispersion_a=float(dispersion_a), frequency_hz=float(frequency_hz),
+        sample_time_s=float(sample_time_s), t_s=rec.t_ns * 1e-9,
+        current=rec.sensors[:, rec.sensor_channels.index(CURRENT_CLAMP)].copy(),
+        angle=rec.sensors[:, rec.sensor_channels.index(ENCODER_ANGLE)].copy(),
+        direction=command_direction(rec.internals[:, names.index("ref_current")]),
+        amplitude_a=rec.internals[:, names.index("ref_amplitude")].copy())
 
 
 def export_dataset(bags: Iterable[Path], path: Path) -> Path:
@@ -140,7 +164,12 @@ def export_dataset(bags: Iterable[Path], path: Path) -> Path:
     Path
         ``path``.
     """
-    runs = sorted((load_run(b) for b in bags), key=lambda r: (r.dispersion_a, r.name))
+    return export_runs([load_run(b) for b in bags], path)
+
+
+def export_runs(runs: Iterable[CharacterisationRun], path: Path) -> Path:
+    """Write the data set of ``runs`` (sorted by dispersion, frequency) to ``path`` (.npz)."""
+    runs = sorted(runs, key=lambda r: (r.dispersion_a, r.frequency_hz, r.name))
     if not runs:
         raise ValueError("no characterisation bags to export")
     dts = {r.sample_time_s for r in runs}
@@ -159,6 +188,7 @@ def export_dataset(bags: Iterable[Path], path: Path) -> Path:
         t_s=np.concatenate([r.t_s for r in runs]),
         run_start=np.concatenate(([0], np.cumsum(lengths)[:-1])).astype(np.int64),
         run_dispersion_a=np.array([r.dispersion_a for r in runs]),
+        run_frequency_hz=np.array([r.frequency_hz for r in runs]),
         run_name=np.array([r.name for r in runs]),
         sample_time_s=np.float64(dts.pop()),
         format_version=np.int64(FORMAT_VERSION))
@@ -182,4 +212,4 @@ def load_dataset(path: Path) -> dict[str, np.ndarray]:
 
 
 __all__ = ["FORMAT_VERSION", "CharacterisationRun", "command_direction", "load_run",
-           "export_dataset", "load_dataset"]
+           "run_from_record", "export_dataset", "export_runs", "load_dataset"]

@@ -31,8 +31,7 @@ import numpy as np
 from hyst_bringup.scenarios import bags_root
 from hyst_controller_node.core.ja_inverse import (JA_MODEL_KEYS, ja_inverse_sequence,
                                                   load_ja_model, save_ja_model)
-from hyst_controller_node.core.nn_inverse import (load_nn_model, nn_feature_sequence,
-                                                  nn_predict, save_nn_model)
+from hyst_controller_node.core.nn_inverse import load_nn_model, nn_predict, save_nn_model
 
 from .dataset import load_dataset
 
@@ -73,13 +72,23 @@ def identify_nn(data: dict, out: Path, args: argparse.Namespace) -> Path:
     """Training of the NN inverse; writes its model file."""
     from .nn_train import dataset_features, train_nn_inverse
 
-    x, y = dataset_features(data)
-    tr = train_nn_inverse(x, y, seed=args.seed, max_epochs=args.max_epochs)
+    import resource
+
+    x, y = dataset_features(data)  # features of every sample, at the full rate
+    d = max(1, args.nn_decimate)
+    x, y = x[::d], y[::d]  # then every d-th row (the lags stay one and two samples)
+    tr = train_nn_inverse(x, y, seed=args.seed, max_epochs=args.max_epochs,
+                          patience=args.patience, block=max(1, 2500 // d))
+    peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
     return save_nn_model(
         out / NN_FILE, tr.model, train_loss=tr.train_loss, val_loss=tr.val_loss,
         best_epoch=np.int64(tr.best_epoch), test_rms_a=np.float64(tr.test_rms_a),
         train_time_s=np.float64(tr.train_time_s),
         seconds_per_epoch=np.float64(tr.seconds_per_epoch), samples=np.int64(len(y)),
+        runs=np.int64(len(data["run_start"])),
+        run_frequency_hz=np.asarray(data["run_frequency_hz"], float),
+        train_peak_rss_mib=np.float64(peak_mib), nn_decimate=np.int64(d),
+        max_epochs=np.int64(args.max_epochs), patience=np.int64(args.patience),
         seed=np.int64(args.seed))
 
 
@@ -96,8 +105,9 @@ def plot_fit(data: dict, ja_file: Path, nn_file: Path, out: Path,
     angle, current = data["angle"][part], data["current"][part]
     ja = load_ja_model(ja_file)
     i_ja = ja_inverse_sequence(angle, ja, 1e-3)
-    i_nn = nn_predict(load_nn_model(nn_file),
-                      nn_feature_sequence(angle, data["direction"][part]))
+    from .nn_train import run_features
+
+    i_nn = nn_predict(load_nn_model(nn_file), run_features(angle))
     last = slice(-10000, None)  # the last 1 Hz period at the largest amplitude
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
     for ax, sl, title in ((axes[0], slice(None), "whole run"),
@@ -158,8 +168,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--particles", type=int, default=40, help="PSO swarm size")
     p.add_argument("--iterations", type=int, default=60, help="PSO iterations")
     p.add_argument("--max-epochs", type=int, default=60, help="NN epoch cap")
+    p.add_argument("--patience", type=int, default=6, help="NN early-stopping patience")
+    p.add_argument("--nn-decimate", type=int, default=1,
+                   help="train the NN on every N-th sample (features built at the full rate; "
+                   "default 1: all)")
     p.add_argument("--jobs", type=int, default=2, help="processes of the PSO")
     p.add_argument("--report", type=Path, metavar="DIR", help="write the figures to DIR")
+    p.add_argument("--report-only", action="store_true",
+                   help="no identification: the figures of the model files there are")
     return p
 
 
@@ -174,9 +190,9 @@ def main(argv: list[str] | None = None) -> int:
     data = load_dataset(dataset)
     out = args.models_dir or default_models_dir()
     t0 = time.monotonic()
-    if args.only in (None, "ja"):
+    if args.only in (None, "ja") and not args.report_only:
         print(f"hyst_identify: {identify_ja(data, out, args)}", file=sys.stderr)
-    if args.only in (None, "nn"):
+    if args.only in (None, "nn") and not args.report_only:
         print(f"hyst_identify: {identify_nn(data, out, args)}", file=sys.stderr)
     if args.report:
         for path in (plot_fit(data, out / JA_FILE, out / NN_FILE,

@@ -115,12 +115,17 @@ class JaFit:
     max_step: float
 
 
-def run_samples(data: dict, dispersion_a: float) -> slice:
-    """Sample range of the run of ``data`` at ``dispersion_a``."""
-    runs = np.flatnonzero(np.isclose(data["run_dispersion_a"], dispersion_a, atol=1e-9))
+def run_samples(data: dict, dispersion_a: float, frequency_hz: float = 1.0) -> slice:
+    """Sample range of the run of ``data`` at ``dispersion_a`` and ``frequency_hz``.
+
+    The JA inverse is fitted to the paper's characterisation: the 1 Hz run.
+    """
+    runs = np.flatnonzero(np.isclose(data["run_dispersion_a"], dispersion_a, atol=1e-9)
+                          & np.isclose(data["run_frequency_hz"], frequency_hz, atol=1e-9))
     if runs.size != 1:
-        raise ValueError(f"no single run at dispersion {dispersion_a} A in the data set "
-                         f"(runs: {data['run_dispersion_a'].tolist()})")
+        raise ValueError(f"no single run at dispersion {dispersion_a} A and {frequency_hz} Hz "
+                         f"in the data set (runs: {data['run_dispersion_a'].tolist()} A, "
+                         f"{data['run_frequency_hz'].tolist()} Hz)")
     r = int(runs[0])
     start = int(data["run_start"][r])
     stop = int(data["run_start"][r + 1]) if r + 1 < len(data["run_start"]) \

@@ -1,10 +1,22 @@
 """Training of the NN inverse (ja_nn 3.3) with torch, export to the controller's numpy form.
 
-Data: every sample of every run of the characterisation data set (11
-dispersions x 250,000 = 2.75 million, the paper's count). Inputs: the five
+Data: every sample of every run of the characterisation data set: the
+paper's 1 Hz runs at the 11 dispersions (11 x 250,000 = 2.75 million, the
+paper's count) and, when the data set holds them (``hyst_characterise
+--frequencies-hz``), the runs at the other frequencies. Inputs: the five
 features of :func:`hyst_controller_node.core.nn_inverse.nn_feature_sequence`
-built per run from the encoder angle and the command direction; target: the
-clamp current.
+built per run from the encoder angle and its own direction (:func:`run_features`:
+the controller's rule, applied to the measured angle); the network
+sees them as :func:`~hyst_controller_node.core.nn_inverse.nn_network_features`
+(lags limited to the largest moves of the training split, rate features);
+target: the clamp current.
+
+Why more than the paper's 1 Hz: the lag inputs carry the rate. At 1 Hz the
+encoder angle moves by at most one count per sample, so a network trained
+on it alone has never seen the rates of the 2.5-10 Hz tests (up to seven
+counts per sample) and extrapolates there; with the rotor's lag the inverse
+really does depend on the rate at those frequencies. The extra runs are the
+same open-loop stepped-amplitude sine at the test frequencies.
 
 Split 70/15/15 (train / validation / test) by blocks of ``block`` samples
 (default 2500: 0.25 s), blocks assigned by a seeded permutation: whole
@@ -29,17 +41,35 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hyst_controller_node.core.nn_inverse import (NN_INPUTS, NnInverseModel,
-                                                  nn_feature_sequence)
+from hyst_controller_node.core.nn_inverse import (NN_INPUTS, NnInverseModel, lag_limits,
+                                                  nn_feature_sequence, nn_network_features)
 
 from .progress import ProgressBar
+
+
+def run_features(angle: np.ndarray) -> np.ndarray:
+    """Inputs (N, 5) of one run's encoder angles, built as the controller builds them.
+
+    The direction is the angle's own (the sign of its last non-zero change,
+    :func:`~hyst_bringup.identification.dataset.command_direction` of the
+    angle), exactly what :class:`~hyst_controller_node.core.nn_inverse.NnFeatures`
+    computes online from the reference. Not the played command's direction:
+    after a reversal the command first crosses the backlash while the angle
+    stands still, so with the command's direction the network learns the
+    middle of the dead band as the current at the reversal, while the
+    controller flips the direction only when the reference moves back, where
+    the plant needs the dead band crossed.
+    """
+    from .dataset import command_direction
+
+    angle = np.asarray(angle, dtype=float)
+    return nn_feature_sequence(angle, command_direction(angle).astype(float))
 
 
 def dataset_features(data: dict) -> tuple[np.ndarray, np.ndarray]:
     """Inputs (N, 5) and target currents (N,) of every run of a data set."""
     starts = list(data["run_start"]) + [data["angle"].size]
-    xs = [nn_feature_sequence(data["angle"][a:b], data["direction"][a:b])
-          for a, b in zip(starts[:-1], starts[1:])]
+    xs = [run_features(data["angle"][a:b]) for a, b in zip(starts[:-1], starts[1:])]
     return np.concatenate(xs), np.asarray(data["current"], dtype=float)
 
 
@@ -90,14 +120,22 @@ class NnTraining:
     seconds_per_epoch: float
 
 
+def angle_resolution(theta: np.ndarray) -> float:
+    """Quantisation step of recorded angles: the smallest gap between distinct values, rad."""
+    gaps = np.diff(np.unique(np.asarray(theta, dtype=float)))
+    return float(np.min(gaps[gaps > 0.0]))
+
+
 def export_model(net, x_mean: np.ndarray, x_scale: np.ndarray, y_mean: float,
-                 y_scale: float) -> NnInverseModel:
+                 y_scale: float, lag_limit: np.ndarray,
+                 input_resolution: float) -> NnInverseModel:
     """The numpy model of a torch ``Sequential(Linear, Tanh, Linear)``."""
     first, last = net[0], net[2]
     as64 = lambda t: t.detach().cpu().double().numpy().copy()  # noqa: E731
     return NnInverseModel(as64(first.weight), as64(first.bias), as64(last.weight)[0],
                           float(as64(last.bias)[0]), np.asarray(x_mean, float),
-                          np.asarray(x_scale, float), float(y_mean), float(y_scale))
+                          np.asarray(x_scale, float), float(y_mean), float(y_scale),
+                          np.asarray(lag_limit, float), float(input_resolution))
 
 
 def torch_predict(net, model: NnInverseModel, x: np.ndarray) -> np.ndarray:
@@ -106,7 +144,8 @@ def torch_predict(net, model: NnInverseModel, x: np.ndarray) -> np.ndarray:
 
     net64 = copy.deepcopy(net).double()
     with torch.no_grad():
-        xn = torch.from_numpy((np.asarray(x, float) - model.x_mean) / model.x_scale)
+        xn = torch.from_numpy((nn_network_features(x, model.lag_limit) - model.x_mean)
+                              / model.x_scale)
         out = net64(xn)[:, 0].numpy()
     return model.y_mean + model.y_scale * out
 
@@ -144,11 +183,13 @@ def train_nn_inverse(x: np.ndarray, y: np.ndarray, *, hidden: int = 128, seed: i
     torch.manual_seed(seed)
     torch.set_num_threads(threads)
     train, val, test = split_indices(len(y), seed, block)
-    x_mean = x[train].mean(axis=0)
-    x_scale = x[train].std(axis=0)
+    lag_limit = lag_limits(x[train])
+    z = nn_network_features(x, lag_limit)  # the network's features (lags limited)
+    x_mean = z[train].mean(axis=0)
+    x_scale = z[train].std(axis=0)
     x_scale[x_scale == 0.0] = 1.0
     y_mean, y_scale = float(y[train].mean()), float(y[train].std())
-    norm_x = lambda idx: torch.from_numpy(((x[idx] - x_mean) / x_scale).astype(np.float32))  # noqa
+    norm_x = lambda idx: torch.from_numpy(((z[idx] - x_mean) / x_scale).astype(np.float32))  # noqa
     norm_y = lambda idx: torch.from_numpy(((y[idx] - y_mean) / y_scale).astype(np.float32))  # noqa
     xt, yt, xv, yv = norm_x(train), norm_y(train), norm_x(val), norm_y(val)
     net = torch.nn.Sequential(torch.nn.Linear(len(NN_INPUTS), hidden), torch.nn.Tanh(),
@@ -187,7 +228,8 @@ def train_nn_inverse(x: np.ndarray, y: np.ndarray, *, hidden: int = 128, seed: i
     bar.close()
     train_time = time.monotonic() - t0
     net.load_state_dict(best_state)
-    model = export_model(net, x_mean, x_scale, y_mean, y_scale)
+    model = export_model(net, x_mean, x_scale, y_mean, y_scale, lag_limit,
+                         angle_resolution(x[train, 0]))
     x_test, y_test = x[test], y[test]
     rms = float(np.sqrt(np.mean((torch_predict(net, model, x_test) - y_test) ** 2)))
     if verbose:
@@ -197,5 +239,5 @@ def train_nn_inverse(x: np.ndarray, y: np.ndarray, *, hidden: int = 128, seed: i
                       x_test, y_test, train_time, train_time / len(train_loss))
 
 
-__all__ = ["dataset_features", "split_indices", "NnTraining", "export_model", "torch_predict",
+__all__ = ["run_features", "dataset_features", "angle_resolution", "split_indices", "NnTraining", "export_model", "torch_predict",
            "train_nn_inverse"]

@@ -48,7 +48,8 @@ def pso_minimise(evaluate: Callable[[np.ndarray], np.ndarray], dim: int, *, part
                  iterations: int = 30, seed: int = 0, inertia: float = 0.72,
                  cognitive: float = 1.49, social: float = 1.49, v_max: float = 0.2,
                  initial: np.ndarray | None = None,
-                 progress: Callable[[int, float], None] | None = None) -> PsoResult:
+                 progress: Callable[[int, float], None] | None = None,
+                 inertia_end: float | None = None) -> PsoResult:
     """Minimise a loss over the unit box ``[0, 1]^dim``.
 
     Parameters
@@ -71,6 +72,10 @@ def pso_minimise(evaluate: Callable[[np.ndarray], np.ndarray], dim: int, *, part
         Points placed in the initial swarm (the rest is uniform random).
     progress : callable, optional
         Called with ``(iteration, best loss)`` after each iteration.
+    inertia_end : float, optional
+        If given, the inertia weight decreases linearly from ``inertia`` at
+        the first iteration to ``inertia_end`` at the last (Shi and Eberhart
+        1998; e.g. 0.9 -> 0.4); by default it stays ``inertia``.
     """
     rng = np.random.default_rng(seed)
     x = rng.random((particles, dim))
@@ -82,8 +87,10 @@ def pso_minimise(evaluate: Callable[[np.ndarray], np.ndarray], dim: int, *, part
     g = int(np.argmin(best_loss))
     history = [best_loss[g]]
     for it in range(iterations):
+        w = inertia if inertia_end is None else (
+            inertia + (inertia_end - inertia) * it / max(iterations - 1, 1))
         r1, r2 = rng.random((particles, dim)), rng.random((particles, dim))
-        v = (inertia * v + cognitive * r1 * (best_x - x) + social * r2 * (best_x[g] - x))
+        v = (w * v + cognitive * r1 * (best_x - x) + social * r2 * (best_x[g] - x))
         v = np.clip(v, -v_max, v_max)
         x = x + v
         wall = (x < 0.0) | (x > 1.0)

@@ -56,6 +56,8 @@ class FaultOutcome:
     lost : int
         Messages the plant announced that the bag lacks (recorder's
         ``hyst.missing_counts``); -1 when the bag carries no announcement.
+    lost_by_topic : dict of str to int
+        The same, per topic (only topics that lost any).
     detail : str
         What went wrong, for a failed check.
     """
@@ -64,6 +66,7 @@ class FaultOutcome:
     checks: dict[str, bool] = field(default_factory=dict)
     measures: dict[str, float] = field(default_factory=dict)
     lost: int = 0
+    lost_by_topic: dict[str, int] = field(default_factory=dict)
     detail: str = ""
 
     @property
@@ -87,8 +90,10 @@ def _readable(bag: Path) -> bool:
         return False
 
 
-def _lost(bag: Path, controller_killed: bool = False) -> int:
+def _lost(bag: Path, controller_killed: bool = False, out: FaultOutcome | None = None) -> int:
     """Messages announced by the plant that the bag lacks; -1 without an announcement.
+
+    With ``out``, its ``lost_by_topic`` is filled in too.
 
     The recorder expects one ``/controller/internals`` message per command;
     a controller killed between publishing a command and its internals never
@@ -101,6 +106,8 @@ def _lost(bag: Path, controller_killed: bool = False) -> int:
     missing = json.loads(custom["hyst.missing_counts"])
     if controller_killed and missing.get(topics.INTERNALS) == 1:
         del missing[topics.INTERNALS]
+    if out is not None:
+        out.lost_by_topic = {k: int(v) for k, v in missing.items() if int(v) > 0}
     return int(sum(missing.values()))
 
 
@@ -148,7 +155,7 @@ def controller_killed_wallclock(workdir: Path) -> FaultOutcome:
         np.all(after == 0.0))
     out.measures["samples at 0 V before the end"] = float(after.size)
     out.measures["missed commands"] = float(status.get("missed_commands", "nan"))
-    out.lost = _lost(b.bag, controller_killed=True)
+    out.lost = _lost(b.bag, controller_killed=True, out=out)
     out.checks["no message lost"] = out.lost == 0
     return out
 
@@ -183,7 +190,7 @@ def controller_killed_lockstep(workdir: Path) -> FaultOutcome:
     out.checks["every sample answered but the last"] = \
         int(status.get("samples", -1)) == int(status.get("commands", -1)) + 1
     out.measures["kill to plant exit [s]"] = t_end - t_kill
-    out.lost = _lost(b.bag, controller_killed=True)
+    out.lost = _lost(b.bag, controller_killed=True, out=out)
     out.checks["no message lost"] = out.lost == 0
     return out
 
@@ -206,7 +213,7 @@ def plant_killed(workdir: Path) -> FaultOutcome:
         deadline = time.monotonic() + timeout + 5.0  # generous: the machine may be loaded
         while "output stopped" not in b.log(CONTROLLER) and time.monotonic() < deadline:
             time.sleep(0.02)
-        time.sleep(0.3)  # the status reaches the recorder
+        time.sleep(1.0)  # the status reaches the recorder (generous: a loaded machine)
         controller_alive = b.procs[CONTROLLER].poll() is None
         b.signal(RECORDER, signal.SIGINT)  # no final plant status will come: finish now
         b.wait(RECORDER, 15)
@@ -215,8 +222,12 @@ def plant_killed(workdir: Path) -> FaultOutcome:
     out.checks["bag readable by rosbags"] = _readable(b.bag)
     if not out.checks["bag readable by rosbags"]:
         return out
-    last_sensor = max(m.publish_time_ns for m in read_messages(b.bag, [topics.SENSORS]))
-    last_command = max(m.publish_time_ns for m in read_messages(b.bag, [topics.COMMAND]))
+    sensors = [m.publish_time_ns for m in read_messages(b.bag, [topics.SENSORS])]
+    commands = [m.publish_time_ns for m in read_messages(b.bag, [topics.COMMAND])]
+    out.checks["samples and commands in the bag"] = bool(sensors) and bool(commands)
+    if not out.checks["samples and commands in the bag"]:
+        return out
+    last_sensor, last_command = max(sensors), max(commands)
     reports = [m.publish_time_ns for m in read_messages(b.bag, [topics.DIAGNOSTICS])
                for st in m.message.status if st.name == "hyst_controller"
                and {kv.key: kv.value for kv in st.values}.get("state") == "sensor_timeout"]
@@ -306,7 +317,7 @@ def message_loss(workdir: Path, drop_probability: float = 0.05) -> FaultOutcome:
     out.measures.update({"missed commands": float(missed), "dropped commands": float(dropped),
                          "held samples": float(held), "overruns": float(
                              summary.counters.get("overruns", -1))})
-    out.lost = _lost(b.bag)
+    out.lost = _lost(b.bag, out=out)
     return out
 
 
@@ -325,10 +336,14 @@ def nominal_lockstep(workdir: Path) -> FaultOutcome:
     out.checks["recorder finished the bag"] = recorder in (0, 1)
     out.checks["bag readable by rosbags"] = _readable(b.bag)
     if out.checks["bag readable by rosbags"]:
-        out.lost = _lost(b.bag)
+        out.lost = _lost(b.bag, out=out)
         out.checks["no message lost"] = out.lost == 0
-        rtt = summarize(b.bag, "/controller/internals:ref_force",
-                        "/bench/truth:actuator1_force", "N").round_trip_s
+        try:
+            rtt = summarize(b.bag, "/controller/internals:ref_force",
+                            "/bench/truth:actuator1_force", "N").round_trip_s
+        except KeyError as e:  # the bag lacks a topic the summary needs (counted as lost)
+            out.detail = f"summary failed: {e}"
+            rtt = {}
         out.checks["summary reports the round trip"] = set(rtt) == {"mean", "p99", "max"} \
             and 0 < rtt["mean"] <= rtt["p99"] <= rtt["max"]
         out.measures.update({f"round trip {k} [ms]": v * 1e3 for k, v in rtt.items()})

@@ -1,6 +1,7 @@
 """``hyst_reliability``: inject every fault and bad input N times, count, write the report.
 
-Two kinds of trials, each repeated ``--repeat`` times:
+Two kinds of trials, the faults repeated ``--fault-repeat`` times, the
+suites ``--repeat`` times:
 
 * the process-level fault scenarios of :mod:`hyst_bringup.reliability.faults`
   (and the two-host run of :mod:`hyst_bringup.reliability.netns` where
@@ -32,7 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from hyst_bringup.reliability.faults import FAULTS, FaultOutcome
-from hyst_interfaces.domains import reserve_domain
+from hyst_interfaces.domains import BENCH_TRANSPORTS, reserve_domain
 
 #: The bad-input suites: pytest arguments (node ids relative to the repository, maybe a
 #: ``-k`` selection) and what they try.
@@ -57,37 +58,122 @@ SUITES: tuple[tuple[str, str], ...] = (
      "hypothesis: Lambert-W, play (backlash), Jiles-Atherton, amplifier, sensors, whole "
      "plant models"),
     ("tests/core/test_properties_controller.py",
-     "hypothesis: PID, setpoint, force split, current law, MNN, open-loop signal"),
+     "hypothesis: PID, setpoint (whole parameter ranges), force split, current law, MNN, "
+     "open-loop signal"),
+    ("tests/core/test_properties_hysteresis.py",
+     "hypothesis: Prandtl-Ishlinskii, backlash sum, Bouc-Wen: bands, monotonicity, wiping "
+     "out of minor loops at their reversal points, saturation, bounded z"),
+    ("tests/core/test_properties_registry.py",
+     "hypothesis: every plant model and variant under random valid commands; every "
+     "scenario's loop with disturbed and spiked sensor samples; every controller fed "
+     "random finite samples"),
 )
+
+
+#: The fault scenarios that run in lockstep (every message must reach the bag).
+LOCKSTEP_FAULTS = frozenset({"nominal_lockstep", "controller_killed_lockstep",
+                             "recorder_sigkill", "two_hosts", "two_hosts_netem",
+                             "two_hosts_relay"})
+
+
+#: How to read the messages-lost column: the two ways a bag has been seen to lose messages.
+READING_LOSSES = """## Reading the messages-lost column
+
+The notes name every topic that lost messages and in how many trials. Two
+patterns have been seen on this bench:
+
+- *the plant's topics stop part-way*: the recorder gets `/clock` and
+  `/bench/sensors` (and `/bench/truth`) up to some sample and no more, while
+  the plant and the controller carry on. Seen with Fast DDS 2.14's
+  shared-memory transport (eProsima/Fast-DDS issues 5053, 5469, 5759), the
+  reason the bench runs Fast DDS on UDP only (`FASTDDS_BUILTIN_TRANSPORTS=UDPv4`,
+  `hyst_interfaces.domains.BENCH_TRANSPORTS`, shown in the machine line; try
+  `FASTDDS_BUILTIN_TRANSPORTS=DEFAULT hyst_reliability --out /tmp/shm.md` to
+  compare). It also happens on UDP (the notes above name the topics when it
+  does); its cause there is not established.
+- *the controller's topics are missing from the start*: on UDP, in some runs
+  the recorder recorded none (or only the later part) of the controller's
+  `/bench/command` and `/controller/internals`, while it recorded the
+  controller's `/diagnostics`, every plant topic, and the plant got every
+  command. The plant starts when the controller and the recorder subscribe to
+  its samples; it cannot see whether the recorder's readers and the
+  controller's writers have matched, which DDS discovers pair by pair and
+  late on a loaded machine. The recorder therefore subscribes to
+  `/bench/sensors` only once its command and internals readers each have a
+  matched publisher (`recorder_node.SENSORS_GATE_TIMEOUT_S`); what this
+  leaves is the writer side: the controller's writer may match the recorder's
+  reader a few samples after the reader matched it.
+"""
+
+
+#: How the two-host trials add latency and loss, and why not with netem here.
+NETWORK_EMULATION = """## Latency and loss between the hosts
+
+`tc netem` is the usual way to add latency and loss to a link; where the
+kernel lacks `sch_netem` (`tc qdisc add ... netem` fails with "Specified qdisc
+kind is unknown"), the netem trial is skipped with that reason. The relay
+trial adds them another real way: the two hosts sit on two subnets behind a
+third, router namespace; policy routing (`ip rule iif <link> lookup 100`,
+table 100: default route into a TUN device) hands every packet the router
+forwards to `python -m hyst_bringup.reliability.relay`, which drops it with
+the set probability (seeded) or writes it back into the TUN device after the
+set delay, from where the kernel routes it on to the other host. Each
+direction gets the delay and the loss once, as with netem on both ends of a
+link; the relay counts the packets it received and dropped (columns above).
+Multicast is not routed, so the hosts discover each other by unicast
+(`ROS_STATIC_PEERS`), as on two machines in different subnets.
+"""
 
 
 #: How to split the bench over two real machines (the two-host trial emulates it).
 TWO_MACHINES = """## Plant and controller on two machines
 
-The two-host trial above runs the plant in one network namespace and the
-controller and recorder in another. On two real machines (same subnet):
+The two-host trials above run the plant in one network namespace and the
+controller and recorder in another (the standard way to emulate two hosts on
+one machine: own interfaces, addresses and routes). On two real machines:
 
-1. On both, `source ros2_ws/env.sh`, the same `ROS_DOMAIN_ID` (for example
-   `export ROS_DOMAIN_ID=42`) and `export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`
-   (never `LOCALHOST`). Where multicast is blocked, name the other machine:
-   `export ROS_STATIC_PEERS=<its address>`. Open UDP ports
-   7400 + 250 * ROS_DOMAIN_ID and the following 250 (DDS discovery and data).
-2. Controller machine: `recorder --ros-args --params-file <scenario>.yaml
-   -p use_sim_time:=true -p output_dir:=bags`, then `controller_node --ros-args
-   --params-file <scenario>.yaml -p use_sim_time:=true`.
-3. Plant machine: `plant_node --ros-args --params-file <scenario>.yaml
-   -p use_sim_time:=true`. It waits for the two sensor subscribers, runs,
-   and the recorder finishes the bag when the plant announces the end;
-   stop the controller with Ctrl-C. `hyst_bag_info bags/<run>` and the
-   summary's `round trip` line (from the plant's `/diagnostics`) give the
-   loop's latency over the network.
+1. On both, `source ros2_ws/env.sh` (it also sets the bench's Fast DDS
+   transport, `FASTDDS_BUILTIN_TRANSPORTS=UDPv4`: shared memory only works
+   within one machine anyway) and the same domain: `export ROS_DOMAIN_ID=42`
+   (any id 0-101 that no other ROS graph on the network uses; the bench
+   reserves ids only on one machine). Discovery: `export
+   ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET` (never `LOCALHOST`, which keeps
+   discovery inside one machine). Where multicast does not reach the other
+   machine (another subnet, a router, a switch that filters multicast), name
+   it: `export ROS_STATIC_PEERS=<its address>` (semicolon-separated for
+   several; rmw_fastrtps makes them Fast DDS initial peers and discovers by
+   unicast, as the relay trial above does). Let UDP through the firewalls:
+   ports 7400 + 250 * ROS_DOMAIN_ID and the following 250 (discovery and data).
+2. Controller machine: start the recorder first, `recorder --ros-args
+   --params-file <scenario>.yaml -p use_sim_time:=true -p output_dir:=bags`,
+   then `controller_node --ros-args --params-file <scenario>.yaml -p
+   use_sim_time:=true`; give them a second to discover each other (the plant
+   knows when the controller and the recorder subscribe to its samples, not
+   whether the recorder has found the controller yet).
+3. Plant machine: `plant_node --ros-args --params-file <scenario>.yaml -p
+   use_sim_time:=true`. It waits for the two sensor subscribers and a
+   command publisher, runs, and the recorder finishes the bag when the plant
+   announces the end; stop the controller with Ctrl-C. `hyst_bag_info
+   bags/<run>` lists the messages, and the summary's `round trip` line (from
+   the plant's `/diagnostics`) gives the loop's latency over the network.
 
-Lockstep runs give the same bag contents as on one machine (simulated time
-travels in `/clock`; no clock synchronisation is needed). For wall-clock runs
-add `-p bench.clock_mode:=wallclock` and `-p use_sim_time:=false` on every
-node; the plant measures the round trip on its own monotonic clock, but the
-publish times in the bag come from each sender's clock, so synchronise the
-clocks (chrony, PTP) before comparing them across machines.
+Clock: lockstep runs need no clock synchronisation (simulated time travels in
+`/clock`, and the bag contents are those of a one-machine run). For
+wall-clock runs add `-p bench.clock_mode:=wallclock` and `-p
+use_sim_time:=false` on every node; the plant measures the round trip on its
+own monotonic clock, but the publish times in the bag come from each
+sender's clock, so synchronise the clocks (chrony, or PTP for sub-millisecond
+agreement) before comparing them across machines.
+
+Lossy networks: a reliable writer resends a lost sample only after its next
+heartbeat and the reader's acknack (Fast DDS default heartbeat: 3 s). In
+lockstep the loop waits for it, so with the default heartbeat one lost packet
+can hold the loop for seconds, past the plant's `bench.command_timeout_s`. Point
+`FASTRTPS_DEFAULT_PROFILES_FILE` on both machines at a profile with a short
+heartbeat (the relay trial writes one with 20 ms:
+`hyst_bringup.reliability.netns.LOSSY_LINK_PROFILE`), and raise the
+controller's `sensor_timeout_s` above the worst resend time (the relay trial
+uses 5 s).
 """
 
 
@@ -102,6 +188,8 @@ class Tally:
     measures: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))
     failures: dict[str, int] = field(default_factory=lambda: defaultdict(int))
     skipped: dict[str, int] = field(default_factory=lambda: defaultdict(int))
+    #: per topic: messages lost, trials that lost any
+    lost_topics: dict[str, list[int]] = field(default_factory=dict)
 
     def add(self, outcome: FaultOutcome) -> None:
         """Count one fault run."""
@@ -113,11 +201,16 @@ class Tally:
             self.measures[k].append(v)
         for name in outcome.failed():
             self.failures[name] += 1
+        for topic, n in outcome.lost_by_topic.items():
+            tally = self.lost_topics.setdefault(topic, [0, 0])
+            tally[0] += n
+            tally[1] += 1
 
 
 def run_faults(repeat: int, workdir: Path, log=print) -> dict[str, Tally]:
     """Every fault scenario ``repeat`` times (plus the two-host run when possible)."""
-    from hyst_bringup.reliability.netns import netem_unavailable, netns_unavailable, split_run
+    from hyst_bringup.reliability.netns import (netem_unavailable, netns_unavailable,
+                                                relay_unavailable, split_run)
 
     scenarios = dict(FAULTS)
     skipped: dict[str, str] = {}
@@ -128,12 +221,22 @@ def run_faults(repeat: int, workdir: Path, log=print) -> dict[str, Tally]:
             scenarios["two_hosts_netem"] = lambda d: split_run(d, 1.0, 1.0)
         else:
             skipped["two_hosts_netem"] = ("two hosts over veth (1 ms, 1% loss each way)", why)
+        why_relay = relay_unavailable()
+        if why_relay is None:
+            scenarios["two_hosts_relay"] = lambda d: split_run(d, 1.0, 1.0, shaper="relay")
+        else:
+            skipped["two_hosts_relay"] = ("two hosts behind a relay (1 ms, 1% loss each way)",
+                                          why_relay)
     else:
         skipped["two_hosts"] = ("two hosts over veth", netns_unavailable())
     tallies: dict[str, Tally] = {}
     for name, run in scenarios.items():
         for i in range(repeat):
-            outcome = run(workdir / f"{name}_{i}")
+            try:
+                outcome = run(workdir / f"{name}_{i}")
+            except Exception as e:  # a trial that crashed failed; the others still run
+                outcome = FaultOutcome(name, checks={
+                    f"ran without an exception ({type(e).__name__}: {e})"[:160]: False})
             tally = tallies.setdefault(name, Tally(outcome.name))
             tally.add(outcome)
             log(f"{name} #{i + 1}: {'survived' if outcome.survived else 'FAILED'}"
@@ -194,29 +297,44 @@ def _measures(t: Tally) -> str:
 
 def _notes(t: Tally) -> str:
     notes = [f"failed: {k} ({n}x)" for k, n in t.failures.items()]
+    notes += [f"lost {topic}: {n} in {trials} trial(s)"
+              for topic, (n, trials) in sorted(t.lost_topics.items())]
     notes += [f"skipped {n}x: {why}" for why, n in t.skipped.items()]
     return "; ".join(notes)
 
 
+def _lost_cell(t: Tally) -> str:
+    """Messages lost summed over the trials, and in how many trials any was lost."""
+    if not t.lost:
+        return "n/a"
+    hit = sum(1 for n in t.lost if n > 0)
+    return f"{sum(t.lost)} ({hit} of {len(t.lost)} trials)"
+
+
 def render(faults: dict[str, Tally], suites: dict[str, Tally], repeat: int,
-           wall_s: float) -> str:
+           wall_s: float, fault_repeat: int | None = None) -> str:
     """The markdown report."""
     from rclpy.utilities import get_rmw_implementation_identifier
 
     from hyst_bringup.reliability.netns import split_run
 
+    fault_repeat = repeat if fault_repeat is None else fault_repeat
+    transports = os.environ.get("FASTDDS_BUILTIN_TRANSPORTS", "Fast DDS default")
     lines = [
         "# Reliability report",
         "",
-        f"Generated by `hyst_reliability --repeat {repeat}` (about {wall_s / 60:.0f} min); "
+        f"Generated by `hyst_reliability --repeat {repeat} --fault-repeat {fault_repeat}` "
+        f"(about {wall_s / 60:.0f} min); "
         "do not edit by hand. Every fault and bad input below was tried the number of times "
         "shown; *survived* counts the trials in which the bench behaved as specified (every "
         "check of the trial held). *Messages lost* are messages the plant announced in its "
         "final status that the bag lacks (`hyst.missing_counts`), summed over the trials "
-        "(n/a where no final status can exist: a killed plant or recorder).",
+        "(n/a where no final status can exist: a killed plant or recorder), with the number "
+        "of trials that lost any.",
         "",
         f"Machine: {platform.node()}, {os.cpu_count()} CPUs, Linux {platform.release()}, "
-        f"Python {platform.python_version()}, {get_rmw_implementation_identifier()}.",
+        f"Python {platform.python_version()}, {get_rmw_implementation_identifier()}, "
+        f"FASTDDS_BUILTIN_TRANSPORTS={transports}.",
         "",
         "## Faults (separate processes)",
         "",
@@ -227,10 +345,14 @@ def render(faults: dict[str, Tally], suites: dict[str, Tally], repeat: int,
     specs["two_hosts"] = specs["two_hosts_netem"] = (
         "plant in one network namespace, controller and recorder in another, joined by a "
         "veth pair: " + _specified(split_run.__doc__))
+    specs["two_hosts_relay"] = (
+        "plant and controller hosts on two subnets behind a router namespace whose "
+        "forwarded packets pass a userspace relay on a TUN device (delay and seeded drops, "
+        "since this kernel has no netem); unicast discovery (`ROS_STATIC_PEERS`), reliable "
+        "writers' heartbeat 20 ms: " + _specified(split_run.__doc__))
     for name, t in faults.items():
         spec = specs.get(name, "")
-        lost = str(sum(t.lost)) if t.lost else "n/a"
-        lines.append(f"| {t.what} | {spec} | {t.tried} | {t.survived} | {lost} | "
+        lines.append(f"| {t.what} | {spec} | {t.tried} | {t.survived} | {_lost_cell(t)} | "
                      f"{_measures(t)} | {_notes(t)} |")
     lines += [
         "",
@@ -243,14 +365,23 @@ def render(faults: dict[str, Tally], suites: dict[str, Tally], repeat: int,
         lines.append(f"| `{node}` | {t.what} | {t.tried} | {t.survived} | {_notes(t)} |")
     tried = sum(t.tried for t in (*faults.values(), *suites.values()))
     survived = sum(t.survived for t in (*faults.values(), *suites.values()))
-    lockstep_lost = sum(sum(t.lost) for name, t in faults.items()
-                        if "lockstep" in name or name.startswith("two_hosts"))
+    lockstep = [n for name, t in faults.items() if name in LOCKSTEP_FAULTS for n in t.lost]
+    wallclock = [n for name, t in faults.items() if name not in LOCKSTEP_FAULTS
+                 for n in t.lost]
     lines += [
         "",
         "## Totals",
         "",
         f"- trials: {tried}, survived as specified: {survived}",
-        f"- messages lost in lockstep runs: {lockstep_lost} (target 0)",
+        f"- messages lost in lockstep runs: {sum(lockstep)} (target 0), in "
+        f"{sum(1 for n in lockstep if n > 0)} of {len(lockstep)} lockstep runs with a "
+        "final status",
+        f"- messages lost in wall-clock runs: {sum(wallclock)}, in "
+        f"{sum(1 for n in wallclock if n > 0)} of {len(wallclock)} runs with a final status",
+        "",
+        READING_LOSSES,
+        "",
+        NETWORK_EMULATION,
         "",
         TWO_MACHINES,
     ]
@@ -264,22 +395,27 @@ def _progress(text: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_reliability``."""
     p = argparse.ArgumentParser(prog="hyst_reliability", description=__doc__.split("\n\n")[0])
-    p.add_argument("--repeat", type=int, default=3, help="trials of each fault and suite")
+    p.add_argument("--repeat", type=int, default=3, help="trials of each bad-input suite "
+                   "(and of each fault, unless --fault-repeat)")
+    p.add_argument("--fault-repeat", type=int, default=None,
+                   help="trials of each fault scenario (default: --repeat)")
     p.add_argument("--out", type=Path, default=Path("docs/RELIABILITY.md"))
     p.add_argument("--repo", type=Path, default=Path.cwd(),
                    help="repository root (holds tests/)")
     args = p.parse_args(argv)
-    if args.repeat < 1:
-        p.error("--repeat must be >= 1")
+    fault_repeat = args.repeat if args.fault_repeat is None else args.fault_repeat
+    if args.repeat < 1 or fault_repeat < 1:
+        p.error("--repeat and --fault-repeat must be >= 1")
     if not (args.repo / "tests").is_dir():
         p.error(f"{args.repo} has no tests/ folder; run from the repository root or --repo")
     t0 = time.monotonic()
     with reserve_domain() as domain, tempfile.TemporaryDirectory(prefix="hyst_rel_") as tmp:
         os.environ["ROS_DOMAIN_ID"] = str(domain.domain_id)
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-        faults = run_faults(args.repeat, Path(tmp), _progress)
+        os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", BENCH_TRANSPORTS)
+        faults = run_faults(fault_repeat, Path(tmp), _progress)
         suites = run_suites(args.repeat, args.repo.resolve(), Path(tmp), _progress)
-    text = render(faults, suites, args.repeat, time.monotonic() - t0)
+    text = render(faults, suites, args.repeat, time.monotonic() - t0, fault_repeat)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     tmp_out = args.out.with_suffix(".md.tmp")
     tmp_out.write_text(text)

@@ -30,6 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing
+import os
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -117,16 +118,17 @@ def case_overrides(case: Case, timing: Timing,
     return "latm_steps", sets + list(extra)
 
 
-def run_case(case: Case, timing: Timing = Timing(), extra: list[str] = ()):
-    """The batch-path record of one case."""
+def run_case(case: Case, timing: Timing = Timing(), extra: list[str] = (), *,
+             truth: bool = True):
+    """The batch-path record of one case (``truth=False``: without the plant's truth)."""
     scenario, sets = case_overrides(case, timing, extra)
     sim, controller, n = scenario_cores(load_scenario(scenario, sets))
-    return run_direct(sim, controller, n)
+    return run_direct(sim, controller, n, truth=truth)
 
 
 def case_metrics(case: Case, timing: Timing = Timing(), extra: list[str] = ()) -> dict:
     """Run one case and return its metrics (plus the case and the sample count)."""
-    rec = run_case(case, timing, extra)
+    rec = run_case(case, timing, extra, truth=False)
     names = rec.internal_channels
     ref = rec.internals[:, names.index("ref_angle")]
     sat = rec.internals[:, names.index("saturated")]
@@ -200,15 +202,18 @@ def main(argv: list[str] | None = None) -> int:
         cases, timing = matrix(args.quick)
         if args.step_hold_s is not None:
             timing = Timing(args.step_hold_s, timing.sine_periods_per_hz)
+        load_before = os.getloadavg()[0]
         t0 = time.monotonic()
         results = run_matrix(cases, timing, max(1, args.jobs), args.set)
         wall = time.monotonic() - t0
+        load_after = os.getloadavg()[0]
         samples = sum(r["samples"] for r in results)
         out.mkdir(parents=True, exist_ok=True)
         results_file.write_text(json.dumps({
             "command": command, "quick": args.quick, "step_hold_s": timing.step_hold_s,
             "sine_periods_per_hz": timing.sine_periods_per_hz, "jobs": args.jobs,
             "overrides": args.set, "wall_s": wall, "samples": samples,
+            "load_average": [load_before, load_after], "cpus": os.cpu_count(),
             "us_per_sample_per_job": 1e6 * wall * args.jobs / samples, "cases": results},
             indent=1))
         print(f"hyst_sweep: {len(cases)} runs, {samples} samples in {wall:.1f} s "

@@ -142,6 +142,11 @@ def _default(name: str):
     return inspect.signature(train_nn_inverse).parameters[name].default
 
 
+def _nn_cap(nn: dict) -> str:
+    """The epoch cap and patience of the training run (recorded, else the defaults)."""
+    return str(int(nn["max_epochs"])) if "max_epochs" in nn else str(_default("max_epochs"))
+
+
 def _identification_lines(models: Path, report_dir: Path) -> list[str]:
     lines = ["## Identification (`hyst_identify`)", ""]
     ja_path, nn_path = models / JA_FILE, models / NN_FILE
@@ -165,16 +170,31 @@ def _identification_lines(models: Path, report_dir: Path) -> list[str]:
     if nn_path.exists():
         with np.load(nn_path) as f:
             nn = {k: f[k] for k in f.files}
+        freqs = sorted({float(f) for f in nn.get("run_frequency_hz", [1.0])})
+        runs = int(nn["runs"]) if "runs" in nn else 11
+        decimate = int(nn["nn_decimate"]) if "nn_decimate" in nn else 1
+        limits = nn.get("lag_limit")
+        count = 2.0 * math.pi / 6000
         lines += [
             f"NN inverse 5-{nn['w1'].shape[0]}-1 (tanh), trained with torch on "
-            f"{int(nn['samples']):,} samples of all 11 runs, 70/15/15 split by 0.25 s blocks, "
+            f"{int(nn['samples']):,} samples (every {decimate}th sample) of {runs} "
+            f"characterisation runs: the 11 dispersions, each at "
+            f"{', '.join(f'{f:g}' for f in freqs)} Hz (open-loop stepped-amplitude sine, "
+            f"0.1-0.5 A, five periods per amplitude; the paper used 1 Hz only), "
+            f"70/15/15 split by 0.25 s blocks, "
             f"seed {int(nn['seed'])}: {nn['train_loss'].size} epochs "
             f"({float(nn['seconds_per_epoch']):.1f} s each, "
             f"**{float(nn['train_time_s']):.0f} s** in all), weights of epoch "
             f"{int(nn['best_epoch'])} kept (the lowest validation loss; training stops "
-            f"after {_default('patience')} epochs without a better one or at the cap of "
-            f"{_default('max_epochs')} epochs); "
-            f"RMS current error on the test split **{1e3 * float(nn['test_rms_a']):.2f} mA**.",
+            f"after {int(nn['patience']) if 'patience' in nn else _default('patience')} epochs without a better one or at the cap of "
+            f"{_nn_cap(nn)} epochs); "
+            f"RMS current error on the test split **{1e3 * float(nn['test_rms_a']):.2f} mA** "
+            f"(the spread of the 11 dispersions, which the network cannot tell apart, is "
+            f"part of it)."
+            + ("" if limits is None else
+               f" Lag limits (the largest one- and two-sample moves of the training data; "
+               f"see `core/nn_inverse.py`): {limits[0]:.3g} and {limits[1]:.3g} rad "
+               f"({limits[0] / count:.1f} and {limits[1] / count:.1f} encoder counts)."),
             ""]
     for png, alt in (("latm_fit_loops.png", "inverse models on the 25 mA data (fig. 5)"),
                      ("latm_nn_loss.png", "NN loss curves")):
@@ -217,7 +237,13 @@ def _tune_lines(tune_file: Path, p: LatmPiParams) -> list[str]:
               + (" - at the edge of the grid, so the true optimum lies further out"
                  if b["kp_multiple"] in (m[0], m[-1]) or b["ki_multiple"] in (mi[0], mi[-1])
                  else "")
-              + ". The matrix below runs the paper's gains (1x, 1x), as the paper did.", ""]
+              + f", ITAE {b['itae']:.3g} against {t['itae'][m.index(1.0)][mi.index(1.0)]:.3g} "
+              f"at the paper's gains (1x, 1x). The matrix below keeps the paper's gains "
+              f"(the issue's defaults): the reading in mV/deg is the one that keeps the "
+              f"paper's numbers stable on this bench and keeps their ratio Ki/Kp = 175/s "
+              f"(a PI zero at 28 Hz), and the 0.5/1/1.5 Kp dispersion test stays relative "
+              f"to the paper's Kp. This bench's optimum is an integral-dominated loop "
+              f"(Ki/Kp = {b['ki'] / b['kp']:.0f}/s), far from the paper's ratio.", ""]
     return lines
 
 
@@ -255,7 +281,10 @@ def write_report(results: dict, report_dir: Path, tune_file: Path,
         f"- {len(cases)} closed-loop runs, {results['samples']:,} samples at 0.1 ms, through "
         f"the batch path (the node graph's cores, bit for bit) on {results['jobs']} processes: "
         f"**{results['wall_s']:.0f} s** wall time "
-        f"({results['us_per_sample_per_job']:.1f} us per sample per process).",
+        f"({results['us_per_sample_per_job']:.1f} us per sample per process)"
+        + (f", on a machine shared with other jobs: load average "
+           f"{results['load_average'][0]:.1f} at the start, {results['load_average'][1]:.1f} "
+           f"at the end, {results.get('cpus')} CPUs." if results.get("load_average") else "."),
         f"- dispersions {', '.join(f'{d:g}' for d in disps)} mA; held out "
         f"{held_list or 'none'} mA.",
         f"- sines of 4, 8, 12, 16 deg amplitude at {', '.join(f'{f:g}' for f in freqs)} Hz, "
@@ -354,17 +383,23 @@ def write_report(results: dict, report_dir: Path, tune_file: Path,
                          f"{1e3 * nn['rise_time_s']:.2f} / {nn['overshoot_pct']:.2f} | "
                          f"{_pct(improvement(ja['rise_time_s'], nn['rise_time_s']))} / "
                          f"{_pct(improvement(ja['overshoot_pct'], nn['overshoot_pct']))} |")
+    by_d = {d: float(np.mean([idx[("sine", "nn", d, f, 1.0)]["tracking_error_rad"]
+                              / idx[("sine", "ja", d, f, 1.0)]["tracking_error_rad"]
+                              for f in freqs])) for d in disps}
+    wins = sum(r < 1.0 for r in ratios)
     lines += ["", "## Reading the results", "",
               "- The bench's plant is a Jiles-Atherton model behind a backlash, so the JA "
               "inverse is the structurally right model of it: fitted at one dispersion it is "
               "close to exact near that dispersion, and the NN (which cannot know the "
-              "dispersion of the plant it runs on) only wins where the backlash is far from "
-              "the fitted one. The paper's motor was not a JA model.",
-              "- The NN's lag inputs (theta_t-1, theta_t-2) were trained on 1 Hz encoder "
-              "data, where they differ from theta_t by at most a count; a step of the "
-              "reference moves them far outside that range for two samples, which is where "
-              "the NN controller's fast rise and large overshoot come from.",
-              "- Neither controller became unstable anywhere in the matrix (criterion above).",
+              "dispersion of the plant it runs on) can only win where the backlash is far "
+              "from the fitted one. The paper's motor was not a JA model.",
+              f"- The NN controller has the lower sine error in {wins} of {len(ratios)} "
+              f"(frequency, dispersion) pairs. NN/JA error ratio by dispersion (mean over "
+              f"the frequencies): " + ", ".join(f"{d:g} mA {r:.2f}" for d, r in by_d.items())
+              + ".",
+              "- Unstable runs by the criterion above: "
+              + (", ".join(f"{c['feedforward'].upper()} {c['dispersion_ma']:g} mA "
+                           f"{c['frequency_hz']:g} Hz" for c in unstable) or "none") + ".",
               ""]
     path = report_dir / "latm.md"
     path.write_text("\n".join(lines) + "\n")

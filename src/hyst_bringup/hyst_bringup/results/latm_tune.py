@@ -24,29 +24,62 @@ from pathlib import Path
 
 import numpy as np
 
-from hyst_bringup.analysis.latm_control import stability, step_itae
+from hyst_bringup.analysis.latm_control import (CHATTER_STEP_V, UNSTABLE_CHATTER,
+                                                UNSTABLE_SATURATION, step_itae)
+from hyst_bringup.batch import scenario_cores
 from hyst_bringup.identification.progress import ProgressBar
-from hyst_bringup.results.latm import Case, Timing, run_case
-from hyst_bringup.scenarios import bags_root
+from hyst_bringup.results.latm import Case, Timing, case_overrides
+from hyst_bringup.scenarios import bags_root, load_scenario
+from hyst_interfaces.stamps import ns_to_s
 from hyst_controller_node.core.pi_feedforward import PAPER_KI_A_PER_RAD_S, PAPER_KP_A_PER_RAD
 
 #: Grid multiples of the paper's gains (kp beyond 16x limit-cycles on the steps, and a
 #: limit cycle makes the plant's JA integration slow: thousands of substeps per sample).
+#: ki reaches 4096x (41 kA/(rad s)): far enough that the loop goes unstable at every kp, so
+#: the optimum lies inside the grid (up to 64x it fell on the edge).
 KP_MULTIPLES = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0)
-KI_MULTIPLES = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
+KI_MULTIPLES = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0, 256.0, 512.0, 1024.0,
+                2048.0, 4096.0)
 
 
 def itae_of(job: tuple) -> float:
-    """ITAE of one (kp, ki) pair, ``inf`` when unstable."""
+    """ITAE of one (kp, ki) pair, ``inf`` when unstable.
+
+    The batch path's loop (:func:`hyst_bringup.batch.run_direct`'s order of
+    calls), stopped as soon as the run is certain to be unstable by the
+    criterion of :func:`~hyst_bringup.analysis.latm_control.stability`: once
+    the saturated samples or the chattering moves exceed their fraction of
+    the whole run, nothing later can bring the fractions back below it. A
+    limit cycle swings the current over the whole loop every sample, which
+    the plant's JA integration pays for in thousands of field steps per
+    sample; stopping there keeps the wide grid affordable.
+    """
     kp, ki, feedforward, dispersion_ma, hold = job
-    rec = run_case(Case("steps", feedforward, dispersion_ma), Timing(step_hold_s=hold),
-                   [f"hyst_controller.pi.kp={kp!r}", f"hyst_controller.pi.ki={ki!r}"])
-    names = rec.internal_channels
-    if stability(rec.internals[:, names.index("saturated")],
-                 rec.internals[:, names.index("voltage")])["unstable"]:
-        return math.inf
-    angle = rec.sensors[:, rec.sensor_channels.index("encoder_angle")]
-    return step_itae(rec.t_ns * 1e-9, rec.internals[:, names.index("ref_angle")], angle)
+    scenario, sets = case_overrides(Case("steps", feedforward, dispersion_ma),
+                                    Timing(step_hold_s=hold),
+                                    [f"hyst_controller.pi.kp={kp!r}",
+                                     f"hyst_controller.pi.ki={ki!r}"])
+    sim, controller, n = scenario_cores(load_scenario(scenario, sets))
+    names = controller.internal_channels
+    i_ref, i_sat, i_volt = (names.index(k) for k in ("ref_angle", "saturated", "voltage"))
+    i_angle = sim.sensor_channels.index("encoder_angle")
+    sat_limit, chatter_limit = UNSTABLE_SATURATION * n, UNSTABLE_CHATTER * (n - 1)
+    t, ref, angle = np.empty(n), np.empty(n), np.empty(n)
+    saturated = chatter = 0
+    last_v = None
+    for k in range(n):
+        t_ns = sim.t_ns
+        y = sim.measure()
+        u, w = controller.step(ns_to_s(t_ns), y)
+        t[k], ref[k], angle[k] = t_ns * 1e-9, w[i_ref], y[i_angle]
+        saturated += w[i_sat] != 0.0
+        if last_v is not None and abs(w[i_volt] - last_v) > CHATTER_STEP_V:
+            chatter += 1
+        last_v = w[i_volt]
+        if saturated > sat_limit or chatter > chatter_limit:
+            return math.inf
+        sim.advance(u)
+    return step_itae(t, ref, angle)
 
 
 def main(argv: list[str] | None = None) -> int:

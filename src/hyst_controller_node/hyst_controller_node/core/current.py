@@ -12,7 +12,9 @@ every sample, through :class:`CurrentCompensator`; the amplifier command is
 then ``u = (i_d + i_c) / g_hat``, saturated to the amplifier input range.
 The compensators are ``none`` (``i_c = 0``) and ``mnn``, the adaptive
 multilayer NN of :mod:`.mnn`; their parameters are the ``mnn.*`` group of
-both controllers.
+both controllers. A controller with several actuators steps one
+independent compensator per actuator through a :class:`CompensatorBank`
+(:func:`make_compensator_bank`), which shares the array work between them.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from __future__ import annotations
 import math
 from typing import Protocol
 
-from .mnn import MnnCompensator, MnnParams
+from .mnn import MnnBank, MnnCompensator, MnnParams
 
 #: Names of the available current compensators (``compensation`` parameter).
 COMPENSATION_KINDS: tuple[str, ...] = ("none", "mnn")
@@ -159,5 +161,92 @@ def make_compensator(kind: str, params: MnnParams | None = None,
         return NoCompensation()
     if kind == "mnn":
         return MnnCompensator(params if params is not None else MnnParams(), current_limit_a)
+    raise ValueError(f"unknown current compensator {kind!r}; "
+                     f"known: {', '.join(COMPENSATION_KINDS)}")
+
+
+class CompensatorBank(Protocol):
+    """``n`` independent per-actuator current compensators stepped together.
+
+    Net ``j`` sees exactly what a lone :class:`CurrentCompensator` of
+    actuator ``j`` would see; the bank only does the work of all in one pass.
+    """
+
+    def step(self, t: float, f_demand: list[float], f_measured: list[float],
+             i_demand: list[float]) -> list[float]:
+        """Compensation currents ``i_c`` of this sample, one per actuator [A].
+
+        The arguments are the per-actuator values of
+        :meth:`CurrentCompensator.step`, as sequences of length ``n``.
+        """
+        ...
+
+    def reset(self) -> None:
+        """Back to the initial state."""
+        ...
+
+    def set_params(self, params: MnnParams, current_limit_a: float) -> None:
+        """Take changed compensator parameters at runtime."""
+        ...
+
+    def norms(self) -> list[tuple[float, float]]:
+        """``(||W||_2 [A], ||V||_F)`` per actuator; zeros when there is no learned state."""
+        ...
+
+
+class NoCompensationBank:
+    """``n`` ``none`` compensators: ``i_c = 0`` for every actuator.
+
+    Parameters
+    ----------
+    n : int
+        Number of actuators.
+    """
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self._zeros = [0.0] * n
+        self._norms = [(0.0, 0.0)] * n
+
+    def step(self, t: float, f_demand: list[float], f_measured: list[float],
+             i_demand: list[float]) -> list[float]:
+        """Return 0 A for every actuator (see :meth:`CompensatorBank.step`)."""
+        return list(self._zeros)
+
+    def reset(self) -> None:
+        """Nothing to reset."""
+
+    def set_params(self, params: MnnParams, current_limit_a: float) -> None:
+        """Nothing to configure."""
+
+    def norms(self) -> list[tuple[float, float]]:
+        """No learned state: ``(0, 0)`` per actuator."""
+        return list(self._norms)
+
+
+def make_compensator_bank(kind: str, n: int, params: MnnParams | None = None,
+                          current_limit_a: float = math.inf) -> CompensatorBank:
+    """Make ``n`` independent compensators of the named kind, stepped together.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`COMPENSATION_KINDS`.
+    n : int
+        Number of actuators, >= 1.
+    params : MnnParams, optional
+        Parameters of the ``mnn`` compensators (default: their defaults).
+    current_limit_a : float, optional
+        Largest total coil current of each actuator, ``g_hat u_max`` [A].
+
+    Raises
+    ------
+    ValueError
+        For an unknown kind.
+    """
+    if kind == "none":
+        return NoCompensationBank(n)
+    if kind == "mnn":
+        return MnnBank(params if params is not None else MnnParams(), current_limit_a, n)
     raise ValueError(f"unknown current compensator {kind!r}; "
                      f"known: {', '.join(COMPENSATION_KINDS)}")

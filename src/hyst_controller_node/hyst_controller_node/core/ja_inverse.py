@@ -172,13 +172,37 @@ def ja_inverse_advance(b0: float, m0: float, b1: float, p: JaInverseModel,
     n = max(1, math.ceil(abs(db) / max_step))
     step = db / n
     half = 0.5 * step
+    # ja_inverse_slope with the parameters read once per move: the same operations in
+    # the same order (bit-identical, tested), about half the time
+    mu0, am1, a, ms = p.mu0, p.alpha - 1.0, p.a, p.ms
+    rev_gain = p.k * p.c * delta * p.ms / p.a
+    kd, one_minus_alpha = p.k * delta, 1.0 - p.alpha
+    tanh, sinh, lim = math.tanh, math.sinh, _SERIES_LIMIT
+
+    def slope(b: float, m: float) -> float:
+        x = (b / mu0 + am1 * m) / a
+        if -lim < x < lim:
+            x2 = x * x
+            man = ms * (x * (1.0 / 3.0 - x2 * (1.0 / 45.0 - x2 * (2.0 / 945.0 - x2 / 4725.0))))
+            rev = rev_gain * (1.0 / 3.0 - x2 * (1.0 / 15.0 - x2 * (2.0 / 189.0 - x2 / 675.0)))
+        else:
+            inv = 1.0 / x
+            man = ms * (1.0 / tanh(x) - inv)
+            if x > 300.0 or x < -300.0:
+                rev = rev_gain * (inv * inv)
+            else:
+                sh = 1.0 / sinh(x)
+                rev = rev_gain * (inv * inv - sh * sh)
+        eta = man - m + rev if (man - m) * delta > 0.0 else rev
+        return eta / (mu0 * (kd + one_minus_alpha * eta))
+
     m = m0
     for j in range(n):
         b = b0 + j * step
-        s1 = ja_inverse_slope(b, m, delta, p)
-        s2 = ja_inverse_slope(b + half, m + half * s1, delta, p)
-        s3 = ja_inverse_slope(b + half, m + half * s2, delta, p)
-        s4 = ja_inverse_slope(b + step, m + step * s3, delta, p)
+        s1 = slope(b, m)
+        s2 = slope(b + half, m + half * s1)
+        s3 = slope(b + half, m + half * s2)
+        s4 = slope(b + step, m + step * s3)
         m += step / 6.0 * (s1 + 2.0 * s2 + 2.0 * s3 + s4)
     return m
 

@@ -4,10 +4,41 @@ Inputs (the paper's five): ``theta_t``, ``theta_t-1``, ``theta_t-2`` (the
 angle now and one and two samples ago), ``theta_inv`` (the angle where the
 direction last changed: it selects the first-order reversal curve) and
 ``theta_dir`` (+1 rising, -1 falling). One hidden layer of ``tanh`` units,
-one linear output: the current that gives ``theta_t``::
+one linear output: the current that gives ``theta_t``.
 
-    x_n = (x - x_mean) / x_scale
-    i   = y_mean + y_scale * (w2 . tanh(W1 x_n + b1) + b2)
+What the network sees (model format 2). Fixed steps come before the
+learned weights, the same in training and in the loop:
+
+0. **Encoder resolution.** The network is trained on encoder readings
+   (quantised to one count). Online the controller rounds the reference to
+   the same step (``input_resolution``, from the training data) before it
+   builds the inputs, so its inputs are angles of the kind it was trained
+   on (whole counts, lags that differ by whole counts).
+
+1. **Lag limits.** ``theta_t-1`` and ``theta_t-2`` are limited to
+   ``theta_t +- lag_limit[0]`` and ``theta_t +- lag_limit[1]``: the largest
+   one- and two-sample moves in the training data (stored in the model
+   file). A reference step moves the lag inputs hundreds of encoder counts
+   away from ``theta_t`` for two samples, far outside anything the
+   characterisation showed; a tanh network extrapolates there without
+   bound, and the current spike it commands drives the hysteretic core onto
+   another branch (the 62 % step overshoot of model format 1). Limited, the
+   step is read as the fastest move the network knows. On the training data
+   the limits change nothing.
+2. **Normalisation per input**, by the training split's mean and standard
+   deviation, the lags like ``theta_t`` (so a one-count difference between
+   them is 0.4 % of their scale). Normalising the differences ``theta_t -
+   theta_t-1`` by their own spread instead was tried and dropped: the
+   network then keys on whether the encoder count just changed (which in
+   the training data tells where the true angle lies within the count), and
+   along a reference its output jumps by up to 59 mA at every count change
+   (measured on the 0 mA, 1 Hz sine), which drives minor loops in the core.
+
+Then::
+
+    z   = (theta_t, theta_t-1, theta_t-2, theta_inv, theta_dir), lags limited
+    z_n = (z - x_mean) / x_scale
+    i   = y_mean + y_scale * (w2 . tanh(W1 z_n + b1) + b2)
 
 The network is trained with torch in ``hyst_bringup.identification.nn_train``;
 the control loop runs this dependency-light path (float64), which matches
@@ -22,13 +53,15 @@ starts at +1, and ``theta_inv`` is the angle of the sample before a
 direction change (``theta_0`` until the first change).
 
 Model file (:func:`load_nn_model`): ``.npz`` with ``format =
-"hyst_nn_inverse"``, ``format_version = 1``, ``w1`` (H, 5), ``b1`` (H,),
-``w2`` (H,), ``b2`` (1,), ``x_mean`` (5,), ``x_scale`` (5,), ``y_mean`` (1,),
-``y_scale`` (1,); scales > 0.
+"hyst_nn_inverse"``, ``format_version = 2``, ``w1`` (H, 5), ``b1`` (H,),
+``w2`` (H,), ``b2`` (1,), ``x_mean`` (5,), ``x_scale`` (5,) (of ``z``),
+``y_mean`` (1,), ``y_scale`` (1,), ``lag_limit`` (2,) rad,
+``input_resolution`` (1,) rad; scales, limits and the resolution > 0.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import NamedTuple
 
@@ -37,13 +70,16 @@ import numpy as np
 from .model_files import ModelFileError, read_model_file
 
 NN_MODEL_FORMAT = "hyst_nn_inverse"
-NN_MODEL_VERSION = 1
+NN_MODEL_VERSION = 2
 #: Number of inputs and their order.
 NN_INPUTS = ("theta_t", "theta_t-1", "theta_t-2", "theta_inv", "theta_dir")
+#: The network's features (what ``x_mean`` / ``x_scale`` normalise): the inputs, lags limited.
+NN_FEATURES = ("theta_t", "theta_t-1 (limited)", "theta_t-2 (limited)", "theta_inv",
+               "theta_dir")
 
 
 class NnInverseModel(NamedTuple):
-    """Weights and normalisation of the network (float64 arrays).
+    """Weights, normalisation and input limits of the network (float64 arrays).
 
     Attributes
     ----------
@@ -52,9 +88,14 @@ class NnInverseModel(NamedTuple):
     w2 : numpy.ndarray, shape (H,)
     b2 : float
     x_mean, x_scale : numpy.ndarray, shape (5,)
-        Input normalisation (rad, rad, rad, rad, 1).
+        Normalisation of the features :data:`NN_FEATURES` (rad, rad, rad, rad, 1).
     y_mean, y_scale : float
         Output normalisation, A.
+    lag_limit : numpy.ndarray, shape (2,)
+        Largest ``|theta_t - theta_t-1|`` and ``|theta_t - theta_t-2|``, rad.
+    input_resolution : float
+        Quantisation step of the training angles (the encoder's count), rad;
+        the online path rounds its input angle to it.
     """
 
     w1: np.ndarray
@@ -65,6 +106,41 @@ class NnInverseModel(NamedTuple):
     x_scale: np.ndarray
     y_mean: float
     y_scale: float
+    lag_limit: np.ndarray
+    input_resolution: float
+
+
+def nn_network_features(x: np.ndarray, lag_limit: np.ndarray) -> np.ndarray:
+    """The network's features ``z`` (:data:`NN_FEATURES`) of input rows, lags limited.
+
+    Parameters
+    ----------
+    x : numpy.ndarray, shape (N, 5)
+        Inputs in :data:`NN_INPUTS` order.
+    lag_limit : numpy.ndarray, shape (2,)
+        Limits of ``|theta_t - theta_t-1|`` and ``|theta_t - theta_t-2|``, rad.
+
+    Returns
+    -------
+    numpy.ndarray, shape (N, 5)
+    """
+    x = np.asarray(x, dtype=float)
+    t0 = x[:, 0]
+    t1 = np.minimum(np.maximum(x[:, 1], t0 - lag_limit[0]), t0 + lag_limit[0])
+    t2 = np.minimum(np.maximum(x[:, 2], t0 - lag_limit[1]), t0 + lag_limit[1])
+    return np.column_stack((t0, t1, t2, x[:, 3], x[:, 4]))
+
+
+def lag_limits(x: np.ndarray) -> np.ndarray:
+    """The largest one- and two-sample moves ``|theta_t - theta_t-1|``, ``|theta_t - theta_t-2|``.
+
+    Parameters
+    ----------
+    x : numpy.ndarray, shape (N, 5)
+        Inputs in :data:`NN_INPUTS` order (the training data).
+    """
+    x = np.asarray(x, dtype=float)
+    return np.array([np.max(np.abs(x[:, 0] - x[:, 1])), np.max(np.abs(x[:, 0] - x[:, 2]))])
 
 
 def nn_predict(model: NnInverseModel, x: np.ndarray) -> np.ndarray:
@@ -82,7 +158,7 @@ def nn_predict(model: NnInverseModel, x: np.ndarray) -> np.ndarray:
     numpy.ndarray, shape (N,)
         Currents, A.
     """
-    xn = (np.asarray(x, dtype=float) - model.x_mean) / model.x_scale
+    xn = (nn_network_features(x, model.lag_limit) - model.x_mean) / model.x_scale
     hidden = np.tanh(xn @ model.w1.T + model.b1)
     return model.y_mean + model.y_scale * (hidden @ model.w2 + model.b2)
 
@@ -142,15 +218,24 @@ def nn_feature_sequence(theta: np.ndarray, direction: np.ndarray) -> np.ndarray:
 
 
 class NnInverse:
-    """Stateful NN feedforward: desired angle in, current out (numpy, one sample)."""
+    """Stateful NN feedforward: desired angle in, current out (numpy, one sample).
+
+    The normalisation is folded into the first layer (``W1 diag(1/s)``,
+    ``b1 - W1 (m/s)``) and the hidden layer is computed in preallocated
+    buffers: one sample costs a 128 x 5 matrix-vector product and a tanh,
+    with no allocation.
+    """
 
     def __init__(self, model: NnInverseModel) -> None:
         self.model = model
-        # normalisation folded into the first layer: W1 diag(1/s) and b1 - W1 (m/s)
         self._w1 = model.w1 / model.x_scale
         self._b1 = model.b1 - self._w1 @ model.x_mean
         self._w2 = model.w2 * model.y_scale
         self._b = model.y_mean + model.y_scale * model.b2
+        self._l1, self._l2 = (float(v) for v in model.lag_limit)
+        self._res = float(model.input_resolution)
+        self._z = np.zeros(len(NN_INPUTS))
+        self._h = np.zeros(self._b1.shape)
         self.features = NnFeatures()
 
     def reset(self) -> None:
@@ -158,9 +243,25 @@ class NnInverse:
         self.features.reset()
 
     def step(self, theta: float) -> float:
-        """Current for the angle ``theta`` (rad), A."""
-        x = np.array(self.features.step(theta))
-        return float(np.tanh(self._w1 @ x + self._b1) @ self._w2 + self._b)
+        """Current for the angle ``theta`` (rad), A.
+
+        ``theta`` is first rounded to ``input_resolution`` (as the encoder
+        rounds: halves up), so the network sees the angle sequence the
+        encoder would read along the reference, the kind of sequence it was
+        trained on.
+        """
+        res = self._res
+        theta = res * math.floor(theta / res + 0.5)
+        t0, t1, t2, inv, direction = self.features.step(theta)
+        l1, l2 = self._l1, self._l2
+        t1 = min(max(t1, t0 - l1), t0 + l1)
+        t2 = min(max(t2, t0 - l2), t0 + l2)
+        z, h = self._z, self._h
+        z[0], z[1], z[2], z[3], z[4] = t0, t1, t2, inv, direction
+        np.dot(self._w1, z, out=h)
+        h += self._b1
+        np.tanh(h, out=h)
+        return float(h.dot(self._w2)) + self._b
 
 
 def save_nn_model(path: Path, model: NnInverseModel, **extra: np.ndarray) -> Path:
@@ -170,7 +271,9 @@ def save_nn_model(path: Path, model: NnInverseModel, **extra: np.ndarray) -> Pat
     np.savez(path, format=np.array(NN_MODEL_FORMAT), format_version=np.int64(NN_MODEL_VERSION),
              w1=model.w1, b1=model.b1, w2=model.w2, b2=np.array([model.b2]),
              x_mean=model.x_mean, x_scale=model.x_scale, y_mean=np.array([model.y_mean]),
-             y_scale=np.array([model.y_scale]), **extra)
+             y_scale=np.array([model.y_scale]), lag_limit=np.asarray(model.lag_limit, float),
+             input_resolution=np.array([model.input_resolution]),
+             **extra)
     return path
 
 
@@ -187,19 +290,22 @@ def load_nn_model(path: str | Path) -> NnInverseModel:
     n = len(NN_INPUTS)
     data = read_model_file(path, NN_MODEL_FORMAT, NN_MODEL_VERSION, {
         "w1": (None, n), "b1": (None,), "w2": (None,), "b2": (1,), "x_mean": (n,),
-        "x_scale": (n,), "y_mean": (1,), "y_scale": (1,)})
+        "x_scale": (n,), "y_mean": (1,), "y_scale": (1,), "lag_limit": (2,),
+        "input_resolution": (1,)})
     hidden = data["w1"].shape[0]
     for key in ("b1", "w2"):
         if data[key].shape != (hidden,):
             raise ModelFileError(f"model file {path}: array {key!r} has shape "
                                  f"{data[key].shape}, expected ({hidden},) like 'w1'")
-    for key in ("x_scale", "y_scale"):
+    for key in ("x_scale", "y_scale", "lag_limit", "input_resolution"):
         if np.any(data[key] <= 0.0):
-            raise ModelFileError(f"model file {path}: normalisation {key!r} must be > 0")
+            raise ModelFileError(f"model file {path}: {key!r} must be > 0")
     return NnInverseModel(data["w1"], data["b1"], data["w2"], float(data["b2"][0]),
                           data["x_mean"], data["x_scale"], float(data["y_mean"][0]),
-                          float(data["y_scale"][0]))
+                          float(data["y_scale"][0]), data["lag_limit"],
+                          float(data["input_resolution"][0]))
 
 
-__all__ = ["NN_MODEL_FORMAT", "NN_MODEL_VERSION", "NN_INPUTS", "NnInverseModel", "nn_predict",
+__all__ = ["NN_MODEL_FORMAT", "NN_MODEL_VERSION", "NN_INPUTS", "NN_FEATURES", "NnInverseModel",
+           "nn_network_features", "lag_limits", "nn_predict",
            "NnFeatures", "nn_feature_sequence", "NnInverse", "save_nn_model", "load_nn_model"]

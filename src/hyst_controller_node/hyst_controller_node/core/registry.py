@@ -12,8 +12,12 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from .force_controller import ForceController, ForceControllerParams
+from .lssvm_loop import LssvmLoop, LssvmLoopParams
 from .open_loop import OpenLoopSine, OpenLoopSineParams
+from .open_loop_signal import OpenLoopSignal, OpenLoopSignalParams
+from .phaser_loop import PhaserLoop, PhaserLoopParams
 from .pi_feedforward import LatmPiController, LatmPiParams
+from .pseudo_control import PseudoControlParams, PseudoController
 from .stage_controller import StageController, StageControllerParams
 
 
@@ -47,6 +51,22 @@ CONTROLLERS: dict[str, ControllerModel] = {
     "open_loop_sine": ControllerModel(
         OpenLoopSineParams, OpenLoopSine,
         "open-loop stepped-amplitude sine of a current command (LATM characterisation)"),
+    "open_loop_signal": ControllerModel(
+        OpenLoopSignalParams, OpenLoopSignal,
+        "open-loop drive signal (sine, stepped sine, steps, reversals, ...) on configurable "
+        "SISO channels (hysteretic stage characterisation)"),
+    "lssvm_loop": ControllerModel(
+        LssvmLoopParams, LssvmLoop,
+        "SISO displacement loop: inverse LS-SVM feedforward with stop-operator memory plus an "
+        "RST (pole placement) or incremental PID feedback (LS-SVM paper)"),
+    "pseudo_control": ControllerModel(
+        PseudoControlParams, PseudoController,
+        "SISO pseudo-control with an adaptive neural estimator of the residual on (v, h[v]), "
+        "or the paper's PID (hysteretic-operator paper)"),
+    "phaser": ControllerModel(
+        PhaserLoopParams, PhaserLoop,
+        "SISO loop through a constant or amplitude-dependent (variable) phaser lead filter, "
+        "with feedforward and incremental PID (Cruz-Hernandez and Hayward)"),
     "latm_pi": ControllerModel(
         LatmPiParams, LatmPiController,
         "LATM angle loop: PI with anti-windup plus an inverse-hysteresis feedforward "

@@ -28,19 +28,32 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hyst_interfaces.params import param, parameter_set
+from hyst_interfaces.params import ParameterError, param, parameter_set
+
+#: Shortest move the planner accepts besides none [m]: below it the peak
+#: velocity and acceleration of the plan underflow (a 5e-324 m move divided
+#: by zero), and no stage resolves it.
+MIN_DISTANCE_M = 1e-12
 
 
 @parameter_set
 class SetpointParams:
     """Point-to-point move of the stage."""
 
-    distance_m: float = param(350e-6, "signed length of the move", "m", -1e-3, 1e-3)
+    distance_m: float = param(350e-6, "signed length of the move (0, or |d| >= 1e-12 m)", "m",
+                              -1e-3, 1e-3)
     v_max_m_s: float = param(10e-3, "velocity limit", "m/s", 1e-6, 1.0)
     a_max_m_s2: float = param(1.0, "acceleration limit", "m/s^2", 1e-3, 100.0)
     j_max_m_s3: float = param(200.0, "jerk limit", "m/s^3", 0.1, 1e5)
     t_start_s: float = param(0.05, "time the move starts", "s", 0.0, 1e4)
     x_start_m: float = param(0.0, "position before the move", "m", -1e-3, 1e-3)
+
+    def validate(self) -> None:
+        """No move, or one of at least :data:`MIN_DISTANCE_M`."""
+        if 0.0 < abs(self.distance_m) < MIN_DISTANCE_M:
+            raise ParameterError(
+                f"parameter 'setpoint.distance_m' = {self.distance_m!r} m is shorter than "
+                f"{MIN_DISTANCE_M:g} m: use 0 (no move) or at least {MIN_DISTANCE_M:g} m")
 
 
 @dataclass(frozen=True)

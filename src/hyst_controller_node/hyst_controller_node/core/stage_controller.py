@@ -68,7 +68,7 @@ from hyst_interfaces.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE,
                                     ENCODER_POSITION)
 
 from .allocation import split_force
-from .current import (COMPENSATION_KINDS, current_for_force, make_compensator,
+from .current import (COMPENSATION_KINDS, current_for_force, make_compensator_bank,
                       voltage_for_current)
 from .mnn import MnnParams
 from .pid import PID_ZERO_STATE, max_derivative_filter_hz, pid_step
@@ -200,7 +200,7 @@ class StageController:
 
     def __init__(self, params: StageControllerParams) -> None:
         self.params = params
-        self._comp1 = self._comp2 = None
+        self._comp = None
         self.set_params(params)
         self._pid_state = PID_ZERO_STATE
 
@@ -211,12 +211,11 @@ class StageController:
         initial state; changed ``mnn.*`` values go to the running ones.
         """
         i_max = params.model.transconductance_a_v * params.limits.voltage_v
-        if self._comp1 is None or params.compensation != self.params.compensation:
-            self._comp1 = make_compensator(params.compensation, params.mnn, i_max)
-            self._comp2 = make_compensator(params.compensation, params.mnn, i_max)
+        if self._comp is None or params.compensation != self.params.compensation:
+            # one compensator per actuator, stepped together
+            self._comp = make_compensator_bank(params.compensation, 2, params.mnn, i_max)
         else:
-            self._comp1.set_params(params.mnn, i_max)
-            self._comp2.set_params(params.mnn, i_max)
+            self._comp.set_params(params.mnn, i_max)
         self.params = params
         self.plan = plan_setpoint(params.setpoint)
         self._dt = params.sample_time_s
@@ -233,8 +232,7 @@ class StageController:
     def reset(self) -> None:
         """Back to the initial state (PID state and compensators)."""
         self._pid_state = PID_ZERO_STATE
-        self._comp1.reset()
-        self._comp2.reset()
+        self._comp.reset()
 
     def step(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One controller sample.
@@ -272,12 +270,10 @@ class StageController:
         i2 = current_for_force(f2, gap2, self._k_hat)
         f_meas = self._m_hat * acc
         f1_meas, f2_meas = split_force(f_meas, self._f0)
-        ic1 = self._comp1.step(t, f1, f1_meas, i1)
-        ic2 = self._comp2.step(t, f2, f2_meas, i2)
+        ic1, ic2 = self._comp.step(t, (f1, f2), (f1_meas, f2_meas), (i1, i2))
         u1 = voltage_for_current(i1 + ic1, self._g_hat, self._u_max)
         u2 = voltage_for_current(i2 + ic2, self._g_hat, self._u_max)
-        w1, v1 = self._comp1.norms()
-        w2, v2 = self._comp2.norms()
+        (w1, v1), (w2, v2) = self._comp.norms()
         internals = np.array((r, v_r, a_r, e, f_fb, f_d, f1, f2, gap1, gap2,
                               f_meas, f1_meas, f2_meas, i1, i2, ic1, ic2, u1, u2,
                               w1, v1, w2, v2))

@@ -5,7 +5,9 @@ operator), :mod:`.jiles_atherton` (Jiles-Atherton model), :mod:`.backlash`
 (play operator), :mod:`.reluctance` (force law, stage and end stops),
 :mod:`.sensors` (readings with explicit noise), :mod:`.plant` (the
 reluctance bench as a discrete-time system and its parameters),
-:mod:`.latm` (the limited-angle torque motor bench), :mod:`.simulator` (the
+:mod:`.latm` (the limited-angle torque motor bench), :mod:`.hysteresis`
+(Prandtl-Ishlinskii, Bouc-Wen and backlash-sum operators), :mod:`.hysteretic_stage`
+(the SISO hysteretic stage: piezo preset, backlash-sum example), :mod:`.simulator` (the
 stateful drivers shared by the ROS node and the batch loop),
 :mod:`.registry` (the plant models by name).
 """

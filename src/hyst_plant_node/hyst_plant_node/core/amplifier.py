@@ -129,6 +129,40 @@ def amplifier_substep_currents(i: np.ndarray, u: np.ndarray, decay_powers: np.nd
     return _clamp(target + (i - target) * decay_powers, p.current_limit_a)
 
 
+def substep_currents(i: float, u: float, decays: tuple[float, ...], gain: float,
+                     voltage_limit: float, current_limit: float) -> list[float]:
+    """:func:`amplifier_substep_currents` for one amplifier on plain floats.
+
+    The same arithmetic, operation for operation (bit-identical results),
+    without numpy: the plant's per-sample form.
+
+    Parameters
+    ----------
+    i : float
+        Current at the start, A.
+    u : float
+        Command voltage held over the block, V (clamped to ``voltage_limit``).
+    decays : tuple of float
+        ``amplifier_decay(p, h)**s`` for ``s = 1..S`` (the column of
+        :func:`decay_powers` as floats).
+    gain : float
+        Transconductance ``g``, A/V.
+    voltage_limit, current_limit : float
+        Command clamp (V) and current clamp (A).
+
+    Returns
+    -------
+    list of float
+        Current after each substep, A; monotone.
+    """
+    target = gain * min(max(u, -voltage_limit), voltage_limit)
+    lo = -current_limit
+    currents = [target + (i - target) * dk for dk in decays]
+    if min(currents) < lo or max(currents) > current_limit:  # rare: clamp each entry
+        currents = [min(max(c, lo), current_limit) for c in currents]
+    return currents
+
+
 def decay_powers(p: AmplifierParams, h: float, substeps: int) -> np.ndarray:
     """Column ``[decay**1, ..., decay**S]`` for :func:`amplifier_substep_currents`.
 

@@ -247,6 +247,62 @@ def lambert_w_monotone_block(x: np.ndarray, r: np.ndarray,
     return _advance(x, r, r[-1].tolist(), p)
 
 
+def lambert_w_monotone_lists(x: tuple[tuple[float, ...], ...], r: list[list[float]],
+                             l1: float, l2: float
+                             ) -> tuple[tuple[tuple[float, ...], ...], list[list[float]]]:
+    """:func:`lambert_w_monotone_block` on plain floats: the plant's per-sample form.
+
+    The same arithmetic, operation for operation, as
+    :func:`lambert_w_monotone_block` (so the results are bit-identical), with
+    the state and inputs as Python floats and one Wright-omega call for every
+    operator's inputs together; no numpy arrays are made for the state. Same
+    precondition: each input column, preceded by the last input of the state,
+    is monotone (non-strictly).
+
+    Parameters
+    ----------
+    x : tuple of 5 tuples of float
+        Operator states, ``x[row][j]`` for the rows :data:`R0` ... :data:`Y_LAST`
+        (the layout of the ``(5, n)`` array state).
+    r : list of n lists of float
+        Successive inputs of each operator (one list per operator), A.
+    l1 : float
+        Loop half-width, A.
+    l2 : float
+        Smoothness, 1/A.
+
+    Returns
+    -------
+    x_new : tuple of 5 tuples of float
+        States after the last input.
+    y : list of n lists of float
+        Outputs, A, one list per operator.
+    """
+    r0s, y0s, ds, r_lasts, y_lasts = x
+    turns = [_turn(r0s[j], y0s[j], ds[j], r_lasts[j], y_lasts[j], column[-1])
+             for j, column in enumerate(r)]
+    coefficients = [branch_coefficients(r0, y0, d, l1, l2) for r0, y0, d in turns]
+    args: list[float] = []
+    for (r0, _, _), (_, _, c, e), column in zip(turns, coefficients, r):
+        args += [c + e * (ri - r0) for ri in column]
+    omega = wrightomega(args).tolist()  # one call for every operator
+    y: list[list[float]] = []
+    start = 0
+    for column, (a, b, _, _), r_last, y_last in zip(r, coefficients, r_lasts, y_lasts):
+        stop = start + len(column)
+        yj = [ri + a + b * w for ri, w in zip(column, omega[start:stop])]
+        if column[0] == r_last:  # leading inputs that repeat the last keep the state
+            for s, ri in enumerate(column):
+                if ri != r_last:
+                    break
+                yj[s] = y_last
+        y.append(yj)
+        start = stop
+    r0_new, y0_new, d_new = zip(*turns)
+    x_new = (r0_new, y0_new, d_new, tuple([c[-1] for c in r]), tuple([yj[-1] for yj in y]))
+    return x_new, y
+
+
 def lambert_w_sequence(r: np.ndarray, p: LambertWParams,
                        x0: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Output of one operator for a whole input sequence.

@@ -95,10 +95,9 @@ from hyst_interfaces.params import group, param, parameter_set
 from hyst_interfaces.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
 
 from .amplifier import AmplifierParams, amplifier_decay
-from .backlash import BacklashParams, play
+from .backlash import BacklashParams
 from .jiles_atherton import JilesAthertonParams, ja_advance
 from .plant import check_run_timing
-from .sensors import sensor_reading
 from .simulator import SampledPlant
 
 LATM_SENSOR_CHANNELS = (ENCODER_ANGLE, CURRENT_CLAMP)
@@ -233,11 +232,15 @@ class DiscreteLatm:
     params: LatmPlantParams
     decay: float
     half_width: float
+    amplifier: LatmAmplifierParams
+    ja: JilesAthertonParams
     phi: tuple[float, float, float, float]
     gamma0: tuple[float, float]
     gamma1: tuple[float, float]
     sensor_std: np.ndarray
     sensor_resolution: np.ndarray
+    sensor_std_f: tuple[float, float] = (0.0, 0.0)
+    sensor_resolution_f: tuple[float, float] = (0.0, 0.0)
 
 
 def rotor_discretisation(p: RotorParams, dt: float) -> tuple[tuple, tuple, tuple]:
@@ -279,12 +282,15 @@ def discretise_latm(params: LatmPlantParams) -> DiscreteLatm:
     s = params.sensors
     on = 1.0 if params.noise_enabled else 0.0
     phi, gamma0, gamma1 = rotor_discretisation(params.rotor, dt)
+    std = on * np.array([0.0, s.current_clamp.noise_std_a])
+    resolution = np.array([2.0 * math.pi / s.encoder.counts_per_rev,
+                           s.current_clamp.resolution_a])
     return DiscreteLatm(
         params=params, decay=amplifier_decay(params.amplifier, dt),
-        half_width=0.5 * params.backlash.width_a, phi=phi, gamma0=gamma0, gamma1=gamma1,
-        sensor_std=on * np.array([0.0, s.current_clamp.noise_std_a]),
-        sensor_resolution=np.array([2.0 * math.pi / s.encoder.counts_per_rev,
-                                    s.current_clamp.resolution_a]))
+        half_width=0.5 * params.backlash.width_a, amplifier=params.amplifier, ja=params.ja,
+        phi=phi, gamma0=gamma0, gamma1=gamma1,
+        sensor_std=std, sensor_resolution=resolution,
+        sensor_std_f=tuple(std.tolist()), sensor_resolution_f=tuple(resolution.tolist()))
 
 
 def latm_initial_state(p: DiscreteLatm) -> LatmState:
@@ -317,18 +323,26 @@ def latm_step(t: float, x: LatmState, u: np.ndarray, p: DiscreteLatm) -> LatmSta
     LatmState
         State at ``t + sample_time_s``.
     """
-    pa = p.params
-    amp, ja = pa.amplifier, pa.ja
+    amp, ja = p.amplifier, p.ja
     limit = amp.voltage_limit_v
     v = min(max(float(u[0]), -limit), limit)
     target = amp.transconductance_a_per_v * v  # exact first-order lag (see .amplifier)
     i_lim = amp.current_limit_a
     current = min(max(target + (x.current - target) * p.decay, -i_lim), i_lim)
-    motor = play(x.motor_current, current, p.half_width)
+    # backlash (the play operator of .backlash, inline)
+    motor = x.motor_current
+    lower = current - p.half_width
+    if motor < lower:
+        motor = lower
+    else:
+        upper = current + p.half_width
+        if motor > upper:
+            motor = upper
     h = ja.ki * motor
-    m = ja_advance(x.h, x.m, h, ja)
-    eq0 = ja.mu0 * (x.h + x.m) + ja.offset
-    eq1 = ja.mu0 * (h + m) + ja.offset
+    m = ja_advance(x.h, x.m, h, ja) if h != x.h else x.m
+    mu0, offset = ja.mu0, ja.offset
+    eq0 = mu0 * (x.h + x.m) + offset
+    eq1 = mu0 * (h + m) + offset
     f, g0, g1 = p.phi, p.gamma0, p.gamma1
     d_eq = eq1 - eq0
     angle = f[0] * x.angle + f[1] * x.velocity + g0[0] * eq0 + g1[0] * d_eq
@@ -337,8 +351,22 @@ def latm_step(t: float, x: LatmState, u: np.ndarray, p: DiscreteLatm) -> LatmSta
 
 
 def latm_output(x: LatmState, w: np.ndarray, p: DiscreteLatm) -> np.ndarray:
-    """Sensor readings (encoder angle, clamp current) for standard normal draws ``w``."""
-    return sensor_reading(np.array((x.angle, x.current)), w, p.sensor_std, p.sensor_resolution)
+    """Sensor readings (encoder angle, clamp current) for standard normal draws ``w``.
+
+    Scalar float math, bit-identical to :func:`.sensors.sensor_reading` on the
+    arrays (``quantise(value + std w, resolution)``; a test compares them).
+    """
+    w_angle, w_current = w.tolist()
+    (std_angle, std_current), (res_angle, res_current) = p.sensor_std_f, p.sensor_resolution_f
+    angle = x.angle + std_angle * w_angle
+    current = x.current + std_current * w_current
+    if res_angle > 0.0:
+        q = angle / res_angle + 0.5
+        angle = res_angle * (math.floor(q) if q - q == 0.0 else q)
+    if res_current > 0.0:
+        q = current / res_current + 0.5
+        current = res_current * (math.floor(q) if q - q == 0.0 else q)
+    return np.array((angle, current))
 
 
 def latm_truth(x: LatmState, p: DiscreteLatm) -> np.ndarray:

@@ -60,12 +60,12 @@ from hyst_interfaces.params import ParameterError, group, param, parameter_set
 from hyst_interfaces.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE, COIL1_CURRENT,
                                     COIL2_CURRENT, ENCODER_POSITION, LOAD_CELL_FORCE)
 
-from .amplifier import AmplifierParams, amplifier_substep_currents, decay_powers
+from .amplifier import AmplifierParams, decay_powers, substep_currents
 from .jiles_atherton import JaCoreParams, ja_core_initial_state, ja_core_monotone_block
-from .lambert_w import Y_LAST, LambertWParams, lambert_w_initial_state, lambert_w_monotone_block
+from .lambert_w import Y_LAST, LambertWParams, lambert_w_initial_state, lambert_w_monotone_lists
 from .reluctance import (ActuatorParams, StageParams, integrate_stage, reluctance_force,
                          stage_acceleration, stage_travel)
-from .sensors import SensorParams, lowpass_factor, sensor_reading
+from .sensors import SensorParams, lowpass_factor, sensor_readings
 
 STAGE = "stage"
 FIXED_TARGET = "fixed_target"
@@ -186,17 +186,22 @@ def check_run_timing(params: Any, sample_time_range: str) -> None:
 class PlantState(NamedTuple):
     """State of the bench at a sample instant (SI units).
 
+    Plain floats and tuples of floats (one entry per coil): the state is
+    advanced with scalar arithmetic, so a sample allocates no numpy arrays
+    for it.
+
     Attributes
     ----------
     position, velocity : float
         Stage position (m) and velocity (m/s); 0 for the fixed target.
-    current : numpy.ndarray, shape (n,)
+    current : tuple of float, length n
         Coil currents, A.
-    hysteresis : numpy.ndarray, shape (5, n)
-        Core hysteresis states (see :mod:`.lambert_w`, or
-        :func:`.jiles_atherton.ja_core_monotone_block`); row ``Y_LAST`` is
+    hysteresis : tuple of 5 tuples of float, each of length n
+        Core hysteresis states, ``hysteresis[row][coil]``: the layout of the
+        ``(5, n)`` state arrays of :mod:`.lambert_w` and
+        :func:`.jiles_atherton.ja_core_monotone_block`; row ``Y_LAST`` is
         the output ``y`` in both.
-    voltage : numpy.ndarray, shape (n,)
+    voltage : tuple of float, length n
         Voltages held over the last interval, V.
     acc_filtered : float
         Accelerometer low-pass state, m/s^2.
@@ -215,7 +220,12 @@ class PlantState(NamedTuple):
 
 @dataclass(frozen=True, eq=False)
 class DiscretePlant:
-    """Constants of the discretised plant, computed once by :func:`discretise`."""
+    """Constants of the discretised plant, computed once by :func:`discretise`.
+
+    Besides the discretisation (``decay_powers``, the low-pass factors) it
+    holds the parameters the per-sample functions read as plain floats, so a
+    sample does no nested parameter look-ups.
+    """
 
     params: ReluctancePlantParams
     is_stage: bool
@@ -232,6 +242,20 @@ class DiscretePlant:
     sensor_channels: tuple[str, ...]
     command_channels: tuple[str, ...]
     truth_channels: tuple[str, ...]
+    decays: tuple[float, ...]
+    gain: float
+    voltage_limit: float
+    current_limit: float
+    l1: float
+    l2: float
+    k: float
+    fixed_gap: float
+    gap1_0: float
+    gap2_0: float
+    mass: float
+    damping: float
+    std: tuple[float, ...]
+    resolution: tuple[float, ...]
 
 
 def discretise(params: ReluctancePlantParams) -> DiscretePlant:
@@ -258,23 +282,32 @@ def discretise(params: ReluctancePlantParams) -> DiscretePlant:
         channels = (FIXED_TARGET_SENSOR_CHANNELS, FIXED_TARGET_COMMAND_CHANNELS,
                     FIXED_TARGET_TRUTH_CHANNELS)
     x_min, x_max = stage_travel(params.actuator)
+    powers = decay_powers(params.amplifier, h, params.substeps)
+    sensor_std = on * np.array(std)
+    amp, act = params.amplifier, params.actuator
     return DiscretePlant(
         params=params, is_stage=is_stage, ja_core=params.hysteresis.model == JILES_ATHERTON,
-        n_coils=2 if is_stage else 1, h=h,
-        decay_powers=decay_powers(params.amplifier, h, params.substeps),
+        n_coils=2 if is_stage else 1, h=h, decay_powers=powers,
         x_min=x_min, x_max=x_max,
         acc_beta=lowpass_factor(s.accelerometer.bandwidth_hz, h),
         load_beta=lowpass_factor(s.load_cell.bandwidth_hz, h),
-        sensor_std=on * np.array(std), sensor_resolution=np.array(res),
-        sensor_channels=channels[0], command_channels=channels[1], truth_channels=channels[2])
+        sensor_std=sensor_std, sensor_resolution=np.array(res),
+        sensor_channels=channels[0], command_channels=channels[1], truth_channels=channels[2],
+        decays=tuple(powers[:, 0].tolist()), gain=amp.transconductance_a_per_v,
+        voltage_limit=amp.voltage_limit_v, current_limit=amp.current_limit_a,
+        l1=params.hysteresis.l1, l2=params.hysteresis.l2, k=act.k, fixed_gap=act.fixed_gap_m,
+        gap1_0=act.gap1_0_m, gap2_0=act.gap2_0_m, mass=params.stage.mass_kg,
+        damping=params.stage.damping_n_s_per_m, std=tuple(sensor_std.tolist()),
+        resolution=tuple(float(v) for v in res))
 
 
 def initial_state(p: DiscretePlant) -> PlantState:
     """Bench at rest: stage at x = 0, no current, demagnetised cores, filters at 0."""
     n = p.n_coils
     core = ja_core_initial_state(n) if p.ja_core else lambert_w_initial_state(np.zeros(n))
-    return PlantState(0.0, 0.0, np.zeros(n), core,
-                      np.zeros(n), 0.0, 0.0)
+    zeros = (0.0,) * n
+    return PlantState(0.0, 0.0, zeros, tuple(tuple(row) for row in core.tolist()), zeros,
+                      0.0, 0.0)
 
 
 def plant_step(t: float, x: PlantState, u: np.ndarray, p: DiscretePlant) -> PlantState:
@@ -287,7 +320,7 @@ def plant_step(t: float, x: PlantState, u: np.ndarray, p: DiscretePlant) -> Plan
         ``f(t, x, u, params)`` form).
     x : PlantState
         State at ``t``.
-    u : numpy.ndarray, shape (n,)
+    u : array_like, shape (n,)
         Amplifier voltages over ``[t, t + sample_time_s)``, V (clamped to the
         voltage limit by the amplifier).
     p : DiscretePlant
@@ -298,35 +331,39 @@ def plant_step(t: float, x: PlantState, u: np.ndarray, p: DiscretePlant) -> Plan
     PlantState
         State at ``t + sample_time_s``.
     """
-    pa = p.params
-    amp = pa.amplifier
-    limit = amp.voltage_limit_v
-    u = np.array([min(max(v, -limit), limit) for v in np.asarray(u, dtype=float).tolist()])
-    currents = amplifier_substep_currents(x.current, u, p.decay_powers, amp)
+    limit = p.voltage_limit
+    u = tuple([min(max(v, -limit), limit) for v in
+               (u.tolist() if isinstance(u, np.ndarray) else np.asarray(u, dtype=float).tolist())])
+    decays, gain, i_limit = p.decays, p.gain, p.current_limit
+    currents = [substep_currents(i, v, decays, gain, limit, i_limit)
+                for i, v in zip(x.current, u)]
+    last = tuple([c[-1] for c in currents])
     if p.ja_core:
-        hyst, y = ja_core_monotone_block(x.hysteresis, currents, pa.hysteresis.ja)
+        block, y_arr = ja_core_monotone_block(np.array(x.hysteresis), np.array(currents).T,
+                                              p.params.hysteresis.ja)
+        hyst = tuple(tuple(row) for row in block.tolist())
+        y = y_arr.T.tolist()
     else:
-        hyst, y = lambert_w_monotone_block(x.hysteresis, currents, pa.hysteresis)
-    act = pa.actuator
+        hyst, y = lambert_w_monotone_lists(x.hysteresis, currents, p.l1, p.l2)
     if p.is_stage:
-        y1, y2 = y.T.tolist()
         pos, vel, acc_f = integrate_stage(
-            x.position, x.velocity, x.acc_filtered, y1, y2, p.h, act.k, act.gap1_0_m,
-            act.gap2_0_m, pa.stage.mass_kg, pa.stage.damping_n_s_per_m, p.x_min, p.x_max,
-            p.acc_beta)
-        return PlantState(pos, vel, currents[-1], hyst, u, acc_f, x.force_filtered)
+            x.position, x.velocity, x.acc_filtered, y[0], y[1], p.h, p.k, p.gap1_0, p.gap2_0,
+            p.mass, p.damping, p.x_min, p.x_max, p.acc_beta)
+        return PlantState(pos, vel, last, hyst, u, acc_f, x.force_filtered)
     force_f = x.force_filtered
     beta = p.load_beta
-    for f in reluctance_force(y[:, 0], act.fixed_gap_m, act.k).tolist():
-        force_f += beta * (f - force_f)
-    return PlantState(0.0, 0.0, currents[-1], hyst, u, x.acc_filtered, force_f)
+    k = p.k
+    gap2 = p.fixed_gap * p.fixed_gap
+    for ys in y[0]:
+        force_f += beta * (k * ys * ys / gap2 - force_f)
+    return PlantState(0.0, 0.0, last, hyst, u, x.acc_filtered, force_f)
 
 
-def sensed_values(x: PlantState, p: DiscretePlant) -> np.ndarray:
+def sensed_values(x: PlantState, p: DiscretePlant) -> tuple[float, ...]:
     """Noise-free, unquantised sensed quantities in sensor channel order."""
     if p.is_stage:
-        return np.array((x.position, x.acc_filtered, x.current[0], x.current[1]))
-    return np.array((x.force_filtered, x.current[0]))
+        return x.position, x.acc_filtered, x.current[0], x.current[1]
+    return x.force_filtered, x.current[0]
 
 
 def plant_output(x: PlantState, w: np.ndarray, p: DiscretePlant) -> np.ndarray:
@@ -341,23 +378,21 @@ def plant_output(x: PlantState, w: np.ndarray, p: DiscretePlant) -> np.ndarray:
     p : DiscretePlant
         Discretised plant.
     """
-    return sensor_reading(sensed_values(x, p), w, p.sensor_std, p.sensor_resolution)
+    w_list = w.tolist() if isinstance(w, np.ndarray) else list(w)
+    return np.array(sensor_readings(sensed_values(x, p), w_list, p.std, p.resolution))
 
 
 def plant_truth(x: PlantState, p: DiscretePlant) -> np.ndarray:
     """True physical quantities in truth channel order (see module docstring)."""
-    act = p.params.actuator
     y = x.hysteresis[Y_LAST]
     if not p.is_stage:
-        force = reluctance_force(float(y[0]), act.fixed_gap_m, act.k)
-        return np.array((x.current[0], y[0], force, act.fixed_gap_m, x.voltage[0]))
+        force = reluctance_force(y[0], p.fixed_gap, p.k)
+        return np.array((x.current[0], y[0], force, p.fixed_gap, x.voltage[0]))
     pos = x.position
-    gap1, gap2 = act.gap1_0_m - pos, act.gap2_0_m + pos
-    f1 = reluctance_force(float(y[0]), gap1, act.k)
-    f2 = reluctance_force(float(y[1]), gap2, act.k)
-    st = p.params.stage
-    acc = stage_acceleration(pos, x.velocity, f1, f2, st.mass_kg, st.damping_n_s_per_m,
-                             p.x_min, p.x_max)
+    gap1, gap2 = p.gap1_0 - pos, p.gap2_0 + pos
+    f1 = reluctance_force(y[0], gap1, p.k)
+    f2 = reluctance_force(y[1], gap2, p.k)
+    acc = stage_acceleration(pos, x.velocity, f1, f2, p.mass, p.damping, p.x_min, p.x_max)
     end_stop = 1.0 if pos >= p.x_max else (-1.0 if pos <= p.x_min else 0.0)
     return np.array((pos, x.velocity, acc, x.current[0], x.current[1], y[0], y[1], f1, f2,
                      gap1, gap2, x.voltage[0], x.voltage[1], end_stop))

@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable
 
+from .hysteretic_stage import HystereticStageParams, HystereticStageSimulator
 from .latm import LatmPlantParams, LatmSimulator
 from .plant import ReluctancePlantParams
 from .simulator import PlantSimulator
@@ -46,4 +47,9 @@ PLANT_MODELS: dict[str, PlantModel] = {
         LatmPlantParams, LatmSimulator,
         "limited-angle torque motor: current amplifier, backlash dispersion, Jiles-Atherton "
         "hysteresis, rotor, incremental encoder (ja_nn paper)"),
+    "hysteretic_stage": PlantModel(
+        HystereticStageParams, HystereticStageSimulator,
+        "SISO hysteretic stage: drive amplifier, Prandtl-Ishlinskii / Bouc-Wen / backlash-sum "
+        "hysteresis, second-order resonance, displacement sensor (piezo stage of the LS-SVM "
+        "paper, example plant of the hysteretic-operator paper)"),
 }

@@ -178,8 +178,10 @@ def integrate_stage(x: float, v: float, acc_filtered: float, y1: list[float], y2
     for y1s, y2s in zip(y1, y2):
         g1 = gap1_0 - x
         g2 = gap2_0 + x
-        a = stage_acceleration(x, v, k * y1s * y1s / (g1 * g1), k * y2s * y2s / (g2 * g2),
-                               mass, damping, x_min, x_max)
+        # stage_acceleration inlined (the same arithmetic): this loop is the plant's hot path
+        a = (k * y1s * y1s / (g1 * g1) - k * y2s * y2s / (g2 * g2) - damping * v) / mass
+        if (x >= x_max and a > 0.0) or (x <= x_min and a < 0.0):
+            a = 0.0
         x += v * h + a * half_h2
         v += a * h
         if x > x_max:

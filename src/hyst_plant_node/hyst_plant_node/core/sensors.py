@@ -37,7 +37,8 @@ from hyst_interfaces.params import group, param, parameter_set
 class EncoderParams:
     """Linear encoder of the stage position."""
 
-    resolution_m: float = param(1e-9, "position resolution (0: none)", "m", 0.0, 1e-3)
+    resolution_m: float = param(1e-9, "position resolution (from 1 pm: finer than any encoder)",
+                                "m", 1e-12, 1e-3)
     noise_std_m: float = param(0.0, "additive position noise, rms", "m", 0.0, 1e-3)
 
 
@@ -47,7 +48,8 @@ class AccelerometerParams:
 
     bandwidth_hz: float = param(2000.0, "first-order low-pass bandwidth", "Hz", 1.0, 1e6)
     noise_std_m_s2: float = param(1e-3, "additive noise, rms", "m/s^2", 0.0, 10.0)
-    resolution_m_s2: float = param(1e-5, "quantisation step (0: none)", "m/s^2", 0.0, 1.0)
+    resolution_m_s2: float = param(1e-5, "quantisation step (1e-12: effectively none)",
+                                   "m/s^2", 1e-12, 1.0)
 
 
 @parameter_set
@@ -55,7 +57,8 @@ class CurrentSenseParams:
     """Coil current sense (same for every coil)."""
 
     noise_std_a: float = param(1e-4, "additive noise, rms", "A", 0.0, 1.0)
-    resolution_a: float = param(1e-5, "quantisation step (0: none)", "A", 0.0, 0.1)
+    resolution_a: float = param(1e-5, "quantisation step (1e-12: effectively none)",
+                                "A", 1e-12, 0.1)
 
 
 @parameter_set
@@ -64,7 +67,8 @@ class LoadCellParams:
 
     bandwidth_hz: float = param(5000.0, "first-order low-pass bandwidth", "Hz", 1.0, 1e6)
     noise_std_n: float = param(0.01, "additive noise, rms", "N", 0.0, 100.0)
-    resolution_n: float = param(1e-3, "quantisation step (0: none)", "N", 0.0, 10.0)
+    resolution_n: float = param(1e-3, "quantisation step (1e-12: effectively none)",
+                                "N", 1e-12, 10.0)
 
 
 @parameter_set
@@ -123,3 +127,34 @@ def sensor_reading(value: np.ndarray, w: np.ndarray, noise_std: np.ndarray,
         Quantisation steps (0: none).
     """
     return quantise(value + noise_std * w, resolution)
+
+
+def sensor_readings(values: tuple[float, ...] | list[float], w: list[float],
+                    noise_std: tuple[float, ...], resolution: tuple[float, ...]) -> list[float]:
+    """:func:`sensor_reading` on plain floats (bit-identical, no numpy).
+
+    Parameters
+    ----------
+    values : sequence of float
+        Noise-free sensed quantities (SI).
+    w : sequence of float
+        Standard normal draws, one per entry.
+    noise_std : tuple of float
+        Noise standard deviations (0 where noise is off).
+    resolution : tuple of float
+        Quantisation steps (0: none).
+
+    Returns
+    -------
+    list of float
+        The readings.
+    """
+    out = []
+    for value, wk, std, res in zip(values, w, noise_std, resolution):
+        v = value + std * wk
+        if res > 0.0:
+            q = v / res + 0.5
+            # math.floor needs a finite value; inf and nan pass as numpy's floor does
+            v = res * (math.floor(q) if q - q == 0.0 else q)
+        out.append(v)
+    return out

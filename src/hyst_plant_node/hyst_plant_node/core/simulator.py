@@ -176,7 +176,10 @@ class SampledPlant(ABC):
             return None, (f"command has shape {command.shape}, expected ({len(names)},) "
                           f"for ({', '.join(names)})")
         limit = self._voltage_limit
-        for name, value in zip(names, command.tolist()):
+        values = command.tolist()
+        if all([-limit <= v <= limit for v in values]):  # the usual case (nan fails it)
+            return command, ""
+        for name, value in zip(names, values):
             if not math.isfinite(value):
                 return None, f"command {name} = {value!r} is not finite"
             if abs(value) > limit:

@@ -1,0 +1,129 @@
+"""Rate-independent hysteresis operators, selectable as the core of a plant (no rclpy).
+
+Three models, each a frozen parameter set plus state-passing functions
+(state in, state out; the state is a tuple of floats):
+
+:mod:`.prandtl_ishlinskii`
+    weighted sum of play operators (``prandtl_ishlinskii``);
+:mod:`.bouc_wen`
+    Bouc-Wen differential model, integrated in the input (``bouc_wen``);
+:mod:`.backlash_sum`
+    sum of backlash operators with spread dead-bands, example 2 of the
+    hysteretic-operator paper (``backlash_sum``).
+
+:class:`HysteresisParams` selects one by name (parameter ``model``) and holds
+the parameters of all three; :func:`hysteresis_initial_state`,
+:func:`hysteresis_advance` and :func:`hysteresis_output` dispatch on it. All
+of them take the input in the unit of the amplifier output (V) and return an
+output in the same unit; every model is exact for an input that is monotone
+between the instants it is evaluated at. The plant that uses them is
+:mod:`..hysteretic_stage`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hyst_interfaces.params import group, param, parameter_set
+
+from .backlash_sum import (BacklashSumParams, backlash_half_widths, backlash_sum_advance,
+                           backlash_sum_initial_state, backlash_sum_output)
+from .bouc_wen import BoucWenParams, bouc_wen_advance, bouc_wen_initial_state, bouc_wen_output
+from .prandtl_ishlinskii import (PrandtlIshlinskiiParams, pi_advance, pi_initial_state,
+                                 pi_output)
+
+PRANDTL_ISHLINSKII = "prandtl_ishlinskii"
+BOUC_WEN = "bouc_wen"
+BACKLASH_SUM = "backlash_sum"
+#: The selectable models, by name.
+HYSTERESIS_MODELS: tuple[str, ...] = (PRANDTL_ISHLINSKII, BOUC_WEN, BACKLASH_SUM)
+
+
+@parameter_set
+class HysteresisParams:
+    """Which hysteresis model, and the parameters of each (group ``hysteresis``).
+
+    Attributes
+    ----------
+    model : str
+        One of :data:`HYSTERESIS_MODELS`.
+    prandtl_ishlinskii, bouc_wen, backlash_sum
+        Parameters of each model (only the selected one is used).
+    """
+
+    model: str = param(PRANDTL_ISHLINSKII, "hysteresis model", choices=HYSTERESIS_MODELS)
+    prandtl_ishlinskii: PrandtlIshlinskiiParams = group(PrandtlIshlinskiiParams)
+    bouc_wen: BoucWenParams = group(BoucWenParams)
+    backlash_sum: BacklashSumParams = group(BacklashSumParams)
+
+
+def hysteresis_initial_state(p: HysteresisParams, x0: float = 0.0) -> tuple[float, ...]:
+    """Virgin state of the selected model at input ``x0`` (V; the backlash sum starts at 0).
+
+    Parameters
+    ----------
+    p : HysteresisParams
+        Selection and parameters.
+    x0 : float, optional
+        Initial input, V.
+    """
+    if p.model == PRANDTL_ISHLINSKII:
+        return pi_initial_state(p.prandtl_ishlinskii, x0)
+    if p.model == BOUC_WEN:
+        return bouc_wen_initial_state(p.bouc_wen, x0)
+    return backlash_sum_initial_state(p.backlash_sum)
+
+
+def hysteresis_advance(state: tuple[float, ...], x: float,
+                       p: HysteresisParams) -> tuple[float, ...]:
+    """State of the selected model after its input moved (monotonically) to ``x``.
+
+    Parameters
+    ----------
+    state : tuple of float
+        State before.
+    x : float
+        New input, V.
+    p : HysteresisParams
+        Selection and parameters.
+    """
+    if p.model == PRANDTL_ISHLINSKII:
+        return pi_advance(state, x, p.prandtl_ishlinskii)
+    if p.model == BOUC_WEN:
+        return bouc_wen_advance(state, x, p.bouc_wen)
+    return backlash_sum_advance(state, x, backlash_half_widths(p.backlash_sum))
+
+
+def hysteresis_output(state: tuple[float, ...], p: HysteresisParams) -> float:
+    """Output of the selected model in a state, V."""
+    if p.model == PRANDTL_ISHLINSKII:
+        return pi_output(state, p.prandtl_ishlinskii)
+    if p.model == BOUC_WEN:
+        return bouc_wen_output(state, p.bouc_wen)
+    return backlash_sum_output(state, p.backlash_sum)
+
+
+def hysteresis_sequence(x: np.ndarray, p: HysteresisParams, x0: float = 0.0) -> np.ndarray:
+    """Output of the selected model for a whole input sequence, from its virgin state.
+
+    Parameters
+    ----------
+    x : array_like, shape (N,)
+        Input samples, V.
+    p : HysteresisParams
+        Selection and parameters.
+    x0 : float, optional
+        Initial input, V.
+    """
+    s = hysteresis_initial_state(p, x0)
+    out = np.empty(len(x))
+    for k, v in enumerate(np.asarray(x, dtype=float).tolist()):
+        s = hysteresis_advance(s, v, p)
+        out[k] = hysteresis_output(s, p)
+    return out
+
+
+__all__ = ["PRANDTL_ISHLINSKII", "BOUC_WEN", "BACKLASH_SUM", "HYSTERESIS_MODELS",
+           "HysteresisParams", "PrandtlIshlinskiiParams", "BoucWenParams", "BacklashSumParams",
+           "hysteresis_initial_state", "hysteresis_advance", "hysteresis_output",
+           "hysteresis_sequence"]

@@ -1,0 +1,24 @@
+"""hyst_bench_latm's rows (what docs/PERFORMANCE.md quotes): measured, typed, with targets."""
+
+from __future__ import annotations
+
+import json
+
+from hyst_bringup.bench import latm
+
+
+def test_measure_returns_rows_with_measured_costs_and_targets():
+    rows = latm.measure(samples=1000, jobs=2)
+    by_name = {r["figure"]: r for r in rows}
+    for ff in ("none", "ja", "nn"):
+        r = by_name[f"LATM batch path, feedforward {ff} (1 Hz, 25 mA)"]
+        assert r["unit"] == "us per sample (CPU)" and r["value"] > 0.0
+    assert by_name["LATM batch path, feedforward nn (1 Hz, 25 mA)"]["target"] == 20.0
+    estimate = by_name["LATM matrix, estimated from the 1 Hz cost"]
+    assert estimate["target"] == latm.SWEEP_TARGET_S and estimate["value"] > 0.0
+    assert "97,448,400 samples" in estimate["note"]  # 252 runs, 5 s steps
+    json.dumps(rows)  # plain JSON types
+    for r in rows:
+        assert set(r) == {"figure", "value", "unit", "target", "target_met", "note"}
+        if r["target"] is not None:
+            assert r["target_met"] == (r["value"] <= r["target"])

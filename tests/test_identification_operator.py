@@ -1,0 +1,29 @@
+"""``hyst_identify_operator``: its default scenario exists and the drive follows the plant's range."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from hyst_bringup.identification import operator_nn
+from hyst_bringup.identification.open_loop import plant_command_range
+from hyst_bringup.scenarios import scenario_path
+
+
+def test_default_scenario_exists():
+    assert scenario_path(operator_nn.DEFAULT_SCENARIO).exists()
+    assert plant_command_range(operator_nn.DEFAULT_SCENARIO) == (-20.0, 120.0)
+
+
+def test_identification_on_the_example_plant_stays_in_its_range(tmp_path, capsys):
+    """A short run on the +-5 V example plant (the piezo's -20 .. 120 V would overdrive it)."""
+    assert operator_nn.main(["--scenario", "backlash_sum_example", "--samples", "300",
+                             "--epochs", "20", "--levels", "5", "--out", str(tmp_path),
+                             "--name", "op", "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["scenario"] == "backlash_sum_example" and rep["kp_operators"] == 15
+    assert 0.0 < rep["output_half_range_m"] < 5.0
+    for key in ("nn", "kp"):
+        assert np.isfinite(rep[key]["validation"]["max_error"])
+    assert (tmp_path / "op_nn.npz").exists() and (tmp_path / "op_identification.json").exists()
