@@ -88,7 +88,9 @@ class RecorderParams:
     qos_reliable: bool = param(True, "reliable (true) or best-effort subscriptions, as the plant's")
     qos_depth: int = param(1000, "history depth of the subscriptions", "", 1, 100000)
     end_timeout_s: float = param(5.0, "wall time to wait for the announced message counts "
-                                 "after the plant's final state", "s", 0.0, 600.0)
+                                 "after the plant's final state, counted from the last "
+                                 "message received (a recorder still draining a backlog "
+                                 "keeps waiting)", "s", 0.0, 600.0)
     source_timestamps: bool = param(True, "record each message's DDS source timestamp as its "
                                     "publish time (needs MessageInfo callbacks, which this "
                                     "rclpy's EventsExecutor cannot deliver; false: publish "
@@ -162,6 +164,7 @@ class RecorderNode(Node):
             self._expected: dict[str, int] = {}
             self._missing: dict[str, int] = {}
             self._deadline = 0.0
+            self._received_at_deadline = 0
             self._end_timer = None
             qos = qos_profile(QosSpec(self.params.qos_reliable, self.params.qos_depth))
             self._qos = qos
@@ -317,6 +320,7 @@ class RecorderNode(Node):
         self._end_state = state
         self._expected = expected
         self._deadline = time.monotonic() + self.params.end_timeout_s
+        self._received_at_deadline = self._received()
         self.get_logger().info(f"plant ended the run ({state}); waiting up to "
                                f"{self.params.end_timeout_s:g} s for {expected}")
         if not self._check_end():
@@ -327,10 +331,23 @@ class RecorderNode(Node):
         counts = self._writer.counts
         return {t: n - counts[t] for t, n in self._expected.items() if counts[t] < n}
 
+    def _received(self) -> int:
+        """Messages recorded so far on the topics whose counts the plant announced."""
+        counts = self._writer.counts
+        return sum(counts[t] for t in self._expected)
+
     def _check_end(self) -> bool:
         if self._done:
             return True
-        if self._short() and time.monotonic() < self._deadline:
+        if not self._short():
+            self.finish()
+            return True
+        now = time.monotonic()
+        received = self._received()
+        if received > self._received_at_deadline:   # still draining: wait on
+            self._received_at_deadline = received
+            self._deadline = now + self.params.end_timeout_s
+        if now < self._deadline:
             return False
         self.finish()
         return True
@@ -360,7 +377,7 @@ class RecorderNode(Node):
             log.warning(f"bag {self.bag_dir} finished before the plant's final state: {got}")
         elif self._missing:
             lost = ", ".join(f"{t} {n}" for t, n in self._missing.items())
-            log.warning(f"bag {self.bag_dir} finished after {self.params.end_timeout_s:g} s "
+            log.warning(f"bag {self.bag_dir} finished {self.params.end_timeout_s:g} s after its last message "
                         f"with messages missing ({lost}): {got}")
         else:
             log.info(f"bag {self.bag_dir} complete ({self._end_state}): {got}")
