@@ -29,7 +29,7 @@ bench: setup
 
 # The comparison of the hysteresis compensators (docs/results/compare.md):
 # identify and tune every compensator for every plant (model files and
-# config/compare_*.yaml), install them, run every case (about 15 min on 2 cores).
+# config/compare_*.yaml), install them, run every case (about 6 min on 2 cores).
 compare: setup
 	@$(ENV) OPENBLAS_NUM_THREADS=1 nice -n 10 hyst_compare --identify --docs docs/results
 	@bash ros2_ws/setup.sh

@@ -1,4 +1,4 @@
-"""``hyst_identify_operator``: its default scenario exists and the drive follows the plant's range."""
+"""``hyst_identify_operator``: its default scenario exists, the drive follows the plant's range."""
 
 from __future__ import annotations
 

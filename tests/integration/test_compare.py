@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -84,7 +85,7 @@ def test_grid_search_and_tuned_scenario(tmp_path):
     from hyst_bringup.scenarios import CONTROLLER, load_scenario
     plant = PLANTS["backlash_sum_example"]
     short = cases.RefCase("short tuning", plant.tuning_reference.values, 3.0)
-    plant3 = cases.dataclasses.replace(plant, tuning_reference=short)
+    plant3 = dataclasses.replace(plant, tuning_reference=short)
     grid = [{"law": "pid", "pid.kp": 3.0, "pid.ki": 30.0, "pid.kd": 0.3},
             {"law": "pid", "pid.kp": 0.0, "pid.ki": 0.0, "pid.kd": 0.0}]
     best, rows = tune.grid_search("pseudo_control", plant3, {}, grid, tmp_path)
@@ -110,7 +111,7 @@ def test_untuned_pairs_are_not_run_and_the_report(tmp_path):
     assert abs(fig["span"] - 35e-6) < 0.1e-6 and 0.05 < fig["loop_width_fraction"] < 0.3
     md = (tmp_path / "docs" / "compare.md").read_text()
     assert "## Applicability" in md and "untuned" in md and "0.0186 um" in md
-    assert "relative degree 0" in md
+    assert "baseline of its pseudo-control" in md
 
 
 def test_quick_run_with_the_committed_tuning(tmp_path):

@@ -28,13 +28,20 @@ SCENARIO = "reluctance_stage_move"
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def process_run(tmp_path_factory):
     """One default-scenario run through ``hyst_experiment`` as separate processes."""
     bags = tmp_path_factory.mktemp("bags")
     proc = subprocess.run(
         ["hyst_experiment", SCENARIO, "--launch", "process", "--bags-dir", str(bags),
          "--run-name", "run", "--json"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
+    return proc, bags
+
+
+@pytest.fixture(scope="module")
+def run(process_run):
+    """The run's summary, bag, the batch path's record of the same samples, samples."""
+    proc, bags = process_run
     sim, controller, n = scenario_cores(load_scenario(SCENARIO))
     return json.loads(proc.stdout), bags / "run", run_direct(sim, controller, n), n
 
@@ -47,6 +54,12 @@ def test_summary(run):
     true_error = direct.internals[:, direct.internal_channels.index("ref_position")] \
         - direct.truth[:, direct.truth_channels.index("true_position")]
     assert summary["max_abs_error"] == pytest.approx(np.abs(true_error).max(), rel=1e-12)
+
+
+def test_controller_stops_quietly_when_the_plant_ends_the_run(process_run):
+    log = process_run[0].stderr
+    assert "the plant ended the run (finished)" in log
+    assert "no sensor sample" not in log  # the watchdog did not mistake the end for a fault
 
 
 def test_rosbags_reads_every_topic_with_published_values(run):

@@ -57,8 +57,8 @@ hyst_controller:
       magnitude_of: feedforward
     pid:
       kp: 10.0
-      ki: 100.0
-      kd: 0.0
+      ki: 3000.0
+      kd: 1.0
     sample_time_s: 0.001
     io:
       sensor_channel: displacement

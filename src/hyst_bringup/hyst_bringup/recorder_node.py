@@ -65,9 +65,9 @@ from hyst_interfaces.ros_edge import declare_parameter_set, qos_profile, run_nod
 from hyst_interfaces.topics import QosSpec
 
 #: Name of the plant's status in ``/diagnostics``.
-PLANT_STATUS = "hyst_plant"
+PLANT_STATUS = topics.PLANT_STATUS
 #: Plant states that end a run.
-FINAL_STATES = frozenset({topics.STATE_FINISHED, topics.STATE_SAFE_STOP, topics.STATE_TIMEOUT})
+FINAL_STATES = topics.FINAL_STATES
 _CHECK_PERIOD_S = 0.01
 #: ``builtin_interfaces/Time`` of a serialised ``rosgraph_msgs/Clock`` (after the CDR header).
 _STAMP = struct.Struct("<iI")

@@ -16,7 +16,8 @@ Guards at the edge:
   counted (``stale_samples``) and ignored;
 * a steady-clock watchdog: no sensor sample for ``sensor_timeout_s`` after the
   first one stops the output (state ``sensor_timeout``) until samples come
-  again;
+  again; once the plant has announced the end of the run on ``/diagnostics``
+  (state ``plant_ended``) the silence that follows is expected and not an error;
 * ``fault_injection.drop_probability`` drops computed commands on purpose
   (seeded), to test the plant's handling of lost messages.
 
@@ -57,6 +58,7 @@ from hyst_interfaces.topics import QosSpec
 
 #: Controller states on /diagnostics (key ``state``).
 STATE_WAITING, STATE_RUNNING, STATE_SENSOR_TIMEOUT = "waiting", "running", "sensor_timeout"
+STATE_PLANT_ENDED = "plant_ended"
 
 
 class ControllerNode(Node):
@@ -93,6 +95,9 @@ class ControllerNode(Node):
         # per-message rclpy conversion); a sample of another layout is deserialised
         self._sub = self.create_subscription(JointState, topics.SENSORS, self._on_sensor_data,
                                              qos, raw=True)
+        # the plant's status: its final state ends the run (the watchdog then stays quiet)
+        self._sub_diag = self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS,
+                                                  self._on_diagnostics, qos)
         # the layout of the incoming samples (the plant's channel list, which may hold
         # more channels than this controller reads), learnt from the first sample
         self._sensor_codec: VectorCodec | None = None
@@ -194,7 +199,7 @@ class ControllerNode(Node):
             self._interval_max = max(self._interval_max, t0 - self._last_sample_wall)
         self._last_stamp = t_ns
         self._last_sample_wall = t0
-        if self.state != STATE_RUNNING:
+        if self.state not in (STATE_RUNNING, STATE_PLANT_ENDED):
             if self.state == STATE_WAITING:
                 self._await_command_subscribers()
                 # the wait may take up to sensor_timeout_s: the watchdog counts from now
@@ -248,6 +253,18 @@ class ControllerNode(Node):
             f"{self.count_subscribers(topics.COMMAND)})")
 
     # -- watchdog and status -------------------------------------------------
+    def _on_diagnostics(self, arr: DiagnosticArray) -> None:
+        if self.state == STATE_PLANT_ENDED:
+            return
+        for status in arr.status:
+            if status.name != topics.PLANT_STATUS:
+                continue
+            state = next((kv.value for kv in status.values if kv.key == "state"), None)
+            if state in topics.FINAL_STATES:
+                self._set_state(STATE_PLANT_ENDED, f"the plant ended the run ({state}) after "
+                                f"{self.steps} steps; output stopped")
+                return
+
     def _check_sensors(self) -> None:
         now = time.monotonic()
         silent = now - self._last_sample_wall
@@ -261,7 +278,7 @@ class ControllerNode(Node):
 
     def _set_state(self, state: str, message: str) -> None:
         self.state = state
-        if state == STATE_RUNNING:  # rclpy wants one severity per call site
+        if state in (STATE_RUNNING, STATE_PLANT_ENDED):  # one severity per call site
             self.get_logger().info(message)
         else:
             self.get_logger().error(message)

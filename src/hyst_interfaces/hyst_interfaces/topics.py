@@ -77,3 +77,7 @@ STATE_RUNNING = "running"
 STATE_FINISHED = "finished"
 STATE_SAFE_STOP = "safe_stop"
 STATE_TIMEOUT = "command_timeout"
+#: The name of the plant's status in /diagnostics.
+PLANT_STATUS = "hyst_plant"
+#: The plant's states that end a run.
+FINAL_STATES = frozenset({STATE_FINISHED, STATE_SAFE_STOP, STATE_TIMEOUT})

@@ -43,6 +43,7 @@ TARGET_RECORDER_MSG_PER_S = 20_000.0
 TARGET_OVERRUN_FRACTION = 0.001
 TARGET_SWEEP_S = 600.0
 TARGET_TRAIN_S = 300.0
+TARGET_TRAIN_SAMPLES = 2_750_000
 
 
 def machine() -> dict[str, Any]:
@@ -177,6 +178,18 @@ def latest_results() -> dict[str, Any]:
     else:
         res["nn"] = {"file": str(nn), "error": "no model file (run hyst_identify)"}
     return res
+
+
+def _training_target(n: dict[str, Any]) -> str:
+    """The NN training target's verdict: on 2.75 M samples, or scaled from fewer."""
+    samples, t = n.get("samples", 0.0), n.get("train_time_s", math.inf)
+    head = f"target < {TARGET_TRAIN_S / 60:g} min on {TARGET_TRAIN_SAMPLES / 1e6:g} M samples: "
+    if samples >= TARGET_TRAIN_SAMPLES:
+        return head + _met(t < TARGET_TRAIN_S)
+    scaled = t * TARGET_TRAIN_SAMPLES / samples if samples else math.inf
+    return (head + f"not measured at that size (this training used {int(samples):,}; "
+            f"scaled linearly, {scaled:.0f} s: {'within' if scaled < TARGET_TRAIN_S else 'over'} "
+            f"the target)")
 
 
 def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: tuple,
@@ -335,8 +348,7 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
           f"{n.get('train_time_s', float('nan')):.1f} s, {n.get('epochs')} epochs, "
           f"{n.get('seconds_per_epoch', float('nan')):.2f} s per epoch, "
           f"{int(n.get('samples', 0)):,} samples, peak memory "
-          f"{_f(n.get('train_peak_rss_mib'), '.0f')} MiB; target < {TARGET_TRAIN_S / 60:g} min: "
-          f"{_met(n.get('train_time_s', 1e9) < TARGET_TRAIN_S)}")
+          f"{_f(n.get('train_peak_rss_mib'), '.0f')} MiB; {_training_target(n)}")
     w("")
     w("## Notes")
     w("")

@@ -42,9 +42,10 @@ vectors on this 2-core machine with ``OPENBLAS_NUM_THREADS=1`` (the
 multi-threaded BLAS, competing with other loads, was about 4 times slower).
 
 Outputs: ``<models-dir>/<name>_lssvm_inverse.npz`` and
-``<models-dir>/<name>_linear_plant.npz`` (``--name``, default ``piezo``) (with provenance: RMS errors, PSO
-history, timings, seed). Run ``make setup`` after writing into the source
-tree's models folder so the installed share folder has them.
+``<models-dir>/<name>_linear_plant.npz`` (``--name``, default ``piezo``; with
+provenance: RMS errors, PSO history, timings, seed, scenario and overrides).
+Run ``make setup`` after writing into the source tree's models folder so the
+installed share folder has them.
 """
 
 from __future__ import annotations

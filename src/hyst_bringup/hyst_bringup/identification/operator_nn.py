@@ -213,6 +213,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
                     help="scenario override (repeatable)")
     ap.add_argument("--samples", type=int, default=1200)
+    ap.add_argument("--frequency", type=float, default=5.0,
+                    help="frequency of the decaying sines, Hz (paper: 5)")
     ap.add_argument("--epochs", type=int, default=500)
     ap.add_argument("--levels", type=int, default=20, help="KP thresholds (20: 210 operators)")
     ap.add_argument("--seed", type=int, default=0)
@@ -221,8 +223,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--name", default="operator", help="file stem: <name>_nn.npz, <name>_kp.npz")
     ap.add_argument("--json", action="store_true", help="print the report as JSON")
     a = ap.parse_args(argv)
-    res = identify(a.scenario, a.set, n=a.samples, epochs=a.epochs, levels=a.levels,
-                   seed=a.seed)
+    res = identify(a.scenario, a.set, n=a.samples, frequency_hz=a.frequency, epochs=a.epochs,
+                   levels=a.levels, seed=a.seed)
     rep = res["report"]
     out = a.out or _default_out()
     nn_path = save_operator_nn_model(out / f"{a.name}_nn.npz", res["nn"],

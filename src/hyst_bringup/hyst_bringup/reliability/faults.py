@@ -345,7 +345,8 @@ def nominal_lockstep(workdir: Path) -> FaultOutcome:
             out.detail = f"summary failed: {e}"
             rtt = {}
         out.checks["summary reports the round trip"] = set(rtt) == {"mean", "p99", "max"} \
-            and 0 < rtt["mean"] <= rtt["p99"] <= rtt["max"]
+            and 0 < rtt["mean"] <= rtt["max"] and 0 < rtt["p99"] <= rtt["max"]
+        # (the mean may exceed the p99: one stall of a loaded machine weighs on the mean only)
         out.measures.update({f"round trip {k} [ms]": v * 1e3 for k, v in rtt.items()})
     return out
 

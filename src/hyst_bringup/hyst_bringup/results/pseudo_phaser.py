@@ -104,7 +104,7 @@ def phaser_cases(scenario: str = "phaser_piezo", skip: int = 500) -> list[dict]:
 
 
 def _phaser_rows(cases: list[dict], scale: float, fmt: str) -> list[str]:
-    """Table rows ``| loop | phaser | RMSE | MAE | max |`` of phaser cases, errors times ``scale``."""
+    """Rows ``| loop | phaser | RMSE | MAE | max |`` of phaser cases, errors times ``scale``."""
     return [f"| {c['loop']} | {c['phaser']} | " + " | ".join(
         f"{c['errors'][k] * scale:{fmt}}" for k in ("rmse", "mae", "max")) + " |" for c in cases]
 

@@ -114,6 +114,10 @@ class PlantCase:
         ``lambda`` and ``K`` of the pseudo-control law.
     phaser : PhaserDesign or None
         How the phasers are designed on this plant.
+    operator_protocol : tuple of (float, int)
+        Frequency (Hz) and samples per run of the decaying sines of
+        ``hyst_identify_operator`` (the paper's 5 Hz, 1200 samples; slower
+        where the plant's own dynamics would dominate the response).
     feedforward : bool
         The phaser loop's static-gain feedforward (off where the plant's
         first-harmonic gain varies too much with the amplitude for one
@@ -142,6 +146,7 @@ class PlantCase:
     rst_grid: tuple = ((), ())
     pc_grid: tuple = ((), ())
     phaser: PhaserDesign | None = None
+    operator_protocol: tuple = (5.0, 1200)
     feedforward: bool = True
 
     def override_list(self) -> list[str]:
@@ -207,7 +212,8 @@ _PIEZO = dict(scenario="piezo_stage_characterise", sensor_channel="displacement"
               command_channel="drive_voltage", command_min=-20.0, command_max=120.0,
               span=35e-6, unit="m", scale=1e9, scale_unit="nm", settle_s=0.5,
               references=_piezo_references(), tuning_reference=_PIEZO_TUNING,
-              pid_grid=((0.0, 1e5, 3e5, 1e6, 3e6, 1e7), (1.5e7, 5e7, 1.5e8, 4.5e8, 1e9, 3e9), (0.0,)),
+              pid_grid=((0.0, 1e5, 3e5, 1e6, 3e6, 1e7), (1.5e7, 5e7, 1.5e8, 4.5e8, 1e9, 3e9),
+                        (0.0,)),
               rst_grid=((10.0, 20.0, 30.0, 50.0, 70.0, 100.0, 150.0, 200.0), (0.7, 0.9)),
               phaser=PhaserDesign((5.0, 15.0, 30.0, 45.0, 60.0, 70.0), 50.0, 1.0, (0.1, 20.0)),
               feedforward=True)
@@ -229,7 +235,7 @@ PLANTS: tuple[PlantCase, ...] = (
               rst_grid=((0.5, 1.0, 2.0, 3.0, 5.0, 8.0, 12.0, 20.0), (0.7, 0.9)),
               pc_grid=((20.0, 40.0, 80.0, 160.0), (50.0, 200.0, 800.0)),
               phaser=PhaserDesign((0.05, 0.1, 0.2, 0.3, 0.45, 0.6), 0.0, 0.25, (0.02, 5.0)),
-              feedforward=False,
+              operator_protocol=(0.05, 60000), feedforward=False,
               description="example plant of the hysteretic-operator paper: 50 backlash "
                           "operators, normalised units (docs/models/backlash_sum.md)"),
     PlantCase(name="latm", scenario="latm_sine", overrides={}, model_stem="latm",

@@ -226,8 +226,9 @@ def _papers_section(results: dict[str, Any], ranks: dict[str, list]) -> list[str
         bench = "; ".join(parts) if parts else "-"
         key = "nn" if method.startswith("NN") else "kp" if method.startswith("KP") else None
         if key and ident:
-            bench = "; ".join(f"`{name}`: max error {d[key]['max_error']:.4f}, MSE "
-                              f"{d[key]['mse']:.3g}" for name, d in ident.items())
+            bench = "; ".join(f"`{name}` ({d.get('frequency_hz', 5.0):g} Hz sines): max error "
+                              f"{d[key]['max_error']:.4f}, MSE {d[key]['mse']:.3g}"
+                              for name, d in ident.items())
         lines.append(f"| {paper} | {method} | {what} | {fig} | {bench} |")
     return lines + ["", "The LS-SVM paper's figures are tracking RMSEs on its own reference "
                     "data sets (D-K) on the real stage; the bench's are on the common references "
@@ -236,7 +237,8 @@ def _papers_section(results: dict[str, Any], ranks: dict[str, list]) -> list[str
                     "hysteretic-operator paper are set beside those `hyst_identify_operator` "
                     "wrote for each plant (`models/operator_<stem>_identification.json`: "
                     "validation run, errors normalised by the output half range, as in the "
-                    "paper).", ""]
+                    "paper; on the example plant with slower sines than the paper's 5 Hz, which "
+                    "its 2 Hz lag would turn into a measurement of the lag).", ""]
 
 
 def report(results: dict[str, Any], folder: Path) -> Path:

@@ -20,7 +20,8 @@ tuning reference (which is none of its test references):
    paper's adaptation rates), the law's ``lambda`` and ``K`` over ``pc_grid``,
    and its comparison PID over ``pid_grid``;
 5. ``hyst_identify_operator`` (model validation of the (v, h[v]) network
-   and the KP model) -> ``operator_<stem>_*``.
+   and the KP model, with the plant's ``operator_protocol``) ->
+   ``operator_<stem>_*``.
 
 The tuned values go into ``config/compare_<plant>_<controller>.yaml``
 (complete scenarios: the plant preset, the tuned controller, the tuning
@@ -35,7 +36,6 @@ import contextlib
 import io
 import itertools
 import json
-import math
 import time
 from pathlib import Path
 from typing import Any
@@ -121,6 +121,8 @@ def tune_lssvm_loop(plant: PlantCase, models: Path, folder: Path, quick: bool,
     base = {"memory_input": "measurement", "feedforward_lead_samples": 2,
             "model_file": str(ident["lssvm_file"]), "plant_model_file": str(ident["plant_file"])}
     pid_grid = [{"law": "pid", "compensation": "lssvm", **point} for point in _pid_points(plant)]
+    if quick:
+        pid_grid = pid_grid[:2]
     pid, pid_rows = grid_search("lssvm_loop", plant, base, pid_grid, folder)
     design_plant = load_linear_plant(ident["plant_file"])
     rst_grid, designs = [], []
@@ -135,7 +137,8 @@ def tune_lssvm_loop(plant: PlantCase, models: Path, folder: Path, quick: bool,
         if not bad:
             rst_grid.append({"law": "rst", "compensation": "lssvm",
                              "rst.natural_frequency_hz": f, "rst.damping": z})
-    rst, rst_rows = grid_search("lssvm_loop", plant, base, rst_grid, folder)
+    rst, rst_rows = grid_search("lssvm_loop", plant, base, rst_grid[:2] if quick else rst_grid,
+                                folder)
     values = {**base, "model_file": _model_ref(ident["lssvm_file"], models),
               "plant_model_file": _model_ref(ident["plant_file"], models)}
     values.update({k: v for k, v in pid.items() if k.startswith("pid.")})
@@ -209,18 +212,20 @@ def tune_pseudo_control(plant: PlantCase, folder: Path, quick: bool) -> dict:
 def identify_operator(plant: PlantCase, models: Path, quick: bool, reuse: bool = False) -> dict:
     """Step 5 of the module docstring."""
     from hyst_bringup.identification.operator_nn import main as operator_main
+    f, n = plant.operator_protocol
     argv = ["--scenario", plant.scenario, "--name", f"operator_{plant.model_stem}",
-            "--out", str(models)]
+            "--out", str(models), "--frequency", f"{f:g}", "--samples", str(n)]
     for s in plant.override_list():
         argv += ["--set", s]
     if quick:
-        argv += ["--epochs", "20", "--samples", "400"]
+        argv += ["--epochs", "20", "--samples", str(min(n, 400))]
     if not (reuse and (models / f"operator_{plant.model_stem}_identification.json").exists()):
         with contextlib.redirect_stdout(io.StringIO()):
             operator_main(argv)
     report = json.loads((models / f"operator_{plant.model_stem}_identification.json")
                         .read_text())
     return {"file": f"operator_{plant.model_stem}_identification.json",
+            "frequency_hz": report["frequency_hz"], "samples": report["samples_per_run"],
             "nn": report["nn"]["validation"], "kp": report["kp"]["validation"]}
 
 
