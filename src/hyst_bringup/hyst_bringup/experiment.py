@@ -145,7 +145,8 @@ def _runtime_values(req: RunRequest) -> dict[str, dict]:
     # (a delivery and a Python callback per sample) for nothing.
     return {
         PLANT: {"use_sim_time": False, "bench.clock_mode": req.clock_mode},
-        CONTROLLER: {"use_sim_time": False},
+        # the recorder runs in every experiment: the first commands wait for its readers
+        CONTROLLER: {"use_sim_time": False, "wait_for_recorder": True},
         RECORDER: recorder,
     }
 

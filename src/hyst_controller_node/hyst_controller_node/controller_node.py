@@ -232,8 +232,9 @@ class ControllerNode(Node):
         matched the plant's subscription; a command published then is lost
         (volatile QoS) and a lockstep run stalls. So the first answer waits
         until the nodes that publish the sensor samples are known command
-        subscribers and every known command subscriber is matched, at most
-        ``sensor_timeout_s`` (DDS discovers in its own threads).
+        subscribers and every known command subscriber is matched (with
+        ``wait_for_recorder``, also the recorder's command and internals
+        readers), at most ``sensor_timeout_s`` (DDS discovers in its own threads).
         """
         deadline = time.monotonic() + self.node_params.sensor_timeout_s
         while time.monotonic() < deadline:
@@ -243,7 +244,10 @@ class ControllerNode(Node):
             names = {(i.node_namespace, i.node_name) for i in readers}
             # the nodes that send the samples are known as command subscribers, and every
             # known command subscriber is matched
-            if sources and sources <= names and \
+            recorder_matched = not self.node_params.wait_for_recorder or (
+                self._pub_command.get_subscription_count() >= 2
+                and self._pub_internals.get_subscription_count() >= 1)
+            if sources and sources <= names and recorder_matched and \
                     self._pub_command.get_subscription_count() >= len(readers):
                 return
             time.sleep(0.001)
