@@ -101,11 +101,17 @@ def _build(cls: type, values: dict[str, Any]) -> Any:
     return build(cls, {k: v for k, v in values.items() if k in names})
 
 
-def scenario_cores(scenario: Scenario) -> tuple[Any, Any, int]:
-    """A fresh plant simulator, controller driver and sample count for a scenario."""
+def scenario_plant(scenario: Scenario) -> tuple[Any, Any]:
+    """A fresh plant simulator of a scenario and the parameter set it was built from."""
     plant_values = scenario.resolved[PLANT]
     plant = PLANT_MODELS[plant_values.get("plant", "reluctance")]
-    sim = plant.simulator(_build(plant.params, plant_values))
+    params = _build(plant.params, plant_values)
+    return plant.simulator(params), params
+
+
+def scenario_cores(scenario: Scenario) -> tuple[Any, Any, int]:
+    """A fresh plant simulator, controller driver and sample count for a scenario."""
+    sim, _ = scenario_plant(scenario)
     ctl_values = scenario.resolved[CONTROLLER]
     controller = CONTROLLERS[ctl_values["controller"]]
     return sim, controller.driver(_build(controller.params, ctl_values)), sim.n_samples

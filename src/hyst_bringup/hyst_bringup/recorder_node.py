@@ -168,7 +168,6 @@ class RecorderNode(Node):
             self._end_timer = None
             qos = qos_profile(QosSpec(self.params.qos_reliable, self.params.qos_depth))
             self._qos = qos
-            self._subs = []
             self._topic_subs = []
             for topic, type_name in topics.BENCH_TOPICS.items():
                 self._writer.add_topic(TopicInfo(topic, type_name, qos))
@@ -219,7 +218,6 @@ class RecorderNode(Node):
                     else partial(self._on_message_no_info, topic))
         sub = self.create_subscription(_message_class(topics.BENCH_TOPICS[topic]), topic,
                                        callback, self._qos, raw=True)
-        self._subs.append(sub)
         order = list(topics.BENCH_TOPICS)
         self._topic_subs = sorted([*self._topic_subs, (topic, sub)],
                                   key=lambda ts: order.index(ts[0]))

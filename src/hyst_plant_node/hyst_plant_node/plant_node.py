@@ -335,10 +335,7 @@ class PlantNode(Node):
         if decoded is not None:
             self._on_command_vector(*decoded)
             return
-        msg = deserialize_message(data, JointState)
-        stamp = vector_stamp_ns(msg)
-        u = self._command_vector(msg) if stamp == self._published_t_ns else None
-        self._on_command_vector(stamp, u)
+        self._on_command(deserialize_message(data, JointState))
 
     def _on_command(self, msg: JointState) -> None:
         """Handle a deserialised command message (the codec's fallback path)."""

@@ -29,6 +29,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from hyst_bringup.experiment import _executable
 from hyst_interfaces import topics
 from hyst_interfaces.domains import isolate_run
 from hyst_interfaces.ros_edge import VectorCodec, make_executor, qos_profile, ros_session
@@ -87,11 +88,6 @@ class _Source(Node):
         self.diag.publish(DiagnosticArray(status=[st]))
 
 
-def _executable() -> str:
-    from ament_index_python.packages import get_package_prefix
-    return str(Path(get_package_prefix("hyst_bringup")) / "lib" / "hyst_bringup" / "recorder")
-
-
 def _count_in_bag(bag: Path) -> tuple[int, float]:
     from hyst_bringup.bag.reader import read_messages
     n = sum(1 for _ in read_messages(bag, topics=[topics.SENSORS]))
@@ -120,7 +116,8 @@ def measure(rate_hz: float, duration_s: float = 3.0, end_timeout_s: float = 10.0
         params.write_text(
             "hyst_recorder:\n  ros__parameters:\n"
             f"    output_dir: {tmp}\n    run_name: bag\n    end_timeout_s: {end_timeout_s}\n")
-        rec = subprocess.Popen([_executable(), "--ros-args", "--params-file", str(params)],
+        rec = subprocess.Popen([_executable("hyst_bringup", "recorder"), "--ros-args",
+                                "--params-file", str(params)],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         published, t_pub, error = 0, 0.0, ""
         try:

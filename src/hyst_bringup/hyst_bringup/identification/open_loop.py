@@ -35,18 +35,13 @@ def plant_from_scenario(scenario: str, overrides: list[str] = (),
     params
         Its parameter set.
     """
+    from hyst_bringup.batch import scenario_plant
     from hyst_bringup.scenarios import PLANT, load_scenario
-    from hyst_interfaces.params import build, describe
-    from hyst_plant_node.core.registry import PLANT_MODELS
 
     sets = list(overrides)
     if duration_s is not None:
         sets.append(f"{PLANT}.duration_s={duration_s!r}")
-    values = load_scenario(scenario, sets).resolved[PLANT]
-    model = PLANT_MODELS[values.get("plant", "reluctance")]
-    names = {i.name for i in describe(model.params)}
-    params = build(model.params, {k: v for k, v in values.items() if k in names})
-    return model.simulator(params), params
+    return scenario_plant(load_scenario(scenario, sets))
 
 
 class OpenLoopVoltage:

@@ -43,7 +43,7 @@ import numpy as np
 from hyst_bringup.batch import run_direct, scenario_cores
 from hyst_bringup.identification.progress import ProgressBar
 from hyst_bringup.results.metrics import error_metrics
-from hyst_bringup.scenarios import load_scenario
+from hyst_bringup.scenarios import config_dir, load_scenario
 from hyst_controller_node.core.lssvm import load_lssvm_model
 from hyst_controller_node.core.rst import (RstBounds, RstDesignParams, check_design,
                                            design_rst, load_linear_plant, sensitivity_report)
@@ -153,8 +153,7 @@ def _um(x: float) -> str:
 
 def resolve_config_dir() -> Path:
     """The installed ``config`` folder of hyst_bringup (where the scenario files are)."""
-    from ament_index_python.packages import get_package_share_directory
-    return Path(get_package_share_directory("hyst_bringup")) / "config"
+    return config_dir()
 
 
 def write_scenarios(pid: dict, rst: dict, config: Path) -> None:

@@ -43,12 +43,17 @@ TUNING_GRID = {"kp": (1.0, 3.0, 10.0), "ki": (10.0, 30.0, 100.0), "kd": (0.1, 0.
 RESIDUAL_MODEL = "package://hyst_bringup/models/residual_nn_example.npz"
 
 
-def run_errors(scenario: str, overrides: list[str], skip: int = 0) -> dict[str, float]:
-    """RMSE, MAE, max of the tracking error of one batch run (from sample ``skip``)."""
+def run_errors(scenario: str, overrides: list[str], *skips: int) -> list[dict[str, float]]:
+    """RMSE, MAE, max of the tracking error of one batch run, from each sample of ``skips``."""
     sim, ctl, n = scenario_cores(load_scenario(scenario, overrides))
     rec = run_direct(sim, ctl, n)
-    m = error_metrics(rec.internals[skip:, rec.internal_channels.index("tracking_error")])
-    return {"rmse": m["rmse"], "mae": m["mae"], "max": m["max_error"], "fault": rec.fault}
+    e = rec.internals[:, rec.internal_channels.index("tracking_error")]
+    out = []
+    for skip in skips or (0,):
+        m = error_metrics(e[skip:])
+        out.append({"rmse": m["rmse"], "mae": m["mae"], "max": m["max_error"],
+                    "fault": rec.fault})
+    return out
 
 
 def pseudo_control_cases() -> tuple[list[dict], dict]:
@@ -59,7 +64,7 @@ def pseudo_control_cases() -> tuple[list[dict], dict]:
     for kp, ki, kd in itertools.product(*TUNING_GRID.values()):
         e = run_errors(sc, ["hyst_controller.law=pid", f"hyst_controller.pid.kp={kp}",
                             f"hyst_controller.pid.ki={ki}", f"hyst_controller.pid.kd={kd}",
-                            "hyst_plant.duration_s=10.0"], 5000)
+                            "hyst_plant.duration_s=10.0"], 5000)[0]
         if e["fault"] is None and (best is None or e["rmse"] < best[0]):
             best = (e["rmse"], kp, ki, kd)
     tuned = [f"hyst_controller.pid.kp={best[1]}", f"hyst_controller.pid.ki={best[2]}",
@@ -76,8 +81,9 @@ def pseudo_control_cases() -> tuple[list[dict], dict]:
     ]
     out = []
     for label, sets in cases:
+        second_half, whole = run_errors(sc, sets, n_half, 0)  # one run, two windows
         out.append({"case": label, "overrides": sets,
-                    "second_half": run_errors(sc, sets, n_half), "whole": run_errors(sc, sets)})
+                    "second_half": second_half, "whole": whole})
     return out, {"grid": {k: list(v) for k, v in TUNING_GRID.items()}, "best": list(best)}
 
 
@@ -99,7 +105,7 @@ def phaser_cases(scenario: str = "phaser_piezo", skip: int = 500) -> list[dict]:
     out = []
     for (loop, lsets), (name, psets) in itertools.product(loops, variants):
         out.append({"loop": loop, "phaser": name,
-                    "errors": run_errors(scenario, lsets + psets, skip)})
+                    "errors": run_errors(scenario, lsets + psets, skip)[0]})
     return out
 
 

@@ -68,26 +68,6 @@ def stop_thresholds(n: int = PAPER_STOP_OPERATORS, r_max: float = 0.5) -> np.nda
     return r_max * np.arange(1, n + 1, dtype=float) / n
 
 
-def stop_step(s: np.ndarray, dz: float, thresholds: np.ndarray) -> np.ndarray:
-    """Stop-operator states after an input increment ``dz`` (normalised units).
-
-    Parameters
-    ----------
-    s : numpy.ndarray, shape (n,)
-        States before the increment, each in ``[-r_i, r_i]``.
-    dz : float
-        Input increment ``z(k) - z(k-1)``.
-    thresholds : numpy.ndarray, shape (n,)
-        ``r_i`` > 0.
-
-    Returns
-    -------
-    numpy.ndarray, shape (n,)
-        ``clip(s + dz, -r, r)`` (a new array).
-    """
-    return np.clip(s + dz, -thresholds, thresholds)
-
-
 def stop_sequence(z: np.ndarray, thresholds: np.ndarray) -> np.ndarray:
     """Stop-operator states along a whole input sequence (training).
 
@@ -370,7 +350,7 @@ def load_lssvm_model(path: str | Path) -> LssvmInverseModel:
 
 
 __all__ = ["LSSVM_MODEL_FORMAT", "LSSVM_MODEL_VERSION", "PAPER_STOP_OPERATORS",
-           "stop_thresholds", "stop_step", "stop_sequence", "StopMemory", "sq_distances",
+           "stop_thresholds", "stop_sequence", "StopMemory", "sq_distances",
            "rbf_kernel", "lssvm_solve", "lssvm_fit", "lssvm_predict", "LssvmInverseModel",
            "lssvm_features", "lssvm_inverse_sequence", "LssvmInverse", "save_lssvm_model",
            "load_lssvm_model"]

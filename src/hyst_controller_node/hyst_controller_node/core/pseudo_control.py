@@ -67,7 +67,7 @@ import numpy as np
 
 from hyst_interfaces.params import group, param, parameter_set
 
-from .hysteretic_operator import HystereticOperator
+from .hysteretic_operator import HystereticOperator, sigmoid
 from .model_files import ModelFileError, read_model_file
 from .incremental_pid import IncrementalPidGains, incremental_pid_state, incremental_pid_step
 from .references import ReferenceParams, reference
@@ -198,10 +198,6 @@ PSEUDO_CONTROL_INTERNAL_CHANNELS: tuple[str, ...] = (
     "v_norm", "phi")
 
 
-def _sigmoid(z: np.ndarray) -> np.ndarray:
-    return 0.5 * (1.0 + np.tanh(0.5 * z))
-
-
 class PseudoController:
     """Driver of ``controller: pseudo_control`` (ROS node and batch loop).
 
@@ -299,7 +295,8 @@ class PseudoController:
             est = p.estimator
             z_norm = 0.0
             if est.enabled:
-                s = _sigmoid(x_nn @ self.V)
+                act = x_nn @ self.V  # hidden activations (used twice)
+                s = sigmoid(act)
                 sig = np.append(s, 1.0)
                 v_ad = float(self.W @ sig)
                 ds = s * (1.0 - s)
@@ -307,7 +304,7 @@ class PseudoController:
                 abs_r = abs(r)
                 w_hid = self.W[:-1]
                 grad_w = sig.copy()
-                grad_w[:-1] -= ds * (x_nn @ self.V)
+                grad_w[:-1] -= ds * act
                 self.W = self.W + dt * est.rate_w * (grad_w * r - est.leakage * abs_r * self.W)
                 self.V = self.V + dt * est.rate_v * (np.outer(x_nn, ds * w_hid * r)
                                                      - est.leakage * abs_r * self.V)

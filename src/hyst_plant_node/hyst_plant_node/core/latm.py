@@ -98,6 +98,7 @@ from .amplifier import AmplifierParams, amplifier_decay
 from .backlash import BacklashParams
 from .jiles_atherton import JilesAthertonParams, ja_advance
 from .plant import check_run_timing
+from .sensors import sensor_readings
 from .simulator import SampledPlant
 
 LATM_SENSOR_CHANNELS = (ENCODER_ANGLE, CURRENT_CLAMP)
@@ -353,20 +354,11 @@ def latm_step(t: float, x: LatmState, u: np.ndarray, p: DiscreteLatm) -> LatmSta
 def latm_output(x: LatmState, w: np.ndarray, p: DiscreteLatm) -> np.ndarray:
     """Sensor readings (encoder angle, clamp current) for standard normal draws ``w``.
 
-    Scalar float math, bit-identical to :func:`.sensors.sensor_reading` on the
-    arrays (``quantise(value + std w, resolution)``; a test compares them).
+    :func:`.sensors.sensor_readings` on plain floats, bit-identical to
+    :func:`.sensors.sensor_reading` on the arrays (a test compares them).
     """
-    w_angle, w_current = w.tolist()
-    (std_angle, std_current), (res_angle, res_current) = p.sensor_std_f, p.sensor_resolution_f
-    angle = x.angle + std_angle * w_angle
-    current = x.current + std_current * w_current
-    if res_angle > 0.0:
-        q = angle / res_angle + 0.5
-        angle = res_angle * (math.floor(q) if q - q == 0.0 else q)
-    if res_current > 0.0:
-        q = current / res_current + 0.5
-        current = res_current * (math.floor(q) if q - q == 0.0 else q)
-    return np.array((angle, current))
+    return np.array(sensor_readings((x.angle, x.current), w.tolist(), p.sensor_std_f,
+                                    p.sensor_resolution_f))
 
 
 def latm_truth(x: LatmState, p: DiscreteLatm) -> np.ndarray:

@@ -222,7 +222,7 @@ class PlantState(NamedTuple):
 class DiscretePlant:
     """Constants of the discretised plant, computed once by :func:`discretise`.
 
-    Besides the discretisation (``decay_powers``, the low-pass factors) it
+    Besides the discretisation (``decays``, the low-pass factors) it
     holds the parameters the per-sample functions read as plain floats, so a
     sample does no nested parameter look-ups.
     """
@@ -232,13 +232,10 @@ class DiscretePlant:
     ja_core: bool
     n_coils: int
     h: float
-    decay_powers: np.ndarray
     x_min: float
     x_max: float
     acc_beta: float
     load_beta: float
-    sensor_std: np.ndarray
-    sensor_resolution: np.ndarray
     sensor_channels: tuple[str, ...]
     command_channels: tuple[str, ...]
     truth_channels: tuple[str, ...]
@@ -287,11 +284,10 @@ def discretise(params: ReluctancePlantParams) -> DiscretePlant:
     amp, act = params.amplifier, params.actuator
     return DiscretePlant(
         params=params, is_stage=is_stage, ja_core=params.hysteresis.model == JILES_ATHERTON,
-        n_coils=2 if is_stage else 1, h=h, decay_powers=powers,
+        n_coils=2 if is_stage else 1, h=h,
         x_min=x_min, x_max=x_max,
         acc_beta=lowpass_factor(s.accelerometer.bandwidth_hz, h),
         load_beta=lowpass_factor(s.load_cell.bandwidth_hz, h),
-        sensor_std=sensor_std, sensor_resolution=np.array(res),
         sensor_channels=channels[0], command_channels=channels[1], truth_channels=channels[2],
         decays=tuple(powers[:, 0].tolist()), gain=amp.transconductance_a_per_v,
         voltage_limit=amp.voltage_limit_v, current_limit=amp.current_limit_a,

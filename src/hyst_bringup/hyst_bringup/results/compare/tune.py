@@ -49,8 +49,8 @@ from hyst_controller_node.core.rst import (RstBounds, RstDesignParams, check_des
                                            design_rst, load_linear_plant, sensitivity_report)
 from hyst_interfaces.params import describe
 
-from .cases import (PLANTS, SOURCE_CONFIG, SOURCE_MODELS, PlantCase, Variant, applies, flat,
-                    tuned_scenario_path)
+from .cases import (PLANTS, SOURCE_CONFIG, SOURCE_MODELS, PlantCase, Variant, applies,
+                    tuned_scenario_path, variants)
 from .run import case_document, run_case
 
 #: Summary of the last ``--identify`` (read by the report).
@@ -277,8 +277,7 @@ def identify_all(folder: Path, *, config: Path = SOURCE_CONFIG, models: Path = S
                  ("phaser", lambda: tune_phaser(plant, models, docs, folder, quick, reuse)),
                  ("pseudo_control", lambda: tune_pseudo_control(plant, folder, quick)))
         for controller, step in steps:
-            if not any(applies(v, plant)[0] for v in
-                       (v for v in _variants_of(controller))):
+            if not any(applies(v, plant)[0] for v in _variants_of(controller)):
                 continue
             t1 = time.perf_counter()
             res = step()
@@ -299,7 +298,6 @@ def identify_all(folder: Path, *, config: Path = SOURCE_CONFIG, models: Path = S
 
 
 def _variants_of(controller: str) -> list[Variant]:
-    from .cases import variants
     return [v for v in variants() if v.controller == controller]
 
 
@@ -307,8 +305,3 @@ def load_summary(models: Path = SOURCE_MODELS) -> dict[str, Any]:
     """The summary of the last ``--identify`` (empty when there is none)."""
     path = models / SUMMARY_FILE
     return json.loads(path.read_text()) if path.exists() else {}
-
-
-def tuned_values(path: Path) -> dict[str, Any]:
-    """Flat controller values of a tuned scenario file."""
-    return flat(yaml.safe_load(path.read_text())[CONTROLLER]["ros__parameters"])
