@@ -85,9 +85,13 @@ def test_rosbags_reads_every_topic_with_published_values(run):
         np.testing.assert_array_equal(stamps, direct.t_ns, err_msg=t)
     clock = [m.clock.sec * 10**9 + m.clock.nanosec for m in got[topics.CLOCK]]
     np.testing.assert_array_equal(clock, direct.t_ns)
-    final = got[topics.DIAGNOSTICS][-1].status[0]
-    assert final.name == "hyst_plant"
+    # the plant's last status ends the run (statuses of the controller, which answers it
+    # with plant_ended, may still arrive while the recorder finishes)
+    statuses = [m.status[0] for m in got[topics.DIAGNOSTICS]]
+    final = [st for st in statuses if st.name == topics.PLANT_STATUS][-1]
     assert {kv.key: kv.value for kv in final.values}["state"] == "finished"
+    after = statuses[statuses.index(final) + 1:]
+    assert all(st.name == "hyst_controller" for st in after)
 
 
 def test_mcap_stream_reader_sees_ros2_profile_and_schemas(run):
