@@ -36,13 +36,15 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from hyst_bringup.bench.latm import SWEEP_TARGET_S, TRAINING_TARGET_S
+
 #: Issue 7's targets.
 TARGET_PROCESS_RATIO = 0.90
 TARGET_COMPOSED_STEPS_PER_S = 10_000.0
 TARGET_RECORDER_MSG_PER_S = 20_000.0
 TARGET_OVERRUN_FRACTION = 0.001
-TARGET_SWEEP_S = 600.0
-TARGET_TRAIN_S = 300.0
+TARGET_SWEEP_S = SWEEP_TARGET_S
+TARGET_TRAIN_S = TRAINING_TARGET_S
 TARGET_TRAIN_SAMPLES = 2_750_000
 
 
@@ -129,13 +131,10 @@ def run_all(quick: bool, log=print) -> dict[str, Any]:
                 log(f"lockstep {scenario} {launch} {ex} ...")
                 out["loop"].append(asdict(loop.lockstep(scenario, dt, launch, ex, steps)))
     log("core step costs ...")
-    try:
-        from hyst_bringup.bench import cores
-        out["cores"] = cores.measure(steps=500 if quick else 2000, repeats=1 if quick else 3,
-                                     clock="wall")
-        out["cores_table"] = cores.table(out["cores"])
-    except ImportError as e:
-        out["cores_error"] = f"hyst_bringup.bench.cores is not available: {e}"
+    from hyst_bringup.bench import cores
+    out["cores"] = cores.measure(steps=500 if quick else 2000, repeats=1 if quick else 3,
+                                 clock="wall")
+    out["cores_table"] = cores.table(out["cores"])
     log("recorder ...")
     rates = (5000, 20000) if quick else (5000, 10000, 20000, 40000)
     out["recorder"] = [asdict(recorder_rate.measure(r, 1.0 if quick else 3.0)) for r in rates]
@@ -162,12 +161,9 @@ def latest_results() -> dict[str, Any]:
             "command", "wall_s", "samples", "jobs", "us_per_sample_per_job")}}
     else:
         res["sweep"] = {"file": str(sweep), "error": "no sweep results (run hyst_sweep)"}
-    try:
-        from hyst_bringup.identification.identify import NN_FILE, default_models_dir
-        nn = default_models_dir() / NN_FILE
-    except ImportError as e:
-        res["nn"] = {"error": str(e)}
-        return res
+    from hyst_bringup.identification.identify import NN_FILE, default_models_dir
+
+    nn = default_models_dir() / NN_FILE
     if nn.exists():
         with np.load(nn) as f:
             res["nn"] = {"file": str(nn),
@@ -265,15 +261,12 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
     # -- cores
     w("## 3. Core step cost (no ROS)")
     w("")
-    if "cores_table" in out:
-        w("`hyst_bringup.bench.cores.measure()` (`hyst_bench_cores`): us per step, wall clock; "
-          "pair = plant + controller, target 20 us.")
-        w("")
-        w("```")
-        w(out["cores_table"])
-        w("```")
-    else:
-        w(out.get("cores_error", "not measured"))
+    w("`hyst_bringup.bench.cores.measure()` (`hyst_bench_cores`): us per step, wall clock; "
+      "pair = plant + controller, target 20 us.")
+    w("")
+    w("```")
+    w(out["cores_table"])
+    w("```")
     w("")
 
     # -- recorder

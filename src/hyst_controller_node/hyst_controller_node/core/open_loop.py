@@ -29,6 +29,15 @@ from hyst_interfaces.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
 _BOUNDARY_EPS = 1e-9
 
 
+def segment_index(x: float) -> int:
+    """Index of the segment that a time ``x``, counted in segment lengths, falls in.
+
+    A time on a boundary, or a rounding error before it, counts to the next
+    segment (a stepped signal changes level exactly at the boundary).
+    """
+    return math.floor(x + _BOUNDARY_EPS)
+
+
 @parameter_set
 class AmplifierModelParams:
     """What the LATM's real-time machine knows of the amplifier (shared by its controllers)."""
@@ -108,7 +117,7 @@ def stepped_sine(t: float, p: OpenLoopSineParams) -> tuple[float, float]:
     tau = t - p.start_s
     if tau < 0.0:
         return 0.0, 0.0
-    segment = math.floor(tau * p.frequency_hz / p.periods_per_amplitude + _BOUNDARY_EPS)
+    segment = segment_index(tau * p.frequency_hz / p.periods_per_amplitude)
     if segment >= len(p.amplitudes_a):
         return 0.0, 0.0
     amplitude = p.amplitudes_a[segment]

@@ -47,9 +47,8 @@ from hyst_interfaces.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
 
 from .ja_inverse import JaInverse, load_ja_model
 from .nn_inverse import NnInverse, load_nn_model
-from .open_loop import AmplifierModelParams
+from .open_loop import AmplifierModelParams, segment_index
 
-_BOUNDARY_EPS = 1e-9
 #: The paper's gains read as mV per degree, in SI (see the module docstring).
 PAPER_KP_A_PER_RAD = 20e-3 * 0.05 * 180.0 / math.pi
 PAPER_KI_A_PER_RAD_S = 3500e-3 * 0.05 * 180.0 / math.pi
@@ -107,9 +106,9 @@ def latm_reference(t: float, p: LatmReferenceParams) -> float:
     if tau < 0.0:
         return 0.0
     if p.kind == "steps":
-        j = math.floor(tau / p.hold_s + _BOUNDARY_EPS)
+        j = segment_index(tau / p.hold_s)
         return p.step_levels_rad[j] if j < len(p.step_levels_rad) else 0.0
-    j = math.floor(tau * p.frequency_hz / p.periods_per_amplitude + _BOUNDARY_EPS)
+    j = segment_index(tau * p.frequency_hz / p.periods_per_amplitude)
     if j >= len(p.amplitudes_rad):
         return 0.0
     return p.amplitudes_rad[j] * math.sin(2.0 * math.pi * p.frequency_hz * tau)

@@ -58,6 +58,8 @@ import numpy as np
 
 from hyst_interfaces.params import ParameterError, param, parameter_set
 
+from .open_loop import segment_index
+
 CONSTANT, SINE, STEPPED_SINE, STEPS = "constant", "sine", "stepped_sine", "steps"
 REVERSALS, DECAYING_SINE, SIN_MINUS_COS = "reversals", "decaying_sine", "sin_minus_cos"
 #: Every reference kind.
@@ -66,8 +68,6 @@ REFERENCE_KINDS: tuple[str, ...] = (CONSTANT, SINE, STEPPED_SINE, STEPS, REVERSA
 #: Components (weight, frequency factor, phase) of the ``reversals`` profile.
 REVERSAL_COMPONENTS: tuple[tuple[float, float, float], ...] = (
     (0.5, 1.0, 0.0), (0.3, 2.3, 0.0), (0.2, 5.1, 0.0))
-#: Guard against a segment boundary computed a rounding error too early.
-_BOUNDARY_EPS = 1e-9
 
 
 @parameter_set
@@ -153,14 +153,14 @@ def reference(t: float, p: ReferenceParams) -> tuple[float, float, float]:
         s, c = math.sin(w * tau), math.cos(w * tau)
         return p.offset + a * s, moving * a * w * c, moving * -a * w * w * s
     if kind == STEPPED_SINE:
-        j = math.floor(tau * p.frequency_hz / p.periods_per_amplitude + _BOUNDARY_EPS)
+        j = segment_index(tau * p.frequency_hz / p.periods_per_amplitude)
         if j >= len(p.amplitudes):
             return p.offset, 0.0, 0.0
         aj = p.amplitudes[j]
         s, c = math.sin(w * tau), math.cos(w * tau)
         return p.offset + aj * s, moving * aj * w * c, moving * -aj * w * w * s
     if kind == STEPS:
-        j = min(math.floor(tau / p.hold_s + _BOUNDARY_EPS), len(p.levels) - 1)
+        j = min(segment_index(tau / p.hold_s), len(p.levels) - 1)
         return p.offset + p.levels[j], 0.0, 0.0
     if kind == REVERSALS:
         r = rd = rdd = 0.0
