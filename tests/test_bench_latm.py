@@ -8,15 +8,23 @@ from hyst_bringup.bench import latm
 
 
 def test_measure_returns_rows_with_measured_costs_and_targets():
-    rows = latm.measure(samples=1000, jobs=2)
+    rows = latm.measure(samples=1000, jobs=2, step_samples=1000, arrays=True)
     by_name = {r["figure"]: r for r in rows}
     for ff in ("none", "ja", "nn"):
         r = by_name[f"LATM batch path, feedforward {ff} (1 Hz, 25 mA)"]
         assert r["unit"] == "us per sample (CPU)" and r["value"] > 0.0
     assert by_name["LATM batch path, feedforward nn (1 Hz, 25 mA)"]["target"] == 20.0
-    estimate = by_name["LATM matrix, estimated from the 1 Hz cost"]
+    for ff in ("ja", "nn"):
+        assert by_name[f"LATM batch path, feedforward {ff} (5 s steps, 25 mA)"]["value"] > 0.0
+        arrays = by_name[f"LATM batch path through the array loop, feedforward {ff} "
+                         f"(5 s steps, 25 mA)"]
+        assert arrays["value"] > 0.0 and "times faster" in arrays["note"]
+    estimate = by_name["LATM matrix, estimated from the measured costs"]
     assert estimate["target"] == latm.SWEEP_TARGET_S and estimate["value"] > 0.0
     assert "97,448,400 samples" in estimate["note"]  # 252 runs, 5 s steps
+    assert by_name["LATM batch path, feedforward nn (10 Hz, 25 mA)"]["value"] > 0.0
+    assert latm.matrix_samples(False, "steps") + latm.matrix_samples(False, "sine") \
+        == latm.matrix_samples(False) == 97_448_400
     json.dumps(rows)  # plain JSON types
     for r in rows:
         assert set(r) == {"figure", "value", "unit", "target", "target_met", "note"}

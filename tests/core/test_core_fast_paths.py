@@ -29,18 +29,19 @@ def _as_lists(x: np.ndarray) -> tuple:
     return tuple(tuple(row) for row in x.tolist())
 
 
+@pytest.mark.parametrize("n", [2, 1])
 @pytest.mark.parametrize("l1, l2", [(0.02, 10.0), (0.3, 1e4), (1e-3, 2.0)])
-def test_lambert_w_lists_equal_the_block_form_bit_for_bit(l1, l2):
+def test_lambert_w_lists_equal_the_block_form_bit_for_bit(l1, l2, n):
     p = LambertWParams(l1, l2)
     rng = np.random.default_rng(3)
-    x = lambert_w_initial_state(np.zeros(2))
-    r_last = np.zeros(2)
+    x = lambert_w_initial_state(np.zeros(n))
+    r_last = np.zeros(n)
     for k in range(300):
         # monotone blocks per column: random direction and length, with some
         # leading repeats of the last input, some reversals and long runs
-        steps = np.abs(rng.standard_normal((10, 2))) * rng.choice([0.0, 1e-3, 0.05], size=(1, 2))
+        steps = np.abs(rng.standard_normal((10, n))) * rng.choice([0.0, 1e-3, 0.05], size=(1, n))
         steps[: rng.integers(0, 4)] = 0.0
-        sign = rng.choice([-1.0, 1.0], size=2)
+        sign = rng.choice([-1.0, 1.0], size=n)
         block = r_last + sign * np.cumsum(steps, axis=0)
         x_ref, y_ref = lambert_w_monotone_block(x, block, p)
         x_new, y_new = lambert_w_monotone_lists(_as_lists(x), block.T.tolist(), l1, l2)
@@ -158,3 +159,115 @@ def test_core_bench_rows_have_the_documented_fields():
         assert r["pair_us"] == r["plant_us"] + r["controller_us"]
         assert r["target_met"] == (r["pair_us"] <= TARGET_US)
         assert r["loop_steps_per_s"] == pytest.approx(1e6 / r["loop_us"])
+
+
+class _Counting(MnnBank):
+    """A bank that counts its projections."""
+
+    projections = 0
+
+    def _clip_theta(self, refresh=True):
+        self.projections += 1
+        super()._clip_theta(refresh)
+
+
+@pytest.mark.parametrize("n, params", [
+    (2, MnnParams()),                                        # far inside the box
+    (2, MnnParams(gamma_w=0.05, w_bound_a=0.02, hidden_units=7)),   # the W box binds
+    (1, MnnParams(gamma_w=1.0, gamma_v=1000.0, w_bound_a=0.01, v_bound=0.5,
+                  sensitivity_floor_n_a=0.0, force_scale_n=1.0)),   # both boxes bind
+    (1, MnnParams(gamma_v=0.0, delay_samples=3))])
+def test_skipping_the_projection_inside_the_box_changes_nothing(n, params):
+    """The projection is skipped while the weight bounds stay in the box: same bits."""
+    fast, ref = _Counting(params, 3.0, n), _Counting(params, 3.0, n)
+    ref._wb = ref._vb = math.nan  # no bound is ever inside: it projects after every update
+    clipped = 0
+    for k, (f_d, f_m, i_d) in enumerate(_inputs(1500, 4)):
+        if k % 500 == 250:  # a burst of large errors drives the weights to the bounds
+            f_m = [0.0, 0.0]
+        got = fast.step(k * 5e-4, f_d[:n], f_m[:n], i_d[:n])
+        assert got == ref.step(k * 5e-4, f_d[:n], f_m[:n], i_d[:n])
+        assert fast.norms() == ref.norms()
+        assert max(fast._bw) >= float(np.max(np.abs(fast.W)))   # the bounds hold
+        assert max(fast._bv) >= float(np.max(np.abs(fast.V)))
+        clipped += bool(np.max(np.abs(ref.W)) == params.w_bound_a)
+    assert ref.projections >= 1000  # the reference projected after every update (most steps)
+    if params.w_bound_a >= 0.1:  # weights far inside the box: nearly every projection skipped
+        assert fast.projections < ref.projections / 10
+    np.testing.assert_array_equal(fast.W, ref.W)
+    np.testing.assert_array_equal(fast.V, ref.V)
+    assert np.any(fast.W != 0.0)
+    if params.w_bound_a < 0.1:
+        assert clipped > 0  # the case did exercise the projection
+
+
+def test_the_weights_are_read_only_views():
+    comp = MnnCompensator(MnnParams(), 3.0)
+    with pytest.raises(ValueError):
+        comp.W[0] = 1.0
+    with pytest.raises(ValueError):
+        comp.V[0, 0] = 1.0
+
+
+@pytest.mark.parametrize("kind", ["stage", "force"])
+@pytest.mark.parametrize("compensation", ["none", "mnn"])
+def test_controller_step_values_equal_step(kind, compensation):
+    from hyst_controller_node.core.force_controller import ForceController, ForceControllerParams
+    from hyst_controller_node.core.stage_controller import StageController, StageControllerParams
+    from hyst_interfaces.params import build
+
+    cls, params_cls = ((StageController, StageControllerParams) if kind == "stage"
+                       else (ForceController, ForceControllerParams))
+    params = build(params_cls, {"compensation": compensation})
+    a, b = cls(params), cls(params)
+    rng = np.random.default_rng(9)
+    for k in range(300):
+        t = k * 5e-4
+        y = (rng.normal(1e-4, 1e-5, 2) if kind == "stage" else rng.uniform(0.0, 80.0, 1))
+        u, w = a.step(t, y)
+        u2, w2 = b.step_values(t, y.tolist())
+        assert type(u2) is tuple and type(w2) is tuple
+        assert u.tolist() == list(u2) and w.tolist() == list(w2)
+
+
+def test_plant_value_forms_equal_the_array_forms():
+    from hyst_plant_node.core.plant import (ReluctancePlantParams, discretise, initial_state,
+                                            plant_output, plant_output_values, plant_step,
+                                            plant_truth, plant_truth_values)
+
+    for configuration in ("stage", "fixed_target"):
+        p = discretise(ReluctancePlantParams(configuration=configuration))
+        x = initial_state(p)
+        rng = np.random.default_rng(2)
+        for k in range(100):
+            w = rng.standard_normal(len(p.sensor_channels))
+            assert plant_output(x, w, p).tolist() == plant_output_values(x, w.tolist(), p)
+            assert plant_truth(x, p).tolist() == list(plant_truth_values(x, p))
+            u = rng.uniform(0.0, 6.0, p.n_coils)
+            assert plant_step(0.0, x, tuple(u.tolist()), p) == plant_step(0.0, x, u, p)
+            x = plant_step(0.0, x, u, p)
+
+
+def test_core_bench_before_after_helpers():
+    from hyst_bringup.bench.cores import _package_paths, median_rows, only_filter, ratio_table
+
+    only = only_filter("reluctance:stage")
+    assert only("reluctance", "stage") and not only("reluctance", "force")
+    assert only_filter("latm")("latm", "pi") and only_filter(None) is None
+
+    def row(plant_us, controller_us, loop_us):
+        return {"plant": "p", "controller": "c", "scenario": "s", "variant": "", "steps": 5,
+                "repeats": 1, "clock": "wall", "plant_us": plant_us,
+                "controller_us": controller_us, "pair_us": plant_us + controller_us,
+                "loop_us": loop_us, "loop_steps_per_s": 1e6 / loop_us, "target_us": 20.0,
+                "target_met": plant_us + controller_us <= 20.0, "error": None}
+
+    merged = median_rows([[row(10.0, 4.0, 20.0)], [row(12.0, 30.0, 40.0)],
+                          [row(11.0, 6.0, 30.0)]])
+    assert merged[0]["plant_us"] == 11.0 and merged[0]["controller_us"] == 6.0
+    assert merged[0]["pair_us"] == 17.0 and merged[0]["target_met"] is True
+    assert merged[0]["loop_steps_per_s"] == pytest.approx(1e6 / 30.0)
+    text = ratio_table(merged, [row(5.5, 3.0, 15.0)])
+    assert text.splitlines()[1].split()[-4:] == ["0.50", "0.50", "0.50", "0.50"]
+    with pytest.raises(FileNotFoundError):
+        _package_paths("/nonexistent/tree")

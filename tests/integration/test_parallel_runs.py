@@ -15,8 +15,12 @@ import pytest
 
 pytestmark = pytest.mark.ros
 
-#: Short runs; a run that cross-talk stalls is stopped by the runner after 15 s.
-SETS = ["--set", "hyst_plant.duration_s=0.5", "--set", "hyst_experiment.timeout_s=15"]
+#: Short runs (yet long enough that two started together overlap: a composed run steps
+#: at several thousand samples per second); a run that cross-talk stalls is stopped by
+#: the runner after 15 s.
+DURATION_S = 3.0
+SAMPLES = 6000  # at the scenario's 0.5 ms
+SETS = ["--set", f"hyst_plant.duration_s={DURATION_S}", "--set", "hyst_experiment.timeout_s=15"]
 
 
 def _two_runs(tmp_path, env):
@@ -32,7 +36,7 @@ def _clean(out: str) -> bool:
         s = json.loads(out)
     except json.JSONDecodeError:  # no summary: the run failed
         return False
-    return (s["exit_code"] == 0 and s["steps"] == s["commands"] == 1000
+    return (s["exit_code"] == 0 and s["steps"] == s["commands"] == SAMPLES
             and s["counters"]["stale_commands"] == 0)
 
 

@@ -38,6 +38,11 @@ def test_wallclock_run_publishes_period_jitter_and_execution_time(tmp_path):
     assert summary["timing"]["plant"]["exec_max_s"] == v["exec_max_s"]
     c = summary["timing"]["controller"]
     assert 0.0 < c["exec_min_s"] <= c["exec_mean_s"] <= c["exec_max_s"]
+    # the plant's loop thread and the controller's sample thread say how they were
+    # scheduled (SCHED_FIFO where permitted, else the normal scheduler and why)
+    ctrl = final_statuses(tmp_path / "run")["hyst_controller"]
+    for status in (plant, ctrl):
+        assert status["scheduling"].startswith(("SCHED_FIFO 80", "SCHED_OTHER ("))
 
 
 def test_lockstep_run_reports_the_controller_step_time(tmp_path):

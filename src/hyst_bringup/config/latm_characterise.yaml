@@ -2,7 +2,9 @@
 # 2.2): open loop, a 1 Hz current sine whose amplitude steps through 0.1,
 # 0.2, 0.3, 0.4 and 0.5 A (the maximum current), five periods per amplitude,
 # 0.1 ms sampling, at one emulated dispersion (backlash width, 0-50 mA).
-# `hyst_characterise` runs it for the 11 dispersions 0, 5, ..., 50 mA.
+# `hyst_characterise` runs it for the 11 dispersions 0, 5, ..., 50 mA, by
+# default with the four lower levels staggered per dispersion over
+# 0.03-0.4 A (`--amplitudes scenario` plays these levels everywhere).
 # The plant's duration must cover the signal: amplitudes x periods / f.
 # The summary's "error" is the encoder's quantisation error (true angle
 # minus encoder reading): an open-loop run has no reference to track.

@@ -5,6 +5,14 @@
 the controller, advance the plant), so a bag recorded through the graph and
 the arrays returned here hold the same numbers, bit for bit. Sweeps and
 tests use it where the ROS transport is not under study.
+
+A controller with ``step_values`` (plain floats in and out, the numbers of
+its ``step``) runs with the plant's plain-float forms (``measure_values``,
+``truth_values``, ``advance_values`` of
+:class:`hyst_plant_node.core.simulator.SampledPlant`): no array per channel
+vector per sample; the rows are collected in flat lists of floats and
+become the record's arrays once, at the end. The numbers are the same as
+with the array forms (a test compares the two loops bit for bit).
 """
 
 from __future__ import annotations
@@ -70,6 +78,8 @@ def run_direct(sim: Any, controller: Any, n_samples: int, *, truth: bool = True)
     """
     index = [sim.sensor_channels.index(c) for c in controller.sensor_channels]
     identity = index == list(range(len(sim.sensor_channels)))
+    if getattr(controller, "step_values", None) is not None and hasattr(sim, "advance_values"):
+        return _run_values(sim, controller, n_samples, truth, None if identity else index)
     index = np.array(index)
     t, ys, zs, us, ws = [], [], [], [], []
     measure, advance, step = sim.measure, sim.advance, controller.step
@@ -88,9 +98,58 @@ def run_direct(sim: Any, controller: Any, n_samples: int, *, truth: bool = True)
         if sim.safe_state:
             break
     truth_rows = np.array(zs) if truth else np.empty((0, len(sim.truth_channels)))
+    return _record(sim, controller, np.array(t, dtype=np.int64), np.array(ys), truth_rows,
+                   np.array(us), np.array(ws))
+
+
+def _run_values(sim: Any, controller: Any, n_samples: int, truth: bool,
+                index: list[int] | None) -> LoopRecord:
+    """:func:`run_direct` through the plain-float forms (the same calls, the same numbers).
+
+    The rows go into flat lists of floats (no container per sample: nothing
+    for the cyclic garbage collector to scan, however long the run) and
+    become arrays once, at the end.
+    """
+    t: list[int] = []
+    ys: list[float] = []
+    zs: list[float] = []
+    us: list[float] = []
+    ws: list[float] = []
+    measure, advance, step = sim.measure_values, sim.advance_values, controller.step_values
+    read_truth = sim.truth_values if truth else None
+    add_t, add_y, add_z, add_u, add_w = t.append, ys.extend, zs.extend, us.extend, ws.extend
+    for _ in range(n_samples):
+        t_ns = sim.t_ns
+        y = measure()
+        if read_truth is not None:
+            add_z(read_truth())
+        u, w = step(ns_to_s(t_ns), y if index is None else [y[i] for i in index])
+        add_t(t_ns)
+        add_y(y)
+        add_u(u)
+        add_w(w)
+        advance(u)
+        if sim.safe_state:
+            break
+
+    def rows(values: list[float], names: tuple[str, ...], n_rows: int) -> np.ndarray:
+        if len(values) != n_rows * len(names):
+            raise ValueError(f"run_direct: {len(values)} values for {n_rows} rows of "
+                             f"{len(names)} channels ({', '.join(names)})")
+        return np.array(values, dtype=float).reshape(n_rows, len(names))
+
+    n = len(t)
+    return _record(sim, controller, np.array(t, dtype=np.int64),
+                   rows(ys, sim.sensor_channels, n),
+                   rows(zs, sim.truth_channels, n if truth else 0),
+                   rows(us, controller.command_channels, n),
+                   rows(ws, controller.internal_channels, n))
+
+
+def _record(sim: Any, controller: Any, t_ns: np.ndarray, sensors: np.ndarray,
+            truth: np.ndarray, commands: np.ndarray, internals: np.ndarray) -> LoopRecord:
     return LoopRecord(
-        t_ns=np.array(t, dtype=np.int64), sensors=np.array(ys), truth=truth_rows,
-        commands=np.array(us), internals=np.array(ws),
+        t_ns=t_ns, sensors=sensors, truth=truth, commands=commands, internals=internals,
         sensor_channels=tuple(sim.sensor_channels), truth_channels=tuple(sim.truth_channels),
         command_channels=tuple(controller.command_channels),
         internal_channels=tuple(controller.internal_channels), fault=sim.fault)

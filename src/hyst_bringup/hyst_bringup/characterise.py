@@ -15,6 +15,19 @@ paper's figure 2); the run summaries and the runs' wall time go to
 the report from existing bags. Exit code 0 when every run finished, else the
 first failing run's code.
 
+Amplitude levels. Each run plays the scenario's number of amplitudes (the
+paper's five, five periods each), the last one the maximum current. By
+default (``--amplitudes staggered``) the levels below the maximum are
+spread geometrically over ``--stagger-range`` (0.03-0.4 A) and shifted per
+dispersion by a golden-ratio offset (:func:`staggered_amplitudes`), so the
+11 data sets together hold 44 different reversal amplitudes instead of the
+same four: the NN inverse learns its reversal curves (``theta_inv``) from
+these, and the closed-loop tests reverse at 4-16 deg, where the fixed
+levels 0.1-0.4 A (7.9-19.3 deg at 0 mA) leave the 4 deg loop outside the
+data and the others between its loops. ``--amplitudes scenario`` (or a
+``--set hyst_controller.amplitudes_a=[...]``) plays the scenario's levels
+at every dispersion.
+
 ``--frequencies-hz`` adds runs at other sine frequencies (the identification
 excitation; bags ``d<width>mA_f<f>Hz``, 1 Hz keeps the paper's name).
 ``--batch`` runs the same scenarios through the batch path
@@ -58,6 +71,57 @@ def run_name(dispersion_ma: float, frequency_hz: float = 1.0) -> str:
     return name
 
 
+#: Golden-ratio conjugate: the offsets ``frac((j + 1) g)`` of consecutive runs are far apart.
+GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+
+
+def staggered_amplitudes(index: int, levels: int, top_a: float, low_a: float,
+                         high_a: float) -> list[float]:
+    """Amplitude levels of run ``index``: ``levels - 1`` staggered ones, then ``top_a``.
+
+    Level ``i`` (0-based, below the top) is ``low_a (high_a / low_a) ** ((i +
+    o) / (levels - 1))`` with the run's offset ``o = frac((index + 1) g)``,
+    ``g`` the golden-ratio conjugate: every run spans the same geometric
+    range, and the runs' levels interleave.
+
+    Parameters
+    ----------
+    index : int
+        Run number (0, 1, ...).
+    levels : int
+        Levels per run, the top one included (at least 2).
+    top_a : float
+        Last level (the maximum current), A.
+    low_a, high_a : float
+        Range of the staggered levels, A (``0 < low_a < high_a <= top_a``).
+
+    Returns
+    -------
+    list of float
+        Ascending amplitudes, A (rounded to 1 uA).
+    """
+    if levels < 2 or not 0.0 < low_a < high_a <= top_a:
+        raise ValueError(f"staggered amplitudes need levels >= 2 and 0 < low ({low_a:g} A) "
+                         f"< high ({high_a:g} A) <= top ({top_a:g} A)")
+    offset = ((index + 1) * GOLDEN) % 1.0
+    n = levels - 1
+    return [round(low_a * (high_a / low_a) ** ((i + offset) / n), 6)
+            for i in range(n)] + [top_a]
+
+
+def amplitude_overrides(dispersions_ma: list[float], overrides: list[str], mode: str,
+                        low_a: float, high_a: float) -> dict[float, list[str]]:
+    """The amplitude override of each dispersion's run (none: the scenario's levels)."""
+    if mode == "scenario" or any(o.startswith("hyst_controller.amplitudes_a=")
+                                 for o in overrides):
+        return {d: [] for d in dispersions_ma}
+    amplitudes = load_scenario(SCENARIO, overrides).resolved[CONTROLLER]["amplitudes_a"]
+    top = max(float(a) for a in amplitudes)
+    return {d: [f"hyst_controller.amplitudes_a="
+                f"{staggered_amplitudes(j, len(amplitudes), top, low_a, high_a)!r}"]
+            for j, d in enumerate(dispersions_ma)}
+
+
 def run_overrides(dispersion_ma: float, frequency_hz: float, overrides: list[str]) -> list[str]:
     """Scenario overrides of one run (the plant's duration follows the signal)."""
     sets = [f"hyst_plant.backlash.width_a={dispersion_ma * 1e-3!r}"]
@@ -84,14 +148,20 @@ def _batch_run(job: tuple[float, float, list[str]]):
 
 
 def run_batch(folder: Path, dispersions_ma: list[float], frequencies_hz: list[float],
-              overrides: list[str], jobs: int) -> Path:
-    """Every (dispersion, frequency) through the batch path; writes ``dataset.npz``."""
+              overrides: list[str], jobs: int,
+              per_run: dict[float, list[str]] | None = None) -> Path:
+    """Every (dispersion, frequency) through the batch path; writes ``dataset.npz``.
+
+    ``per_run`` adds overrides to each dispersion's runs (the staggered amplitudes).
+    """
     import multiprocessing
 
     from hyst_bringup.identification.dataset import export_runs
     from hyst_bringup.identification.progress import ProgressBar
 
-    work = [(d, f, list(overrides)) for d in dispersions_ma for f in frequencies_hz]
+    per_run = per_run or {}
+    work = [(d, f, list(overrides) + per_run.get(d, [])) for d in dispersions_ma
+            for f in frequencies_hz]
     bar = ProgressBar("hyst_characterise", len(work))
     runs = []
     with multiprocessing.get_context("fork").Pool(jobs) as pool:
@@ -134,8 +204,12 @@ def check_run(summary: dict, n_samples: int) -> str:
 
 
 def run_all(bags: Path, dispersions_ma: list[float], overrides: list[str],
-            jobs: int) -> dict[float, dict]:
-    """Run every dispersion; returns each run's JSON summary (or its exit code)."""
+            jobs: int, per_run: dict[float, list[str]] | None = None) -> dict[float, dict]:
+    """Run every dispersion; returns each run's JSON summary (or its exit code).
+
+    ``per_run`` adds overrides to each dispersion's run (the staggered amplitudes).
+    """
+    per_run = per_run or {}
     # no ROS_DOMAIN_ID for the runs: each hyst_experiment reserves a domain of its own
     # (hyst_interfaces.domains), so parallel runs and other graphs never see each other
     env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
@@ -146,7 +220,8 @@ def run_all(bags: Path, dispersions_ma: list[float], overrides: list[str],
         for slot in range(jobs):
             if slot not in running and pending:
                 d = pending.pop(0)
-                running[slot] = (d, subprocess.Popen(_command(bags, d, overrides), env=env,
+                running[slot] = (d, subprocess.Popen(_command(bags, d, overrides + per_run.get(d, [])),
+                                                     env=env,
                                                      stdout=subprocess.PIPE,
                                                      stderr=subprocess.DEVNULL, text=True))
         time.sleep(0.05)
@@ -180,32 +255,34 @@ def write_report(folder: Path, report_dir: Path, name: str, command: str) -> Pat
     loop_wall = [runs.get("summaries", {}).get(p.name, {}).get("loop_wall_s", math.nan)
                  for _, p in rows]
     commands = runs.get("commands", [])
-    amplitudes = [lp["amplitude_a"] for lp in first["loops"]]
+    levels = len(first["loops"])
     lines = [
         f"# LATM characterisation ({name})", "",
         f"Generated by `{command}`; do not edit by hand. The numbers come from",
         "the bags (encoder angle, clamp current, played command) through",
         "`hyst_bringup.analysis.latm`.", "",
         f"- {len(rows)} bags, {first['samples']} samples each at "
-        f"{first['sample_time_s'] * 1e3:g} ms; amplitudes "
-        f"{', '.join(f'{a:g}' for a in amplitudes)} A",
+        f"{first['sample_time_s'] * 1e3:g} ms, {levels} amplitude levels each (listed per "
+        f"bag below)",
         f"- loop wall time per run (composed graph, events executor): "
         f"{min(loop_wall):.0f} to {max(loop_wall):.0f} s; wall time of the run "
         f"command(s): " + ", ".join(f"{c['wall_s']:.0f} s for {len(c['runs'])} runs with "
                                     f"{c['jobs']} at once" for c in commands), "",
         f"![loops at {', '.join(map(str, FIGURE_DISPERSIONS_MA))} mA]({fig.name})", "",
-        "Loop of the last period at each amplitude: height = peak-to-peak encoder angle,",
-        "width = clamp current between the rising and the falling branch at 0 rad.", "",
-        "| dispersion [mA] | " + " | ".join(f"height @ {a:g} A [deg]" for a in amplitudes)
-        + " | " + " | ".join(f"width @ {a:g} A [mA]" for a in amplitudes)
+        "Loop of the last period at each amplitude level: height = peak-to-peak encoder",
+        "angle, width = clamp current between the rising and the falling branch at 0 rad.", "",
+        "| dispersion [mA] | amplitudes [A] | "
+        + " | ".join(f"height {j + 1} [deg]" for j in range(levels))
+        + " | " + " | ".join(f"width {j + 1} [mA]" for j in range(levels))
         + " | samples / amplitude |",
-        "| --- |" + " --- |" * (2 * len(amplitudes) + 1),
+        "| --- | --- |" + " --- |" * (2 * levels + 1),
     ]
     for m, _ in rows:
         heights = " | ".join(f"{math.degrees(lp['height_rad']):.2f}" for lp in m["loops"])
         widths = " | ".join(f"{1e3 * lp['width_a']:.1f}" for lp in m["loops"])
         counts = sorted({lp["samples"] for lp in m["loops"]})
-        lines.append(f"| {1e3 * m['dispersion_a']:g} | {heights} | {widths} | "
+        amplitudes = ", ".join(f"{lp['amplitude_a']:g}" for lp in m["loops"])
+        lines.append(f"| {1e3 * m['dispersion_a']:g} | {amplitudes} | {heights} | {widths} | "
                      f"{', '.join(map(str, counts))} |")
     path = report_dir / f"{name}.md"
     path.write_text("\n".join(lines) + "\n")
@@ -224,6 +301,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--frequencies-hz", type=float, nargs="+", default=[1.0],
                    help="sine frequencies, one run each per dispersion (default 1: the "
                    "paper's)")
+    p.add_argument("--amplitudes", choices=("staggered", "scenario"), default="staggered",
+                   help="amplitude levels: staggered per dispersion over --stagger-range "
+                   "(default), or the scenario's at every dispersion (also when "
+                   "--set hyst_controller.amplitudes_a=... is given)")
+    p.add_argument("--stagger-range", type=float, nargs=2, metavar=("LOW_A", "HIGH_A"),
+                   default=[0.03, 0.4],
+                   help="range of the staggered levels below the maximum, A (default "
+                   "0.03 0.4)")
     p.add_argument("--batch", action="store_true",
                    help="run through the batch path (no bags): write the data set only")
     p.add_argument("--jobs", type=int, default=1, help="runs at once (default 1)")
@@ -245,7 +330,9 @@ def main(argv: list[str] | None = None) -> int:
         if not any(o.startswith("hyst_plant.duration_s=") for o in overrides):
             overrides.append(f"hyst_plant.duration_s={signal_duration_s(overrides)!r}")
         load_scenario(SCENARIO, overrides)
-    except (ParameterError, FileNotFoundError) as e:
+        per_run = amplitude_overrides(args.dispersions_ma, overrides, args.amplitudes,
+                                      *args.stagger_range)
+    except (ParameterError, FileNotFoundError, ValueError) as e:
         print(f"hyst_characterise: {e}", file=sys.stderr)
         return 2
     folder = (args.bags_dir or bags_root()).resolve() / args.name
@@ -255,7 +342,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         folder.mkdir(parents=True, exist_ok=True)
         dataset = run_batch(folder, args.dispersions_ma, args.frequencies_hz, list(args.set),
-                            max(1, args.jobs))
+                            max(1, args.jobs), per_run)
         print(f"hyst_characterise: data set {dataset} ({time.monotonic() - t0:.1f} s)",
               file=sys.stderr)
         return 0
@@ -272,7 +359,7 @@ def main(argv: list[str] | None = None) -> int:
                   file=sys.stderr)
             return 2
         folder.mkdir(parents=True, exist_ok=True)
-        results = run_all(folder, args.dispersions_ma, overrides, max(1, args.jobs))
+        results = run_all(folder, args.dispersions_ma, overrides, max(1, args.jobs), per_run)
         n_samples = round(signal_duration_s(overrides) / load_scenario(
             SCENARIO, overrides).resolved["hyst_plant"]["sample_time_s"])
         problems = {d: check_run(results[d], n_samples) for d in args.dispersions_ma}

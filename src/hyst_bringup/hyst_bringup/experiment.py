@@ -6,7 +6,10 @@ the plant, the controller and the recorder
 
 * ``--launch process``: as three processes started like ``ros2 run`` would
   (``lib/<pkg>/<executable> --ros-args --params-file ...``), or
-* ``--launch composed``: as three nodes in this process on one executor.
+* ``--launch composed``: as three nodes in this process on one executor;
+  the recorder takes the plant's and the controller's messages from a
+  :class:`~hyst_interfaces.ros_edge.LocalTap` (function calls, lossless, in
+  publishing order), the plant and the controller talk through DDS.
 
 ``--executor`` (or the scenario's ``executor``) chooses the rclpy executor:
 the one executor of the composed mode, or the executor of the plant and
@@ -46,11 +49,17 @@ from hyst_bringup.summary import final_statuses, summarize
 from hyst_controller_node.core.current import COMPENSATION_KINDS
 from hyst_interfaces.domains import isolate_run
 from hyst_interfaces.params import ParameterError
-from hyst_interfaces.ros_edge import make_executor, ros_session
+from hyst_interfaces.realtime import fifo_preexec
+from hyst_interfaces.ros_edge import LocalTap, make_executor, ros_session, spin_some
 
 EXIT_FAILURE, EXIT_INVALID = 1, 2
 #: Wall time the recorder process gets after the plant process ended [s].
 RECORDER_GRACE_S = 30.0
+#: SCHED_FIFO priority of the recorder process in wall-clock runs (below the plant's and the
+#: controller's real-time threads, ``realtime.priority`` 80 by default): over reliable QoS a
+#: recorder that the machine's load holds back stops acknowledging, the plant's writer history
+#: fills and its publish blocks until the recorder catches up (milliseconds under load).
+RECORDER_WALLCLOCK_PRIORITY = 60
 
 #: Timing keys of the plant's (wall clock) and the controller's final /diagnostics status.
 PLANT_TIMING = ("ticks", "period_mean_s", "period_min_s", "period_max_s", "jitter_p50_s",
@@ -136,9 +145,8 @@ def _runtime_values(req: RunRequest) -> dict[str, dict]:
     lockstep = req.clock_mode == "lockstep"
     recorder = {"use_sim_time": lockstep, "output_dir": str(req.bags_dir),
                 "run_name": req.run_name}
-    if req.launch_mode == "composed" and req.executor == "events":
-        recorder["source_timestamps"] = False  # no MessageInfo under this EventsExecutor
-        recorder["drain_queues"] = False  # it dispatches each message cheaply itself
+    # composed: the recorder takes every message from the nodes' LocalTap (with its
+    # publish time), through no executor, so neither MessageInfo nor draining matters
     # Only the recorder reads simulated time (the log time of its messages). The plant
     # is the source of /clock and the controller works from the sample stamps and a
     # steady-clock watchdog; under use_sim_time each would take every /clock message
@@ -146,7 +154,9 @@ def _runtime_values(req: RunRequest) -> dict[str, dict]:
     return {
         PLANT: {"use_sim_time": False, "bench.clock_mode": req.clock_mode},
         # the recorder runs in every experiment: the first commands wait for its readers
-        CONTROLLER: {"use_sim_time": False, "wait_for_recorder": True},
+        # wall clock: the controller answers each sample from a real-time thread
+        CONTROLLER: {"use_sim_time": False, "wait_for_recorder": True,
+                     "realtime_thread": not lockstep},
         RECORDER: recorder,
     }
 
@@ -189,7 +199,10 @@ def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
             cmd = [_executable(package, exe), "--executor", executor,
                    "--ros-args", "--params-file", str(params_file)]
             # own session: the runner decides the stop order; node output to stderr
-            procs[node] = subprocess.Popen(cmd, stdout=sys.stderr, start_new_session=True)
+            rt = (fifo_preexec(RECORDER_WALLCLOCK_PRIORITY)
+                  if node == RECORDER and req.clock_mode == "wallclock" else None)
+            procs[node] = subprocess.Popen(cmd, stdout=sys.stderr, start_new_session=True,
+                                           preexec_fn=rt)
         plant, recorder = procs[PLANT], procs[RECORDER]
         plant_ended = None
         while plant.poll() is None or recorder.poll() is None:
@@ -233,7 +246,12 @@ def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
 
 
 def run_composed(req: RunRequest, params_file: Path, stop: _Stop) -> int:
-    """Run the three nodes in this process on one executor; return the plant's code."""
+    """Run the three nodes in this process on one executor; return the plant's code.
+
+    The recorder takes the other nodes' messages from their shared
+    :class:`~hyst_interfaces.ros_edge.LocalTap`, not through DDS; the executor
+    is spun with :func:`~hyst_interfaces.ros_edge.spin_some`.
+    """
     import rclpy
 
     from hyst_bringup.recorder_node import RecorderNode
@@ -242,19 +260,22 @@ def run_composed(req: RunRequest, params_file: Path, stop: _Stop) -> int:
 
     deadline = time.monotonic() + req.scenario.experiment.timeout_s
     nodes = []
+    # the recorder takes the messages of the nodes of this process from the tap
+    # (function calls), not through DDS: no delivery and callback per message
+    tap = LocalTap()
     with ros_session(["--ros-args", "--params-file", str(params_file)],
                      signal_handler_options=rclpy.signals.SignalHandlerOptions.NO):
         try:
-            recorder = RecorderNode()
+            recorder = RecorderNode(tap=tap)
             nodes.append(recorder)
-            nodes.append(ControllerNode())
-            plant = PlantNode()
+            nodes.append(ControllerNode(tap=tap))
+            plant = PlantNode(tap=tap)
             nodes.append(plant)
             executor = make_executor(req.executor)
             for n in nodes:
                 executor.add_node(n)
             while not recorder.done and not stop.requested and time.monotonic() < deadline:
-                executor.spin_once(timeout_sec=0.1)
+                spin_some(executor, 0.05)
             if stop.requested:
                 return stop.exit_code
             return plant.exit_code if recorder.done else EXIT_FAILURE

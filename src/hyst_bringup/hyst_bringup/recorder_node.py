@@ -24,18 +24,31 @@ End of run: the plant publishes a ``/diagnostics`` status named
 time, until it holds at least that many messages on each topic
 (``/bench/sensors``, ``/bench/truth``: samples; ``/clock``: clock_messages,
 or samples when absent; ``/bench/command``, ``/controller/internals``:
-commands), finishes the bag, logs what it got against what was announced and
-sets :attr:`RecorderNode.done`.
+commands) and, when it has recorded a controller status, the controller's
+last one (state ``plant_ended``, at most :data:`FINAL_STATUS_GRACE_S` more),
+finishes the bag, logs what it got against what was announced and sets
+:attr:`RecorderNode.done`.
 
 Cost: the bench publishes five messages per sample, and rclpy's
 ``SingleThreadedExecutor`` rebuilds its wait set for every message it
 delivers, which cost the recorder more than writing the bag. So each
-callback, after writing its message, drains every subscription (takes
-whatever messages are already queued, in topic order) before it returns to
-the executor: one wake-up per burst instead of one per message. Their log
-time is the clock when they are taken. ``drain_queues: false`` turns this
-off; the runner does so under the EventsExecutor, which dispatches every
-message cheaply itself.
+callback, after writing its message, waits ``drain_wait_s`` (the messages
+of the next samples queue up meanwhile) and then drains every subscription
+(takes whatever messages are queued, in topic order) before it returns to
+the executor: one wake-up per batch instead of one per message. Their log
+time is the newest ``/clock`` taken before them. ``drain_queues: false``
+turns this off. Under ``use_sim_time`` the recorder's own ``/clock``
+messages set its node clock; rclpy's time source subscription to
+``/clock`` (a second delivery and a deserialising callback per sample) is
+removed.
+
+In a composed graph (:func:`hyst_bringup.experiment.run_composed`) the
+recorder is given the nodes' :class:`~hyst_interfaces.ros_edge.LocalTap`:
+it subscribes to nothing through DDS and receives every message the nodes
+of its process publish as a function call, in publishing order, with the
+wall-clock publish time and the publisher's sequence number (rclpy has no
+intra-process transport; each DDS delivery and executor callback cost more
+than the recorder's work on the message).
 """
 
 from __future__ import annotations
@@ -57,11 +70,12 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
+from rclpy.time import Time
 
 from hyst_bringup.bag.writer import BagWriter, TopicInfo
 from hyst_interfaces import topics
 from hyst_interfaces.params import ParameterError, flatten, param, parameter_set
-from hyst_interfaces.ros_edge import declare_parameter_set, qos_profile, run_node
+from hyst_interfaces.ros_edge import LocalTap, declare_parameter_set, qos_profile, run_node
 from hyst_interfaces.topics import QosSpec
 
 #: Name of the plant's status in ``/diagnostics``.
@@ -71,6 +85,9 @@ FINAL_STATES = topics.FINAL_STATES
 _CHECK_PERIOD_S = 0.01
 #: ``builtin_interfaces/Time`` of a serialised ``rosgraph_msgs/Clock`` (after the CDR header).
 _STAMP = struct.Struct("<iI")
+#: Longest wait, once the announced counts are in, for the controller's last status
+#: (``plant_ended``, its answer to the plant's final one) when a controller was heard [s].
+FINAL_STATUS_GRACE_S = 0.5
 #: Longest wait for the controller's writers before subscribing to the samples [s]
 #: (see :meth:`RecorderNode._subscribe_sensors`).
 SENSORS_GATE_TIMEOUT_S = 10.0
@@ -98,6 +115,10 @@ class RecorderParams:
     drain_queues: bool = param(True, "after each message, take every message already queued "
                                "on the subscriptions (one executor wake-up per burst; for the "
                                "SingleThreadedExecutor, false under the EventsExecutor)")
+    drain_wait_s: float = param(0.002, "with drain_queues: wall time to let messages queue up "
+                                "after a wake-up before taking them all (fewer executor "
+                                "wake-ups per message; the queues hold qos_depth per topic)",
+                                "s", 0.0, 0.1)
 
     def validate(self) -> None:
         """Cross-parameter rules (after every range check)."""
@@ -130,6 +151,9 @@ class RecorderNode(Node):
 
     Parameters
     ----------
+    tap : LocalTap, optional
+        Take the bench topics from this tap (the nodes of this process)
+        instead of subscribing to them.
     **kwargs
         Passed to :class:`rclpy.node.Node` (``context``,
         ``parameter_overrides``, ...).
@@ -142,7 +166,7 @@ class RecorderNode(Node):
         When the bag directory exists and is not empty.
     """
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, tap: LocalTap | None = None, **kwargs: Any) -> None:
         super().__init__("hyst_recorder", **kwargs)
         self.params: RecorderParams = declare_parameter_set(self, RecorderParams)
         self.run_name = self.params.run_name or default_run_name()
@@ -157,6 +181,11 @@ class RecorderNode(Node):
             # own /clock subscription, so a drained burst is stamped as it arrived)
             self._sim_time = bool(self.get_parameter("use_sim_time").value)
             self._sim_ns = self._clock.now().nanoseconds if self._sim_time else 0
+            if self._sim_time:
+                # rclpy's time source takes /clock through a subscription of its own
+                # (a second delivery and a deserialising callback per sample); the
+                # recorder's /clock messages set the node clock instead (_record)
+                self._time_source.detach_node()
             self._steady = Clock(clock_type=ClockType.STEADY_TIME)
             self._lock = threading.Lock()
             self._done = False
@@ -165,18 +194,24 @@ class RecorderNode(Node):
             self._missing: dict[str, int] = {}
             self._deadline = 0.0
             self._received_at_deadline = 0
+            self._controller_seen = False     # a hyst_controller status was recorded
+            self._controller_final = False    # ... and its plant_ended one
+            self._end_started = 0.0
             self._end_timer = None
             qos = qos_profile(QosSpec(self.params.qos_reliable, self.params.qos_depth))
             self._qos = qos
             self._topic_subs = []
             for topic, type_name in topics.BENCH_TOPICS.items():
                 self._writer.add_topic(TopicInfo(topic, type_name, qos))
-                if topic != topics.SENSORS:
+                if tap is not None:
+                    tap.subscribe(topic, partial(self._on_local_message, topic))
+                elif topic != topics.SENSORS:
                     self._subscribe(topic)
-            # reliability fix (H3): see _subscribe_sensors
-            self._sensors_deadline = time.monotonic() + SENSORS_GATE_TIMEOUT_S
-            self._sensors_timer = self.create_timer(_CHECK_PERIOD_S, self._subscribe_sensors,
-                                                    clock=self._steady)
+            if tap is None:
+                # reliability fix (H3): see _subscribe_sensors
+                self._sensors_deadline = time.monotonic() + SENSORS_GATE_TIMEOUT_S
+                self._sensors_timer = self.create_timer(
+                    _CHECK_PERIOD_S, self._subscribe_sensors, clock=self._steady)
             self.get_logger().info(f"recording {len(topics.BENCH_TOPICS)} topics into "
                                    f"{self.bag_dir}")
         except BaseException:
@@ -251,16 +286,28 @@ class RecorderNode(Node):
     def _on_message_no_info(self, topic: str, data: bytes) -> None:
         self._on_message(topic, data, {})
 
+    def _on_local_message(self, topic: str, data: bytes, publish_ns: int, sequence: int) -> None:
+        """A message handed over by the :class:`LocalTap` of a composed graph."""
+        self._record(topic, data, {"source_timestamp": publish_ns,
+                                   "publication_sequence_number": sequence}
+                     if self.params.source_timestamps else {})
+
     def _on_message(self, topic: str, data: bytes, info: dict) -> None:
         self._record(topic, data, info)
         if self.params.drain_queues:
+            if self.params.drain_wait_s and not self._done:
+                time.sleep(self.params.drain_wait_s)
             self._drain()
 
     def _record(self, topic: str, data: bytes, info: dict) -> None:
         if self._sim_time:
             if topic == topics.CLOCK and len(data) >= 12:
                 sec, nanosec = _STAMP.unpack_from(data, 4)
-                self._sim_ns = max(self._sim_ns, sec * 1_000_000_000 + nanosec)
+                t_ns = sec * 1_000_000_000 + nanosec
+                if t_ns > self._sim_ns:
+                    self._sim_ns = t_ns
+                    self._clock.set_ros_time_override(Time(nanoseconds=t_ns,
+                                                           clock_type=ClockType.ROS_TIME))
             log_ns = self._sim_ns
         else:
             log_ns = self._clock.now().nanoseconds
@@ -269,7 +316,7 @@ class RecorderNode(Node):
                 return
             self._writer.write(topic, data, log_ns, info.get("source_timestamp") or log_ns,
                                info.get("publication_sequence_number") or 0)
-        if topic == topics.DIAGNOSTICS and self._end_state is None:
+        if topic == topics.DIAGNOSTICS and not (self._end_state and self._controller_final):
             self._on_diagnostics(data)
 
     def _drain(self, limit: int = 10000) -> None:
@@ -291,13 +338,18 @@ class RecorderNode(Node):
     def _on_diagnostics(self, data: bytes) -> None:
         arr = deserialize_message(data, DiagnosticArray)
         for status in arr.status:
-            if status.name != PLANT_STATUS:
+            if status.name == topics.CONTROLLER_STATUS:
+                self._controller_seen = True
+                if any(kv.key == "state" and kv.value == topics.STATE_PLANT_ENDED
+                       for kv in status.values):
+                    self._controller_final = True
+                continue
+            if status.name != PLANT_STATUS or self._end_state is not None:
                 continue
             values = {kv.key: kv.value for kv in status.values}
             state = values.get("state")
             if state in FINAL_STATES:
                 self._start_end(state, values)
-                return
 
     def _start_end(self, state: str, values: dict[str, str]) -> None:
         samples = _int_value(values, "samples")
@@ -317,7 +369,8 @@ class RecorderNode(Node):
             expected[topics.INTERNALS] = commands
         self._end_state = state
         self._expected = expected
-        self._deadline = time.monotonic() + self.params.end_timeout_s
+        self._end_started = time.monotonic()
+        self._deadline = self._end_started + self.params.end_timeout_s
         self._received_at_deadline = self._received()
         self.get_logger().info(f"plant ended the run ({state}); waiting up to "
                                f"{self.params.end_timeout_s:g} s for {expected}")
@@ -337,10 +390,13 @@ class RecorderNode(Node):
     def _check_end(self) -> bool:
         if self._done:
             return True
+        now = time.monotonic()
         if not self._short():
+            if (self._controller_seen and not self._controller_final
+                    and now < self._end_started + FINAL_STATUS_GRACE_S):
+                return False  # the controller's last status is on its way
             self.finish()
             return True
-        now = time.monotonic()
         received = self._received()
         if received > self._received_at_deadline:   # still draining: wait on
             self._received_at_deadline = received

@@ -27,6 +27,13 @@ every change of state, with the execution time of a sample (control step and
 publishing: ``exec_min_s``, ``exec_mean_s``, ``exec_max_s``) and the longest
 wall time between two samples (``sample_interval_max_s``).
 
+With ``realtime_thread`` (the runner sets it for wall-clock runs) the sensor
+samples are taken and answered by a thread of the node's own, the moment they
+come, from a subscription that no executor serves
+(:class:`~hyst_interfaces.ros_edge.RealtimeInput`), under ``SCHED_FIFO`` where
+permitted (:class:`~hyst_interfaces.realtime.RealtimeSession`,
+``realtime.*``); a runtime parameter change waits for the step in progress.
+
 Messages of the fixed channel layout are parsed and serialised by
 :class:`~hyst_interfaces.ros_edge.VectorCodec` (no per-message rclpy
 conversion); a sensor message of another layout is deserialised and looked
@@ -38,6 +45,7 @@ from __future__ import annotations
 import math
 import random
 import sys
+import threading
 import time
 
 import numpy as np
@@ -50,8 +58,9 @@ from sensor_msgs.msg import JointState
 from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_controller_node.node_params import ControllerNodeParams
 from hyst_interfaces import topics
-from hyst_interfaces.ros_edge import (VectorCodec, declare_parameter_set,
-                                      qos_profile, run_node, vector_stamp_ns,
+from hyst_interfaces.realtime import RealtimeSession
+from hyst_interfaces.ros_edge import (LocalTap, RealtimeInput, VectorCodec, declare_parameter_set,
+                                      qos_profile, run_node, tapped, vector_stamp_ns,
                                       watch_parameter_set)
 from hyst_interfaces.stamps import ns_to_s, split_ns
 from hyst_interfaces.topics import QosSpec
@@ -80,7 +89,10 @@ class ControllerNode(Node):
         ``waiting`` (no sample yet), ``running`` or ``sensor_timeout``.
     """
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, tap: LocalTap | None = None, **kwargs) -> None:
+        """``tap``: also hand every published message to a recorder in this process
+        (:class:`~hyst_interfaces.ros_edge.LocalTap`, composed graphs); ``kwargs`` go to
+        :class:`rclpy.node.Node`."""
         super().__init__("hyst_controller", **kwargs)
         self.node_params: ControllerNodeParams = declare_parameter_set(self, ControllerNodeParams)
         model = CONTROLLERS[self.node_params.controller]
@@ -88,13 +100,23 @@ class ControllerNode(Node):
         self.core = model.driver(self.params)
         watch_parameter_set(self, model.params, self._apply_params)
         qos = qos_profile(QosSpec(self.node_params.qos_reliable, self.node_params.qos_depth))
-        self._pub_command = self.create_publisher(JointState, topics.COMMAND, qos)
-        self._pub_internals = self.create_publisher(JointState, topics.INTERNALS, qos)
-        self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos)
+        self._pub_command = tapped(tap, self.create_publisher(JointState, topics.COMMAND, qos))
+        self._pub_internals = tapped(tap, self.create_publisher(JointState, topics.INTERNALS,
+                                                                qos))
+        self._pub_diag = tapped(tap, self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+                                                           qos))
         # the hot path: fixed-layout messages serialised and parsed by codecs (no
         # per-message rclpy conversion); a sample of another layout is deserialised
-        self._sub = self.create_subscription(JointState, topics.SENSORS, self._on_sensor_data,
-                                             qos, raw=True)
+        # (realtime_thread: taken by a real-time thread of this node's, not by the executor)
+        self._step_lock = threading.Lock()  # a sample's step against a parameter change
+        # best effort: a lost sample is one unanswered sample, where a reliable reader
+        # would hold every later one until the repair
+        self._io = (RealtimeInput(self, JointState, topics.SENSORS,
+                                  qos_profile(QosSpec(False, self.node_params.qos_depth)),
+                                  self._on_sensor_locked)
+                    if self.node_params.realtime_thread else None)
+        self._sub = self._io or self.create_subscription(
+            JointState, topics.SENSORS, self._on_sensor_data, qos, raw=True)
         # the plant's status: its final state ends the run (the watchdog then stays quiet)
         self._sub_diag = self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS,
                                                   self._on_diagnostics, qos)
@@ -130,14 +152,45 @@ class ControllerNode(Node):
         period = min(0.05, self.node_params.sensor_timeout_s / 4,
                      self.node_params.diagnostics_period_s)
         self._watchdog = self.create_timer(period, self._check_sensors, clock=steady)
+        self.scheduling = ""  # realtime_thread: the sample thread's scheduling
+        self._rt_stop = threading.Event()
+        self._rt_thread: threading.Thread | None = None
+        if self._io is not None:
+            self._rt_thread = threading.Thread(target=self._sample_loop, daemon=True,
+                                               name="controller-samples")
+            self._rt_thread.start()
         self.get_logger().info(
             f"controller '{self.node_params.controller}' ready, reads "
             f"{', '.join(self.core.sensor_channels)}")
 
+    # -- real-time sample thread (realtime_thread) ----------------------------
+    def _sample_loop(self) -> None:
+        """Take each sensor sample the moment it comes and answer it, at real-time priority."""
+        with RealtimeSession(self.node_params.realtime) as rt:
+            self.scheduling = rt.scheduling.text
+            (self.get_logger().warning if rt.scheduling.note else self.get_logger().info)(
+                f"sample thread: {self.scheduling}")
+            while not self._rt_stop.is_set():
+                self._io.wait(0.05)
+
+    def _on_sensor_locked(self, data: bytes) -> None:
+        with self._step_lock:
+            self._on_sensor_data(data)
+
+    def destroy_node(self) -> None:
+        """Stop the sample thread and destroy its input node, then this node."""
+        self._rt_stop.set()
+        if self._rt_thread is not None and self._rt_thread is not threading.current_thread():
+            self._rt_thread.join(timeout=1.0)
+        if self._io is not None:
+            self._io.destroy()
+        super().destroy_node()
+
     def _apply_params(self, new) -> None:
         """Swap in a validated parameter set changed at runtime (state kept)."""
-        self.params = new
-        self.core.set_params(new)
+        with self._step_lock:
+            self.params = new
+            self.core.set_params(new)
 
     def _sensor_vector(self, msg: JointState) -> np.ndarray | None:
         names = msg.name
@@ -205,6 +258,7 @@ class ControllerNode(Node):
                 # the wait may take up to sensor_timeout_s: the watchdog counts from now
                 self._last_sample_wall = time.monotonic()
             self._set_state(STATE_RUNNING, "sensor stream running")
+            t0 = time.monotonic()  # the step time leaves out the start-up wait and the status
         if y is None:
             self.bad_samples += 1
             u, internals = self._zero, self._nan_internals  # safe output, nothing computed
@@ -302,6 +356,8 @@ class ControllerNode(Node):
                           exec_mean_s=f"{self._exec_sum / self._exec_n:.9f}",
                           exec_max_s=f"{self._exec_max:.9f}",
                           sample_interval_max_s=f"{self._interval_max:.9f}")
+        if self.scheduling:
+            counts["scheduling"] = self.scheduling
         st = DiagnosticStatus(level=level, name="hyst_controller", message=message or self.state,
                               hardware_id=f"controller {self.node_params.controller}")
         st.values = [KeyValue(key=k, value=str(v)) for k, v in counts.items()]

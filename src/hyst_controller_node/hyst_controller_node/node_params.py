@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_interfaces.params import group, param, parameter_set
+from hyst_interfaces.realtime import RealtimeParams
 
 
 @parameter_set(prefix="fault_injection")
@@ -35,3 +36,7 @@ class ControllerNodeParams:
     diagnostics_period_s: float = param(0.1, "steady (wall) time between /diagnostics "
                                         "statuses", "s", 1e-3, 3600.0)
     fault_injection: FaultInjectionParams = group(FaultInjectionParams)
+    realtime_thread: bool = param(False, "take the sensor samples in a thread of the node's "
+                                  "own at real-time priority (realtime.*) instead of the "
+                                  "executor; the runner sets it for wall-clock runs")
+    realtime: RealtimeParams = group(RealtimeParams)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import struct
 import sys
+import time
 from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
@@ -19,6 +20,7 @@ from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
                        ReliabilityPolicy)
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from hyst_interfaces.params import ParameterError, ParamInfo, build, describe
@@ -247,6 +249,71 @@ class ClockCodec:
         return bytes(self._buf)
 
 
+class TappedPublisher:
+    """A publisher whose messages also go to the local sinks of a :class:`LocalTap`.
+
+    ``publish`` publishes through the middleware as usual, then hands the
+    serialised message, its wall-clock publish time [ns] and a per-topic
+    sequence number (from 1, as DDS numbers a writer's samples) to every sink
+    of its topic, synchronously, in publishing order. A local sink counts as a
+    matched subscription in :meth:`get_subscription_count`; every other
+    attribute is the wrapped publisher's.
+    """
+
+    def __init__(self, publisher, sinks: list) -> None:
+        self._pub = publisher
+        self._sinks = sinks        # the tap's live list for this topic
+        self._seq = 0
+
+    def publish(self, msg) -> None:
+        """Publish ``msg`` (a message or its serialised bytes) to DDS and to the local sinks."""
+        self._pub.publish(msg)
+        if self._sinks:
+            data = msg if isinstance(msg, bytes) else serialize_message(msg)
+            self._seq += 1
+            t_ns = time.time_ns()
+            for sink in self._sinks:
+                sink(data, t_ns, self._seq)
+
+    def get_subscription_count(self) -> int:
+        """Matched DDS subscriptions plus the local sinks."""
+        return self._pub.get_subscription_count() + len(self._sinks)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._pub, name)
+
+
+class LocalTap:
+    """In-process delivery of a composed graph's messages to a recorder in the same process.
+
+    rclpy has no intra-process communication: in one process every message
+    still goes through the middleware to each subscription, with a delivery
+    and an executor callback each. The bench's recorder takes every message
+    of every node, so in a composed graph (one process) the nodes publish
+    through :meth:`wrap` and the recorder registers sinks with
+    :meth:`subscribe` instead of subscribing through DDS: a message reaches
+    it as a function call with the bytes the middleware carries, lossless
+    and in publishing order. The nodes' messages to each other (samples,
+    commands, ``/diagnostics``) still travel through DDS.
+    """
+
+    def __init__(self) -> None:
+        self._sinks: dict[str, list[Callable[[bytes, int, int], None]]] = {}
+
+    def subscribe(self, topic: str, sink: Callable[[bytes, int, int], None]) -> None:
+        """Call ``sink(data, publish_time_ns, sequence)`` for every message on ``topic``."""
+        self._sinks.setdefault(topic, []).append(sink)
+
+    def wrap(self, publisher) -> TappedPublisher:
+        """``publisher`` (an rclpy publisher) feeding this tap's sinks of its topic."""
+        return TappedPublisher(publisher, self._sinks.setdefault(publisher.topic_name, []))
+
+
+def tapped(tap: LocalTap | None, publisher):
+    """``publisher`` wrapped by ``tap``, or unchanged without a tap."""
+    return publisher if tap is None else tap.wrap(publisher)
+
+
 def vector_stamp_ns(msg: JointState) -> int:
     """Sample time of a channel vector, integer nanoseconds."""
     return join_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
@@ -275,6 +342,30 @@ def make_executor(name: str = "single_threaded", context=None):
         return EventsExecutor(context=context)
     finally:
         sys.stderr = captured
+
+
+def spin_some(executor, timeout_sec: float) -> None:
+    """Run ``executor``'s callbacks for a while: the bench's spin loop step.
+
+    The ``SingleThreadedExecutor`` runs one ready callback (``spin_once``,
+    waiting at most ``timeout_sec``). rclpy's ``EventsExecutor`` runs every
+    event that comes within ``timeout_sec`` of wall time in one call
+    (``spin_until_future_complete`` on a future that never completes, so the
+    whole interval is spent in its C++ event loop); its ``spin_once`` returns
+    to Python after each callback and calls ``Context.ok`` each time. The
+    caller checks its stop condition between calls, so it reacts within
+    ``timeout_sec``. (This rclpy's ``EventsExecutor.spin()``, without a
+    timeout, never delivers a message from another process; with a timeout it
+    does.)
+    """
+    from rclpy.executors import Executor
+
+    if isinstance(executor, Executor):
+        executor.spin_once(timeout_sec=timeout_sec)
+        return
+    from rclpy.task import Future
+
+    executor.spin_until_future_complete(Future(), timeout_sec=timeout_sec)  # never completed
 
 
 @contextlib.contextmanager
@@ -329,9 +420,9 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
     executor_name : {"single_threaded", "events"}, optional
         The executor to spin with; default: the ``--executor NAME`` argument
         before ``--ros-args`` on the command line, else ``single_threaded``.
-        Both are spun with ``spin_once(timeout)``: this rclpy's
-        ``EventsExecutor.spin()`` never delivers a message from another
-        process, its ``spin_once`` does.
+        Both are spun with :func:`spin_some` (the EventsExecutor with a
+        timeout: this rclpy's ``EventsExecutor.spin()`` never delivers a
+        message from another process).
     """
     import signal
 
@@ -355,10 +446,10 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
             executor = make_executor(executor_name)
             executor.add_node(node)
             while rclpy.ok() and not stopped_by and not getattr(node, "done", False):
-                executor.spin_once(timeout_sec=0.1)
+                spin_some(executor, 0.05)
             if getattr(node, "done", False):
                 # let the final messages leave before the context closes
-                executor.spin_once(timeout_sec=0.1)
+                spin_some(executor, 0.1)
                 code = int(getattr(node, "exit_code", 0))
             else:
                 code = 128 + (stopped_by[0] if stopped_by else signal.SIGINT)
@@ -371,3 +462,91 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
                     node.on_shutdown()
                 node.destroy_node()
     return code
+
+
+class RealtimeInput:
+    """A subscription served by a real-time thread of the caller's, never by an executor.
+
+    An executor takes the messages of every subscription of the nodes added
+    to it (rclpy's ``EventsExecutor`` ignores callback groups), each through
+    its own machinery: the ``SingleThreadedExecutor`` rebuilds its wait set in
+    Python for every callback, about 100 us of interpreter time, and both run
+    in the executor's thread, which the real-time thread then waits for (the
+    GIL). So this subscription lives on a node of its own, ``<node>_io`` (no
+    parameter services, no rosout), that no executor spins: the real-time
+    thread calls :meth:`wait`, which blocks in ``rcl_wait`` with the GIL
+    released and hands each message to ``handler`` the moment it is taken.
+    Publishers that peers match with this subscription by node (the plant's
+    sensor samples with its command subscription) are made on :attr:`node`.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node this input belongs to (its context, name and namespace).
+    msg_type : type
+        Message type of the topic.
+    topic : str
+        Topic name.
+    qos : rclpy.qos.QoSProfile
+        QoS of the subscription.
+    handler : callable
+        Called with each message (its serialised bytes with ``raw``).
+    raw : bool, optional
+        Hand over serialised messages (default) instead of deserialised ones.
+
+    Attributes
+    ----------
+    node : rclpy.node.Node
+        The input's own node.
+    """
+
+    def __init__(self, node: Node, msg_type: type, topic: str, qos: QoSProfile,
+                 handler: Callable[[Any], None], raw: bool = True) -> None:
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        self.node = Node(f"{node.get_name()}_io", namespace=node.get_namespace(),
+                         context=node.context, start_parameter_services=False,
+                         enable_rosout=False)
+        self._sub = self.node.create_subscription(msg_type, topic, handler, qos, raw=raw)
+        self._handle = self._sub.handle
+        self._msg_type = msg_type
+        self._raw = raw
+        self._handler = handler
+        # the wait set rclpy's executors and wait_for_message use, made once
+        self._wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
+
+    def get_publisher_count(self) -> int:
+        """Publishers matched with the subscription."""
+        return self._sub.get_publisher_count()
+
+    def wait(self, timeout_s: float) -> int:
+        """Wait at most ``timeout_s`` [s] for messages; handle every one queued.
+
+        Returns the number of messages handled (0 after a timeout;
+        ``timeout_s <= 0`` only takes what is queued).
+        """
+        ws, handle = self._wait_set, self._handle
+        if timeout_s > 0:
+            ws.clear_entities()
+            ws.add_subscription(handle)
+            ws.wait(int(timeout_s * 1e9))
+        n = 0
+        while True:
+            taken = handle.take_message(self._msg_type, self._raw)
+            if taken is None:
+                return n
+            self._handler(taken[0])
+            n += 1
+
+    def wait_until(self, deadline_s: float) -> int:
+        """Handle messages as they come until the monotonic clock reaches ``deadline_s`` [s]."""
+        n = 0
+        while True:
+            left = deadline_s - time.monotonic()
+            if left <= 0:
+                return n
+            n += self.wait(left)
+
+    def destroy(self) -> None:
+        """Destroy the input's node (after its thread has stopped)."""
+        self.node.destroy_node()

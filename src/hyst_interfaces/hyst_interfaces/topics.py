@@ -81,3 +81,7 @@ STATE_TIMEOUT = "command_timeout"
 PLANT_STATUS = "hyst_plant"
 #: The plant's states that end a run.
 FINAL_STATES = frozenset({STATE_FINISHED, STATE_SAFE_STOP, STATE_TIMEOUT})
+#: The name of the controller's status in /diagnostics, and its state once the plant
+#: has ended the run (its last status of a run).
+CONTROLLER_STATUS = "hyst_controller"
+STATE_PLANT_ENDED = "plant_ended"

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from hyst_interfaces.params import param, parameter_set
+from hyst_interfaces.params import group, param, parameter_set
+from hyst_interfaces.realtime import RealtimeParams
 from hyst_plant_node.core.registry import PLANT_MODELS
 
 
@@ -40,3 +41,7 @@ class BenchParams:
                                        0.0, 60.0)
     qos_reliable: bool = param(True, "reliable (true) or best-effort bench topics")
     qos_depth: int = param(1000, "history depth of the bench topics", "", 1, 100000)
+    spin_s: float = param(5e-5, "wallclock: the loop waits for commands until this long "
+                          "before each tick, then busy-waits to it (a timer wake-up comes "
+                          "tens of microseconds late)", "s", 0.0, 0.01)
+    realtime: RealtimeParams = group(RealtimeParams)

@@ -18,7 +18,12 @@ messages at the edge. Two clocks:
     the amplifiers at 0 V from the first sample it fails to answer) or the
     last command (``hold``); then it publishes the sample and counts overruns.
     ``bench.max_missed_commands`` consecutive misses end the run with state
-    ``command_timeout``.
+    ``command_timeout``. The loop thread takes the commands itself, as they
+    come, from a subscription that no executor serves
+    (:class:`~hyst_interfaces.ros_edge.RealtimeInput`), and runs under
+    ``SCHED_FIFO`` where permitted
+    (:class:`~hyst_interfaces.realtime.RealtimeSession`, ``bench.realtime.*``);
+    the running status is published by the executor, off the loop.
 
 A command stamped before the newest sample is counted as stale, one stamped
 after it as a future command; both are ignored. The round-trip latency
@@ -63,8 +68,10 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from hyst_interfaces import topics
-from hyst_interfaces.ros_edge import (ClockCodec, VectorCodec, declare_parameter_set,
-                                      qos_profile, run_node, vector_stamp_ns)
+from hyst_interfaces.realtime import RealtimeSession, spin_until
+from hyst_interfaces.ros_edge import (ClockCodec, LocalTap, RealtimeInput, VectorCodec,
+                                      declare_parameter_set, qos_profile, run_node, tapped,
+                                      vector_stamp_ns)
 from hyst_interfaces.stamps import split_ns
 from hyst_interfaces.topics import QosSpec
 from hyst_plant_node.core.registry import PLANT_MODELS
@@ -195,7 +202,10 @@ class PlantNode(Node):
         ``command_timeout``.
     """
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, tap: LocalTap | None = None, **kwargs) -> None:
+        """``tap``: also hand every published message to a recorder in this process
+        (:class:`~hyst_interfaces.ros_edge.LocalTap`, composed graphs); ``kwargs`` go to
+        :class:`rclpy.node.Node`."""
         super().__init__("hyst_plant", **kwargs)
         self.bench: BenchParams = declare_parameter_set(self, BenchParams, "bench")
         self.model_name = declare_parameter_set(self, PlantSelection).plant
@@ -207,14 +217,24 @@ class PlantNode(Node):
         self._diag_every = max(1, int(round(self.bench.diagnostics_period_s
                                             / (self.sim.dt_ns * 1e-9))))
         qos = qos_profile(QosSpec(self.bench.qos_reliable, self.bench.qos_depth))
-        self._pub_clock = self.create_publisher(ClockMsg, topics.CLOCK, qos)
-        self._pub_sensors = self.create_publisher(JointState, topics.SENSORS, qos)
-        self._pub_truth = self.create_publisher(JointState, topics.TRUTH, qos)
-        self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos)
+        self._pub_clock = tapped(tap, self.create_publisher(ClockMsg, topics.CLOCK, qos))
+        # wall clock: the loop thread takes the commands itself, on a node of its own that
+        # also publishes the samples (the controller matches the two by node), best effort:
+        # a lost command is one miss, where a reliable reader would hold every later one
+        # until the repair (the recorder's reader of the same topic stays reliable)
+        self._io = (RealtimeInput(self, JointState, topics.COMMAND,
+                                  qos_profile(QosSpec(False, self.bench.qos_depth)),
+                                  self._on_command_data)
+                    if self.bench.clock_mode == "wallclock" else None)
+        self._pub_sensors = tapped(tap, (self._io.node if self._io else self).create_publisher(
+            JointState, topics.SENSORS, qos))
+        self._pub_truth = tapped(tap, self.create_publisher(JointState, topics.TRUTH, qos))
+        self._pub_diag = tapped(tap, self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+                                                           qos))
         # the hot path: messages of fixed layout serialised and parsed by codecs
         # (no per-message rclpy conversion); any other layout is deserialised
-        self._sub_command = self.create_subscription(JointState, topics.COMMAND,
-                                                     self._on_command_data, qos, raw=True)
+        self._sub_command = self._io or self.create_subscription(
+            JointState, topics.COMMAND, self._on_command_data, qos, raw=True)
         self._clock_codec = ClockCodec()
         self._sensor_codec = VectorCodec(self.sim.sensor_channels)
         self._truth_codec = VectorCodec(self.sim.truth_channels)
@@ -239,11 +259,14 @@ class PlantNode(Node):
         self.done = False
         self._command_index: np.ndarray | None = None
         self._latest: tuple[int, np.ndarray] | None = None  # wallclock: (stamp, u)
+        self._next_ignored_warning = 0.0  # monotonic time the next warning may be logged
         self._last_publish_wall = 0.0
         self._loop_start_wall = 0.0
         self._loop_wall_s = 0.0
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
+        self._status_lock = threading.Lock()  # wall clock: the final status is the last one
+        self.scheduling = ""  # wall clock: the loop thread's scheduling (RealtimeSession)
 
         self._start_timer = self.create_timer(0.01, self._try_start, clock=self._steady)
         self._start_deadline = time.monotonic() + self.bench.start_timeout_s
@@ -273,6 +296,9 @@ class PlantNode(Node):
             self._watchdog = self.create_timer(period, self._check_timeout, clock=self._steady)
             self._publish_sample()
         else:
+            # the running status is published from this executor, off the loop thread
+            self._watchdog = self.create_timer(self.bench.diagnostics_period_s,
+                                               self._publish_running_status, clock=self._steady)
             self._thread = threading.Thread(target=self._wallclock_loop, daemon=True,
                                             name="plant-wallclock")
             self._thread.start()
@@ -290,7 +316,7 @@ class PlantNode(Node):
         self._pub_truth.publish(self._truth_codec.encode(t_ns, self.sim.truth()))
         self.samples_published += 1
         self._last_publish_wall = time.monotonic()
-        if self.sim.k % self._diag_every == 0:
+        if self._lockstep and self.sim.k % self._diag_every == 0:
             self._publish_status(DiagnosticStatus.OK, "running")
 
     def _publish_status(self, level: bytes, message: str) -> None:
@@ -309,6 +335,7 @@ class PlantNode(Node):
         }
         if not self._lockstep:
             counts.update(self.ticks.stats(percentile=self.state != topics.STATE_RUNNING))
+            counts["scheduling"] = self.scheduling
         st.values = [KeyValue(key=k, value=str(v)) for k, v in counts.items()]
         arr = DiagnosticArray(status=[st])
         arr.header.stamp.sec, arr.header.stamp.nanosec = split_ns(self.sim.t_ns)
@@ -353,9 +380,13 @@ class PlantNode(Node):
                 self.future_commands += 1
             else:
                 self.stale_commands += 1
-            self.get_logger().warning(
-                f"ignored command stamped {stamp} ns while waiting for {expected} ns",
-                throttle_duration_sec=1.0)
+            # throttled here: rclpy's own throttle inspects the caller's frame and
+            # source file on every call (hundreds of us), before it filters
+            now = time.monotonic()
+            if now >= self._next_ignored_warning:
+                self._next_ignored_warning = now + 1.0
+                self.get_logger().warning(
+                    f"ignored command stamped {stamp} ns while waiting for {expected} ns")
             return
         self.rtt.add(time.monotonic() - self._published_wall)
         if u is None:
@@ -383,61 +414,84 @@ class PlantNode(Node):
                       f"bench.command_timeout_s={self.bench.command_timeout_s:g} s")
 
     # -- wall-clock loop -----------------------------------------------------
+    def _publish_running_status(self) -> None:
+        """Wall clock: the periodic status, from the executor (the loop thread only ticks)."""
+        with self._status_lock:
+            if self.state == topics.STATE_RUNNING and not self._stop.is_set():
+                self._publish_status(DiagnosticStatus.OK, "running")
+
     def _wallclock_loop(self) -> None:
+        """The real-time loop: one tick per sample, paced by the monotonic clock.
+
+        Between ticks the thread handles the commands as they come
+        (:class:`~hyst_interfaces.ros_edge.RealtimeInput`, no executor) until
+        ``bench.spin_s`` before the next tick, then busy-waits to it. A tick
+        applies the answer to the previous sample (or counts a miss), integrates,
+        publishes the sample and is timed; it overruns when it ends after the next
+        tick's scheduled time, and the ticks already past are skipped. The thread
+        runs under :class:`~hyst_interfaces.realtime.RealtimeSession`
+        (``bench.realtime.*``); the periodic status is published by the executor.
+        """
         period = self._dt_ns * 1e-9
-        next_tick = time.monotonic()
+        spin = min(self.bench.spin_s, period)
+        io = self._io
         missed_in_row = 0
         zero = np.zeros(len(self.sim.command_channels))
         hold = self.bench.missed_command_policy == "hold"
         held = zero
-        self._publish_sample()
-        while not self._stop.is_set():
-            next_tick += period
-            delay = next_tick - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            t0 = time.monotonic()
-            late = t0 - next_tick
-            latest = self._latest
-            expected = self.sim.t_ns
-            if latest is not None and latest[0] == expected:
-                held = latest[1]
-                self.commands_received += 1
-                missed_in_row = 0
-            else:
-                self.missed_commands += 1
-                missed_in_row += 1
-                if not hold:
-                    held = zero
-            self.sim.advance(held)
-            if self.sim.safe_state:
-                self._end(topics.STATE_SAFE_STOP, self.sim.fault)
-                return
-            if self.commands_received == 0:
-                # a controller still starting up (matching, first sample) gets the
-                # start timeout; the miss limit is for one that stopped answering
-                if missed_in_row * period >= self.bench.start_timeout_s:
-                    self._end(topics.STATE_TIMEOUT,
-                              f"no command since the start within "
-                              f"bench.start_timeout_s={self.bench.start_timeout_s:g} s")
-                    return
-            elif missed_in_row >= self.bench.max_missed_commands:
-                self._end(topics.STATE_TIMEOUT,
-                          f"{missed_in_row} consecutive missed commands "
-                          f"(bench.max_missed_commands={self.bench.max_missed_commands})")
-                return
-            if self.sim.k >= self._n_samples:
-                self._end(topics.STATE_FINISHED, None)
-                return
+        with RealtimeSession(self.bench.realtime) as rt:
+            self.scheduling = rt.scheduling.text
+            (self.get_logger().warning if rt.scheduling.note else self.get_logger().info)(
+                f"wall-clock loop at {1.0 / period:g} Hz: {self.scheduling}")
+            next_tick = time.monotonic()
             self._publish_sample()
-            tick = time.monotonic() - t0
-            self.ticks.add(t0, late, tick)
-            self.max_tick_s = max(self.max_tick_s, tick)
-            if time.monotonic() > next_tick + period:
-                self.overruns += 1
-                # resynchronise: skip the ticks that are already past
-                behind = time.monotonic() - next_tick
-                next_tick += period * int(behind // period)
+            while not self._stop.is_set():
+                next_tick += period
+                io.wait_until(next_tick - spin)  # commands handled as they come
+                t0 = spin_until(next_tick)
+                late = t0 - next_tick
+                io.wait(0.0)  # a command that came during the spin
+                latest = self._latest
+                expected = self.sim.t_ns
+                if latest is not None and latest[0] == expected:
+                    held = latest[1]
+                    self.commands_received += 1
+                    missed_in_row = 0
+                else:
+                    self.missed_commands += 1
+                    missed_in_row += 1
+                    if not hold:
+                        held = zero
+                self.sim.advance(held)
+                if self.sim.safe_state:
+                    self._end(topics.STATE_SAFE_STOP, self.sim.fault)
+                    return
+                if self.commands_received == 0:
+                    # a controller still starting up (matching, first sample) gets the
+                    # start timeout; the miss limit is for one that stopped answering
+                    if missed_in_row * period >= self.bench.start_timeout_s:
+                        self._end(topics.STATE_TIMEOUT,
+                                  f"no command since the start within "
+                                  f"bench.start_timeout_s={self.bench.start_timeout_s:g} s")
+                        return
+                elif missed_in_row >= self.bench.max_missed_commands:
+                    self._end(topics.STATE_TIMEOUT,
+                              f"{missed_in_row} consecutive missed commands "
+                              f"(bench.max_missed_commands={self.bench.max_missed_commands})")
+                    return
+                if self.sim.k >= self._n_samples:
+                    self._end(topics.STATE_FINISHED, None)
+                    return
+                self._publish_sample()
+                t1 = time.monotonic()
+                tick = t1 - t0
+                self.ticks.add(t0, late, tick)
+                if tick > self.max_tick_s:
+                    self.max_tick_s = tick
+                if t1 > next_tick + period:
+                    self.overruns += 1
+                    # resynchronise: skip the ticks that are already past
+                    next_tick += period * int((t1 - next_tick) // period)
 
     # -- end -----------------------------------------------------------------
     def _end(self, state: str, fault: str | None) -> None:
@@ -451,7 +505,8 @@ class PlantNode(Node):
         if self._watchdog is not None:
             self._watchdog.cancel()
         level = DiagnosticStatus.OK if state == topics.STATE_FINISHED else DiagnosticStatus.ERROR
-        self._publish_status(level, fault or state)
+        with self._status_lock:  # after any running status the executor is publishing
+            self._publish_status(level, fault or state)
         deadline = time.monotonic() + self.bench.final_ack_timeout_s
         for pub in (self._pub_diag, self._pub_sensors, self._pub_truth, self._pub_clock):
             left = max(0.0, deadline - time.monotonic())
@@ -467,6 +522,15 @@ class PlantNode(Node):
     def exit_code(self) -> int:
         """Process exit code for the run's end state."""
         return EXIT_CODES.get(self.state, 1)
+
+    def destroy_node(self) -> None:
+        """Stop the wall-clock loop thread and destroy its input node, then this node."""
+        self._stop.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=self.bench.final_ack_timeout_s + 1.0)
+        if self._io is not None:
+            self._io.destroy()
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -26,8 +26,18 @@ parameters and zero commands; a controller that no scenario runs is listed
 without figures.
 
 ``python -m hyst_bringup.bench.cores [--json FILE] [--steps N] [--repeats R]
-[--clock wall|cpu]`` (console script ``hyst_bench_cores``) prints the table;
-:func:`measure` returns the rows for the report generator.
+[--clock wall|cpu] [--only PLANT[:CONTROLLER]]`` (console script
+``hyst_bench_cores``) prints the table; :func:`measure` returns the rows for
+the report generator.
+
+Before/after on a shared machine: ``--baseline SRC [--rounds N]`` measures
+the packages of the source tree ``SRC`` (laid out like ``src/``, e.g. an
+export of an older commit: ``git archive HEAD src | tar -x -C /tmp/base``,
+then ``--baseline /tmp/base/src``) and this tree in alternating rounds, each
+in a fresh interpreter, and prints both tables (median over the rounds of
+each figure) and the ratios this tree / baseline. Alternating rounds put
+both variants under the same load, so the ratios hold when the absolute
+figures drift with the machine's load.
 A scenario that cannot be built or run gives a row without figures whose
 ``error`` says why (``error`` is ``None`` in a measured row).
 """
@@ -37,9 +47,12 @@ from __future__ import annotations
 import argparse
 import gc
 import json
+import os
 import statistics
+import subprocess
 import sys
 import time
+from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
@@ -281,6 +294,90 @@ def table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def only_filter(spec: str | None) -> Callable[[str, str], bool] | None:
+    """``only(plant, controller)`` of a ``PLANT[:CONTROLLER]`` spec (``None``: all)."""
+    if not spec:
+        return None
+    plant, _, controller = spec.partition(":")
+    return lambda p, c: p == plant and (not controller or c == controller)
+
+
+#: Runs :func:`measure` in a fresh interpreter and prints its rows as JSON
+#: (only the signature of :func:`measure` is assumed of the measured tree).
+_DRIVER = """
+import json, sys
+from hyst_bringup.bench.cores import measure
+steps, repeats, clock, spec = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], sys.argv[4]
+plant, _, controller = spec.partition(":")
+only = (lambda p, c: p == plant and (not controller or c == controller)) if spec else None
+json.dump(measure(steps, repeats, only=only, clock=clock), sys.stdout)
+"""
+
+
+def _package_paths(src: str) -> list[str]:
+    """The folders of ``src`` that hold a Python package of their own name (``src/<p>/<p>``)."""
+    root = Path(src)
+    if not root.is_dir():
+        raise FileNotFoundError(f"baseline source tree {src!r} is not a folder")
+    paths = [str(d) for d in sorted(root.iterdir()) if (d / d.name / "__init__.py").is_file()]
+    if not paths:
+        raise FileNotFoundError(f"no package folders <p>/<p>/__init__.py under {src!r}")
+    return paths
+
+
+def _measure_in(src: str | None, steps: int, repeats: int, clock: str,
+                spec: str) -> list[dict[str, Any]]:
+    """:func:`measure` of the tree ``src`` (``None``: this one) in a fresh interpreter."""
+    env = dict(os.environ)
+    if src is not None:
+        env["PYTHONPATH"] = os.pathsep.join(_package_paths(src) + [env.get("PYTHONPATH", "")])
+    out = subprocess.run([sys.executable, "-c", _DRIVER, str(steps), str(repeats), clock,
+                          spec or ""], env=env, check=True, capture_output=True, text=True)
+    return json.loads(out.stdout)
+
+
+def _key(row: dict[str, Any]) -> tuple:
+    return row["plant"], row["controller"], row["scenario"], row["variant"]
+
+
+def median_rows(rounds: list[list[dict[str, Any]]]) -> list[dict[str, Any]]:
+    """Rows of several rounds merged: the median over the rounds of every figure."""
+    merged = []
+    for row in rounds[0]:
+        same = [r for rs in rounds for r in rs if _key(r) == _key(row)]
+        m = dict(row)
+        for f in ("plant_us", "controller_us", "loop_us"):
+            values = [r[f] for r in same if r[f] is not None]
+            m[f] = statistics.median(values) if values else None
+        if m["plant_us"] is not None and m["controller_us"] is not None:
+            m["pair_us"] = m["plant_us"] + m["controller_us"]
+            m["target_met"] = bool(m["pair_us"] <= m["target_us"])
+        if m["loop_us"] is not None:
+            m["loop_steps_per_s"] = 1e6 / m["loop_us"]
+        merged.append(m)
+    return merged
+
+
+def ratio_table(base: list[dict[str, Any]], new: list[dict[str, Any]]) -> str:
+    """Ratios new / baseline of the step costs, row by row (rows matched by name)."""
+    by_key = {_key(r): r for r in base}
+    names = ("plant", "controller", "scenario", "variant")
+    text = [[r["plant"] or "-", r["controller"] or "-", r["scenario"] or "-",
+             r["variant"] or "-"] for r in new]
+    widths = [max([len(n)] + [len(t[i]) for t in text]) for i, n in enumerate(names)]
+    figures = ("plant_us", "controller_us", "pair_us", "loop_us")
+    lines = ["  ".join(n.ljust(w) for n, w in zip(names, widths)) + "  "
+             + " ".join(f"{f.replace('_us', ''):>10}" for f in figures)]
+    for t, r in zip(text, new):
+        b = by_key.get(_key(r))
+        cells = []
+        for f in figures:
+            ok = b is not None and b[f] and r[f] is not None
+            cells.append(f"{r[f] / b[f]:10.2f}" if ok else f"{'-':>10}")
+        lines.append("  ".join(c.ljust(w) for c, w in zip(t, widths)) + "  " + " ".join(cells))
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_bench_cores``."""
     p = argparse.ArgumentParser(prog="hyst_bench_cores", description=__doc__.split("\n\n")[0])
@@ -290,16 +387,43 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--clock", choices=tuple(CLOCKS), default="wall",
                    help="wall: elapsed time (default); cpu: this process's CPU time, which "
                    "leaves out waiting for a core on a shared machine")
+    p.add_argument("--only", metavar="PLANT[:CONTROLLER]",
+                   help="measure one plant model (and controller) only, e.g. reluctance:stage")
+    p.add_argument("--baseline", metavar="SRC",
+                   help="also measure the packages of the source tree SRC (laid out like src/) "
+                   "in alternating rounds with this tree; print both and the ratios")
+    p.add_argument("--rounds", type=int, default=3,
+                   help="rounds per tree with --baseline (medians are printed; default 3)")
     p.add_argument("--json", metavar="FILE", help="also write the rows as JSON")
     args = p.parse_args(argv)
-    rows = measure(args.steps, args.repeats, clock=args.clock)
-    print(f"Core step cost, no ROS ({args.clock} clock): median of {args.repeats} repeats, "
-          f"us per step; pair = plant + controller, target {TARGET_US:g} us; "
-          f"loop = batch path (run_direct)")
-    print(table(rows))
+    head = (f"Core step cost, no ROS ({args.clock} clock): median of {args.repeats} repeats, "
+            f"us per step; pair = plant + controller, target {TARGET_US:g} us; "
+            f"loop = batch path (run_direct)")
+    if args.baseline is None:
+        rows = measure(args.steps, args.repeats, only=only_filter(args.only), clock=args.clock)
+        print(head)
+        print(table(rows))
+        result: Any = rows
+    else:
+        base_rounds, new_rounds = [], []
+        for _ in range(args.rounds):
+            base_rounds.append(_measure_in(args.baseline, args.steps, args.repeats, args.clock,
+                                           args.only or ""))
+            new_rounds.append(_measure_in(None, args.steps, args.repeats, args.clock,
+                                          args.only or ""))
+        base, new = median_rows(base_rounds), median_rows(new_rounds)
+        print(f"{head}; {args.rounds} alternating rounds per tree, medians over the rounds")
+        print(f"\nbaseline: {args.baseline}")
+        print(table(base))
+        print("\nthis tree:")
+        print(table(new))
+        print("\nratio this tree / baseline (< 1: faster):")
+        print(ratio_table(base, new))
+        result = {"baseline": base, "new": new, "baseline_rounds": base_rounds,
+                  "new_rounds": new_rounds}
     if args.json:
         with open(args.json, "w") as f:
-            json.dump(rows, f, indent=1)
+            json.dump(result, f, indent=1)
     return 0
 
 

@@ -4,9 +4,19 @@ Prints (and :func:`measure` returns as rows for ``docs/PERFORMANCE.md``)
 
 * the batch path's cost per sample (plant + controller + loop, no ROS) for
   each feedforward, measured now on a 1 Hz sine at 25 mA (``--samples``
-  samples; CPU time of this process, so other load on the machine inflates
-  it less than wall time would), and the full matrix's size and its wall
-  time on ``--jobs`` processes estimated from that cost;
+  samples) and, for the JA and NN feedforwards, on the matrix's steps case
+  at 25 mA (5 s holds; its first ``--step-samples`` samples: the first
+  steps with their settling and their holds); CPU time of this process, so
+  other load on the machine inflates it less than wall time would;
+* the same for the JA and NN feedforwards on a 10 Hz sine (the matrix's
+  fastest, where the JA models take the most integration steps);
+* the full matrix's size and its wall time on ``--jobs`` processes
+  estimated from those costs, each kind of run weighted by its share of the
+  matrix's samples (steps at the steps cost; sines at the mean of the 1 Hz
+  and 10 Hz costs);
+* with ``--arrays``: the same steps runs through the batch path's array
+  loop (the per-sample arrays the node graph exchanges; the same numbers),
+  side by side with the plain-float loop, and their ratio;
 * the wall time of the last sweep (``results.json`` of ``hyst_sweep``, with
   the machine's load average during it) against the 10-minute target;
 * the NN training time recorded in the model file (``hyst_identify``), per
@@ -26,8 +36,9 @@ from typing import Any
 
 import numpy as np
 
-from hyst_bringup.results.latm import Case, case_overrides, matrix, run_case
-from hyst_bringup.scenarios import bags_root
+from hyst_bringup.batch import run_direct, scenario_cores
+from hyst_bringup.results.latm import Case, Timing, case_overrides, matrix
+from hyst_bringup.scenarios import bags_root, load_scenario
 
 #: Issue 7's targets.
 SWEEP_TARGET_S = 600.0
@@ -35,19 +46,42 @@ TRAINING_TARGET_S = 300.0
 PAPER_SAMPLES = 2_750_000
 
 
-def batch_cost_us(feedforward: str, samples: int) -> float:
-    """CPU time per sample of the batch path on a 1 Hz sine at 25 mA, us."""
+class ArrayForms:
+    """A controller driver seen without ``step_values``: :func:`run_direct` takes its array loop."""
+
+    def __init__(self, controller: Any) -> None:
+        self.controller = controller
+        self.sensor_channels = controller.sensor_channels
+        self.command_channels = controller.command_channels
+        self.internal_channels = controller.internal_channels
+        self.step = controller.step
+
+
+def batch_cost_us(feedforward: str, samples: int, test: str = "sine",
+                  arrays: bool = False, frequency_hz: float = 1.0) -> float:
+    """CPU time per sample of the batch path, us.
+
+    ``test`` ``sine``: a sine of ``frequency_hz`` at 25 mA; ``steps``: the
+    matrix's steps case at 25 mA (5 s holds); the first ``samples`` samples
+    of each. ``arrays``: through the array loop (:class:`ArrayForms`).
+    """
+    case = Case(test, feedforward, 25.0, frequency_hz if test == "sine" else 0.0)
+    scenario, sets = case_overrides(case, Timing())
+    sim, controller, _ = scenario_cores(load_scenario(
+        scenario, sets + [f"hyst_plant.duration_s={samples * 1e-4!r}"]))
     t0 = time.process_time()
-    rec = run_case(Case("sine", feedforward, 25.0, 1.0),
-                   extra=[f"hyst_plant.duration_s={samples * 1e-4!r}"], truth=False)
+    rec = run_direct(sim, ArrayForms(controller) if arrays else controller, samples,
+                     truth=False)
     return 1e6 * (time.process_time() - t0) / len(rec.t_ns)
 
 
-def matrix_samples(quick: bool) -> int:
-    """Samples of the full (or quick) matrix."""
+def matrix_samples(quick: bool, test: str | None = None) -> int:
+    """Samples of the full (or quick) matrix (``test``: of its ``sine`` or ``steps`` runs only)."""
     cases, timing = matrix(quick)
     total = 0
     for c in cases:
+        if test is not None and c.test != test:
+            continue
         _, sets = case_overrides(c, timing)
         duration = float(next(s for s in sets if s.startswith("hyst_plant.duration_s="))
                          .split("=")[1])
@@ -62,15 +96,20 @@ def _row(figure: str, value: Any, unit: str, target: float | None = None,
             "target_met": met, "note": note}
 
 
-def measure(samples: int = 20000, jobs: int = 2) -> list[dict[str, Any]]:
+def measure(samples: int = 20000, jobs: int = 2, step_samples: int = 100000,
+            arrays: bool = False) -> list[dict[str, Any]]:
     """The LATM figures of issue 7 as rows (plain JSON types).
 
     Parameters
     ----------
     samples : int
-        Samples of each batch-path cost measurement.
+        Samples of each sine cost measurement.
     jobs : int
         Processes the matrix estimate assumes.
+    step_samples : int
+        Samples of each steps cost measurement.
+    arrays : bool
+        Also measure the steps runs through the array loop.
 
     Returns
     -------
@@ -84,11 +123,31 @@ def measure(samples: int = 20000, jobs: int = 2) -> list[dict[str, Any]]:
         rows.append(_row(f"LATM batch path, feedforward {ff} (1 Hz, 25 mA)", round(c, 2),
                          "us per sample (CPU)", 20.0 if ff == "nn" else None,
                          "plant + latm_pi + loop bookkeeping, no ROS"))
+    steps = {ff: batch_cost_us(ff, step_samples, "steps") for ff in ("ja", "nn")}
+    for ff, c in steps.items():
+        rows.append(_row(f"LATM batch path, feedforward {ff} (5 s steps, 25 mA)", round(c, 2),
+                         "us per sample (CPU)", 20.0 if ff == "nn" else None,
+                         f"the first {step_samples:,} samples of the matrix's steps case"))
+    if arrays:
+        for ff, c in steps.items():
+            a = batch_cost_us(ff, step_samples, "steps", arrays=True)
+            rows.append(_row(f"LATM batch path through the array loop, feedforward {ff} "
+                             f"(5 s steps, 25 mA)", round(a, 2), "us per sample (CPU)",
+                             note=f"the plain-float loop of this run: {c:.2f} us, "
+                                  f"{a / c:.2f} times faster"))
+    fast = {ff: batch_cost_us(ff, samples, frequency_hz=10.0) for ff in ("ja", "nn")}
+    for ff, c in fast.items():
+        rows.append(_row(f"LATM batch path, feedforward {ff} (10 Hz, 25 mA)", round(c, 2),
+                         "us per sample (CPU)", note="the fastest sine of the matrix"))
     n = matrix_samples(False)
-    per = float(np.mean([costs["ja"], costs["nn"]]))
-    rows.append(_row("LATM matrix, estimated from the 1 Hz cost", round(n * per * 1e-6 / jobs, 1),
-                     "s", SWEEP_TARGET_S, f"{len(matrix(False)[0])} runs, {n:,} samples, "
-                     f"{jobs} processes"))
+    n_steps, n_sine = matrix_samples(False, "steps"), matrix_samples(False, "sine")
+    sine = float(np.mean([costs["ja"], costs["nn"], fast["ja"], fast["nn"]]))
+    per = (n_steps * float(np.mean([steps["ja"], steps["nn"]])) + n_sine * sine) / n
+    rows.append(_row("LATM matrix, estimated from the measured costs",
+                     round(n * per * 1e-6 / jobs, 1), "s", SWEEP_TARGET_S,
+                     f"{len(matrix(False)[0])} runs, {n:,} samples ({n_steps:,} of steps at the "
+                     f"steps cost, {n_sine:,} of sines at the mean of the 1 Hz and 10 Hz costs: "
+                     f"{per:.2f} us per sample), {jobs} processes"))
     results = bags_root() / "latm_sweep" / "results.json"
     if results.exists():
         r = json.loads(results.read_text())
@@ -119,12 +178,16 @@ def measure(samples: int = 20000, jobs: int = 2) -> list[dict[str, Any]]:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_bench_latm``."""
     p = argparse.ArgumentParser(prog="hyst_bench_latm", description=__doc__.split("\n\n")[0])
-    p.add_argument("--samples", type=int, default=20000)
+    p.add_argument("--samples", type=int, default=20000, help="samples of each sine run")
+    p.add_argument("--step-samples", type=int, default=100000,
+                   help="samples of each steps run (default 100000: 10 s)")
     p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--arrays", action="store_true",
+                   help="also run the steps through the array loop (side by side)")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
     p.add_argument("--epoch", action="store_true", help="time one NN training epoch")
     args = p.parse_args(argv)
-    rows = measure(args.samples, args.jobs)
+    rows = measure(args.samples, args.jobs, args.step_samples, args.arrays)
     if args.json:
         print(json.dumps(rows, indent=1))
     else:

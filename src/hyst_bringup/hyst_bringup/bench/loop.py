@@ -11,7 +11,9 @@ process and read its ``--json`` summary and the bag's final
 * :func:`wallclock` -- a wall-clock run's achieved period, jitter, execution
   time of the plant's tick and of the controller's step, and overruns.
 
-``python -m hyst_bringup.bench.loop`` prints both for the default scenarios.
+``python -m hyst_bringup.bench.loop`` prints both for the default scenarios,
+each lockstep configuration beside the raw ping-pong measured right before it
+(:func:`side_by_side`; ``--help`` for the selection).
 """
 
 from __future__ import annotations
@@ -94,6 +96,11 @@ class WallclockResult:
     overrun_fraction : float
         ``overruns / ticks``.
     error : str
+    scheduling : str
+        How the plant's loop thread and the controller's sample thread were
+        scheduled (``hyst_plant: ...; hyst_controller: ...``, from their statuses).
+    missed_fraction : float
+        ``missed_commands / ticks``.
     """
 
     scenario: str
@@ -105,6 +112,8 @@ class WallclockResult:
     controller: dict = field(default_factory=dict)
     overrun_fraction: float = float("nan")
     error: str = ""
+    scheduling: str = ""
+    missed_fraction: float = float("nan")
 
 
 def _run(scenario: str, args: list[str], timeout_s: float) -> tuple[dict, Path, str]:
@@ -175,27 +184,149 @@ def wallclock(scenario: str, sample_time_s: float, duration_s: float, launch: st
     keys = ("period_mean_s", "period_min_s", "period_max_s", "jitter_p50_s", "jitter_p99_s",
             "jitter_max_s", "exec_min_s", "exec_mean_s", "exec_p99_s", "exec_max_s")
     p = {k: float(plant[k]) for k in keys if k in plant}
-    for k in ("overruns", "missed_commands", "stale_commands"):
+    for k in ("overruns", "missed_commands", "stale_commands", "commands"):
         if k in plant:
             p[k] = int(plant[k])
+    for k in ("rtt_mean_s", "rtt_p99_s", "rtt_max_s"):
+        if k in plant:
+            p[k] = float(plant[k])
     c = {k: float(ctrl[k]) for k in ("exec_min_s", "exec_mean_s", "exec_max_s") if k in ctrl}
     ticks = int(plant.get("ticks", 0))
     state = plant.get("state", "unknown")
+    sched = "; ".join(f"{who}: {st[who]['scheduling']}" for who in ("hyst_plant",
+                      "hyst_controller") if st.get(who, {}).get("scheduling"))
     return WallclockResult(scenario, rate, duration_s, state, ticks, p, c,
                            p.get("overruns", 0) / ticks if ticks else float("nan"),
-                           err if state != "finished" else "")
+                           err if state != "finished" else "", sched,
+                           p.get("missed_commands", 0) / ticks if ticks else float("nan"))
+
+
+def wallclock_table(results: list[dict]) -> str:
+    """Wall-clock results (``asdict`` of :class:`WallclockResult`) as a real-time target's
+    user reads them: period, jitter, execution times, round trip [us], overruns, misses."""
+    def us(d: dict, k: str) -> str:
+        return f"{d[k] * 1e6:.1f}" if k in d else "-"
+
+    lines = []
+    for r in results:
+        p, c = r["plant"], r["controller"]
+        lines += [
+            f"{r['scenario']} at {r['rate_hz']:g} Hz for {r['duration_s']:g} s: {r['state']}, "
+            f"{r['ticks']} ticks" + (f" ({r['error']})" if r["error"] else ""),
+            f"  achieved period   mean {us(p, 'period_mean_s')}  min {us(p, 'period_min_s')}  "
+            f"max {us(p, 'period_max_s')} us (nominal {1e6 / r['rate_hz']:.1f})",
+            f"  jitter            p50 {us(p, 'jitter_p50_s')}  p99 {us(p, 'jitter_p99_s')}  "
+            f"max {us(p, 'jitter_max_s')} us",
+            f"  plant tick        min {us(p, 'exec_min_s')}  mean {us(p, 'exec_mean_s')}  "
+            f"p99 {us(p, 'exec_p99_s')}  max {us(p, 'exec_max_s')} us",
+            f"  controller step   min {us(c, 'exec_min_s')}  mean {us(c, 'exec_mean_s')}  "
+            f"max {us(c, 'exec_max_s')} us",
+            f"  round trip        mean {us(p, 'rtt_mean_s')}  p99 {us(p, 'rtt_p99_s')}  "
+            f"max {us(p, 'rtt_max_s')} us",
+            f"  overruns          {p.get('overruns', '-')} ({100 * r['overrun_fraction']:.3f} %)",
+            f"  missed commands   {p.get('missed_commands', '-')} "
+            f"({100 * r['missed_fraction']:.3f} %), stale {p.get('stale_commands', '-')}",
+            f"  scheduling        {r['scheduling'] or '-'}",
+        ]
+    return "\n".join(lines)
+
+
+def side_by_side(scenarios, launches=("process", "composed"),
+                 executors=("single_threaded", "events"), steps: int = 4000,
+                 round_trips: int = 5000, repeat: int = 1, log=None) -> list[dict]:
+    """Lockstep runs beside the raw ping-pong of the same configuration, in one run.
+
+    For every launch mode and executor, and ``repeat`` times over, the
+    reliable ping-pong (:func:`hyst_bringup.bench.pingpong.measure`, two
+    processes for ``process``, one for ``composed``) is measured right before
+    the lockstep runs of every scenario, so each ratio compares figures taken
+    seconds apart on the same machine load.
+
+    Returns
+    -------
+    list of dict
+        One row per lockstep run: the :class:`LoopResult` fields plus
+        ``pingpong_rt_per_s`` and ``ratio`` (steps/s over round trips/s).
+    """
+    from hyst_bringup.bench import pingpong
+
+    rows = []
+    for _ in range(repeat):
+        for launch in launches:
+            for ex in executors:
+                if log:
+                    log(f"ping-pong {launch} {ex} ...")
+                pp = pingpong.measure(2 if launch == "process" else 1, ex, True, round_trips)
+                for scenario, dt in scenarios:
+                    if log:
+                        log(f"lockstep {scenario} {launch} {ex} ...")
+                    r = asdict(lockstep(scenario, dt, launch, ex, steps))
+                    b = pp.round_trips_per_s
+                    r["pingpong_rt_per_s"] = b
+                    r["ratio"] = r["steps_per_s"] / b if b == b and b > 0 else float("nan")
+                    rows.append(r)
+    return rows
+
+
+def side_by_side_table(rows: list[dict]) -> str:
+    """Text table of :func:`side_by_side` rows."""
+    head = (f"{'scenario':<22} {'dt ms':>5} {'launch':<8} {'executor':<15} {'steps':>6} "
+            f"{'steps/s':>8} {'ping-pong rt/s':>14} {'ratio':>6}  state")
+    lines = [head]
+    for r in rows:
+        lines.append(f"{r['scenario']:<22} {r['sample_time_s'] * 1e3:>5g} {r['launch']:<8} "
+                     f"{r['executor']:<15} {r['steps']:>6} {r['steps_per_s']:>8.0f} "
+                     f"{r['pingpong_rt_per_s']:>14.0f} {r['ratio']:>6.2f}  {r['state']}"
+                     + (f" ({r['error']})" if r["error"] else ""))
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Print lockstep rates and wall-clock timing of the default scenarios."""
+    """Print lockstep rates beside the ping-pong, and wall-clock timing, of the benches."""
+    import os
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--steps", type=int, default=4000)
-    ap.add_argument("--wallclock-s", type=float, default=10.0)
+    ap.add_argument("--steps", type=int, default=4000, help="samples per lockstep run")
+    ap.add_argument("--wallclock-s", type=float, default=10.0,
+                    help="length of each wall-clock run [s]; 0: no wall-clock runs")
+    ap.add_argument("--latm-wallclock-s", type=float, default=None,
+                    help="length of the 10 kHz (LATM) wall-clock run [s] (default --wallclock-s)")
+    ap.add_argument("--wallclock-only", action="store_true",
+                    help="only the wall-clock runs (2 kHz reluctance stage, 10 kHz LATM)")
+    ap.add_argument("--scenario", choices=("reluctance", "latm"), action="append",
+                    help="lockstep bench(es) to run (default both)")
+    ap.add_argument("--launch", choices=("process", "composed"), action="append",
+                    help="launch mode(s) (default both)")
+    ap.add_argument("--executor", choices=("single_threaded", "events"), action="append",
+                    help="executor(s) (default both)")
+    ap.add_argument("--round-trips", type=int, default=5000,
+                    help="ping-pong round trips measured before each configuration's runs")
+    ap.add_argument("--repeat", type=int, default=1, help="passes over every configuration")
+    ap.add_argument("--json", action="store_true", help="print the raw figures as JSON")
     a = ap.parse_args(argv)
-    out = [asdict(lockstep(s, dt, launch, ex, a.steps)) for s, dt in (RELUCTANCE, LATM)
-           for launch in ("process", "composed") for ex in ("single_threaded", "events")]
-    out += [asdict(wallclock(s, dt, a.wallclock_s)) for s, dt in (RELUCTANCE, LATM)]
-    print(json.dumps(out, indent=2))
+    benches = {"reluctance": RELUCTANCE, "latm": LATM}
+    scenarios = [benches[s] for s in (a.scenario or ("reluctance", "latm"))]
+    load0 = os.getloadavg()
+    rows = [] if a.wallclock_only else side_by_side(
+        scenarios, tuple(a.launch or ("process", "composed")),
+        tuple(a.executor or ("single_threaded", "events")), a.steps, a.round_trips, a.repeat,
+        log=lambda m: print(f"bench.loop: {m}", file=sys.stderr, flush=True))
+    wall_s = {RELUCTANCE: a.wallclock_s,
+              LATM: a.wallclock_s if a.latm_wallclock_s is None else a.latm_wallclock_s}
+    walls = [asdict(wallclock(s, dt, wall_s[(s, dt)], (a.launch or ["process"])[0],
+                              (a.executor or ["single_threaded"])[0]))
+             for s, dt in scenarios if wall_s[(s, dt)] > 0]
+    load1 = os.getloadavg()
+    if a.json:
+        print(json.dumps({"load_start": load0, "load_end": load1, "lockstep": rows,
+                          "wallclock": walls}, indent=2))
+        return 0
+    print(f"load average (1, 5, 15 min) at the start {', '.join(f'{x:.2f}' for x in load0)}, "
+          f"at the end {', '.join(f'{x:.2f}' for x in load1)}")
+    if rows:
+        print(side_by_side_table(rows))
+    if walls:
+        print(wallclock_table(walls))
     return 0
 
 

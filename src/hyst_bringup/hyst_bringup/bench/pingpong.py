@@ -8,11 +8,12 @@ two processes, or composed in one process, each with the
 effort. ``python -m hyst_bringup.bench.pingpong`` prints round trips per
 second for each; :func:`measure` returns them for ``make bench``.
 
-Both sides spin with ``spin_once(timeout)``. With rclpy 7.1.6 a pong that
-calls ``EventsExecutor.spin()`` in its own process never answers the first
-ping (and does not react to SIGTERM), while ``spin_once`` on the same
-executor works; so the cross-process EventsExecutor figure is measured with
-``spin_once`` on both sides, as the bench nodes spin.
+Both sides spin as the bench nodes do, with
+:func:`hyst_interfaces.ros_edge.spin_some` (the SingleThreadedExecutor one
+callback per call, the EventsExecutor every event of an interval in one call
+with a timeout). With rclpy 7.1.6 a pong that calls ``EventsExecutor.spin()``
+(no timeout) in its own process never answers the first ping (and does not
+react to SIGTERM).
 """
 
 from __future__ import annotations
@@ -27,7 +28,8 @@ from dataclasses import asdict, dataclass
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from hyst_interfaces.ros_edge import make_executor, make_vector, qos_profile, ros_session
+from hyst_interfaces.ros_edge import (make_executor, make_vector, qos_profile, ros_session,
+                                      spin_some)
 from hyst_interfaces.topics import QosSpec
 
 PING, PONG = "/bench_pingpong/ping", "/bench_pingpong/pong"
@@ -125,13 +127,13 @@ def _run_ping(executor_name: str, qos: QosSpec, n: int, with_pong: bool,
             executor.add_node(pong)
         deadline = time.monotonic() + timeout_s
         while not ping.ready():
-            executor.spin_once(timeout_sec=0.01)
+            spin_some(executor, 0.01)
             if time.monotonic() > deadline:
                 raise TimeoutError("ping and pong did not discover each other")
         time.sleep(0.2)  # let discovery settle in both directions
         ping.send()
         while not ping.done:
-            executor.spin_once(timeout_sec=1.0)
+            spin_some(executor, 0.05)
             if time.monotonic() > deadline:
                 raise TimeoutError(f"stalled at round trip {ping.k}")
         rate = n / (ping.t_last - ping.t_first)
@@ -190,10 +192,10 @@ def _serve_pong(executor_name: str, qos: QosSpec) -> None:
         node = Pong(qos)
         executor.add_node(node)
         try:
-            # spin_once, not spin(): this rclpy's EventsExecutor.spin() never delivers
-            # a message from another process (and ignores SIGTERM while it blocks)
+            # not spin(): this rclpy's EventsExecutor.spin() never delivers a message
+            # from another process (and ignores SIGTERM while it blocks)
             while rclpy.ok():
-                executor.spin_once(timeout_sec=0.1)
+                spin_some(executor, 0.05)
         except Exception:  # terminated: the context is shut down under us
             pass
 

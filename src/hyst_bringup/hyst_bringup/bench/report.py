@@ -317,8 +317,18 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
           f"{_us(p.get('exec_min_s'))} / {_us(p.get('exec_mean_s'))} / {_us(p.get('exec_max_s'))}"
           f" | {_us(c.get('exec_min_s'))} / {_us(c.get('exec_mean_s'))} / "
           f"{_us(c.get('exec_max_s'))} | {p.get('overruns', '-')} "
-          f"({_f(100 * r['overrun_fraction'], '.2f')} %) | {p.get('missed_commands', '-')} | "
+          f"({_f(100 * r['overrun_fraction'], '.2f')} %) | {p.get('missed_commands', '-')} "
+          f"({_f(100 * r.get('missed_fraction', float('nan')), '.2f')} %) | "
           f"{_met(ok)}{' (' + r['error'] + ')' if r['error'] else ''} |")
+    w("")
+    w("Round trip (plant publishes sample k, receives its answer) and scheduling of the "
+      "loop threads (`bench.realtime` / `realtime.*`: SCHED_FIFO where permitted):")
+    w("")
+    for r in out["wallclock"]:
+        p = r["plant"]
+        w(f"- {r['scenario']} at {r['rate_hz']:.0f} Hz: round trip mean / p99 / max "
+          f"{_us(p.get('rtt_mean_s'))} / {_us(p.get('rtt_p99_s'))} / {_us(p.get('rtt_max_s'))}"
+          f" us; {r.get('scheduling') or 'scheduling not reported'}")
     w("")
 
     # -- latest results
@@ -358,9 +368,15 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
     w("- The message edge: sensor, command, truth, internals and clock messages have a fixed "
       "layout per run, so the nodes serialise them from a template and parse them with "
       "`hyst_interfaces.ros_edge.VectorCodec` instead of building a `JointState` and letting rclpy "
-      "convert it (section 1 gives both costs); the recorder takes every queued message per "
-      "executor wake-up; the plant and the controller run without `use_sim_time`, so only the "
-      "recorder takes `/clock`.")
+      "convert it (section 1 gives both costs); the recorder process waits "
+      "`hyst_recorder.drain_wait_s` after a wake-up and takes every queued message then; the "
+      "plant and the controller run without `use_sim_time`, so only the recorder takes `/clock` "
+      "(once: rclpy's time source subscription is removed). Composed runs: the recorder takes "
+      "the nodes' messages from a `LocalTap` (function calls, no DDS delivery; rclpy has no "
+      "intra-process transport), so per step only the sample and the command are delivered "
+      "through DDS, as in the ping-pong. "
+      "The EventsExecutor, in the nodes and in the ping-pong alike, is spun with "
+      "`hyst_interfaces.ros_edge.spin_some` (every event of 50 ms in one call).")
     return "\n".join(L) + "\n"
 
 

@@ -87,6 +87,7 @@ def identify_nn(data: dict, out: Path, args: argparse.Namespace) -> Path:
         seconds_per_epoch=np.float64(tr.seconds_per_epoch), samples=np.int64(len(y)),
         runs=np.int64(len(data["run_start"])),
         run_frequency_hz=np.asarray(data["run_frequency_hz"], float),
+        amplitude_levels_a=np.unique(np.asarray(data["amplitude_a"], float)),
         train_peak_rss_mib=np.float64(peak_mib), nn_decimate=np.int64(d),
         max_epochs=np.int64(args.max_epochs), patience=np.int64(args.patience),
         seed=np.int64(args.seed))
@@ -166,7 +167,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ja-dispersion-ma", type=float, default=25.0,
                    help="run the JA inverse is fitted to (default 25)")
     p.add_argument("--particles", type=int, default=40, help="PSO swarm size")
-    p.add_argument("--iterations", type=int, default=60, help="PSO iterations")
+    p.add_argument("--iterations", type=int, default=150, help="PSO iterations (default 150)")
     p.add_argument("--max-epochs", type=int, default=60, help="NN epoch cap")
     p.add_argument("--patience", type=int, default=6, help="NN early-stopping patience")
     p.add_argument("--nn-decimate", type=int, default=1,

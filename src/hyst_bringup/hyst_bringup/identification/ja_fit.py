@@ -134,7 +134,7 @@ def run_samples(data: dict, dispersion_a: float, frequency_hz: float = 1.0) -> s
 
 
 def fit_ja_inverse(data: dict, *, dispersion_a: float = 0.025, decimate: int = 20,
-                   max_step: float = 1e-3, particles: int = 40, iterations: int = 60,
+                   max_step: float = 1e-3, particles: int = 40, iterations: int = 150,
                    seed: int = 0, jobs: int = 2, verbose: bool = True) -> JaFit:
     """Fit the inverse JA model to one run of a characterisation data set.
 

@@ -1,22 +1,25 @@
 """Training of the NN inverse (ja_nn 3.3) with torch, export to the controller's numpy form.
 
-Data: every sample of every run of the characterisation data set: the
-paper's 1 Hz runs at the 11 dispersions (11 x 250,000 = 2.75 million, the
-paper's count) and, when the data set holds them (``hyst_characterise
---frequencies-hz``), the runs at the other frequencies. Inputs: the five
+Data: every sample of every run of the characterisation data set: by
+default the paper's 1 Hz runs at the 11 dispersions (11 x 250,000 = 2.75
+million, the paper's count), each playing five amplitude levels staggered
+per dispersion (``hyst_characterise``: 44 reversal amplitudes over the data
+set, from 0.03 A up, besides the maximum current). Inputs: the five
 features of :func:`hyst_controller_node.core.nn_inverse.nn_feature_sequence`
 built per run from the encoder angle and its own direction (:func:`run_features`:
 the controller's rule, applied to the measured angle); the network
 sees them as :func:`~hyst_controller_node.core.nn_inverse.nn_network_features`
-(lags limited to the largest moves of the training split, rate features);
-target: the clamp current.
+(lags limited to the largest moves of the training split); target: the
+clamp current.
 
-Why more than the paper's 1 Hz: the lag inputs carry the rate. At 1 Hz the
-encoder angle moves by at most one count per sample, so a network trained
-on it alone has never seen the rates of the 2.5-10 Hz tests (up to seven
-counts per sample) and extrapolates there; with the rotor's lag the inverse
-really does depend on the rate at those frequencies. The extra runs are the
-same open-loop stepped-amplitude sine at the test frequencies.
+What the network can learn is bounded by what the data shows: it knows a
+reversal curve only near the reversal angles (``theta_inv``) it was
+trained on. The paper's fixed levels 0.1-0.5 A reverse at 7.9-20 deg (at
+0 mA), so the matrix's sines (4-16 deg) reverse outside the data (4 deg)
+or between its loops; the staggered levels reverse at 0.4-19 deg. Runs at other
+frequencies can be added (``hyst_characterise --frequencies-hz``, the
+data set then holds them too); the plant is rate independent below 10 Hz
+and the default keeps the paper's 1 Hz.
 
 Split 70/15/15 (train / validation / test) by blocks of ``block`` samples
 (default 2500: 0.25 s), blocks assigned by a seeded permutation: whole

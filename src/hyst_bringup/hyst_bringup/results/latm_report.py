@@ -142,6 +142,15 @@ def _default(name: str):
     return inspect.signature(train_nn_inverse).parameters[name].default
 
 
+def _levels_text(nn: dict) -> str:
+    """The amplitude levels of the training runs, as a clause (empty if not recorded)."""
+    levels = nn.get("amplitude_levels_a")
+    if levels is None or len(levels) == 0:
+        return ""
+    return (f"; {len(levels)} distinct amplitude levels over the runs, "
+            f"{float(np.min(levels)):.3g}-{float(np.max(levels)):.3g} A")
+
+
 def _nn_cap(nn: dict) -> str:
     """The epoch cap and patience of the training run (recorded, else the defaults)."""
     return str(int(nn["max_epochs"])) if "max_epochs" in nn else str(_default("max_epochs"))
@@ -177,10 +186,11 @@ def _identification_lines(models: Path, report_dir: Path) -> list[str]:
         count = 2.0 * math.pi / 6000
         lines += [
             f"NN inverse 5-{nn['w1'].shape[0]}-1 (tanh), trained with torch on "
-            f"{int(nn['samples']):,} samples (every {decimate}th sample) of {runs} "
-            f"characterisation runs: the 11 dispersions, each at "
+            f"{int(nn['samples']):,} samples"
+            + (f" (every {decimate}th sample)" if decimate > 1 else "")
+            + f" of {runs} characterisation runs: the 11 dispersions, each at "
             f"{', '.join(f'{f:g}' for f in freqs)} Hz (open-loop stepped-amplitude sine, "
-            f"0.1-0.5 A, five periods per amplitude; the paper used 1 Hz only), "
+            f"five periods per amplitude{_levels_text(nn)}), "
             f"70/15/15 split by 0.25 s blocks, "
             f"seed {int(nn['seed'])}: {nn['train_loss'].size} epochs "
             f"({float(nn['seconds_per_epoch']):.1f} s each, "

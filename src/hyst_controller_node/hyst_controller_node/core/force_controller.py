@@ -220,6 +220,19 @@ class ForceController:
         internals : numpy.ndarray
             :attr:`internal_channels` values [SI].
         """
+        u, internals = self.step_values(t, y)
+        return np.array(u), np.array(internals)
+
+    def step_values(self, t: float, y) -> tuple[tuple[float], tuple[float, ...]]:
+        """:meth:`step` in plain floats (the batch path): the same numbers, as tuples.
+
+        Parameters
+        ----------
+        t : float
+            Sample time [s].
+        y : sequence of float
+            Load-cell force [N].
+        """
         f_meas = float(y[0])
         f_ref = reference_force(t, self._times, self._forces)
         f_d = reference_force(t + self._lead, self._times, self._forces) \
@@ -228,5 +241,4 @@ class ForceController:
         i_c = self._comp.step(t, f_d, f_meas, i_d)
         u = voltage_for_current(i_d + i_c, self._g_hat, self._u_max)
         w_norm, v_norm = self._comp.norms()
-        internals = np.array((f_ref, f_meas, f_ref - f_meas, i_d, i_c, u, f_d, w_norm, v_norm))
-        return np.array((u,)), internals
+        return (u,), (f_ref, f_meas, f_ref - f_meas, i_d, i_c, u, f_d, w_norm, v_norm)

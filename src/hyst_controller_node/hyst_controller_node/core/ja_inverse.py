@@ -172,14 +172,18 @@ def ja_inverse_advance(b0: float, m0: float, b1: float, p: JaInverseModel,
     n = max(1, math.ceil(abs(db) / max_step))
     step = db / n
     half = 0.5 * step
-    # ja_inverse_slope with the parameters read once per move: the same operations in
-    # the same order (bit-identical, tested), about half the time
+    # ja_inverse_slope with the parameters read once per move and written out for the four
+    # slopes of a step (no call per slope): the same operations in the same order
+    # (bit-identical, tested)
     mu0, am1, a, ms = p.mu0, p.alpha - 1.0, p.a, p.ms
     rev_gain = p.k * p.c * delta * p.ms / p.a
     kd, one_minus_alpha = p.k * delta, 1.0 - p.alpha
     tanh, sinh, lim = math.tanh, math.sinh, _SERIES_LIMIT
-
-    def slope(b: float, m: float) -> float:
+    m = m0
+    for j in range(n):
+        b = b0 + j * step
+        b_half = b + half
+        # s1 = ja_inverse_slope(b, m)
         x = (b / mu0 + am1 * m) / a
         if -lim < x < lim:
             x2 = x * x
@@ -193,16 +197,63 @@ def ja_inverse_advance(b0: float, m0: float, b1: float, p: JaInverseModel,
             else:
                 sh = 1.0 / sinh(x)
                 rev = rev_gain * (inv * inv - sh * sh)
-        eta = man - m + rev if (man - m) * delta > 0.0 else rev
-        return eta / (mu0 * (kd + one_minus_alpha * eta))
-
-    m = m0
-    for j in range(n):
-        b = b0 + j * step
-        s1 = slope(b, m)
-        s2 = slope(b + half, m + half * s1)
-        s3 = slope(b + half, m + half * s2)
-        s4 = slope(b + step, m + step * s3)
+        d = man - m
+        eta = d + rev if d * delta > 0.0 else rev
+        s1 = eta / (mu0 * (kd + one_minus_alpha * eta))
+        m2 = m + half * s1
+        # s2 = ja_inverse_slope(b + step/2, m + step/2 s1)
+        x = (b_half / mu0 + am1 * m2) / a
+        if -lim < x < lim:
+            x2 = x * x
+            man = ms * (x * (1.0 / 3.0 - x2 * (1.0 / 45.0 - x2 * (2.0 / 945.0 - x2 / 4725.0))))
+            rev = rev_gain * (1.0 / 3.0 - x2 * (1.0 / 15.0 - x2 * (2.0 / 189.0 - x2 / 675.0)))
+        else:
+            inv = 1.0 / x
+            man = ms * (1.0 / tanh(x) - inv)
+            if x > 300.0 or x < -300.0:
+                rev = rev_gain * (inv * inv)
+            else:
+                sh = 1.0 / sinh(x)
+                rev = rev_gain * (inv * inv - sh * sh)
+        d = man - m2
+        eta = d + rev if d * delta > 0.0 else rev
+        s2 = eta / (mu0 * (kd + one_minus_alpha * eta))
+        m3 = m + half * s2
+        # s3 = ja_inverse_slope(b + step/2, m + step/2 s2)
+        x = (b_half / mu0 + am1 * m3) / a
+        if -lim < x < lim:
+            x2 = x * x
+            man = ms * (x * (1.0 / 3.0 - x2 * (1.0 / 45.0 - x2 * (2.0 / 945.0 - x2 / 4725.0))))
+            rev = rev_gain * (1.0 / 3.0 - x2 * (1.0 / 15.0 - x2 * (2.0 / 189.0 - x2 / 675.0)))
+        else:
+            inv = 1.0 / x
+            man = ms * (1.0 / tanh(x) - inv)
+            if x > 300.0 or x < -300.0:
+                rev = rev_gain * (inv * inv)
+            else:
+                sh = 1.0 / sinh(x)
+                rev = rev_gain * (inv * inv - sh * sh)
+        d = man - m3
+        eta = d + rev if d * delta > 0.0 else rev
+        s3 = eta / (mu0 * (kd + one_minus_alpha * eta))
+        b4, m4 = b + step, m + step * s3
+        # s4 = ja_inverse_slope(b + step, m + step s3)
+        x = (b4 / mu0 + am1 * m4) / a
+        if -lim < x < lim:
+            x2 = x * x
+            man = ms * (x * (1.0 / 3.0 - x2 * (1.0 / 45.0 - x2 * (2.0 / 945.0 - x2 / 4725.0))))
+            rev = rev_gain * (1.0 / 3.0 - x2 * (1.0 / 15.0 - x2 * (2.0 / 189.0 - x2 / 675.0)))
+        else:
+            inv = 1.0 / x
+            man = ms * (1.0 / tanh(x) - inv)
+            if x > 300.0 or x < -300.0:
+                rev = rev_gain * (inv * inv)
+            else:
+                sh = 1.0 / sinh(x)
+                rev = rev_gain * (inv * inv - sh * sh)
+        d = man - m4
+        eta = d + rev if d * delta > 0.0 else rev
+        s4 = eta / (mu0 * (kd + one_minus_alpha * eta))
         m += step / 6.0 * (s1 + 2.0 * s2 + 2.0 * s3 + s4)
     return m
 
@@ -238,7 +289,8 @@ class JaInverse:
     def step(self, theta: float) -> float:
         """Current that moves the model to the angle ``theta`` (rad), A."""
         b = theta - self.model.offset
-        self.m = ja_inverse_advance(self.b, self.m, b, self.model, self.max_step)
+        if b - self.b != 0.0:  # ja_inverse_advance keeps m when the move is zero
+            self.m = ja_inverse_advance(self.b, self.m, b, self.model, self.max_step)
         self.b = b
         return ja_inverse_current(b, self.m, self.model)
 

@@ -223,7 +223,9 @@ class NnInverse:
     The normalisation is folded into the first layer (``W1 diag(1/s)``,
     ``b1 - W1 (m/s)``) and the hidden layer is computed in preallocated
     buffers: one sample costs a 128 x 5 matrix-vector product and a tanh,
-    with no allocation.
+    with no allocation. The output is a function of the five features
+    alone, so a sample whose features equal the last evaluated ones (a held
+    reference: almost every sample of a step) returns that output again.
     """
 
     def __init__(self, model: NnInverseModel) -> None:
@@ -236,6 +238,8 @@ class NnInverse:
         self._res = float(model.input_resolution)
         self._z = np.zeros(len(NN_INPUTS))
         self._h = np.zeros(self._b1.shape)
+        self._last_key: tuple | None = None  # features and output of the last evaluation
+        self._last_out = 0.0
         self.features = NnFeatures()
 
     def reset(self) -> None:
@@ -256,12 +260,17 @@ class NnInverse:
         l1, l2 = self._l1, self._l2
         t1 = min(max(t1, t0 - l1), t0 + l1)
         t2 = min(max(t2, t0 - l2), t0 + l2)
+        key = (t0, t1, t2, inv, direction)
+        if key == self._last_key:  # the output is a function of the features alone
+            return self._last_out
         z, h = self._z, self._h
-        z[0], z[1], z[2], z[3], z[4] = t0, t1, t2, inv, direction
+        z[0], z[1], z[2], z[3], z[4] = key
         np.dot(self._w1, z, out=h)
         h += self._b1
         np.tanh(h, out=h)
-        return float(h.dot(self._w2)) + self._b
+        out = float(h.dot(self._w2)) + self._b
+        self._last_key, self._last_out = key, out
+        return out
 
 
 def save_nn_model(path: Path, model: NnInverseModel, **extra: np.ndarray) -> Path:

@@ -241,22 +241,37 @@ class LatmPiController:
         internals : numpy.ndarray
             :data:`LATM_PI_INTERNAL_CHANNELS` values (rad, rad, A, A, A, A, V, 0/1).
         """
+        u, internals = self.step_values(t, y)
+        return np.array(u), np.array(internals)
+
+    def step_values(self, t: float, y) -> tuple[tuple[float], tuple[float, ...]]:
+        """:meth:`step` in plain floats (the batch path): the same numbers, as tuples.
+
+        Parameters
+        ----------
+        t : float
+            Sample time, s.
+        y : sequence of float
+            ``encoder_angle`` (rad), ``current_clamp`` (A).
+        """
         ref = latm_reference(t, self.params.reference)
         e = ref - float(y[0])
-        i_ff = 0.0 if self.feedforward is None else self.feedforward.step(ref)
+        ff = self.feedforward
+        i_ff = 0.0 if ff is None else ff.step(ref)
         integral = self.integral + self._ki_dt * e
         i_pi = self._kp * e + integral
         demand = i_ff + i_pi
         u = demand * self._inv_g
         saturated = 0.0
-        if u > self._u_max or u < -self._u_max:
+        u_max = self._u_max
+        if u > u_max or u < -u_max:
             saturated = 1.0
-            u = self._u_max if u > 0.0 else -self._u_max
+            u = u_max if u > 0.0 else -u_max
             if e * u > 0.0:  # clamping: no integration further into saturation
                 integral = self.integral
                 i_pi = self._kp * e + integral
         self.integral = integral
-        return np.array((u,)), np.array((ref, e, i_ff, i_pi, integral, demand, u, saturated))
+        return (u,), (ref, e, i_ff, i_pi, integral, demand, u, saturated)
 
 
 __all__ = ["PAPER_KP_A_PER_RAD", "PAPER_KI_A_PER_RAD_S", "DEFAULT_STEP_LEVELS_DEG",

@@ -252,6 +252,19 @@ class StageController:
         internals : numpy.ndarray
             :attr:`internal_channels` values [SI].
         """
+        u, internals = self.step_values(t, y)
+        return np.array(u), np.array(internals)
+
+    def step_values(self, t: float, y) -> tuple[tuple[float, float], tuple[float, ...]]:
+        """:meth:`step` in plain floats (the batch path): the same numbers, as tuples.
+
+        Parameters
+        ----------
+        t : float
+            Sample time [s].
+        y : sequence of float
+            Position [m], acceleration [m/s^2].
+        """
         x = float(y[0])
         acc = float(y[1])
         r, v_r, a_r, _ = setpoint(t, self.plan)
@@ -274,7 +287,6 @@ class StageController:
         u1 = voltage_for_current(i1 + ic1, self._g_hat, self._u_max)
         u2 = voltage_for_current(i2 + ic2, self._g_hat, self._u_max)
         (w1, v1), (w2, v2) = self._comp.norms()
-        internals = np.array((r, v_r, a_r, e, f_fb, f_d, f1, f2, gap1, gap2,
-                              f_meas, f1_meas, f2_meas, i1, i2, ic1, ic2, u1, u2,
-                              w1, v1, w2, v2))
-        return np.array((u1, u2)), internals
+        return (u1, u2), (r, v_r, a_r, e, f_fb, f_d, f1, f2, gap1, gap2,
+                          f_meas, f1_meas, f2_meas, i1, i2, ic1, ic2, u1, u2,
+                          w1, v1, w2, v2)

@@ -157,8 +157,11 @@ def substep_currents(i: float, u: float, decays: tuple[float, ...], gain: float,
     """
     target = gain * min(max(u, -voltage_limit), voltage_limit)
     lo = -current_limit
-    currents = [target + (i - target) * dk for dk in decays]
-    if min(currents) < lo or max(currents) > current_limit:  # rare: clamp each entry
+    diff = i - target
+    currents = [target + diff * dk for dk in decays]
+    # the entries are monotone (decays decrease), so the first and the last are the extremes
+    first, last = currents[0], currents[-1]
+    if not (lo <= first <= current_limit and lo <= last <= current_limit):  # rare: clamp
         currents = [min(max(c, lo), current_limit) for c in currents]
     return currents
 

@@ -168,11 +168,11 @@ def ja_advance(h0: float, m0: float, h1: float, p: JilesAthertonParams) -> float
     Classical RK4 in ``H`` over ``ceil(|h1 - h0| / max_field_step)`` equal
     steps, ``delta = sign(h1 - h0)``.
 
-    The slopes are :func:`ja_slope` with the parameters read once per move
-    (the per-sample hot path of the LATM plant): the same floating-point
-    operations in the same order, so the result is bit-identical to
-    stepping with :func:`ja_slope` (a test compares them), in about half
-    the time.
+    This is the per-sample hot path of the LATM plant: the parameters are
+    read once per move and the four slopes of a step are :func:`ja_slope`
+    written out in the loop body (no call per slope): the same
+    floating-point operations in the same order, so the result is
+    bit-identical to stepping with :func:`ja_slope` (a test compares them).
 
     Parameters
     ----------
@@ -200,8 +200,11 @@ def ja_advance(h0: float, m0: float, h1: float, p: JilesAthertonParams) -> float
     kcd = p.k * p.c * delta
     kd = p.k * delta
     tanh, sinh, lim = math.tanh, math.sinh, SERIES_LIMIT
-
-    def slope(h: float, m: float) -> float:  # ja_slope(h, m, delta, p), constants bound
+    m = m0
+    for j in range(n):
+        h = h0 + j * step
+        h_half = h + half
+        # s1 = ja_slope(h, m)
         x = (h + alpha * m) / a
         if -lim < x < lim:
             x2 = x * x
@@ -216,16 +219,66 @@ def ja_advance(h0: float, m0: float, h1: float, p: JilesAthertonParams) -> float
             else:
                 sh = 1.0 / sinh(x)
                 rev = kcd * (ms_a * (inv * inv - sh * sh))
-        eta = man - m + rev if (man - m) * delta > 0.0 else rev
-        return eta / (kd - alpha * eta)
-
-    m = m0
-    for j in range(n):
-        h = h0 + j * step
-        s1 = slope(h, m)
-        s2 = slope(h + half, m + half * s1)
-        s3 = slope(h + half, m + half * s2)
-        s4 = slope(h + step, m + step * s3)
+        d = man - m
+        eta = d + rev if d * delta > 0.0 else rev
+        s1 = eta / (kd - alpha * eta)
+        m2 = m + half * s1
+        # s2 = ja_slope(h + step/2, m + step/2 s1)
+        x = (h_half + alpha * m2) / a
+        if -lim < x < lim:
+            x2 = x * x
+            man = ms * (x * (1.0 / 3.0 - x2 * (1.0 / 45.0 - x2 * (2.0 / 945.0 - x2 / 4725.0))))
+            rev = kcd * (ms_a * (1.0 / 3.0 - x2 * (1.0 / 15.0 - x2 * (2.0 / 189.0
+                                                                      - x2 / 675.0))))
+        else:
+            inv = 1.0 / x
+            man = ms * (1.0 / tanh(x) - inv)
+            if x > 300.0 or x < -300.0:
+                rev = kcd * (ms_a * (inv * inv))
+            else:
+                sh = 1.0 / sinh(x)
+                rev = kcd * (ms_a * (inv * inv - sh * sh))
+        d = man - m2
+        eta = d + rev if d * delta > 0.0 else rev
+        s2 = eta / (kd - alpha * eta)
+        m3 = m + half * s2
+        # s3 = ja_slope(h + step/2, m + step/2 s2)
+        x = (h_half + alpha * m3) / a
+        if -lim < x < lim:
+            x2 = x * x
+            man = ms * (x * (1.0 / 3.0 - x2 * (1.0 / 45.0 - x2 * (2.0 / 945.0 - x2 / 4725.0))))
+            rev = kcd * (ms_a * (1.0 / 3.0 - x2 * (1.0 / 15.0 - x2 * (2.0 / 189.0
+                                                                      - x2 / 675.0))))
+        else:
+            inv = 1.0 / x
+            man = ms * (1.0 / tanh(x) - inv)
+            if x > 300.0 or x < -300.0:
+                rev = kcd * (ms_a * (inv * inv))
+            else:
+                sh = 1.0 / sinh(x)
+                rev = kcd * (ms_a * (inv * inv - sh * sh))
+        d = man - m3
+        eta = d + rev if d * delta > 0.0 else rev
+        s3 = eta / (kd - alpha * eta)
+        h4, m4 = h + step, m + step * s3
+        # s4 = ja_slope(h + step, m + step s3)
+        x = (h4 + alpha * m4) / a
+        if -lim < x < lim:
+            x2 = x * x
+            man = ms * (x * (1.0 / 3.0 - x2 * (1.0 / 45.0 - x2 * (2.0 / 945.0 - x2 / 4725.0))))
+            rev = kcd * (ms_a * (1.0 / 3.0 - x2 * (1.0 / 15.0 - x2 * (2.0 / 189.0
+                                                                      - x2 / 675.0))))
+        else:
+            inv = 1.0 / x
+            man = ms * (1.0 / tanh(x) - inv)
+            if x > 300.0 or x < -300.0:
+                rev = kcd * (ms_a * (inv * inv))
+            else:
+                sh = 1.0 / sinh(x)
+                rev = kcd * (ms_a * (inv * inv - sh * sh))
+        d = man - m4
+        eta = d + rev if d * delta > 0.0 else rev
+        s4 = eta / (kd - alpha * eta)
         m += step / 6.0 * (s1 + 2.0 * s2 + 2.0 * s3 + s4)
     return m
 

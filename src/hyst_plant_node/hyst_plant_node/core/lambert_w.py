@@ -278,29 +278,82 @@ def lambert_w_monotone_lists(x: tuple[tuple[float, ...], ...], r: list[list[floa
     y : list of n lists of float
         Outputs, A, one list per operator.
     """
+    if len(r) == 1:
+        return _monotone_list_one(x, r[0], l1, l2)
+    if len(r) == 2:
+        return _monotone_list_two(x, r[0], r[1], l1, l2)
     r0s, y0s, ds, r_lasts, y_lasts = x
-    turns = [_turn(r0s[j], y0s[j], ds[j], r_lasts[j], y_lasts[j], column[-1])
-             for j, column in enumerate(r)]
-    coefficients = [branch_coefficients(r0, y0, d, l1, l2) for r0, y0, d in turns]
+    n = len(r)
+    r0_new, y0_new, d_new = [0.0] * n, [0.0] * n, [0.0] * n
+    a_b: list[tuple[float, float]] = []
     args: list[float] = []
-    for (r0, _, _), (_, _, c, e), column in zip(turns, coefficients, r):
+    for j in range(n):
+        column = r[j]
+        r0, y0, d = _turn(r0s[j], y0s[j], ds[j], r_lasts[j], y_lasts[j], column[-1])
+        r0_new[j], y0_new[j], d_new[j] = r0, y0, d
+        a, b, c, e = branch_coefficients(r0, y0, d, l1, l2)
+        a_b.append((a, b))
         args += [c + e * (ri - r0) for ri in column]
     omega = wrightomega(args).tolist()  # one call for every operator
     y: list[list[float]] = []
+    r_end, y_end = [0.0] * n, [0.0] * n
     start = 0
-    for column, (a, b, _, _), r_last, y_last in zip(r, coefficients, r_lasts, y_lasts):
+    for j in range(n):
+        column = r[j]
+        a, b = a_b[j]
         stop = start + len(column)
         yj = [ri + a + b * w for ri, w in zip(column, omega[start:stop])]
+        r_last = r_lasts[j]
         if column[0] == r_last:  # leading inputs that repeat the last keep the state
+            y_last = y_lasts[j]
             for s, ri in enumerate(column):
                 if ri != r_last:
                     break
                 yj[s] = y_last
         y.append(yj)
+        r_end[j], y_end[j] = column[-1], yj[-1]
         start = stop
-    r0_new, y0_new, d_new = zip(*turns)
-    x_new = (r0_new, y0_new, d_new, tuple([c[-1] for c in r]), tuple([yj[-1] for yj in y]))
-    return x_new, y
+    return (tuple(r0_new), tuple(y0_new), tuple(d_new), tuple(r_end), tuple(y_end)), y
+
+
+def _monotone_list_one(x: tuple[tuple[float, ...], ...], column: list[float], l1: float,
+                       l2: float) -> tuple[tuple[tuple[float, ...], ...], list[list[float]]]:
+    """:func:`lambert_w_monotone_lists` of one operator (the same arithmetic, less bookkeeping)."""
+    (r0_old,), (y0_old,), (d_old,), (r_last,), (y_last,) = x
+    r0, y0, d = _turn(r0_old, y0_old, d_old, r_last, y_last, column[-1])
+    a, b, c, e = branch_coefficients(r0, y0, d, l1, l2)
+    omega = wrightomega([c + e * (ri - r0) for ri in column]).tolist()
+    y = [ri + a + b * w for ri, w in zip(column, omega)]
+    if column[0] == r_last:  # leading inputs that repeat the last keep the state
+        for s, ri in enumerate(column):
+            if ri != r_last:
+                break
+            y[s] = y_last
+    return ((r0,), (y0,), (d,), (column[-1],), (y[-1],)), [y]
+
+
+def _monotone_list_two(x: tuple[tuple[float, ...], ...], col1: list[float], col2: list[float],
+                       l1: float, l2: float
+                       ) -> tuple[tuple[tuple[float, ...], ...], list[list[float]]]:
+    """:func:`lambert_w_monotone_lists` of two operators (the same arithmetic, unrolled)."""
+    (r0a, r0b), (y0a, y0b), (da, db), (r_lasta, r_lastb), (y_lasta, y_lastb) = x
+    r0a, y0a, da = _turn(r0a, y0a, da, r_lasta, y_lasta, col1[-1])
+    r0b, y0b, db = _turn(r0b, y0b, db, r_lastb, y_lastb, col2[-1])
+    aa, ba, ca, ea = branch_coefficients(r0a, y0a, da, l1, l2)
+    ab, bb, cb, eb = branch_coefficients(r0b, y0b, db, l1, l2)
+    args = [ca + ea * (ri - r0a) for ri in col1]
+    args += [cb + eb * (ri - r0b) for ri in col2]
+    omega = wrightomega(args).tolist()  # one call for both operators
+    n1 = len(col1)
+    y1 = [ri + aa + ba * w for ri, w in zip(col1, omega)]
+    y2 = [ri + ab + bb * w for ri, w in zip(col2, omega[n1:])]
+    for column, y, r_last, y_last in ((col1, y1, r_lasta, y_lasta), (col2, y2, r_lastb, y_lastb)):
+        if column[0] == r_last:  # leading inputs that repeat the last keep the state
+            for s, ri in enumerate(column):
+                if ri != r_last:
+                    break
+                y[s] = y_last
+    return ((r0a, r0b), (y0a, y0b), (da, db), (col1[-1], col2[-1]), (y1[-1], y2[-1])), [y1, y2]
 
 
 def lambert_w_sequence(r: np.ndarray, p: LambertWParams,

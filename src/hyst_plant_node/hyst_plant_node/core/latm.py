@@ -85,6 +85,7 @@ Sensors: ``encoder_angle`` [rad], ``current_clamp`` [A]. Command:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -98,7 +99,6 @@ from .amplifier import AmplifierParams, amplifier_decay
 from .backlash import BacklashParams
 from .jiles_atherton import JilesAthertonParams, ja_advance
 from .plant import check_run_timing
-from .sensors import sensor_readings
 from .simulator import SampledPlant
 
 LATM_SENSOR_CHANNELS = (ENCODER_ANGLE, CURRENT_CLAMP)
@@ -228,6 +228,10 @@ class DiscreteLatm:
     ``phi`` is the rotor's transition matrix over one sample, ``gamma0`` and
     ``gamma1`` its input vectors for the first-order hold
     ``x+ = phi x + gamma0 theta_eq,k + gamma1 (theta_eq,k+1 - theta_eq,k)``.
+    ``step_constants`` holds the numbers :func:`latm_step` reads, flat (one
+    unpacking per sample instead of a dozen attribute reads):
+    ``(u_max, g, decay, i_max, w/2, ki, mu0, offset, phi00, phi01, phi10,
+    phi11, gamma0_0, gamma0_1, gamma1_0, gamma1_1)``.
     """
 
     params: LatmPlantParams
@@ -242,6 +246,10 @@ class DiscreteLatm:
     sensor_resolution: np.ndarray
     sensor_std_f: tuple[float, float] = (0.0, 0.0)
     sensor_resolution_f: tuple[float, float] = (0.0, 0.0)
+    step_constants: tuple[float, ...] = ()
+
+
+_new_state = tuple.__new__
 
 
 def rotor_discretisation(p: RotorParams, dt: float) -> tuple[tuple, tuple, tuple]:
@@ -286,12 +294,16 @@ def discretise_latm(params: LatmPlantParams) -> DiscreteLatm:
     std = on * np.array([0.0, s.current_clamp.noise_std_a])
     resolution = np.array([2.0 * math.pi / s.encoder.counts_per_rev,
                            s.current_clamp.resolution_a])
+    amp, ja = params.amplifier, params.ja
+    decay, half_width = amplifier_decay(amp, dt), 0.5 * params.backlash.width_a
+    constants = (amp.voltage_limit_v, amp.transconductance_a_per_v, decay, amp.current_limit_a,
+                 half_width, ja.ki, ja.mu0, ja.offset, *phi, *gamma0, *gamma1)
     return DiscreteLatm(
-        params=params, decay=amplifier_decay(params.amplifier, dt),
-        half_width=0.5 * params.backlash.width_a, amplifier=params.amplifier, ja=params.ja,
+        params=params, decay=decay, half_width=half_width, amplifier=amp, ja=ja,
         phi=phi, gamma0=gamma0, gamma1=gamma1,
         sensor_std=std, sensor_resolution=resolution,
-        sensor_std_f=tuple(std.tolist()), sensor_resolution_f=tuple(resolution.tolist()))
+        sensor_std_f=tuple(std.tolist()), sensor_resolution_f=tuple(resolution.tolist()),
+        step_constants=tuple(float(c) for c in constants))
 
 
 def latm_initial_state(p: DiscreteLatm) -> LatmState:
@@ -304,7 +316,7 @@ def equilibrium_angle(x: LatmState, ja: JilesAthertonParams) -> float:
     return ja.mu0 * (x.h + x.m) + ja.offset
 
 
-def latm_step(t: float, x: LatmState, u: np.ndarray, p: DiscreteLatm) -> LatmState:
+def latm_step(t: float, x: LatmState, u: Sequence[float], p: DiscreteLatm) -> LatmState:
     """Advance the LATM bench by one sample with the command ``u`` held (ZOH).
 
     Parameters
@@ -313,7 +325,7 @@ def latm_step(t: float, x: LatmState, u: np.ndarray, p: DiscreteLatm) -> LatmSta
         Time of the sample, s (time invariant; kept for the ``f(t, x, u)`` form).
     x : LatmState
         State at ``t``.
-    u : numpy.ndarray, shape (1,)
+    u : numpy.ndarray or sequence of float, shape (1,)
         Amplifier command over ``[t, t + sample_time_s)``, V (clamped to the
         voltage limit).
     p : DiscreteLatm
@@ -324,47 +336,71 @@ def latm_step(t: float, x: LatmState, u: np.ndarray, p: DiscreteLatm) -> LatmSta
     LatmState
         State at ``t + sample_time_s``.
     """
-    amp, ja = p.amplifier, p.ja
-    limit = amp.voltage_limit_v
-    v = min(max(float(u[0]), -limit), limit)
-    target = amp.transconductance_a_per_v * v  # exact first-order lag (see .amplifier)
-    i_lim = amp.current_limit_a
-    current = min(max(target + (x.current - target) * p.decay, -i_lim), i_lim)
-    # backlash (the play operator of .backlash, inline)
-    motor = x.motor_current
-    lower = current - p.half_width
+    (limit, gain, decay, i_lim, half_width, ki, mu0, offset,
+     f0, f1, f2, f3, g00, g01, g10, g11) = p.step_constants
+    current0, motor, h0, m0, angle0, velocity0, _ = x
+    v = float(u[0])  # min(max(v, -limit), limit), as comparisons (nan passes as with min/max)
+    if v < -limit:
+        v = -limit
+    elif v > limit:
+        v = limit
+    target = gain * v  # exact first-order lag (see .amplifier)
+    current = target + (current0 - target) * decay
+    if current < -i_lim:
+        current = -i_lim
+    elif current > i_lim:
+        current = i_lim
+    # backlash (the play operator of .backlash, inline) on motor, the last output
+    lower = current - half_width
     if motor < lower:
         motor = lower
     else:
-        upper = current + p.half_width
+        upper = current + half_width
         if motor > upper:
             motor = upper
-    h = ja.ki * motor
-    m = ja_advance(x.h, x.m, h, ja) if h != x.h else x.m
-    mu0, offset = ja.mu0, ja.offset
-    eq0 = mu0 * (x.h + x.m) + offset
-    eq1 = mu0 * (h + m) + offset
-    f, g0, g1 = p.phi, p.gamma0, p.gamma1
-    d_eq = eq1 - eq0
-    angle = f[0] * x.angle + f[1] * x.velocity + g0[0] * eq0 + g1[0] * d_eq
-    velocity = f[2] * x.angle + f[3] * x.velocity + g0[1] * eq0 + g1[1] * d_eq
-    return LatmState(current, motor, h, m, angle, velocity, v)
+    h = ki * motor
+    m = ja_advance(h0, m0, h, p.ja) if h != h0 else m0
+    eq0 = mu0 * (h0 + m0) + offset
+    d_eq = mu0 * (h + m) + offset - eq0
+    angle = f0 * angle0 + f1 * velocity0 + g00 * eq0 + g10 * d_eq
+    velocity = f2 * angle0 + f3 * velocity0 + g01 * eq0 + g11 * d_eq
+    # LatmState(...) without the keyword handling of its generated __new__ (same tuple)
+    return _new_state(LatmState, (current, motor, h, m, angle, velocity, v))
+
+
+def latm_readings(x: LatmState, w: Sequence[float], p: DiscreteLatm) -> list[float]:
+    """Sensor readings (encoder angle, clamp current) for standard normal draws ``w``, floats.
+
+    :func:`.sensors.sensor_readings` written out for the two channels (the
+    same operations), bit-identical to :func:`.sensors.sensor_reading` on
+    the arrays (a test compares them).
+    """
+    (std0, std1), (res0, res1) = p.sensor_std_f, p.sensor_resolution_f
+    a = x.angle + std0 * w[0]
+    if res0 > 0.0:
+        q = a / res0 + 0.5
+        a = res0 * (math.floor(q) if q - q == 0.0 else q)  # inf and nan pass
+    i = x.current + std1 * w[1]
+    if res1 > 0.0:
+        q = i / res1 + 0.5
+        i = res1 * (math.floor(q) if q - q == 0.0 else q)
+    return [a, i]
 
 
 def latm_output(x: LatmState, w: np.ndarray, p: DiscreteLatm) -> np.ndarray:
-    """Sensor readings (encoder angle, clamp current) for standard normal draws ``w``.
+    """:func:`latm_readings` as an array (``w``: an array of the draws)."""
+    return np.array(latm_readings(x, w.tolist(), p))
 
-    :func:`.sensors.sensor_readings` on plain floats, bit-identical to
-    :func:`.sensors.sensor_reading` on the arrays (a test compares them).
-    """
-    return np.array(sensor_readings((x.angle, x.current), w.tolist(), p.sensor_std_f,
-                                    p.sensor_resolution_f))
+
+def latm_truth_values(x: LatmState, p: DiscreteLatm) -> tuple[float, ...]:
+    """True quantities in :data:`LATM_TRUTH_CHANNELS` order, floats."""
+    return (x.angle, x.velocity, equilibrium_angle(x, p.ja), x.current, x.motor_current, x.h,
+            x.m, x.voltage)
 
 
 def latm_truth(x: LatmState, p: DiscreteLatm) -> np.ndarray:
     """True quantities in :data:`LATM_TRUTH_CHANNELS` order."""
-    return np.array((x.angle, x.velocity, equilibrium_angle(x, p.params.ja), x.current,
-                     x.motor_current, x.h, x.m, x.voltage))
+    return np.array(latm_truth_values(x, p))
 
 
 class LatmSimulator(SampledPlant):
@@ -383,11 +419,22 @@ class LatmSimulator(SampledPlant):
         State at sample ``k``.
     """
 
+    float_commands = True  # latm_step reads u[0] of any sequence
+
     def __init__(self, params: LatmPlantParams) -> None:
         self.model = discretise_latm(params)
         super().__init__(params, LATM_SENSOR_CHANNELS, LATM_COMMAND_CHANNELS,
                          LATM_TRUTH_CHANNELS, params.amplifier.voltage_limit_v)
         self.state = latm_initial_state(self.model)
+
+    def measure_values(self) -> list[float]:
+        return latm_readings(self.state, self._noise_values(self.k), self.model)
+
+    def truth_values(self) -> tuple[float, ...]:
+        return latm_truth_values(self.state, self.model)
+
+    def measure(self) -> np.ndarray:
+        return np.array(self.measure_values())
 
     def _output(self, w: np.ndarray) -> np.ndarray:
         return latm_output(self.state, w, self.model)
@@ -403,6 +450,6 @@ __all__ = [
     "LATM_SENSOR_CHANNELS", "LATM_COMMAND_CHANNELS", "LATM_TRUTH_CHANNELS",
     "LatmAmplifierParams", "RotorParams", "LatmEncoderParams", "CurrentClampParams",
     "LatmSensorParams", "LatmPlantParams", "LatmState", "DiscreteLatm", "rotor_discretisation",
-    "discretise_latm", "latm_initial_state", "equilibrium_angle", "latm_step", "latm_output",
-    "latm_truth", "LatmSimulator",
+    "discretise_latm", "latm_initial_state", "equilibrium_angle", "latm_step", "latm_readings",
+    "latm_output", "latm_truth_values", "latm_truth", "LatmSimulator",
 ]

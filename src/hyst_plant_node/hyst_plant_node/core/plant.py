@@ -328,12 +328,18 @@ def plant_step(t: float, x: PlantState, u: np.ndarray, p: DiscretePlant) -> Plan
         State at ``t + sample_time_s``.
     """
     limit = p.voltage_limit
-    u = tuple([min(max(v, -limit), limit) for v in
-               (u.tolist() if isinstance(u, np.ndarray) else np.asarray(u, dtype=float).tolist())])
+    lo = -limit
     decays, gain, i_limit = p.decays, p.gain, p.current_limit
-    currents = [substep_currents(i, v, decays, gain, limit, i_limit)
-                for i, v in zip(x.current, u)]
-    last = tuple([c[-1] for c in currents])
+    volts, currents, last = [], [], []
+    for i, v in zip(x.current, u.tolist() if isinstance(u, np.ndarray) else
+                    [float(v) for v in u]):
+        v = min(max(v, lo), limit)
+        volts.append(v)
+        c = substep_currents(i, v, decays, gain, limit, i_limit)
+        currents.append(c)
+        last.append(c[-1])
+    u = tuple(volts)
+    last = tuple(last)
     if p.ja_core:
         block, y_arr = ja_core_monotone_block(np.array(x.hysteresis), np.array(currents).T,
                                               p.params.hysteresis.ja)
@@ -362,36 +368,49 @@ def sensed_values(x: PlantState, p: DiscretePlant) -> tuple[float, ...]:
     return x.force_filtered, x.current[0]
 
 
-def plant_output(x: PlantState, w: np.ndarray, p: DiscretePlant) -> np.ndarray:
-    """Sensor readings ``h(x, w)`` in sensor channel order.
+def plant_output_values(x: PlantState, w: list[float], p: DiscretePlant) -> list[float]:
+    """Sensor readings ``h(x, w)`` in sensor channel order, as plain floats.
 
     Parameters
     ----------
     x : PlantState
         State at the sample.
-    w : numpy.ndarray, shape (len(sensor_channels),)
+    w : list of float, length len(sensor_channels)
         Standard normal draws, one per channel (ignored where noise is off).
     p : DiscretePlant
         Discretised plant.
     """
+    return sensor_readings(sensed_values(x, p), w, p.std, p.resolution)
+
+
+def plant_output(x: PlantState, w: np.ndarray, p: DiscretePlant) -> np.ndarray:
+    """:func:`plant_output_values` as an array (``w``: array or sequence of draws)."""
     w_list = w.tolist() if isinstance(w, np.ndarray) else list(w)
-    return np.array(sensor_readings(sensed_values(x, p), w_list, p.std, p.resolution))
+    return np.array(plant_output_values(x, w_list, p))
+
+
+def plant_truth_values(x: PlantState, p: DiscretePlant) -> tuple[float, ...]:
+    """True physical quantities in truth channel order (see module docstring), plain floats."""
+    y = x.hysteresis[Y_LAST]
+    k = p.k
+    if not p.is_stage:
+        gap = p.fixed_gap
+        return (x.current[0], y[0], reluctance_force(y[0], gap, k), gap, x.voltage[0])
+    pos, vel = x.position, x.velocity
+    gap1, gap2 = p.gap1_0 - pos, p.gap2_0 + pos
+    y1, y2 = y[0], y[1]
+    f1 = reluctance_force(y1, gap1, k)
+    f2 = reluctance_force(y2, gap2, k)
+    acc = stage_acceleration(pos, vel, f1, f2, p.mass, p.damping, p.x_min, p.x_max)
+    end_stop = 1.0 if pos >= p.x_max else (-1.0 if pos <= p.x_min else 0.0)
+    current, voltage = x.current, x.voltage
+    return (pos, vel, acc, current[0], current[1], y1, y2, f1, f2,
+            gap1, gap2, voltage[0], voltage[1], end_stop)
 
 
 def plant_truth(x: PlantState, p: DiscretePlant) -> np.ndarray:
-    """True physical quantities in truth channel order (see module docstring)."""
-    y = x.hysteresis[Y_LAST]
-    if not p.is_stage:
-        force = reluctance_force(y[0], p.fixed_gap, p.k)
-        return np.array((x.current[0], y[0], force, p.fixed_gap, x.voltage[0]))
-    pos = x.position
-    gap1, gap2 = p.gap1_0 - pos, p.gap2_0 + pos
-    f1 = reluctance_force(y[0], gap1, p.k)
-    f2 = reluctance_force(y[1], gap2, p.k)
-    acc = stage_acceleration(pos, x.velocity, f1, f2, p.mass, p.damping, p.x_min, p.x_max)
-    end_stop = 1.0 if pos >= p.x_max else (-1.0 if pos <= p.x_min else 0.0)
-    return np.array((pos, x.velocity, acc, x.current[0], x.current[1], y[0], y[1], f1, f2,
-                     gap1, gap2, x.voltage[0], x.voltage[1], end_stop))
+    """:func:`plant_truth_values` as an array."""
+    return np.array(plant_truth_values(x, p))
 
 
 def samples_in_run(params: ReluctancePlantParams) -> int:
@@ -403,5 +422,6 @@ __all__ = [
     "STAGE", "FIXED_TARGET", "LAMBERT_W", "JILES_ATHERTON", "CoreHysteresisParams",
     "ReluctancePlantParams", "PlantState", "DiscretePlant",
     "discretise", "initial_state", "plant_step", "plant_output", "plant_truth",
+    "plant_output_values", "plant_truth_values",
     "sensed_values", "samples_in_run", "check_run_timing",
 ]
