@@ -292,9 +292,10 @@ def write_report(results: dict, report_dir: Path, tune_file: Path,
         f"the batch path (the node graph's cores, bit for bit) on {results['jobs']} processes: "
         f"**{results['wall_s']:.0f} s** wall time "
         f"({results['us_per_sample_per_job']:.1f} us per sample per process)"
-        + (f", on a machine shared with other jobs: load average "
-           f"{results['load_average'][0]:.1f} at the start, {results['load_average'][1]:.1f} "
-           f"at the end, {results.get('cpus')} CPUs." if results.get("load_average") else "."),
+        + (f"; 1-minute load average {results['load_average'][0]:.1f} at the start and "
+           f"{results['load_average'][1]:.1f} at the end on {results.get('cpus')} CPUs (the "
+           f"sweep's own processes count in the second)." if results.get("load_average")
+           else "."),
         f"- dispersions {', '.join(f'{d:g}' for d in disps)} mA; held out "
         f"{held_list or 'none'} mA.",
         f"- sines of 4, 8, 12, 16 deg amplitude at {', '.join(f'{f:g}' for f in freqs)} Hz, "
