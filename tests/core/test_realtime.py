@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import subprocess
 import sys
 import threading
 import time
@@ -12,7 +11,7 @@ import pytest
 
 from hyst_interfaces import realtime
 from hyst_interfaces.params import ParameterError
-from hyst_interfaces.realtime import RealtimeParams, RealtimeSession, fifo_preexec, spin_until
+from hyst_interfaces.realtime import RealtimeParams, RealtimeSession, spin_until
 
 
 def _fifo_permitted() -> bool:
@@ -123,14 +122,3 @@ def test_spin_until_returns_at_or_after_the_deadline():
     assert spin_until(deadline) >= deadline
     past = time.monotonic() - 1.0
     assert spin_until(past) >= past
-
-
-@needs_fifo
-def test_fifo_preexec_starts_the_child_real_time_but_not_its_children():
-    code = ("import os, subprocess, sys; p = os.sched_getscheduler(0); "
-            "c = subprocess.run([sys.executable, '-c', 'import os; "
-            "print(os.sched_getscheduler(0))'], capture_output=True, text=True).stdout; "
-            "print(p & ~os.SCHED_RESET_ON_FORK, os.sched_getparam(0).sched_priority, c.strip())")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         preexec_fn=fifo_preexec(10), timeout=30).stdout.split()
-    assert out == [str(os.SCHED_FIFO), "10", str(os.SCHED_OTHER)]

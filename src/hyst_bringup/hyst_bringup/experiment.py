@@ -49,17 +49,11 @@ from hyst_bringup.summary import final_statuses, summarize
 from hyst_controller_node.core.current import COMPENSATION_KINDS
 from hyst_interfaces.domains import isolate_run
 from hyst_interfaces.params import ParameterError
-from hyst_interfaces.realtime import fifo_preexec
 from hyst_interfaces.ros_edge import LocalTap, make_executor, ros_session, spin_some
 
 EXIT_FAILURE, EXIT_INVALID = 1, 2
 #: Wall time the recorder process gets after the plant process ended [s].
 RECORDER_GRACE_S = 30.0
-#: SCHED_FIFO priority of the recorder process in wall-clock runs (below the plant's and the
-#: controller's real-time threads, ``realtime.priority`` 80 by default): over reliable QoS a
-#: recorder that the machine's load holds back stops acknowledging, the plant's writer history
-#: fills and its publish blocks until the recorder catches up (milliseconds under load).
-RECORDER_WALLCLOCK_PRIORITY = 60
 
 #: Timing keys of the plant's (wall clock) and the controller's final /diagnostics status.
 PLANT_TIMING = ("ticks", "period_mean_s", "period_min_s", "period_max_s", "jitter_p50_s",
@@ -199,10 +193,7 @@ def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
             cmd = [_executable(package, exe), "--executor", executor,
                    "--ros-args", "--params-file", str(params_file)]
             # own session: the runner decides the stop order; node output to stderr
-            rt = (fifo_preexec(RECORDER_WALLCLOCK_PRIORITY)
-                  if node == RECORDER and req.clock_mode == "wallclock" else None)
-            procs[node] = subprocess.Popen(cmd, stdout=sys.stderr, start_new_session=True,
-                                           preexec_fn=rt)
+            procs[node] = subprocess.Popen(cmd, stdout=sys.stderr, start_new_session=True)
         plant, recorder = procs[PLANT], procs[RECORDER]
         plant_ended = None
         while plant.poll() is None or recorder.poll() is None:

@@ -183,28 +183,6 @@ class RealtimeSession:
         sys.setswitchinterval(self._switch)
 
 
-def fifo_preexec(priority: int):
-    """A ``subprocess.Popen(preexec_fn=...)`` that starts the child under ``SCHED_FIFO``.
-
-    Every thread the child creates inherits the policy (its middleware's
-    threads too); its own children do not (``SCHED_RESET_ON_FORK``). Where the
-    policy is not permitted the child runs under the normal scheduler.
-
-    Parameters
-    ----------
-    priority : int
-        ``SCHED_FIFO`` priority, 1 to 99.
-    """
-    def preexec() -> None:
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO | os.SCHED_RESET_ON_FORK,
-                                  os.sched_param(priority))
-        except OSError:
-            pass  # not permitted: the normal scheduler
-
-    return preexec
-
-
 def spin_until(deadline_s: float) -> float:
     """Busy-wait until the monotonic clock reaches ``deadline_s`` [s]; returns the time [s].
 
