@@ -32,8 +32,9 @@ finishes the bag, logs what it got against what was announced and sets
 Cost: the bench publishes five messages per sample, and rclpy's
 ``SingleThreadedExecutor`` rebuilds its wait set for every message it
 delivers, which cost the recorder more than writing the bag. So each
-callback, after writing its message, waits ``drain_wait_s`` (the messages
-of the next samples queue up meanwhile) and then drains every subscription
+callback, after writing its message, waits ``drain_wait_s`` (default 0:
+no wait; a wait let the recorder process fall behind the plant and lose the
+last messages of some lockstep runs) and then drains every subscription
 (takes whatever messages are queued, in topic order) before it returns to
 the executor: one wake-up per batch instead of one per message. Their log
 time is the newest ``/clock`` taken before them. ``drain_queues: false``
@@ -115,10 +116,11 @@ class RecorderParams:
     drain_queues: bool = param(True, "after each message, take every message already queued "
                                "on the subscriptions (one executor wake-up per burst; for the "
                                "SingleThreadedExecutor, false under the EventsExecutor)")
-    drain_wait_s: float = param(0.002, "with drain_queues: wall time to let messages queue up "
-                                "after a wake-up before taking them all (fewer executor "
-                                "wake-ups per message; the queues hold qos_depth per topic)",
-                                "s", 0.0, 0.1)
+    drain_wait_s: float = param(0.0, "with drain_queues: wall time to let messages queue up "
+                                "after a wake-up before taking them all (0: off; a wait lets "
+                                "a recorder process fall behind the plant, whose reliable "
+                                "writers then drop what the recorder has not acknowledged "
+                                "when the run ends)", "s", 0.0, 0.1)
 
     def validate(self) -> None:
         """Cross-parameter rules (after every range check)."""
