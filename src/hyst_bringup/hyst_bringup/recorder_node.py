@@ -32,9 +32,7 @@ finishes the bag, logs what it got against what was announced and sets
 Cost: the bench publishes five messages per sample, and rclpy's
 ``SingleThreadedExecutor`` rebuilds its wait set for every message it
 delivers, which cost the recorder more than writing the bag. So each
-callback, after writing its message, waits ``drain_wait_s`` (default 0:
-no wait; a wait let the recorder process fall behind the plant and lose the
-last messages of some lockstep runs) and then drains every subscription
+callback, after writing its message, drains every subscription
 (takes whatever messages are queued, in topic order) before it returns to
 the executor: one wake-up per batch instead of one per message. Their log
 time is the newest ``/clock`` taken before them. ``drain_queues: false``
@@ -116,11 +114,6 @@ class RecorderParams:
     drain_queues: bool = param(True, "after each message, take every message already queued "
                                "on the subscriptions (one executor wake-up per burst; for the "
                                "SingleThreadedExecutor, false under the EventsExecutor)")
-    drain_wait_s: float = param(0.0, "with drain_queues: wall time to let messages queue up "
-                                "after a wake-up before taking them all (0: off; a wait lets "
-                                "a recorder process fall behind the plant, whose reliable "
-                                "writers then drop what the recorder has not acknowledged "
-                                "when the run ends)", "s", 0.0, 0.1)
 
     def validate(self) -> None:
         """Cross-parameter rules (after every range check)."""
@@ -297,8 +290,6 @@ class RecorderNode(Node):
     def _on_message(self, topic: str, data: bytes, info: dict) -> None:
         self._record(topic, data, info)
         if self.params.drain_queues:
-            if self.params.drain_wait_s and not self._done:
-                time.sleep(self.params.drain_wait_s)
             self._drain()
 
     def _record(self, topic: str, data: bytes, info: dict) -> None:

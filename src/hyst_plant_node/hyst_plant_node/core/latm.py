@@ -99,6 +99,7 @@ from .amplifier import AmplifierParams, amplifier_decay
 from .backlash import BacklashParams
 from .jiles_atherton import JilesAthertonParams, ja_advance
 from .plant import check_run_timing
+from .sensors import sensor_readings
 from .simulator import SampledPlant
 
 LATM_SENSOR_CHANNELS = (ENCODER_ANGLE, CURRENT_CLAMP)
@@ -225,28 +226,34 @@ class LatmState(NamedTuple):
 class DiscreteLatm:
     """Constants of the discretised LATM bench, computed once by :func:`discretise_latm`.
 
-    ``phi`` is the rotor's transition matrix over one sample, ``gamma0`` and
-    ``gamma1`` its input vectors for the first-order hold
-    ``x+ = phi x + gamma0 theta_eq,k + gamma1 (theta_eq,k+1 - theta_eq,k)``.
     ``step_constants`` holds the numbers :func:`latm_step` reads, flat (one
     unpacking per sample instead of a dozen attribute reads):
     ``(u_max, g, decay, i_max, w/2, ki, mu0, offset, phi00, phi01, phi10,
-    phi11, gamma0_0, gamma0_1, gamma1_0, gamma1_1)``.
+    phi11, gamma0_0, gamma0_1, gamma1_0, gamma1_1)``: the amplifier's
+    voltage limit, gain, per-sample decay and current clamp, the backlash
+    half-width, the JA output constants, and the rotor's transition matrix
+    ``phi`` and input vectors ``gamma0``, ``gamma1`` of the first-order hold
+    ``x+ = phi x + gamma0 theta_eq,k + gamma1 (theta_eq,k+1 - theta_eq,k)``
+    (:func:`rotor_discretisation`). ``sensor_std_f`` and
+    ``sensor_resolution_f`` are the sensors' noise (0 when off) and
+    quantisation steps in channel order.
     """
 
     params: LatmPlantParams
-    decay: float
-    half_width: float
-    amplifier: LatmAmplifierParams
     ja: JilesAthertonParams
-    phi: tuple[float, float, float, float]
-    gamma0: tuple[float, float]
-    gamma1: tuple[float, float]
-    sensor_std: np.ndarray
-    sensor_resolution: np.ndarray
-    sensor_std_f: tuple[float, float] = (0.0, 0.0)
-    sensor_resolution_f: tuple[float, float] = (0.0, 0.0)
-    step_constants: tuple[float, ...] = ()
+    sensor_std_f: tuple[float, float]
+    sensor_resolution_f: tuple[float, float]
+    step_constants: tuple[float, ...]
+
+    @property
+    def sensor_std(self) -> np.ndarray:
+        """``sensor_std_f`` as an array (the form of :func:`.sensors.sensor_reading`)."""
+        return np.array(self.sensor_std_f)
+
+    @property
+    def sensor_resolution(self) -> np.ndarray:
+        """``sensor_resolution_f`` as an array."""
+        return np.array(self.sensor_resolution_f)
 
 
 _new_state = tuple.__new__
@@ -291,19 +298,15 @@ def discretise_latm(params: LatmPlantParams) -> DiscreteLatm:
     s = params.sensors
     on = 1.0 if params.noise_enabled else 0.0
     phi, gamma0, gamma1 = rotor_discretisation(params.rotor, dt)
-    std = on * np.array([0.0, s.current_clamp.noise_std_a])
-    resolution = np.array([2.0 * math.pi / s.encoder.counts_per_rev,
-                           s.current_clamp.resolution_a])
+    std = (0.0, on * s.current_clamp.noise_std_a)
+    resolution = (2.0 * math.pi / s.encoder.counts_per_rev, s.current_clamp.resolution_a)
     amp, ja = params.amplifier, params.ja
-    decay, half_width = amplifier_decay(amp, dt), 0.5 * params.backlash.width_a
-    constants = (amp.voltage_limit_v, amp.transconductance_a_per_v, decay, amp.current_limit_a,
-                 half_width, ja.ki, ja.mu0, ja.offset, *phi, *gamma0, *gamma1)
-    return DiscreteLatm(
-        params=params, decay=decay, half_width=half_width, amplifier=amp, ja=ja,
-        phi=phi, gamma0=gamma0, gamma1=gamma1,
-        sensor_std=std, sensor_resolution=resolution,
-        sensor_std_f=tuple(std.tolist()), sensor_resolution_f=tuple(resolution.tolist()),
-        step_constants=tuple(float(c) for c in constants))
+    constants = (amp.voltage_limit_v, amp.transconductance_a_per_v, amplifier_decay(amp, dt),
+                 amp.current_limit_a, 0.5 * params.backlash.width_a, ja.ki, ja.mu0, ja.offset,
+                 *phi, *gamma0, *gamma1)
+    return DiscreteLatm(params=params, ja=ja, sensor_std_f=tuple(float(v) for v in std),
+                        sensor_resolution_f=tuple(float(v) for v in resolution),
+                        step_constants=tuple(float(c) for c in constants))
 
 
 def latm_initial_state(p: DiscreteLatm) -> LatmState:
@@ -371,20 +374,10 @@ def latm_step(t: float, x: LatmState, u: Sequence[float], p: DiscreteLatm) -> La
 def latm_readings(x: LatmState, w: Sequence[float], p: DiscreteLatm) -> list[float]:
     """Sensor readings (encoder angle, clamp current) for standard normal draws ``w``, floats.
 
-    :func:`.sensors.sensor_readings` written out for the two channels (the
-    same operations), bit-identical to :func:`.sensors.sensor_reading` on
-    the arrays (a test compares them).
+    :func:`.sensors.sensor_readings` on the two channels, bit-identical to
+    :func:`.sensors.sensor_reading` on the arrays (a test compares them).
     """
-    (std0, std1), (res0, res1) = p.sensor_std_f, p.sensor_resolution_f
-    a = x.angle + std0 * w[0]
-    if res0 > 0.0:
-        q = a / res0 + 0.5
-        a = res0 * (math.floor(q) if q - q == 0.0 else q)  # inf and nan pass
-    i = x.current + std1 * w[1]
-    if res1 > 0.0:
-        q = i / res1 + 0.5
-        i = res1 * (math.floor(q) if q - q == 0.0 else q)
-    return [a, i]
+    return sensor_readings((x.angle, x.current), w, p.sensor_std_f, p.sensor_resolution_f)
 
 
 def latm_output(x: LatmState, w: np.ndarray, p: DiscreteLatm) -> np.ndarray:
@@ -432,9 +425,6 @@ class LatmSimulator(SampledPlant):
 
     def truth_values(self) -> tuple[float, ...]:
         return latm_truth_values(self.state, self.model)
-
-    def measure(self) -> np.ndarray:
-        return np.array(self.measure_values())
 
     def _output(self, w: np.ndarray) -> np.ndarray:
         return latm_output(self.state, w, self.model)

@@ -53,7 +53,8 @@ import numpy as np
 from hyst_interfaces.stamps import ns_to_s, s_to_ns
 
 from .plant import (PlantState, ReluctancePlantParams, discretise, initial_state, plant_output,
-                    plant_step, plant_truth, samples_in_run)
+                    plant_output_values, plant_step, plant_truth, plant_truth_values,
+                    samples_in_run)
 
 #: Samples of sensor noise drawn at once.
 NOISE_BLOCK = 1024
@@ -294,6 +295,13 @@ class PlantSimulator(SampledPlant):
         super().__init__(params, self.model.sensor_channels, self.model.command_channels,
                          self.model.truth_channels, params.amplifier.voltage_limit_v)
         self.state: PlantState = initial_state(self.model)
+
+    def measure_values(self) -> list[float]:
+        # the readings in floats (no array per sample); its commands keep the array check
+        return plant_output_values(self.state, self._noise_values(self.k), self.model)
+
+    def truth_values(self) -> tuple[float, ...]:
+        return plant_truth_values(self.state, self.model)
 
     def _output(self, w: np.ndarray) -> np.ndarray:
         return plant_output(self.state, w, self.model)
