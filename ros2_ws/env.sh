@@ -16,7 +16,9 @@ for _hyst_pkg in "$_hyst_ws"/install/*/; do
 done
 export PATH
 export HYST_BENCH_ROOT="$(dirname "$_hyst_ws")"
-# UDP only: Fast DDS 2.14's shared-memory transport can stop delivering a topic
-# (see hyst_interfaces/domains.py); override by setting it before sourcing
+# The bench's Fast DDS defaults (hyst_interfaces/domains.py says why): UDP only,
+# and its XML profile (4 MiB sockets, 20 ms heartbeat); set either before
+# sourcing to override. The bench's nodes set the same defaults themselves.
 export FASTDDS_BUILTIN_TRANSPORTS="${FASTDDS_BUILTIN_TRANSPORTS:-UDPv4}"
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$HYST_BENCH_ROOT/src/hyst_interfaces/hyst_interfaces/fastdds_bench.xml}"
 unset _hyst_ws _hyst_pkg _hyst_name

@@ -8,10 +8,10 @@ runs and bench runs on one machine never share a domain.
 
 import os
 
-from hyst_interfaces.domains import BENCH_TRANSPORTS, reserve_domain
+from hyst_interfaces.domains import bench_dds_environment, reserve_domain
 
 _RESERVATION = reserve_domain()
 os.environ["ROS_DOMAIN_ID"] = str(_RESERVATION.domain_id)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
-os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", BENCH_TRANSPORTS)
+bench_dds_environment()

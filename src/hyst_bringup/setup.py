@@ -48,6 +48,7 @@ setup(
             'hyst_bag_info = hyst_bringup.tools.bag_info:main',
             'hyst_bench_bag = hyst_bringup.bench.bag_read:main',
             'hyst_reliability = hyst_bringup.reliability.report:main',
+            'hyst_lockstep_loss = hyst_bringup.reliability.lockstep_loss:main',
             'hyst_compare = hyst_bringup.results.compare:main',
         ],
     },

@@ -62,6 +62,14 @@ def test_controller_stops_quietly_when_the_plant_ends_the_run(process_run):
     assert "no sensor sample" not in log  # the watchdog did not mistake the end for a fault
 
 
+def test_every_subscriber_acknowledged_before_the_plant_ended(process_run):
+    # the bench's Fast DDS profile (20 ms heartbeat): with Fast DDS's 3 s heartbeat the
+    # plant's 2 s final wait ended with acknowledgements outstanding in every run
+    log = process_run[0].stderr
+    assert "every subscriber acknowledged in" in log
+    assert "not every subscriber acknowledged" not in log
+
+
 def test_rosbags_reads_every_topic_with_published_values(run):
     _, bag, direct, n = run
     store = get_typestore(Stores.ROS2_JAZZY)

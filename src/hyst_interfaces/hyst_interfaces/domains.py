@@ -83,6 +83,22 @@ def reserve_domain(first: int = FIRST_ID, last: int = LAST_ID,
 #: 5053, 5469, 5759); the bench saw recorders lose the tail of a topic that
 #: way. Set FASTDDS_BUILTIN_TRANSPORTS yourself to choose otherwise.
 BENCH_TRANSPORTS = "UDPv4"
+#: Fast DDS XML profile of the bench (``FASTRTPS_DEFAULT_PROFILES_FILE``): 4 MiB
+#: UDP sockets and a 20 ms heartbeat; the file says why.
+BENCH_PROFILES = Path(__file__).with_name("fastdds_bench.xml")
+
+
+def bench_dds_environment(environ: dict | None = None) -> None:
+    """Set the bench's Fast DDS defaults in ``environ`` (``os.environ``), unless set.
+
+    ``FASTDDS_BUILTIN_TRANSPORTS`` = :data:`BENCH_TRANSPORTS` and
+    ``FASTRTPS_DEFAULT_PROFILES_FILE`` = :data:`BENCH_PROFILES`. Fast DDS reads
+    both when the process creates its first participant (``rclpy.init``),
+    so call this before; child processes inherit them.
+    """
+    env = os.environ if environ is None else environ
+    env.setdefault("FASTDDS_BUILTIN_TRANSPORTS", BENCH_TRANSPORTS)
+    env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(BENCH_PROFILES))
 
 
 def isolate_run(environ: dict | None = None) -> DomainReservation | None:
@@ -93,8 +109,8 @@ def isolate_run(environ: dict | None = None) -> DomainReservation | None:
     nothing is reserved. Otherwise a free id is reserved and exported, and
     discovery is limited to this machine unless
     ``ROS_AUTOMATIC_DISCOVERY_RANGE`` says otherwise. In both cases the
-    bench's Fast DDS transports (:data:`BENCH_TRANSPORTS`) apply unless
-    ``FASTDDS_BUILTIN_TRANSPORTS`` is set.
+    bench's Fast DDS defaults (:func:`bench_dds_environment`) apply where
+    the environment does not set them.
 
     Returns
     -------
@@ -102,7 +118,7 @@ def isolate_run(environ: dict | None = None) -> DomainReservation | None:
         The reservation to hold for the run, None when the environment chose.
     """
     env = os.environ if environ is None else environ
-    env.setdefault("FASTDDS_BUILTIN_TRANSPORTS", BENCH_TRANSPORTS)
+    bench_dds_environment(env)
     if env.get("ROS_DOMAIN_ID"):
         return None
     reservation = reserve_domain()

@@ -23,6 +23,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
+from hyst_interfaces.domains import bench_dds_environment
 from hyst_interfaces.params import ParameterError, ParamInfo, build, describe
 from hyst_interfaces.stamps import join_ns, split_ns
 from hyst_interfaces.topics import QosSpec
@@ -375,10 +376,13 @@ def ros_session(args: list[str] | None = None, **init_kwargs) -> Iterator[None]:
     The ``with rclpy.init(args=args):`` form of newer rclpy releases; Jazzy's
     rclpy (7.1) returns None from ``init``, so the bench uses this instead.
     Keyword arguments go to ``rclpy.init`` (``context``, ``domain_id``,
-    ``signal_handler_options``).
+    ``signal_handler_options``). The bench's Fast DDS defaults
+    (:func:`hyst_interfaces.domains.bench_dds_environment`) are set first
+    where the environment does not set them.
     """
     import rclpy
 
+    bench_dds_environment()
     rclpy.init(args=args, **init_kwargs)
     try:
         yield

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from hyst_bringup.reliability.faults import FAULTS, FaultOutcome
-from hyst_interfaces.domains import BENCH_TRANSPORTS, reserve_domain
+from hyst_interfaces.domains import bench_dds_environment, reserve_domain
 
 #: The bad-input suites: pytest arguments (node ids relative to the repository, maybe a
 #: ``-k`` selection) and what they try.
@@ -89,8 +89,13 @@ patterns have been seen on this bench:
   reason the bench runs Fast DDS on UDP only (`FASTDDS_BUILTIN_TRANSPORTS=UDPv4`,
   `hyst_interfaces.domains.BENCH_TRANSPORTS`, shown in the machine line; try
   `FASTDDS_BUILTIN_TRANSPORTS=DEFAULT hyst_reliability --out /tmp/shm.md` to
-  compare). It also happens on UDP (the notes above name the topics when it
-  does); its cause there is not established.
+  compare). On UDP it had three causes, each fixed: datagrams dropped at the
+  recorder's 208 KiB socket while it was not scheduled (the bench's Fast DDS
+  profile, `hyst_interfaces/fastdds_bench.xml`, gives 4 MiB sockets); the
+  repair of a lost sample waiting for Fast DDS's 3 s heartbeat, longer than
+  the plant's final wait for acknowledgements (the profile sets 20 ms); and
+  messages left in the recorder's readers with no executor wake-up after the
+  plant's last one (the recorder's sweep, see `hyst_bringup.recorder_node`).
 - *the controller's topics are missing from the start*: on UDP, in some runs
   the recorder recorded none (or only the later part) of the controller's
   `/bench/command` and `/controller/internals`, while it recorded the
@@ -320,6 +325,7 @@ def render(faults: dict[str, Tally], suites: dict[str, Tally], repeat: int,
 
     fault_repeat = repeat if fault_repeat is None else fault_repeat
     transports = os.environ.get("FASTDDS_BUILTIN_TRANSPORTS", "Fast DDS default")
+    profiles = os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE") or "none"
     lines = [
         "# Reliability report",
         "",
@@ -334,7 +340,8 @@ def render(faults: dict[str, Tally], suites: dict[str, Tally], repeat: int,
         "",
         f"Machine: {platform.node()}, {os.cpu_count()} CPUs, Linux {platform.release()}, "
         f"Python {platform.python_version()}, {get_rmw_implementation_identifier()}, "
-        f"FASTDDS_BUILTIN_TRANSPORTS={transports}.",
+        f"FASTDDS_BUILTIN_TRANSPORTS={transports}, "
+        f"FASTRTPS_DEFAULT_PROFILES_FILE={Path(profiles).name}.",
         "",
         "## Faults (separate processes)",
         "",
@@ -412,7 +419,7 @@ def main(argv: list[str] | None = None) -> int:
     with reserve_domain() as domain, tempfile.TemporaryDirectory(prefix="hyst_rel_") as tmp:
         os.environ["ROS_DOMAIN_ID"] = str(domain.domain_id)
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-        os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", BENCH_TRANSPORTS)
+        bench_dds_environment()
         faults = run_faults(fault_repeat, Path(tmp), _progress)
         suites = run_suites(args.repeat, args.repo.resolve(), Path(tmp), _progress)
     text = render(faults, suites, args.repeat, time.monotonic() - t0, fault_repeat)
