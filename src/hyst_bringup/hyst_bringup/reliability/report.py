@@ -89,13 +89,12 @@ patterns have been seen on this bench:
   reason the bench runs Fast DDS on UDP only (`FASTDDS_BUILTIN_TRANSPORTS=UDPv4`,
   `hyst_interfaces.domains.BENCH_TRANSPORTS`, shown in the machine line; try
   `FASTDDS_BUILTIN_TRANSPORTS=DEFAULT hyst_reliability --out /tmp/shm.md` to
-  compare). On UDP it had three causes, each fixed: datagrams dropped at the
-  recorder's 208 KiB socket while it was not scheduled (the bench's Fast DDS
-  profile, `hyst_interfaces/fastdds_bench.xml`, gives 4 MiB sockets); the
-  repair of a lost sample waiting for Fast DDS's 3 s heartbeat, longer than
-  the plant's final wait for acknowledgements (the profile sets 20 ms); and
-  messages left in the recorder's readers with no executor wake-up after the
-  plant's last one (the recorder's sweep, see `hyst_bringup.recorder_node`).
+  compare). On UDP it came from a datagram lost at the recorder's 208 KiB
+  socket while the recorder was not scheduled, whose repair waited for Fast
+  DDS's 3 s heartbeat, longer than the plant's final wait for
+  acknowledgements (2 s): the bench's Fast DDS profile,
+  `hyst_interfaces/fastdds_bench.xml`, gives 4 MiB sockets and a 20 ms
+  heartbeat (`hyst_lockstep_loss` compares with and without it).
 - *the controller's topics are missing from the start*: on UDP, in some runs
   the recorder recorded none (or only the later part) of the controller's
   `/bench/command` and `/controller/internals`, while it recorded the
