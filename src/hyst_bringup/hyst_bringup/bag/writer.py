@@ -11,7 +11,9 @@ as a YAML string) and ``topic_type_hash`` (``RIHS01_...``); messages with
 ``log_time`` = receive time and ``publish_time`` = send time; on
 :meth:`BagWriter.finish` a ``rosbag2`` metadata record holding
 ``serialized_metadata`` and the summary section with the chunk and message
-indexes and statistics.
+indexes and statistics. The file is written by
+:class:`~hyst_bringup.bag.mcap_file.McapFileWriter` (the layout of the
+``mcap`` package's writer, with a cheaper message path).
 
 Chunks are small (256 KiB by default) and every finished chunk is written to
 the file with one unbuffered write, so a writer that is killed before
@@ -31,9 +33,10 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
-import zstandard  # noqa: F401  (mcap.writer imports it lazily; here, not mid-open)
-from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
+import zstandard  # noqa: F401  (imported lazily otherwise; here, not mid-open)
+from mcap.writer import LIBRARY_IDENTIFIER
 
+from hyst_bringup.bag.mcap_file import McapFileWriter
 from hyst_bringup.bag.schemas import message_definition, type_hash
 
 #: rosbag2 metadata version written (the one of ROS 2 Jazzy).
@@ -41,8 +44,8 @@ METADATA_VERSION = 9
 #: Default chunk size: about a quarter second of the bench's topics at 1 kHz.
 DEFAULT_CHUNK_SIZE = 256 * 1024
 _NS_PER_S = 1_000_000_000
-_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
-                "none": CompressionType.NONE}
+#: BagWriter's compression names -> the MCAP chunk compression field.
+_COMPRESSION = {"zstd": "zstd", "lz4": "lz4", "none": ""}
 
 
 def _policy_name(policy: Any) -> str:
@@ -173,7 +176,7 @@ class BagWriter:
         self._custom = {str(k): str(v) for k, v in (custom_data or {}).items()}
         self._distro = ros_distro or os.environ.get("ROS_DISTRO") or "jazzy"
         self._file: Any = None
-        self._mcap: Writer | None = None
+        self._mcap: McapFileWriter | None = None
         self._state = "new"  # new -> open -> finished
         self._topics: dict[str, TopicInfo] = {}
         self._channel: dict[str, int] = {}
@@ -208,8 +211,8 @@ class BagWriter:
         self._file = _UnbufferedFile(self.mcap_path)
         self._state = "open"
         try:
-            self._mcap = Writer(self._file, chunk_size=self._chunk_size,
-                                compression=_COMPRESSION[self._compression])
+            self._mcap = McapFileWriter(self._file, chunk_size=self._chunk_size,
+                                        compression=_COMPRESSION[self._compression])
             self._mcap.start(profile="ros2", library=f"hyst_bringup {LIBRARY_IDENTIFIER}")
         except BaseException:
             # interrupted (SIGINT) before the header was written: still close
@@ -226,7 +229,7 @@ class BagWriter:
     def __exit__(self, *exc: Any) -> None:
         self.finish()
 
-    def _require_open(self) -> Writer:
+    def _require_open(self) -> McapFileWriter:
         if self._state != "open" or self._mcap is None:
             raise RuntimeError(f"bag {self.bag_dir} is {self._state}, not open")
         return self._mcap

@@ -4,7 +4,7 @@ Runs the nominal lockstep trial of :mod:`hyst_bringup.reliability.faults`
 (plant, controller and recorder as three processes, 0.25 s of the
 reluctance force-tracking scenario) ``--runs`` times, with the bench's Fast
 DDS profile (:data:`hyst_interfaces.domains.BENCH_PROFILES`) or without it
-(``--profile none``: an empty profile file, Fast DDS's defaults), optionally
+(``--profile none``: a profile file that changes nothing, Fast DDS's defaults), optionally
 beside ``--load`` CPU-bound processes. Per run it prints the messages the
 bag lacks against the plant's final announcement, the recorder's exit code,
 the UDP datagrams the kernel dropped for a full receive buffer during the
@@ -31,10 +31,12 @@ from pathlib import Path
 
 from hyst_interfaces.domains import bench_dds_environment, reserve_domain
 
-#: An XML profile file that configures nothing (Fast DDS's defaults).
+#: An XML profile file that changes nothing (one profile, not a default one, that no
+#: entity uses: Fast DDS's defaults; a file without any profile logs an error).
 _EMPTY_PROFILES = ('<?xml version="1.0" encoding="UTF-8" ?>\n'
                    '<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">'
-                   '<profiles/></dds>\n')
+                   '<profiles><participant profile_name="hyst_unused"><rtps/></participant>'
+                   '</profiles></dds>\n')
 #: The plant's last log line says whether its final wait for acknowledgements ended
 #: with all of them ("every subscriber acknowledged in") and how long it took.
 _ACK = re.compile(r"(every|not every) subscriber acknowledged (?:in|after) ([0-9.]+) s")
