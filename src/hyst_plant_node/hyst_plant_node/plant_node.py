@@ -507,21 +507,21 @@ class PlantNode(Node):
         level = DiagnosticStatus.OK if state == topics.STATE_FINISHED else DiagnosticStatus.ERROR
         with self._status_lock:  # after any running status the executor is publishing
             self._publish_status(level, fault or state)
-        t_ack = time.monotonic()
-        deadline = t_ack + self.bench.final_ack_timeout_s
+        ack_start = time.monotonic()
+        deadline = ack_start + self.bench.final_ack_timeout_s
         acked = True
         for pub in (self._pub_diag, self._pub_sensors, self._pub_truth, self._pub_clock):
             left = max(0.0, deadline - time.monotonic())
             acked &= pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
-        t_ack = time.monotonic() - t_ack
+        ack_s = time.monotonic() - ack_start
         log = self.get_logger().info if state == topics.STATE_FINISHED else self.get_logger().error
         log(f"run ended: {state}{': ' + fault if fault else ''} after {self.samples_published} "
             f"samples, {self.commands_received} commands, {self.missed_commands} missed, "
             f"{self.stale_commands} stale, {self.future_commands} future, "
-            f"{self.overruns} overruns; " + (f"every subscriber acknowledged in {t_ack:.3f} s"
+            f"{self.overruns} overruns; " + (f"every subscriber acknowledged in {ack_s:.3f} s"
                                              if acked else
                                              f"not every subscriber acknowledged after "
-                                             f"{t_ack:.3f} s"))
+                                             f"{ack_s:.3f} s"))
         self.done = True
 
     @property
