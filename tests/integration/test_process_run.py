@@ -131,3 +131,10 @@ def test_mcap_stream_reader_sees_ros2_profile_and_schemas(run):
     assert b"MSG: builtin_interfaces/Time" in joint_state.data
     assert counts[topics.SENSORS] == n
     np.testing.assert_array_equal(np.array(decoded), direct.sensors)
+
+
+def test_the_wait_set_ping_pong_baseline_runs_in_two_processes():
+    from hyst_bringup.bench.pingpong import WAIT_SET, measure
+
+    r = measure(2, WAIT_SET, True, n=200)
+    assert r.error == "" and r.round_trips_per_s > 0

@@ -137,6 +137,11 @@ class RunRequest:
 
 def _runtime_values(req: RunRequest) -> dict[str, dict]:
     lockstep = req.clock_mode == "lockstep"
+    # the hot path off the executor: in a process of their own the plant and the
+    # controller take their input in a thread of their own (a wait set of one
+    # subscription; the executor's wait set and dispatch cost more than the step),
+    # the controller in wall-clock runs too; a composed graph stays on its executor
+    own_thread = req.launch_mode == "process"
     recorder = {"use_sim_time": lockstep, "output_dir": str(req.bags_dir),
                 "run_name": req.run_name}
     # composed: the recorder takes every message from the nodes' LocalTap (with its
@@ -146,11 +151,14 @@ def _runtime_values(req: RunRequest) -> dict[str, dict]:
     # steady-clock watchdog; under use_sim_time each would take every /clock message
     # (a delivery and a Python callback per sample) for nothing.
     return {
-        PLANT: {"use_sim_time": False, "bench.clock_mode": req.clock_mode},
+        PLANT: {"use_sim_time": False, "bench.clock_mode": req.clock_mode,
+                "bench.lockstep_thread": lockstep and own_thread},
         # the recorder runs in every experiment: the first commands wait for its readers
-        # wall clock: the controller answers each sample from a real-time thread
+        # wall clock: the controller answers each sample from a real-time thread, best
+        # effort; lockstep: reliable (the plant waits for every answer)
         CONTROLLER: {"use_sim_time": False, "wait_for_recorder": True,
-                     "realtime_thread": not lockstep},
+                     "realtime_thread": not lockstep or own_thread,
+                     "realtime_best_effort": not lockstep},
         RECORDER: recorder,
     }
 

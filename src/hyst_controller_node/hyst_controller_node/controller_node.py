@@ -109,10 +109,12 @@ class ControllerNode(Node):
         # per-message rclpy conversion); a sample of another layout is deserialised
         # (realtime_thread: taken by a real-time thread of this node's, not by the executor)
         self._step_lock = threading.Lock()  # a sample's step against a parameter change
-        # best effort: a lost sample is one unanswered sample, where a reliable reader
-        # would hold every later one until the repair
-        self._io = (RealtimeInput(self, JointState, topics.SENSORS,
-                                  qos_profile(QosSpec(False, self.node_params.qos_depth)),
+        # wall clock, best effort: a lost sample is one unanswered sample, where a
+        # reliable reader would hold every later one until the repair
+        sample_qos = QosSpec(self.node_params.qos_reliable
+                             and not self.node_params.realtime_best_effort,
+                             self.node_params.qos_depth)
+        self._io = (RealtimeInput(self, JointState, topics.SENSORS, qos_profile(sample_qos),
                                   self._on_sensor_locked)
                     if self.node_params.realtime_thread else None)
         self._sub = self._io or self.create_subscription(

@@ -38,5 +38,11 @@ class ControllerNodeParams:
     fault_injection: FaultInjectionParams = group(FaultInjectionParams)
     realtime_thread: bool = param(False, "take the sensor samples in a thread of the node's "
                                   "own at real-time priority (realtime.*) instead of the "
-                                  "executor; the runner sets it for wall-clock runs")
+                                  "executor; the runner sets it for wall-clock runs and "
+                                  "process launches")
+    realtime_best_effort: bool = param(True, "realtime_thread: take the samples best effort "
+                                       "(a lost sample is one unanswered sample, as a "
+                                       "wall-clock run wants; false: with the bench QoS, "
+                                       "as a lockstep run, which waits for every answer, "
+                                       "needs)")
     realtime: RealtimeParams = group(RealtimeParams)

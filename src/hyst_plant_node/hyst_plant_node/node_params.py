@@ -41,6 +41,9 @@ class BenchParams:
                                        0.0, 60.0)
     qos_reliable: bool = param(True, "reliable (true) or best-effort bench topics")
     qos_depth: int = param(1000, "history depth of the bench topics", "", 1, 100000)
+    lockstep_thread: bool = param(False, "lockstep: take the commands in a thread of the "
+                                  "node's own (a wait set of that one subscription) instead "
+                                  "of the executor; the runner sets it for process launches")
     spin_s: float = param(5e-5, "wallclock: the loop waits for commands until this long "
                           "before each tick, then busy-waits to it (a timer wake-up comes "
                           "tens of microseconds late)", "s", 0.0, 0.01)

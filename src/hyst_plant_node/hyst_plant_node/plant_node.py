@@ -222,10 +222,15 @@ class PlantNode(Node):
         # also publishes the samples (the controller matches the two by node), best effort:
         # a lost command is one miss, where a reliable reader would hold every later one
         # until the repair (the recorder's reader of the same topic stays reliable)
+        # lockstep with bench.lockstep_thread: the same input, reliable (every answer is
+        # waited for), served by a thread of its own (_lockstep_input_loop)
+        threaded = self.bench.clock_mode == "lockstep" and self.bench.lockstep_thread
+        self._lockstep_lock = threading.Lock()  # the input thread against the executor's
         self._io = (RealtimeInput(self, JointState, topics.COMMAND,
-                                  qos_profile(QosSpec(False, self.bench.qos_depth)),
-                                  self._on_command_data)
-                    if self.bench.clock_mode == "wallclock" else None)
+                                  qos_profile(QosSpec(threaded and self.bench.qos_reliable,
+                                                      self.bench.qos_depth)),
+                                  self._on_command_locked if threaded else self._on_command_data)
+                    if self.bench.clock_mode == "wallclock" or threaded else None)
         self._pub_sensors = tapped(tap, (self._io.node if self._io else self).create_publisher(
             JointState, topics.SENSORS, qos))
         self._pub_truth = tapped(tap, self.create_publisher(JointState, topics.TRUTH, qos))
@@ -294,7 +299,12 @@ class PlantNode(Node):
         if self._lockstep:
             period = min(0.05, self.bench.command_timeout_s / 4)
             self._watchdog = self.create_timer(period, self._check_timeout, clock=self._steady)
-            self._publish_sample()
+            with self._lockstep_lock:  # its answer may come before this publish returns
+                if self._io is not None:
+                    self._thread = threading.Thread(target=self._lockstep_input_loop,
+                                                    daemon=True, name="plant-commands")
+                    self._thread.start()
+                self._publish_sample()
         else:
             # the running status is published from this executor, off the loop thread
             self._watchdog = self.create_timer(self.bench.diagnostics_period_s,
@@ -404,14 +414,24 @@ class PlantNode(Node):
         else:
             self._publish_sample()
 
+    def _on_command_locked(self, data: bytes) -> None:
+        with self._lockstep_lock:
+            self._on_command_data(data)
+
+    def _lockstep_input_loop(self) -> None:
+        """Lockstep with ``bench.lockstep_thread``: answer each command as it comes."""
+        while not self._stop.is_set() and not self.done:
+            self._io.wait(0.05)
+
     def _check_timeout(self) -> None:
-        if self.done:
-            return
-        waited = time.monotonic() - self._last_publish_wall
-        if waited > self.bench.command_timeout_s:
-            self._end(topics.STATE_TIMEOUT,
-                      f"no command for sample t={self.sim.t_ns * 1e-9:.6f} s within "
-                      f"bench.command_timeout_s={self.bench.command_timeout_s:g} s")
+        with self._lockstep_lock:
+            if self.done:
+                return
+            waited = time.monotonic() - self._last_publish_wall
+            if waited > self.bench.command_timeout_s:
+                self._end(topics.STATE_TIMEOUT,
+                          f"no command for sample t={self.sim.t_ns * 1e-9:.6f} s within "
+                          f"bench.command_timeout_s={self.bench.command_timeout_s:g} s")
 
     # -- wall-clock loop -----------------------------------------------------
     def _publish_running_status(self) -> None:

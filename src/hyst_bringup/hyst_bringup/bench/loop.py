@@ -231,14 +231,28 @@ def wallclock_table(results: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def baseline_key(launch: str, executor: str) -> tuple[int, str, bool]:
+    """(processes, executor, reliable) of the ping-pong a lockstep run is compared with.
+
+    In process launches the plant and the controller take their input from a
+    wait set of one subscription in a thread of their own (the executor serves
+    the rest), so their baseline is the two-process ``wait_set`` ping-pong;
+    composed, the nodes run on the executor, as the one-process ping-pong.
+    """
+    from hyst_bringup.bench.pingpong import WAIT_SET
+
+    return (2, WAIT_SET, True) if launch == "process" else (1, executor, True)
+
+
 def side_by_side(scenarios, launches=("process", "composed"),
                  executors=("single_threaded", "events"), steps: int = 4000,
                  round_trips: int = 5000, repeat: int = 1, log=None) -> list[dict]:
     """Lockstep runs beside the raw ping-pong of the same configuration, in one run.
 
     For every launch mode and executor, and ``repeat`` times over, the
-    reliable ping-pong (:func:`hyst_bringup.bench.pingpong.measure`, two
-    processes for ``process``, one for ``composed``) is measured right before
+    reliable ping-pong of the same hot path
+    (:func:`hyst_bringup.bench.pingpong.measure` with :func:`baseline_key`) is
+    measured right before
     the lockstep runs of every scenario, so each ratio compares figures taken
     seconds apart on the same machine load.
 
@@ -256,7 +270,8 @@ def side_by_side(scenarios, launches=("process", "composed"),
             for ex in executors:
                 if log:
                     log(f"ping-pong {launch} {ex} ...")
-                pp = pingpong.measure(2 if launch == "process" else 1, ex, True, round_trips)
+                procs, pp_ex, reliable = baseline_key(launch, ex)
+                pp = pingpong.measure(procs, pp_ex, reliable, round_trips)
                 for scenario, dt in scenarios:
                     if log:
                         log(f"lockstep {scenario} {launch} {ex} ...")

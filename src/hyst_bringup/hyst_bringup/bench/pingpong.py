@@ -5,7 +5,10 @@ round trip, shaped like the bench's sensor (4 channels) and command
 (2 channels) messages, with the bench's QoS. Configurations: the two nodes in
 two processes, or composed in one process, each with the
 ``SingleThreadedExecutor`` or the ``EventsExecutor``, QoS reliable or best
-effort. ``python -m hyst_bringup.bench.pingpong`` prints round trips per
+effort; and, in two processes, ``wait_set``: each side takes its messages
+from a wait set of its one subscription
+(:class:`hyst_interfaces.ros_edge.RealtimeInput`), no executor, the hot path
+of the bench's nodes in process launches. ``python -m hyst_bringup.bench.pingpong`` prints round trips per
 second for each; :func:`measure` returns them for ``make bench``.
 
 Both sides spin as the bench nodes do, with
@@ -28,13 +31,18 @@ from dataclasses import asdict, dataclass
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from hyst_interfaces.ros_edge import (make_executor, make_vector, qos_profile, ros_session,
-                                      spin_some)
+from hyst_interfaces.ros_edge import (RealtimeInput, make_executor, make_vector, qos_profile,
+                                      ros_session, spin_some)
 from hyst_interfaces.topics import QosSpec
 
 PING, PONG = "/bench_pingpong/ping", "/bench_pingpong/pong"
 SENSOR_NAMES = ("encoder_position", "accelerometer", "coil1_current", "coil2_current")
 COMMAND_NAMES = ("amp1_voltage", "amp2_voltage")
+#: The configuration without an executor (two processes only).
+WAIT_SET = "wait_set"
+#: (processes, executor) of every configuration measured.
+CONFIGURATIONS = ((2, "single_threaded"), (2, "events"), (2, WAIT_SET),
+                  (1, "single_threaded"), (1, "events"))
 
 
 @dataclass(frozen=True)
@@ -46,7 +54,7 @@ class PingPongResult:
     processes : int
         1 (composed) or 2 (cross-process).
     executor : str
-        ``single_threaded`` or ``events``.
+        ``single_threaded``, ``events`` or ``wait_set``.
     reliable : bool
         QoS reliability.
     round_trips : int
@@ -68,11 +76,15 @@ class PingPongResult:
 class Pong(Node):
     """Answers every ping with a command-shaped message carrying its stamp."""
 
-    def __init__(self, qos: QosSpec) -> None:
+    def __init__(self, qos: QosSpec, wait_set: bool = False) -> None:
         super().__init__("bench_pong")
         q = qos_profile(qos)
         self._pub = self.create_publisher(JointState, PONG, q)
-        self.create_subscription(JointState, PING, self._on_ping, q)
+        #: the input served by :meth:`RealtimeInput.wait` (``wait_set``), else None
+        self.io = RealtimeInput(self, JointState, PING, q, self._on_ping, raw=False) \
+            if wait_set else None
+        if self.io is None:
+            self.create_subscription(JointState, PING, self._on_ping, q)
 
     def _on_ping(self, msg: JointState) -> None:
         t_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
@@ -82,11 +94,15 @@ class Pong(Node):
 class Ping(Node):
     """Sends a sensor-shaped message, and the next one when the answer comes."""
 
-    def __init__(self, qos: QosSpec, n: int) -> None:
+    def __init__(self, qos: QosSpec, n: int, wait_set: bool = False) -> None:
         super().__init__("bench_ping")
         q = qos_profile(qos)
         self._pub = self.create_publisher(JointState, PING, q)
-        self.create_subscription(JointState, PONG, self._on_pong, q)
+        #: the input served by :meth:`RealtimeInput.wait` (``wait_set``), else None
+        self.io = RealtimeInput(self, JointState, PONG, q, self._on_pong, raw=False) \
+            if wait_set else None
+        if self.io is None:
+            self.create_subscription(JointState, PONG, self._on_pong, q)
         self.n, self.k = n, 0
         self.t_first = self.t_last = 0.0
         self.warmup = max(10, n // 20)
@@ -117,30 +133,44 @@ class Ping(Node):
 
 def _run_ping(executor_name: str, qos: QosSpec, n: int, with_pong: bool,
               timeout_s: float = 120.0) -> float:
+    wait_set = executor_name == WAIT_SET
+    if wait_set and with_pong:
+        raise ValueError("the wait_set ping-pong runs in two processes only")
     with ros_session():
-        executor = make_executor(executor_name)
-        ping = Ping(qos, n)
-        executor.add_node(ping)
+        executor = None if wait_set else make_executor(executor_name)
+        ping = Ping(qos, n, wait_set)
         pong = None
-        if with_pong:
-            pong = Pong(qos)
-            executor.add_node(pong)
+        if executor is not None:
+            executor.add_node(ping)
+            if with_pong:
+                pong = Pong(qos)
+                executor.add_node(pong)
+
+        def serve(timeout_s: float) -> None:
+            if executor is None:
+                ping.io.wait(timeout_s)
+            else:
+                spin_some(executor, timeout_s)
+
         deadline = time.monotonic() + timeout_s
         while not ping.ready():
-            spin_some(executor, 0.01)
+            serve(0.01)
             if time.monotonic() > deadline:
                 raise TimeoutError("ping and pong did not discover each other")
         time.sleep(0.2)  # let discovery settle in both directions
         ping.send()
         while not ping.done:
-            spin_some(executor, 0.05)
+            serve(0.05)
             if time.monotonic() > deadline:
                 raise TimeoutError(f"stalled at round trip {ping.k}")
         rate = n / (ping.t_last - ping.t_first)
+        if ping.io is not None:
+            ping.io.destroy()
         for node in (ping, pong):
             if node is not None:
                 node.destroy_node()
-        executor.shutdown()
+        if executor is not None:
+            executor.shutdown()
     return rate
 
 
@@ -152,8 +182,8 @@ def measure(processes: int, executor: str, reliable: bool, n: int = 5000,
     ----------
     processes : {1, 2}
         Composed in this process, or the pong in a child process.
-    executor : {"single_threaded", "events"}
-        The executor of both sides.
+    executor : {"single_threaded", "events", "wait_set"}
+        The executor of both sides (``wait_set``: none, two processes only).
     reliable : bool
         QoS reliability of both topics.
     n : int
@@ -188,14 +218,19 @@ def _serve_pong(executor_name: str, qos: QosSpec) -> None:
     import rclpy
 
     with ros_session():
-        executor = make_executor(executor_name)
-        node = Pong(qos)
-        executor.add_node(node)
+        wait_set = executor_name == WAIT_SET
+        executor = None if wait_set else make_executor(executor_name)
+        node = Pong(qos, wait_set)
+        if executor is not None:
+            executor.add_node(node)
         try:
             # not spin(): this rclpy's EventsExecutor.spin() never delivers a message
             # from another process (and ignores SIGTERM while it blocks)
             while rclpy.ok():
-                spin_some(executor, 0.05)
+                if executor is None:
+                    node.io.wait(0.05)
+                else:
+                    spin_some(executor, 0.05)
         except Exception:  # terminated: the context is shut down under us
             pass
 
@@ -213,8 +248,8 @@ def main(argv: list[str] | None = None) -> int:
         _serve_pong(a.executor, QosSpec(reliable=not a.best_effort,
                                         depth=1 if a.best_effort else 1000))
         return 0
-    results = [measure(procs, ex, rel, a.n) for procs in (2, 1)
-               for ex in ("single_threaded", "events") for rel in (True, False)]
+    results = [measure(procs, ex, rel, a.n) for procs, ex in CONFIGURATIONS
+               for rel in (True, False)]
     if a.json:
         print(json.dumps([asdict(r) for r in results], indent=2))
     else:

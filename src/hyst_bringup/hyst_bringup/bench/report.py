@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from hyst_bringup.bench.latm import SWEEP_TARGET_S, TRAINING_TARGET_S
+from hyst_bringup.bench.loop import baseline_key
 
 #: Issue 7's targets.
 TARGET_PROCESS_RATIO = 0.90
@@ -121,8 +122,7 @@ def run_all(quick: bool, log=print) -> dict[str, Any]:
     n_rt = 1000 if quick else 5000
     log("ping-pong ...")
     out["pingpong"] = [asdict(pingpong.measure(p, ex, rel, n_rt))
-                       for p in (2, 1) for ex in ("single_threaded", "events")
-                       for rel in (True, False)]
+                       for p, ex in pingpong.CONFIGURATIONS for rel in (True, False)]
     steps = 1000 if quick else 4000
     out["loop"] = []
     for scenario, dt in (loop.RELUCTANCE, loop.LATM):
@@ -212,7 +212,10 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
     w("## 1. Raw rclpy ping-pong (the baseline)")
     w("")
     w("Two nodes, one stamped `JointState` each way per round trip (4 and 2 channels, as "
-      "sensor and command), `python -m hyst_bringup.bench.pingpong`.")
+      "sensor and command), `python -m hyst_bringup.bench.pingpong`. Executor `wait_set`: "
+      "no executor, each side takes its messages from a wait set of its one subscription "
+      "(`hyst_interfaces.ros_edge.RealtimeInput`), as the bench's plant and controller do "
+      "in process launches.")
     w("")
     w("| processes | executor | QoS | round trips/s | note |")
     w("| --- | --- | --- | ---: | --- |")
@@ -233,8 +236,12 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
     w("")
     w("`hyst_experiment <scenario> --launch process|composed --executor ... --clock lockstep` "
       "(plant, controller and recorder, real physics and control, recorded to a bag); "
-      "steps/s = samples / the plant's loop wall time (start-up excluded). Ratio: to the "
-      "reliable ping-pong of the same processes and executor in section 1. Targets: "
+      "steps/s = samples / the plant's loop wall time (start-up excluded). In process "
+      "launches the plant and the controller take their input (command, sample) in a thread "
+      "of their own from a wait set of that one subscription, and the executor named serves "
+      "the rest (timers, status, parameters); composed, every callback runs on the executor. "
+      "Ratio: to the reliable ping-pong of the same hot path in section 1 (process: two "
+      "processes, `wait_set`; composed: one process, the same executor). Targets: "
       f"cross-process >= {TARGET_PROCESS_RATIO:.0%} of the ping-pong, composed >= "
       f"{TARGET_COMPOSED_STEPS_PER_S:,.0f} steps/s. In process mode the recorder process "
       "always uses the SingleThreadedExecutor (see the notes).")
@@ -243,7 +250,7 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
       "ratio to ping-pong | target |")
     w("| --- | ---: | --- | --- | ---: | ---: | ---: | ---: | --- |")
     for r in out["loop"]:
-        base = pp.get((2 if r["launch"] == "process" else 1, r["executor"], True), {})
+        base = pp.get(baseline_key(r["launch"], r["executor"]), {})
         rate = r["steps_per_s"]
         b = base.get("round_trips_per_s", float("nan"))
         ratio = rate / b if b and not math.isnan(b) and not math.isnan(rate) else float("nan")
