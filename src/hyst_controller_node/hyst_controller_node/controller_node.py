@@ -27,10 +27,12 @@ every change of state, with the execution time of a sample (control step and
 publishing: ``exec_min_s``, ``exec_mean_s``, ``exec_max_s``) and the longest
 wall time between two samples (``sample_interval_max_s``).
 
-With ``realtime_thread`` (the runner sets it for wall-clock runs) the sensor
-samples are taken and answered by a thread of the node's own, the moment they
-come, from a subscription that no executor serves
-(:class:`~hyst_interfaces.ros_edge.RealtimeInput`), under ``SCHED_FIFO`` where
+With ``realtime_thread`` (the runner sets it for wall-clock runs and for
+process launches) the sensor samples are taken and answered by a thread of
+the node's own, the moment they come, from a subscription that no executor
+serves (:class:`~hyst_interfaces.ros_edge.RealtimeInput`; best effort unless
+``realtime_best_effort`` is false, as the runner sets it for lockstep runs,
+where a lost sample would stall the loop), under ``SCHED_FIFO`` where
 permitted (:class:`~hyst_interfaces.realtime.RealtimeSession`,
 ``realtime.*``); a runtime parameter change waits for the step in progress.
 

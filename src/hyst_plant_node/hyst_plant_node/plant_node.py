@@ -9,7 +9,12 @@ messages at the edge. Two clocks:
     the command stamped with that sample's time, applies it and publishes the
     next sample, so a run is deterministic and as fast as the graph allows.
     A command that does not come within ``bench.command_timeout_s`` (wall
-    time) ends the run with state ``command_timeout``.
+    time) ends the run with state ``command_timeout``. With
+    ``bench.lockstep_thread`` (the runner sets it for process launches) a
+    thread of the node's own takes the commands from a subscription that no
+    executor serves (:class:`~hyst_interfaces.ros_edge.RealtimeInput`,
+    reliable) and answers each with the next sample; the executor serves the
+    timers and the status.
 ``wallclock``
     Real time. A loop thread ticks at the sample rate from the monotonic
     clock; at each tick it applies the answer to the previous sample, or, when
