@@ -112,10 +112,12 @@ class ControllerNode(Node):
         # (realtime_thread: taken by a real-time thread of this node's, not by the executor)
         self._step_lock = threading.Lock()  # a sample's step against a parameter change
         # wall clock, best effort: a lost sample is one unanswered sample, where a
-        # reliable reader would hold every later one until the repair
-        sample_qos = QosSpec(self.node_params.qos_reliable
-                             and not self.node_params.realtime_best_effort,
-                             self.node_params.qos_depth)
+        # reliable reader would hold every later one until the repair; and only the
+        # newest sample is kept (depth 1): after a stall the thread answers the
+        # current sample, not a backlog of samples whose time has passed
+        best_effort = self.node_params.realtime_best_effort
+        sample_qos = QosSpec(self.node_params.qos_reliable and not best_effort,
+                             1 if best_effort else self.node_params.qos_depth)
         self._io = (RealtimeInput(self, JointState, topics.SENSORS, qos_profile(sample_qos),
                                   self._on_sensor_locked)
                     if self.node_params.realtime_thread else None)

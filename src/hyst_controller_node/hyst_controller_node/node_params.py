@@ -40,9 +40,9 @@ class ControllerNodeParams:
                                   "own at real-time priority (realtime.*) instead of the "
                                   "executor; the runner sets it for wall-clock runs and "
                                   "process launches")
-    realtime_best_effort: bool = param(True, "realtime_thread: take the samples best effort "
-                                       "(a lost sample is one unanswered sample, as a "
-                                       "wall-clock run wants; false: with the bench QoS, "
-                                       "as a lockstep run, which waits for every answer, "
-                                       "needs)")
+    realtime_best_effort: bool = param(True, "realtime_thread: take the samples best effort, "
+                                       "newest only (a lost or overtaken sample is one "
+                                       "unanswered sample, as a wall-clock run wants; "
+                                       "false: with the bench QoS, as a lockstep run, which "
+                                       "waits for every answer, needs)")
     realtime: RealtimeParams = group(RealtimeParams)

@@ -231,9 +231,10 @@ class PlantNode(Node):
         # waited for), served by a thread of its own (_lockstep_input_loop)
         threaded = self.bench.clock_mode == "lockstep" and self.bench.lockstep_thread
         self._lockstep_lock = threading.Lock()  # the input thread against the executor's
+        # (wall clock: only the newest command is kept, depth 1)
         self._io = (RealtimeInput(self, JointState, topics.COMMAND,
                                   qos_profile(QosSpec(threaded and self.bench.qos_reliable,
-                                                      self.bench.qos_depth)),
+                                                      self.bench.qos_depth if threaded else 1)),
                                   self._on_command_locked if threaded else self._on_command_data)
                     if self.bench.clock_mode == "wallclock" or threaded else None)
         self._pub_sensors = tapped(tap, (self._io.node if self._io else self).create_publisher(
