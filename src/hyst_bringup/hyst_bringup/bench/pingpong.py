@@ -8,8 +8,9 @@ two processes, or composed in one process, each with the
 effort; and, in two processes, ``wait_set``: each side takes its messages
 from a wait set of its one subscription
 (:class:`hyst_interfaces.ros_edge.RealtimeInput`), no executor, the hot path
-of the bench's nodes in process launches. ``python -m hyst_bringup.bench.pingpong`` prints round trips per
-second for each; :func:`measure` returns them for ``make bench``.
+of the bench's nodes in process launches. ``python -m
+hyst_bringup.bench.pingpong`` prints round trips per second for each;
+:func:`measure` returns them for ``make bench``.
 
 Both sides spin as the bench nodes do, with
 :func:`hyst_interfaces.ros_edge.spin_some` (the SingleThreadedExecutor one
