@@ -78,7 +78,7 @@ def run_direct(sim: Any, controller: Any, n_samples: int, *, truth: bool = True)
     """
     index = [sim.sensor_channels.index(c) for c in controller.sensor_channels]
     identity = index == list(range(len(sim.sensor_channels)))
-    if getattr(controller, "step_values", None) is not None and hasattr(sim, "advance_values"):
+    if getattr(controller, "step_values", None) is not None:  # every SampledPlant has one
         return _run_values(sim, controller, n_samples, truth, None if identity else index)
     index = np.array(index)
     t, ys, zs, us, ws = [], [], [], [], []

@@ -135,15 +135,28 @@ class RunRequest:
         return self.bags_dir / self.run_name
 
 
-def _runtime_values(req: RunRequest) -> dict[str, dict]:
-    lockstep = req.clock_mode == "lockstep"
+def runtime_values(clock_mode: str, launch_mode: str, bags_dir: Path | str,
+                   run_name: str) -> dict[str, dict]:
+    """The parameters a run sets on each node over its scenario's, by node name.
+
+    The runner (:func:`main`) and ``launch/bench.launch.py`` both apply them.
+
+    Parameters
+    ----------
+    clock_mode : {"lockstep", "wallclock"}
+    launch_mode : {"process", "composed"}
+    bags_dir : path
+        Folder of the bags.
+    run_name : str
+        The bag's folder name (empty: timestamped).
+    """
+    lockstep = clock_mode == "lockstep"
     # the hot path off the executor: in a process of their own the plant and the
     # controller take their input in a thread of their own (a wait set of one
     # subscription; the executor's wait set and dispatch cost more than the step),
     # the controller in wall-clock runs too; a composed graph stays on its executor
-    own_thread = req.launch_mode == "process"
-    recorder = {"use_sim_time": lockstep, "output_dir": str(req.bags_dir),
-                "run_name": req.run_name}
+    own_thread = launch_mode == "process"
+    recorder = {"use_sim_time": lockstep, "output_dir": str(bags_dir), "run_name": run_name}
     # composed: the recorder takes every message from the nodes' LocalTap (with its
     # publish time), through no executor, so neither MessageInfo nor draining matters
     # Only the recorder reads simulated time (the log time of its messages). The plant
@@ -151,7 +164,7 @@ def _runtime_values(req: RunRequest) -> dict[str, dict]:
     # steady-clock watchdog; under use_sim_time each would take every /clock message
     # (a delivery and a Python callback per sample) for nothing.
     return {
-        PLANT: {"use_sim_time": False, "bench.clock_mode": req.clock_mode,
+        PLANT: {"use_sim_time": False, "bench.clock_mode": clock_mode,
                 "bench.lockstep_thread": lockstep and own_thread},
         # the recorder runs in every experiment: the first commands wait for its readers
         # wall clock: the controller answers each sample from a real-time thread, best
@@ -346,7 +359,8 @@ def main(argv: list[str] | None = None) -> int:
     with domain or contextlib.nullcontext(), \
             tempfile.TemporaryDirectory(prefix=f"hyst_run_{run_name}_") as tmp:
         params_file = write_params_file(scenario, Path(tmp) / "params.yaml",
-                                        _runtime_values(req))
+                                        runtime_values(req.clock_mode, req.launch_mode,
+                                                       req.bags_dir, req.run_name))
         try:
             run = run_processes if req.launch_mode == "process" else run_composed
             code = run(req, params_file, stop)

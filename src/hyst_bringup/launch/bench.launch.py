@@ -6,8 +6,9 @@ The equivalent of ``hyst_experiment <scenario> --launch process``::
     ros2 launch hyst_bringup bench.launch.py scenario:=reluctance_stage_move \
         clock_mode:=wallclock
 
-Each node reads its own section of ``config/<scenario>.yaml``; the recorder
-writes ``bags/<run_name>``. Unlike the runner, launch does not stop the
+Each node reads its own section of ``config/<scenario>.yaml``, with the
+values the runner sets over it (:func:`hyst_bringup.experiment.runtime_values`);
+the recorder writes ``bags/<run_name>``. Unlike the runner, launch does not stop the
 controller when the run ends: stop it with Ctrl-C once the recorder exits.
 """
 
@@ -19,6 +20,8 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from hyst_bringup.experiment import runtime_values
+
 
 def _nodes(context):
     scenario = LaunchConfiguration("scenario").perform(context)
@@ -27,19 +30,15 @@ def _nodes(context):
     bags_dir = LaunchConfiguration("bags_dir").perform(context)
     params = scenario if scenario.endswith(".yaml") else os.path.join(
         get_package_share_directory("hyst_bringup"), "config", scenario + ".yaml")
-    sim = clock_mode == "lockstep"
+    values = runtime_values(clock_mode, "process", bags_dir, run_name)
     return [
         Node(package="hyst_bringup", executable="recorder", name="hyst_recorder",
-             parameters=[params, {"use_sim_time": sim, "output_dir": bags_dir,
-                                  "run_name": run_name}], output="screen"),
+             parameters=[params, values["hyst_recorder"]], output="screen"),
         Node(package="hyst_controller_node", executable="controller_node",
-             name="hyst_controller",
-             parameters=[params, {"use_sim_time": sim, "wait_for_recorder": True,
-                                  "realtime_thread": not sim}],
+             name="hyst_controller", parameters=[params, values["hyst_controller"]],
              output="screen"),
         Node(package="hyst_plant_node", executable="plant_node", name="hyst_plant",
-             parameters=[params, {"use_sim_time": sim, "bench.clock_mode": clock_mode}],
-             output="screen"),
+             parameters=[params, values["hyst_plant"]], output="screen"),
     ]
 
 

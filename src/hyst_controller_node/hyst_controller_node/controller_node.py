@@ -100,6 +100,9 @@ class ControllerNode(Node):
         model = CONTROLLERS[self.node_params.controller]
         self.params = declare_parameter_set(self, model.params)
         self.core = model.driver(self.params)
+        # the core's plain-float step where it has one (the codecs take any sequence):
+        # its array step is the same call plus two arrays per sample
+        self._core_step = getattr(self.core, "step_values", None) or self.core.step
         watch_parameter_set(self, model.params, self._apply_params)
         qos = qos_profile(QosSpec(self.node_params.qos_reliable, self.node_params.qos_depth))
         self._pub_command = tapped(tap, self.create_publisher(JointState, topics.COMMAND, qos))
@@ -176,8 +179,7 @@ class ControllerNode(Node):
             self.scheduling = rt.scheduling.text
             (self.get_logger().warning if rt.scheduling.note else self.get_logger().info)(
                 f"sample thread: {self.scheduling}")
-            while not self._rt_stop.is_set():
-                self._io.wait(0.05)
+            self._io.serve(self._rt_stop.is_set)
 
     def _on_sensor_locked(self, data: bytes) -> None:
         with self._step_lock:
@@ -269,7 +271,7 @@ class ControllerNode(Node):
             self.bad_samples += 1
             u, internals = self._zero, self._nan_internals  # safe output, nothing computed
         else:
-            u, internals = self.core.step(ns_to_s(t_ns), y)
+            u, internals = self._core_step(ns_to_s(t_ns), y)
             self.steps += 1
         if self._drop_p and self._drop_rng.random() < self._drop_p:
             self.dropped_commands += 1

@@ -511,7 +511,9 @@ class RealtimeInput:
         self.node = Node(f"{node.get_name()}_io", namespace=node.get_namespace(),
                          context=node.context, start_parameter_services=False,
                          enable_rosout=False)
-        self._sub = self.node.create_subscription(msg_type, topic, handler, qos, raw=raw)
+        # the owner's name resolution (its remappings and namespace), not the input node's
+        self._sub = self.node.create_subscription(msg_type, node.resolve_topic_name(topic),
+                                                  handler, qos, raw=raw)
         self._handle = self._sub.handle
         self._msg_type = msg_type
         self._raw = raw
@@ -541,6 +543,11 @@ class RealtimeInput:
                 return n
             self._handler(taken[0])
             n += 1
+
+    def serve(self, stop: Callable[[], bool], poll_s: float = 0.05) -> None:
+        """Handle messages as they come until ``stop()`` is true (checked every ``poll_s`` [s])."""
+        while not stop():
+            self.wait(poll_s)
 
     def wait_until(self, deadline_s: float) -> int:
         """Handle messages as they come until the monotonic clock reaches ``deadline_s`` [s]."""

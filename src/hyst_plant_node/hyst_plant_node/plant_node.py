@@ -426,8 +426,7 @@ class PlantNode(Node):
 
     def _lockstep_input_loop(self) -> None:
         """Lockstep with ``bench.lockstep_thread``: answer each command as it comes."""
-        while not self._stop.is_set() and not self.done:
-            self._io.wait(0.05)
+        self._io.serve(lambda: self._stop.is_set() or self.done)
 
     def _check_timeout(self) -> None:
         with self._lockstep_lock:
@@ -556,7 +555,7 @@ class PlantNode(Node):
         return EXIT_CODES.get(self.state, 1)
 
     def destroy_node(self) -> None:
-        """Stop the wall-clock loop thread and destroy its input node, then this node."""
+        """Stop the input thread (wall-clock loop, lockstep input), destroy its node, then this."""
         self._stop.set()
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout=self.bench.final_ack_timeout_s + 1.0)

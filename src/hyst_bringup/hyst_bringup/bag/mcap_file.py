@@ -77,9 +77,6 @@ class McapFileWriter:
         self._index: dict[int, list[tuple[int, int]]] = {}   # channel -> (log time, offset)
         self._chunk_messages = 0
         self._chunk_t0 = self._chunk_t1 = 0
-        self._n = 0
-        self._t0 = self._t1 = 0
-        self._chunk_count = 0
 
     # -- records ---------------------------------------------------------------
     def start(self, profile: str = "", library: str = "") -> None:
@@ -157,11 +154,13 @@ class McapFileWriter:
 
         group(Opcode.SCHEMA, self._schemas)
         group(Opcode.CHANNEL, self._channels)
+        chunks = self._chunk_indexes
         group(Opcode.STATISTICS, [Statistics(
             attachment_count=0, channel_count=len(self._channels),
             channel_message_counts={c: n for c, n in self._channel_counts.items() if n},
-            chunk_count=self._chunk_count,
-            message_count=self._n, message_end_time=self._t1, message_start_time=self._t0,
+            chunk_count=len(chunks), message_count=sum(self._channel_counts.values()),
+            message_end_time=max((c.message_end_time for c in chunks), default=0),
+            message_start_time=min((c.message_start_time for c in chunks), default=0),
             metadata_count=len(self._metadata_indexes), schema_count=len(self._schemas))])
         group(Opcode.CHUNK_INDEX, self._chunk_indexes)
         group(Opcode.ATTACHMENT_INDEX, [])
@@ -211,13 +210,6 @@ class McapFileWriter:
             message_index_length=len(records) - chunk_length,
             compression=self._compression, compressed_size=len(packed),
             uncompressed_size=len(raw)))
-        if self._n:
-            self._t0 = min(self._t0, self._chunk_t0)
-            self._t1 = max(self._t1, self._chunk_t1)
-        else:
-            self._t0, self._t1 = self._chunk_t0, self._chunk_t1
-        self._n += self._chunk_messages
-        self._chunk_count += 1
         self._chunk = bytearray()
         self._index = {}
         self._chunk_messages = 0

@@ -227,11 +227,10 @@ def _serve_pong(executor_name: str, qos: QosSpec) -> None:
         try:
             # not spin(): this rclpy's EventsExecutor.spin() never delivers a message
             # from another process (and ignores SIGTERM while it blocks)
-            while rclpy.ok():
-                if executor is None:
-                    node.io.wait(0.05)
-                else:
-                    spin_some(executor, 0.05)
+            if executor is None:
+                node.io.serve(lambda: not rclpy.ok())
+            while executor is not None and rclpy.ok():
+                spin_some(executor, 0.05)
         except Exception:  # terminated: the context is shut down under us
             pass
 

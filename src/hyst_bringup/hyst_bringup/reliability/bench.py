@@ -14,7 +14,7 @@ import subprocess
 import time
 from pathlib import Path
 
-from hyst_bringup.experiment import PROCESSES, RunRequest, _executable, _runtime_values
+from hyst_bringup.experiment import PROCESSES, RunRequest, _executable, runtime_values
 from hyst_bringup.scenarios import load_scenario, write_params_file
 
 
@@ -56,7 +56,8 @@ class BenchProcesses:
                          clock_mode=clock_mode, launch_mode="process", executor="single_threaded")
         self.bag = req.bag
         self.params_file = write_params_file(sc, self.workdir / "params.yaml",
-                                             _runtime_values(req))
+                                             runtime_values(req.clock_mode, req.launch_mode,
+                                                            req.bags_dir, req.run_name))
         self.procs: dict[str, subprocess.Popen] = {}
         self._wrappers = wrappers or {}
         self._env = env

@@ -24,12 +24,13 @@ import argparse
 import multiprocessing
 import os
 import re
+import statistics
 import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from hyst_interfaces.domains import bench_dds_environment, reserve_domain
+from hyst_interfaces.domains import isolate_run
 
 #: An XML profile file that changes nothing (one profile, not a default one, that no
 #: entity uses: Fast DDS's defaults; a file without any profile logs an error).
@@ -96,6 +97,16 @@ def run_once(workdir: Path, env: dict[str, str]) -> LossRun:
                    float(wait_s) if wait_s is not None else None)
 
 
+def _isolated(env: dict[str, str], empty_profile_dir: Path | None):
+    """Reserve a domain in ``env`` with the bench's DDS defaults (:func:`isolate_run`);
+    with ``empty_profile_dir``, a profile file there that changes nothing comes first."""
+    if empty_profile_dir is not None:
+        empty = empty_profile_dir / "empty_profiles.xml"
+        empty.write_text(_EMPTY_PROFILES)
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(empty)
+    return isolate_run(env)
+
+
 def _spin() -> None:
     while True:
         pass
@@ -113,15 +124,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.runs < 1 or args.load < 0:
         p.error("--runs must be >= 1 and --load >= 0")
     hogs = [multiprocessing.Process(target=_spin, daemon=True) for _ in range(args.load)]
-    with reserve_domain() as domain, tempfile.TemporaryDirectory(prefix="hyst_loss_") as tmp:
-        env = dict(os.environ, ROS_DOMAIN_ID=str(domain.domain_id),
-                   ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-        env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
-        if args.profile == "none":
-            empty = Path(tmp) / "empty_profiles.xml"
-            empty.write_text(_EMPTY_PROFILES)
-            env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(empty)
-        bench_dds_environment(env)
+    env = dict(os.environ)
+    env.pop("ROS_DOMAIN_ID", None)  # a domain of its own, reserved below
+    env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
+    with tempfile.TemporaryDirectory(prefix="hyst_loss_") as tmp, \
+            _isolated(env, Path(tmp) if args.profile == "none" else None):
         print(f"{args.runs} lockstep runs of 0.25 s, profile "
               f"{Path(env['FASTRTPS_DEFAULT_PROFILES_FILE']).name}, {args.load} CPU-bound "
               f"processes beside them", flush=True)
@@ -140,8 +147,8 @@ def main(argv: list[str] | None = None) -> int:
         finally:
             for h in hogs:
                 h.terminate()
-    waits = sorted(r.final_ack_s for r in runs if r.final_ack_s is not None)
-    median = f"{waits[len(waits) // 2]:.3f} s" if waits else "n/a"
+    waits = [r.final_ack_s for r in runs if r.final_ack_s is not None]
+    median = f"{statistics.median(waits):.3f} s" if waits else "n/a"
     bad = sum(r.bad for r in runs)
     acked = sum(r.acknowledged for r in runs)
     print(f"{bad} of {len(runs)} runs lost messages or ended the recorder uncleanly; "

@@ -197,8 +197,8 @@ def check_controller(bag: Path | str, overrides: dict[str, str] | None = None, *
 
     private = f"/hyst_controller_check_{os.getpid()}_{time.monotonic_ns()}"
     names = {t: private + t for t in (topics.SENSORS, topics.COMMAND, topics.INTERNALS)}
-    # the samples go through this process's executor (a realtime_thread's input node
-    # would not take the remapping below)
+    # the samples go through this process's executor, one at a time, as the loop below
+    # spins it
     cli = ["--ros-args", "--params-file", str(params), "-p", "use_sim_time:=false",
            "-p", "realtime_thread:=false"]
     for t, private_name in names.items():

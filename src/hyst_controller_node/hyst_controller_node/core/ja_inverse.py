@@ -172,6 +172,7 @@ def ja_inverse_advance(b0: float, m0: float, b1: float, p: JaInverseModel,
     n = max(1, math.ceil(abs(db) / max_step))
     step = db / n
     half = 0.5 * step
+    sixth = step / 6.0
     # ja_inverse_slope with the parameters read once per move and written out for the four
     # slopes of a step (no call per slope): the same operations in the same order
     # (bit-identical, tested)
@@ -254,7 +255,7 @@ def ja_inverse_advance(b0: float, m0: float, b1: float, p: JaInverseModel,
         d = man - m4
         eta = d + rev if d * delta > 0.0 else rev
         s4 = eta / (mu0 * (kd + one_minus_alpha * eta))
-        m += step / 6.0 * (s1 + 2.0 * s2 + 2.0 * s3 + s4)
+        m += sixth * (s1 + 2.0 * s2 + 2.0 * s3 + s4)
     return m
 
 

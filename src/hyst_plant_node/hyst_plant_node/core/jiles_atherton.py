@@ -195,6 +195,7 @@ def ja_advance(h0: float, m0: float, h1: float, p: JilesAthertonParams) -> float
     n = max(1, math.ceil(abs(dh) / p.max_field_step))
     step = dh / n
     half = 0.5 * step
+    sixth = step / 6.0
     alpha, a, ms = p.alpha, p.a, p.ms
     ms_a = ms / a
     kcd = p.k * p.c * delta
@@ -279,7 +280,7 @@ def ja_advance(h0: float, m0: float, h1: float, p: JilesAthertonParams) -> float
         d = man - m4
         eta = d + rev if d * delta > 0.0 else rev
         s4 = eta / (kd - alpha * eta)
-        m += step / 6.0 * (s1 + 2.0 * s2 + 2.0 * s3 + s4)
+        m += sixth * (s1 + 2.0 * s2 + 2.0 * s3 + s4)
     return m
 
 

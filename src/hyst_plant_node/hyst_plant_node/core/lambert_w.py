@@ -282,38 +282,35 @@ def lambert_w_monotone_lists(x: tuple[tuple[float, ...], ...], r: list[list[floa
         return _monotone_list_one(x, r[0], l1, l2)
     if len(r) == 2:
         return _monotone_list_two(x, r[0], r[1], l1, l2)
+    # more operators than the plant's one or two: the general bookkeeping
     r0s, y0s, ds, r_lasts, y_lasts = x
-    n = len(r)
-    r0_new, y0_new, d_new = [0.0] * n, [0.0] * n, [0.0] * n
-    a_b: list[tuple[float, float]] = []
+    turns = [_turn(r0s[j], y0s[j], ds[j], r_lasts[j], y_lasts[j], column[-1])
+             for j, column in enumerate(r)]
+    coefficients = [branch_coefficients(r0, y0, d, l1, l2) for r0, y0, d in turns]
     args: list[float] = []
-    for j in range(n):
-        column = r[j]
-        r0, y0, d = _turn(r0s[j], y0s[j], ds[j], r_lasts[j], y_lasts[j], column[-1])
-        r0_new[j], y0_new[j], d_new[j] = r0, y0, d
-        a, b, c, e = branch_coefficients(r0, y0, d, l1, l2)
-        a_b.append((a, b))
+    for (r0, _, _), (_, _, c, e), column in zip(turns, coefficients, r):
         args += [c + e * (ri - r0) for ri in column]
     omega = wrightomega(args).tolist()  # one call for every operator
     y: list[list[float]] = []
-    r_end, y_end = [0.0] * n, [0.0] * n
     start = 0
-    for j in range(n):
-        column = r[j]
-        a, b = a_b[j]
+    for column, (a, b, _, _), r_last, y_last in zip(r, coefficients, r_lasts, y_lasts):
         stop = start + len(column)
         yj = [ri + a + b * w for ri, w in zip(column, omega[start:stop])]
-        r_last = r_lasts[j]
-        if column[0] == r_last:  # leading inputs that repeat the last keep the state
-            y_last = y_lasts[j]
-            for s, ri in enumerate(column):
-                if ri != r_last:
-                    break
-                yj[s] = y_last
+        if column[0] == r_last:
+            _hold_leading(column, yj, r_last, y_last)
         y.append(yj)
-        r_end[j], y_end[j] = column[-1], yj[-1]
         start = stop
-    return (tuple(r0_new), tuple(y0_new), tuple(d_new), tuple(r_end), tuple(y_end)), y
+    r0_new, y0_new, d_new = zip(*turns)
+    x_new = (r0_new, y0_new, d_new, tuple([c[-1] for c in r]), tuple([yj[-1] for yj in y]))
+    return x_new, y
+
+
+def _hold_leading(column: list[float], y: list[float], r_last: float, y_last: float) -> None:
+    """Leading inputs that repeat the state's last input keep its output (in place)."""
+    for s, ri in enumerate(column):
+        if ri != r_last:
+            break
+        y[s] = y_last
 
 
 def _monotone_list_one(x: tuple[tuple[float, ...], ...], column: list[float], l1: float,
@@ -324,11 +321,8 @@ def _monotone_list_one(x: tuple[tuple[float, ...], ...], column: list[float], l1
     a, b, c, e = branch_coefficients(r0, y0, d, l1, l2)
     omega = wrightomega([c + e * (ri - r0) for ri in column]).tolist()
     y = [ri + a + b * w for ri, w in zip(column, omega)]
-    if column[0] == r_last:  # leading inputs that repeat the last keep the state
-        for s, ri in enumerate(column):
-            if ri != r_last:
-                break
-            y[s] = y_last
+    if column[0] == r_last:
+        _hold_leading(column, y, r_last, y_last)
     return ((r0,), (y0,), (d,), (column[-1],), (y[-1],)), [y]
 
 
@@ -347,12 +341,10 @@ def _monotone_list_two(x: tuple[tuple[float, ...], ...], col1: list[float], col2
     n1 = len(col1)
     y1 = [ri + aa + ba * w for ri, w in zip(col1, omega)]
     y2 = [ri + ab + bb * w for ri, w in zip(col2, omega[n1:])]
-    for column, y, r_last, y_last in ((col1, y1, r_lasta, y_lasta), (col2, y2, r_lastb, y_lastb)):
-        if column[0] == r_last:  # leading inputs that repeat the last keep the state
-            for s, ri in enumerate(column):
-                if ri != r_last:
-                    break
-                y[s] = y_last
+    if col1[0] == r_lasta:
+        _hold_leading(col1, y1, r_lasta, y_lasta)
+    if col2[0] == r_lastb:
+        _hold_leading(col2, y2, r_lastb, y_lastb)
     return ((r0a, r0b), (y0a, y0b), (da, db), (col1[-1], col2[-1]), (y1[-1], y2[-1])), [y1, y2]
 
 
