@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import uuid
@@ -94,6 +95,8 @@ def netem_unavailable() -> str | None:
 
 def relay_unavailable() -> str | None:
     """Why the userspace ``relay`` shaper cannot run here, or None when it can."""
+    if shutil.which("sysctl") is None:  # the router namespace forwards with it
+        return "'sysctl' (procps) is not on PATH"
     return netns_unavailable() or tun_unavailable()
 
 
