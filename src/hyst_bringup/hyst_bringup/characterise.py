@@ -50,6 +50,7 @@ from pathlib import Path
 from hyst_bringup.scenarios import CONTROLLER, bags_root, load_scenario
 from hyst_controller_node.core.open_loop import OpenLoopSineParams
 from hyst_interfaces.params import ParameterError, build, describe
+from hyst_interfaces.console import console_main
 
 SCENARIO = "latm_characterise"
 #: The paper's dispersions: 0 to 50 mA in 5 mA steps.
@@ -321,6 +322,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_characterise``."""
     args = build_parser().parse_args(argv)

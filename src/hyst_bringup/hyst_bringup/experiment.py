@@ -50,6 +50,7 @@ from hyst_controller_node.core.current import COMPENSATION_KINDS
 from hyst_interfaces.domains import isolate_run
 from hyst_interfaces.params import ParameterError
 from hyst_interfaces.ros_edge import LocalTap, make_executor, ros_session, spin_some
+from hyst_interfaces.console import console_main
 
 EXIT_FAILURE, EXIT_INVALID = 1, 2
 #: Wall time the recorder process gets after the plant process ended [s].
@@ -328,6 +329,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_experiment``."""
     args = build_parser().parse_args(argv)

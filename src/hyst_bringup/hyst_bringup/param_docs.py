@@ -17,6 +17,7 @@ from hyst_controller_node.node_params import ControllerNodeParams
 from hyst_interfaces.params import describe
 from hyst_plant_node.core.registry import PLANT_MODELS
 from hyst_plant_node.node_params import BenchParams, PlantSelection
+from hyst_interfaces.console import console_main
 
 #: (heading, node name, [(parameter set, prefix, note)]) in the order shown.
 SECTIONS = [
@@ -62,6 +63,7 @@ def markdown() -> str:
     return "\n".join(out)
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Print the parameter reference."""
     argparse.ArgumentParser(prog="hyst_params", description=__doc__.split("\n\n")[0]) \

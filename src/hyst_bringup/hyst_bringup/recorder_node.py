@@ -73,6 +73,7 @@ from rclpy.time import Time
 
 from hyst_bringup.bag.writer import BagWriter, TopicInfo
 from hyst_interfaces import topics
+from hyst_interfaces.console import console_main, node_description
 from hyst_interfaces.params import ParameterError, flatten, param, parameter_set
 from hyst_interfaces.ros_edge import LocalTap, declare_parameter_set, qos_profile, run_node
 from hyst_interfaces.topics import QosSpec
@@ -440,6 +441,7 @@ class RecorderNode(Node):
         super().destroy_node()
 
 
+@console_main
 def main(args: list[str] | None = None) -> int:
     """Record until the run ends, SIGINT or SIGTERM; the bag is finished in every case.
 
@@ -451,7 +453,11 @@ def main(args: list[str] | None = None) -> int:
         128 + the signal when stopped by SIGINT (130) or SIGTERM (143); the
         bag is finished then too.
     """
-    return run_node(RecorderNode, args)
+    return run_node(RecorderNode, args, prog="recorder", description=node_description(
+        "The bench recorder (node hyst_recorder): every bench topic into one rosbag2 MCAP "
+        "bag per run, <output_dir>/<run_name>, finished when the plant's final status "
+        "says the run ended, or on SIGINT / SIGTERM.",
+        subscribes=list(topics.BENCH_TOPICS), publishes=["(nothing; writes the bag)"]))
 
 
 if __name__ == "__main__":

@@ -60,6 +60,7 @@ from sensor_msgs.msg import JointState
 from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_controller_node.node_params import ControllerNodeParams
 from hyst_interfaces import topics
+from hyst_interfaces.console import console_main, node_description
 from hyst_interfaces.realtime import RealtimeSession
 from hyst_interfaces.ros_edge import (LocalTap, RealtimeInput, VectorCodec, declare_parameter_set,
                                       qos_profile, run_node, tapped, vector_stamp_ns,
@@ -374,9 +375,16 @@ class ControllerNode(Node):
         self._pub_diag.publish(arr)
 
 
+@console_main
 def main(args: list[str] | None = None) -> int:
     """Run the controller node until it is stopped."""
-    return run_node(ControllerNode, args)
+    return run_node(ControllerNode, args, prog="controller_node", description=node_description(
+        "The bench's real-time controller (node hyst_controller): one step of the selected "
+        "control law per sensor sample, answered with the amplifier command stamped with "
+        "the sample's time; runs until SIGINT or SIGTERM (exit code 130 or 143, 2 for an "
+        "invalid parameter).",
+        subscribes=[topics.SENSORS, topics.DIAGNOSTICS],
+        publishes=[topics.COMMAND, topics.INTERNALS, topics.DIAGNOSTICS]))
 
 
 if __name__ == "__main__":

@@ -7,10 +7,12 @@ channel vectors and ``JointState`` messages.
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import struct
 import sys
 import time
+from pathlib import Path
 from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
@@ -23,6 +25,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
+from hyst_interfaces.console import ROS_ARGS_HELP
 from hyst_interfaces.domains import bench_dds_environment
 from hyst_interfaces.params import ParameterError, ParamInfo, build, describe
 from hyst_interfaces.stamps import join_ns, split_ns
@@ -390,24 +393,49 @@ def ros_session(args: list[str] | None = None, **init_kwargs) -> Iterator[None]:
         rclpy.try_shutdown(context=init_kwargs.get("context"))
 
 
-def executor_argument(args: list[str] | None = None) -> str | None:
-    """The value of ``--executor NAME`` before ``--ros-args`` in ``args`` (default ``sys.argv``)."""
+#: The bench executors, by their ``--executor`` name.
+EXECUTORS = ("single_threaded", "events")
+
+def parse_node_arguments(prog: str, description: str,
+                         args: list[str] | None = None) -> argparse.Namespace:
+    """The node's own command line, parsed after the ROS arguments are taken out.
+
+    ``rclpy.utilities.remove_ros_args`` drops ``--ros-args ... [--]``; the
+    rest is parsed with argparse, so ``--help`` prints the usage (the node's
+    topics and how to pass parameters) and exits 0 before ``rclpy.init``, and
+    an unknown argument exits 2 with the usage.
+
+    Parameters
+    ----------
+    prog, description : str
+        Executable name and the text of :func:`node_description`.
+    args : list of str, optional
+        The arguments without the program name (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    argparse.Namespace
+        ``executor``: the ``--executor`` name, None when not given.
+    """
+    from rclpy.utilities import remove_ros_args
+
     argv = list(sys.argv[1:] if args is None else args)
-    if "--ros-args" in argv:
-        argv = argv[:argv.index("--ros-args")]
-    for i, a in enumerate(argv):
-        if a == "--executor" and i + 1 < len(argv):
-            return argv[i + 1]
-        if a.startswith("--executor="):
-            return a.split("=", 1)[1]
-    return None
+    parser = argparse.ArgumentParser(prog=prog, description=description, epilog=ROS_ARGS_HELP,
+                                     usage="%(prog)s [-h] [--executor NAME] [--ros-args ...]",
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--executor", choices=EXECUTORS, default=None,
+                        help="rclpy executor to spin the node with (default single_threaded)")
+    return parser.parse_args(remove_ros_args(args=[prog, *argv])[1:])
 
 
 def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
-             executor_name: str | None = None) -> int:
+             executor_name: str | None = None, *, prog: str = "",
+             description: str = "") -> int:
     """Standard ``main`` body of a bench node; returns the process exit code.
 
-    Initialises rclpy (``with ros_session(args)``), builds the node, and
+    Parses the node's own arguments first (:func:`parse_node_arguments`:
+    ``--help`` exits 0 there, before ``rclpy.init``, and a bad argument
+    exits 2), then initialises rclpy (``with ros_session(args)``), builds the node, and
     spins it until it reports ``done`` (when it has that attribute) or the
     context shuts down (SIGINT, SIGTERM). A :class:`ParameterError` while
     building the node prints the parameter, its value and range and returns
@@ -420,21 +448,25 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
     make_node : callable
         Builds the node (called after ``rclpy.init``).
     args : list of str, optional
-        Command-line arguments (``--ros-args ...``).
+        Command-line arguments without the program name (default
+        ``sys.argv[1:]``): ``[--executor NAME] --ros-args ...``.
     executor_name : {"single_threaded", "events"}, optional
         The executor to spin with; default: the ``--executor NAME`` argument
-        before ``--ros-args`` on the command line, else ``single_threaded``.
+        on the command line, else ``single_threaded``.
         Both are spun with :func:`spin_some` (the EventsExecutor with a
         timeout: this rclpy's ``EventsExecutor.spin()`` never delivers a
         message from another process).
+    prog, description : str, optional
+        Executable name and ``--help`` text (:func:`node_description`).
     """
     import signal
 
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
+    own = parse_node_arguments(prog or Path(sys.argv[0]).name, description, args)
     if executor_name is None:
-        executor_name = executor_argument(args) or "single_threaded"
+        executor_name = own.executor or "single_threaded"
     code = 0
     node = None
     stopped_by: list[int] = []

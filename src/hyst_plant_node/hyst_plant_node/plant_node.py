@@ -73,6 +73,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from hyst_interfaces import topics
+from hyst_interfaces.console import console_main, node_description
 from hyst_interfaces.realtime import RealtimeSession, spin_until
 from hyst_interfaces.ros_edge import (ClockCodec, LocalTap, RealtimeInput, VectorCodec,
                                       declare_parameter_set, qos_profile, run_node, tapped,
@@ -564,9 +565,17 @@ class PlantNode(Node):
         super().destroy_node()
 
 
+@console_main
 def main(args: list[str] | None = None) -> int:
     """Run the plant node until its run ends; the exit code tells how it ended."""
-    return run_node(PlantNode, args)
+    return run_node(PlantNode, args, prog="plant_node", description=node_description(
+        "The bench's plant emulator (node hyst_plant): amplifiers, hysteretic actuators, "
+        "mechanics and sensors; it answers each command with the next sensor sample "
+        "(lockstep) or ticks at the sample rate (wallclock), and ends the run with exit "
+        "code 0 finished, 3 safe stop, 4 command timeout, 2 invalid parameter.",
+        subscribes=[topics.COMMAND],
+        publishes=[f"{topics.CLOCK} (lockstep)", topics.SENSORS, topics.TRUTH,
+                   topics.DIAGNOSTICS]))
 
 
 if __name__ == "__main__":

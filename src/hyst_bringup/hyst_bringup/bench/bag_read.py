@@ -29,6 +29,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from hyst_interfaces.console import console_main
+
 _PER_SAMPLE = 5  # /clock and the four channel-vector topics
 _SAMPLE_NS = 500_000
 
@@ -117,6 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_bench_bag``."""
     args = build_parser().parse_args(argv)

@@ -63,6 +63,7 @@ from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_interfaces.params import describe
 from hyst_interfaces.stamps import ns_to_s
 from hyst_plant_node.core.registry import PLANT_MODELS
+from hyst_interfaces.console import console_main
 
 #: Issue 7's target for one step of plant plus controller, microseconds.
 TARGET_US = 20.0
@@ -378,6 +379,7 @@ def ratio_table(base: list[dict[str, Any]], new: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_bench_cores``."""
     p = argparse.ArgumentParser(prog="hyst_bench_cores", description=__doc__.split("\n\n")[0])

@@ -39,6 +39,7 @@ import numpy as np
 from hyst_bringup.batch import run_direct, scenario_cores
 from hyst_bringup.results.latm import Case, Timing, case_overrides, matrix
 from hyst_bringup.scenarios import bags_root, load_scenario
+from hyst_interfaces.console import console_main
 
 #: Issue 7's targets.
 SWEEP_TARGET_S = 600.0
@@ -175,6 +176,7 @@ def measure(samples: int = 20000, jobs: int = 2, step_samples: int = 100000,
     return rows
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_bench_latm``."""
     p = argparse.ArgumentParser(prog="hyst_bench_latm", description=__doc__.split("\n\n")[0])

@@ -30,6 +30,7 @@ from hyst_controller_node.core.lssvm import LssvmInverse, load_lssvm_model
 from hyst_controller_node.core.lssvm_loop import LssvmLoop, LssvmLoopParams
 from hyst_controller_node.core.rst import (RstDesignParams, design_rst, load_linear_plant,
                                            rst_step, rst_zero_state)
+from hyst_interfaces.console import console_main
 
 
 def _cost_us(step: Callable[[int], None], steps: int, repeats: int) -> float:
@@ -48,6 +49,7 @@ def _y(k: int) -> float:
     return 17.5e-6 + 10e-6 * math.sin(2.0 * math.pi * k * 0.002)
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_bench_lssvm``."""
     p = argparse.ArgumentParser(prog="hyst_bench_lssvm", description=__doc__.split("\n\n")[0])

@@ -17,6 +17,7 @@ import sys
 import time
 
 from hyst_controller_node.core.mnn import MnnBank, MnnCompensator, MnnParams
+from hyst_interfaces.console import console_main
 
 
 def step_cost_us(hidden_units: int, steps: int, repeats: int, nets: int = 1) -> float:
@@ -56,6 +57,7 @@ def step_cost_us(hidden_units: int, steps: int, repeats: int, nets: int = 1) -> 
     return statistics.median(costs)
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_bench_mnn``."""
     p = argparse.ArgumentParser(prog="hyst_bench_mnn", description=__doc__.split("\n\n")[0])

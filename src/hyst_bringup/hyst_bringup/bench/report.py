@@ -38,6 +38,7 @@ from typing import Any
 
 from hyst_bringup.bench.latm import SWEEP_TARGET_S, TRAINING_TARGET_S
 from hyst_bringup.bench.loop import baseline_key
+from hyst_interfaces.console import console_main
 
 #: Issue 7's targets.
 TARGET_PROCESS_RATIO = 0.90
@@ -387,6 +388,7 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
     return "\n".join(L) + "\n"
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_bench``."""
     p = argparse.ArgumentParser(prog="hyst_bench", description=__doc__.split("\n\n")[0])

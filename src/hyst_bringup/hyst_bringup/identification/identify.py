@@ -32,6 +32,7 @@ from hyst_bringup.scenarios import bags_root
 from hyst_controller_node.core.ja_inverse import (JA_MODEL_KEYS, ja_inverse_sequence,
                                                   load_ja_model, save_ja_model)
 from hyst_controller_node.core.nn_inverse import load_nn_model, nn_predict, save_nn_model
+from hyst_interfaces.console import console_main
 
 from .dataset import load_dataset
 
@@ -180,6 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_identify``."""
     args = build_parser().parse_args(argv)

@@ -67,6 +67,7 @@ from hyst_controller_node.core.rst import (LinearPlant, RstBounds, RstDesignPara
                                            check_design, design_rst, save_linear_plant,
                                            sensitivity_report)
 from hyst_interfaces.topics import DISPLACEMENT
+from hyst_interfaces.console import console_main
 
 from .identify import default_models_dir
 from .open_loop import OpenLoopVoltage, plant_from_scenario
@@ -378,6 +379,7 @@ def identify_lssvm(scenario: str, overrides: list[str], out: Path, *, stem: str 
             "sample_time_s": dt}
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Command line entry point (``hyst_identify_lssvm``)."""
     ap = argparse.ArgumentParser(prog="hyst_identify_lssvm", description=__doc__.split("\n")[0])

@@ -53,6 +53,7 @@ from hyst_controller_node.core.hysteretic_operator import (OperatorNnModel,
                                                            save_operator_nn_model)
 from hyst_controller_node.core.kp_operator import (fit_kp_model, input_normalisation, kp_simulate,
                                                    save_kp_model)
+from hyst_interfaces.console import console_main
 
 from ..results.metrics import error_metrics
 from .open_loop import plant_command_range, plant_open_loop, plant_sample_time
@@ -205,6 +206,7 @@ def _default_out() -> Path:
     return Path(__file__).resolve().parents[2] / "models"
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """``hyst_identify_operator``: identify both models, print and write the errors."""
     ap = argparse.ArgumentParser(prog="hyst_identify_operator", description=__doc__.split("\n")[0])

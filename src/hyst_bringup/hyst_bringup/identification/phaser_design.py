@@ -39,6 +39,7 @@ import numpy as np
 
 from hyst_controller_node.core.phaser import (PhaserFilter, PhaserModel, lead_response,
                                               make_phaser_model, save_phaser_model)
+from hyst_interfaces.console import console_main
 
 from .open_loop import plant_open_loop, plant_sample_time
 
@@ -180,6 +181,7 @@ def report_markdown(res: dict, command: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """``hyst_design_phaser``."""
     ap = argparse.ArgumentParser(prog="hyst_design_phaser", description=__doc__.split("\n")[0])

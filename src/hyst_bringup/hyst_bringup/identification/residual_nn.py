@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from hyst_controller_node.core.pseudo_control import save_residual_model
+from hyst_interfaces.console import console_main
 
 from .sigmoid_net import fit_sigmoid_network
 
@@ -102,6 +103,7 @@ def predict(v: np.ndarray, w: np.ndarray, x: np.ndarray) -> np.ndarray:
     return np.column_stack((s, np.ones(len(x)))) @ w
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """``hyst_identify_residual``."""
     ap = argparse.ArgumentParser(prog="hyst_identify_residual",

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hyst_interfaces.domains import isolate_run
+from hyst_interfaces.console import console_main
 
 #: An XML profile file that changes nothing (one profile, not a default one, that no
 #: entity uses: Fast DDS's defaults; a file without any profile logs an error).
@@ -112,6 +113,7 @@ def _spin() -> None:
         pass
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Run the trials and print one line per run and a summary; 1 when a run lost messages."""
     p = argparse.ArgumentParser(prog="hyst_lockstep_loss", description=__doc__.splitlines()[0])

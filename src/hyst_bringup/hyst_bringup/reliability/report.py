@@ -34,6 +34,7 @@ from pathlib import Path
 
 from hyst_bringup.reliability.faults import FAULTS, FaultOutcome
 from hyst_interfaces.domains import bench_dds_environment, reserve_domain
+from hyst_interfaces.console import console_main
 
 #: The bad-input suites: pytest arguments (node ids relative to the repository, maybe a
 #: ``-k`` selection) and what they try.
@@ -398,6 +399,7 @@ def _progress(text: str) -> None:
     print(f"hyst_reliability: {text}", file=sys.stderr, flush=True)
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_reliability``."""
     p = argparse.ArgumentParser(prog="hyst_reliability", description=__doc__.split("\n\n")[0])

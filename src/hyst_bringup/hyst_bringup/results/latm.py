@@ -41,6 +41,7 @@ from hyst_bringup.analysis.latm_control import sine_metrics, step_metrics
 from hyst_bringup.batch import run_direct, scenario_cores
 from hyst_bringup.identification.progress import ProgressBar
 from hyst_bringup.scenarios import bags_root, load_scenario
+from hyst_interfaces.console import console_main
 
 FREQUENCIES_HZ = (0.5, 1.0, 2.5, 5.0, 7.5, 10.0)
 DISPERSIONS_MA = tuple(float(d) for d in range(0, 55, 5))
@@ -192,6 +193,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_sweep``."""
     args = build_parser().parse_args(argv)

@@ -32,6 +32,7 @@ from hyst_bringup.results.latm import Case, Timing, case_overrides
 from hyst_bringup.scenarios import bags_root, load_scenario
 from hyst_interfaces.stamps import ns_to_s
 from hyst_controller_node.core.pi_feedforward import PAPER_KI_A_PER_RAD_S, PAPER_KP_A_PER_RAD
+from hyst_interfaces.console import console_main
 
 #: Grid multiples of the paper's gains (kp beyond 16x limit-cycles on the steps, and a
 #: limit cycle makes the plant's JA integration slow: thousands of substeps per sample).
@@ -82,6 +83,7 @@ def itae_of(job: tuple) -> float:
     return step_itae(t, ref, angle)
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_tune_latm``."""
     p = argparse.ArgumentParser(prog="hyst_tune_latm", description=__doc__.split("\n\n")[0])

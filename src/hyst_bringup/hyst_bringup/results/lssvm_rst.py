@@ -47,6 +47,7 @@ from hyst_bringup.scenarios import config_dir, load_scenario
 from hyst_controller_node.core.lssvm import load_lssvm_model
 from hyst_controller_node.core.rst import (RstBounds, RstDesignParams, check_design,
                                            design_rst, load_linear_plant, sensitivity_report)
+from hyst_interfaces.console import console_main
 
 SCENARIO = "piezo_rst_lssvm"
 C = "hyst_controller"
@@ -173,6 +174,7 @@ def write_scenarios(pid: dict, rst: dict, config: Path) -> None:
         path.write_text(text)
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_results_lssvm``."""
     ap = argparse.ArgumentParser(prog="hyst_results_lssvm", description=__doc__.split("\n")[0])

@@ -38,6 +38,7 @@ from pathlib import Path
 from hyst_bringup.batch import run_direct, scenario_cores
 from hyst_bringup.results.metrics import error_metrics
 from hyst_bringup.scenarios import load_scenario
+from hyst_interfaces.console import console_main
 
 TUNING_GRID = {"kp": (1.0, 3.0, 10.0), "ki": (10.0, 30.0, 100.0), "kd": (0.1, 0.3, 1.0)}
 RESIDUAL_MODEL = "package://hyst_bringup/models/residual_nn_example.npz"
@@ -169,6 +170,7 @@ def report(ident: dict, pc: list[dict], tuning: dict, ph: list[dict],
     return "\n".join(lines) + "\n"
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """``hyst_results_pseudo_phaser``."""
     ap = argparse.ArgumentParser(prog="hyst_results_pseudo_phaser",

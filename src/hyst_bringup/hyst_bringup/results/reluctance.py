@@ -31,6 +31,7 @@ import numpy as np
 
 from hyst_bringup.analysis import reluctance as ana
 from hyst_bringup.scenarios import bags_root
+from hyst_interfaces.console import console_main
 
 #: (key, scenario, title) of the experiments, in document order.
 EXPERIMENTS = (
@@ -387,6 +388,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_results_reluctance``."""
     args = build_parser().parse_args(argv)

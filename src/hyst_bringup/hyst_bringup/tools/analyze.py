@@ -35,6 +35,7 @@ from hyst_bringup.bag.reader import (ChannelVectors, read_channel_vector_topics,
                                      read_channel_vectors)
 from hyst_bringup.summary import summarize, tracking_error
 from hyst_interfaces import topics
+from hyst_interfaces.console import console_main
 
 #: Default channels of the hysteresis loop: the coil's magnetising current
 #: (the Lambert-W operator's output y) against its current; both bench
@@ -309,6 +310,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_analyze``; 0 done, 2 bad arguments or no bag."""
     parser = build_parser()

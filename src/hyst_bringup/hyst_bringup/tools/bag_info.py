@@ -20,6 +20,7 @@ from pathlib import Path
 
 from hyst_bringup.bag.info import BagStats, metadata_problems, scan_bag
 from hyst_bringup.bag.repair import repair_bag
+from hyst_interfaces.console import console_main
 
 _NS_PER_S = 1_000_000_000
 
@@ -108,6 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_bag_info``."""
     args = build_parser().parse_args(argv)

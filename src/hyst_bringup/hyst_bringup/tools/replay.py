@@ -34,6 +34,7 @@ from typing import Any, Iterable, Iterator
 
 from hyst_bringup.bag.reader import RawMessage, iter_raw_messages
 from hyst_interfaces import topics as bench_topics
+from hyst_interfaces.console import console_main
 
 TIMINGS = ("log", "clock", "asap")
 _NS_PER_S = 1_000_000_000
@@ -235,6 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_replay``."""
     import json

@@ -28,6 +28,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from hyst_interfaces.console import console_main
+
 from .cases import (PLANTS, SOURCE_CONFIG, SOURCE_MODELS, PlantCase, RefCase, Variant,
                     applies, is_siso_loop, tuning, variants)
 from .report import PAPER_FIGURES, rankings, report
@@ -75,6 +77,7 @@ def run_all(folder: Path, *, quick: bool = False, only: list[str] | None = None,
             "cases": rows, "identification": load_summary(models)}
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Command line of ``hyst_compare``."""
     ap = argparse.ArgumentParser(prog="hyst_compare", description=__doc__.split("\n")[0])
