@@ -166,3 +166,19 @@ def test_piped_into_head_the_rest_is_dropped_quietly(tmp_path):
                           timeout=60)
     assert proc.stdout.splitlines() == ["line of output", f"status {BROKEN_PIPE_EXIT}"]
     assert proc.stderr == ""
+
+
+# ----------------------------------------------------------------------------- controller check
+
+@pytest.mark.ros
+def test_controller_check_refuses_a_wallclock_bag(tmp_path):
+    proc = subprocess.run(["hyst_experiment", "reluctance_stage_move", "--clock", "wallclock",
+                           "--bags-dir", str(tmp_path), "--run-name", "wall",
+                           "--set", "hyst_plant.duration_s=0.05"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    proc = subprocess.run(["hyst_replay", str(tmp_path / "wall"), "--controller-check"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert proc.stdout == "" and "only lockstep bags can match" in proc.stderr
+    assert "wallclock run" in proc.stderr and len(proc.stderr.splitlines()) == 1

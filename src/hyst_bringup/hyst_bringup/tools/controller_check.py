@@ -10,8 +10,11 @@ channel names, and every value's IEEE-754 bits); ``/controller/internals``
 too on request. Controller and feeder are two nodes on one executor in this
 process, in a private rclpy context, on private topic names (the
 controller's topics are remapped), so a bench running on the same domain is
-not disturbed. In a lockstep run every sample has its command, so the check
-is exact; in a wall-clock run it compares the commands that were recorded.
+not disturbed. Only a lockstep run can be checked: there every sample has
+its command, computed from that sample alone, so the check is exact. A
+wall-clock run is refused (:class:`NotLockstepError`, ``hyst_replay`` exit
+code 2): its commands answered samples as they came in real time, and a
+missed or late answer is not a difference of the controller.
 """
 
 from __future__ import annotations
@@ -28,7 +31,32 @@ from hyst_bringup.bag.reader import iter_raw_messages
 from hyst_interfaces import topics
 
 NODE = "hyst_controller"
+PLANT = "hyst_plant"
 _NS_PER_S = 1_000_000_000
+
+
+class NotLockstepError(ValueError):
+    """The bag is not of a lockstep run, so no controller can match it bit for bit."""
+
+
+def bag_clock_mode(bag: Path) -> str:
+    """The run's clock mode: the plant's ``bench.clock_mode`` in the bag's ``params.yaml``.
+
+    Falls back to the ``clock_mode`` of the plant's last ``/diagnostics``
+    status; "" when neither recorded it.
+    """
+    import yaml
+
+    try:
+        doc = yaml.safe_load((bag / "params.yaml").read_text()) or {}
+        mode = doc[PLANT]["ros__parameters"]["bench"]["clock_mode"]
+        if isinstance(mode, str):
+            return mode
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        pass
+    from hyst_bringup.summary import final_statuses
+
+    return final_statuses(bag).get(PLANT, {}).get("clock_mode", "")
 
 
 @dataclass(frozen=True)
@@ -169,6 +197,8 @@ def check_controller(bag: Path | str, overrides: dict[str, str] | None = None, *
     ------
     FileNotFoundError
         When the bag has no ``params.yaml``.
+    NotLockstepError
+        When the bag is of a wall-clock run (or does not say its clock mode).
     ValueError
         When the bag holds no ``/bench/sensors``, or a parameter is invalid.
     """
@@ -185,6 +215,11 @@ def check_controller(bag: Path | str, overrides: dict[str, str] | None = None, *
     params = bag / "params.yaml"
     if not params.is_file():
         raise FileNotFoundError(f"bag {bag} has no params.yaml (the run's parameters)")
+    mode = bag_clock_mode(bag)
+    if mode != "lockstep":
+        raise NotLockstepError(
+            f"bag {bag} is of a {mode or 'clock mode not recorded'} run: only lockstep bags "
+            f"can match (record the run with --clock lockstep)")
     overrides = dict(overrides or {})
     sensors = [m.data for m in iter_raw_messages(bag, [topics.SENSORS])]
     if not sensors:

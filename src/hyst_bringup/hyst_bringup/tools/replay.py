@@ -18,7 +18,8 @@ bag's ``/bench/sensors`` into a fresh controller node and compares its
 commands with the recorded ones (see :mod:`.controller_check`).
 
 Exit codes: 0 done (check: the commands match bit for bit), 1 mismatch, 2
-bad arguments or no bag, 130 stopped by SIGINT.
+bad arguments, no bag, or (check) a bag that is not of a lockstep run, 130
+stopped by SIGINT.
 """
 
 from __future__ import annotations
@@ -226,7 +227,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="first wait until every topic has N subscribers")
     p.add_argument("--controller-check", action="store_true",
                    help="feed the recorded /bench/sensors to a fresh controller node and "
-                        "compare its /bench/command with the recorded one, bit for bit")
+                        "compare its /bench/command with the recorded one, bit for bit "
+                        "(lockstep bags only)")
     p.add_argument("--set", metavar="PARAM=VALUE", action="append", default=[],
                    help="with --controller-check: override a controller parameter "
                         "(e.g. pid.kp=4.6e5)")
