@@ -28,10 +28,11 @@ bench: setup
 	@$(ENV) HYST_BENCH_COMMAND="make bench $(BENCH_ARGS)" hyst_bench $(BENCH_ARGS)
 
 # The comparison of the hysteresis compensators (docs/results/compare.md):
-# identify and tune every compensator for every plant (model files and
-# config/compare_*.yaml), install them, run every case (about 6 min on 2 cores).
+# identify and tune every compensator for every plant, writing the model files
+# and config/compare_*.yaml into the package on purpose (--install; without it
+# they go to a new folder), install them, run every case (about 6 min on 2 cores).
 compare: setup
-	@$(ENV) OPENBLAS_NUM_THREADS=1 nice -n 10 hyst_compare --identify --docs docs/results
+	@$(ENV) OPENBLAS_NUM_THREADS=1 nice -n 10 hyst_compare --identify --install --docs docs/results
 	@bash ros2_ws/setup.sh
 	@$(ENV) nice -n 10 hyst_compare --report docs/results
 

@@ -13,21 +13,25 @@ Reads the characterisation data set (``hyst_characterise`` writes
   loss curves).
 
 The model files are what the controller reads (``latm_pi``,
-``ja_model_file`` / ``nn_model_file``); the default folder is the source
-tree's ``src/hyst_bringup/models`` (installed as share data: run
-``ros2_ws/setup.sh`` after adding a file there).
+``ja_model_file`` / ``nn_model_file``). They go to a new folder
+``./models_<UTC time>`` unless ``--models-dir DIR`` names one or
+``--install`` asks for the installed models folder ``src/hyst_bringup/models``
+(the committed files the scenarios use; run ``ros2_ws/setup.sh`` after adding
+a file there): see :mod:`hyst_bringup.model_output`. ``--report-only`` reads
+the installed files unless ``--models-dir`` is given.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from hyst_bringup.model_output import (INSTALLED_MODELS, add_model_output_arguments,
+                                       model_output_dir)
 from hyst_bringup.scenarios import bags_root
 from hyst_controller_node.core.ja_inverse import (JA_MODEL_KEYS, ja_inverse_sequence,
                                                   load_ja_model, save_ja_model)
@@ -41,9 +45,8 @@ NN_FILE = "latm_nn_inverse.npz"
 
 
 def default_models_dir() -> Path:
-    """``$HYST_BENCH_ROOT/src/hyst_bringup/models``, else ``src/hyst_bringup/models``."""
-    root = os.environ.get("HYST_BENCH_ROOT")
-    return (Path(root) if root else Path(".")) / "src" / "hyst_bringup" / "models"
+    """The installed models folder (``src/hyst_bringup/models``): where the committed files are."""
+    return INSTALLED_MODELS
 
 
 def default_dataset() -> Path:
@@ -161,8 +164,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hyst_identify", description=__doc__.split("\n\n")[0])
     p.add_argument("--dataset", type=Path, help="characterisation data set (.npz; default "
                    "bags/latm_characterisation/dataset.npz)")
-    p.add_argument("--models-dir", type=Path, help="where the model files go (default "
-                   "src/hyst_bringup/models)")
+    add_model_output_arguments(p, "--models-dir")
     p.add_argument("--only", choices=("ja", "nn"), help="identify one model only")
     p.add_argument("--seed", type=int, default=0, help="seed of PSO and training")
     p.add_argument("--ja-dispersion-ma", type=float, default=25.0,
@@ -191,7 +193,11 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     data = load_dataset(dataset)
-    out = args.models_dir or default_models_dir()
+    if args.report_only:
+        out = args.models_dir or default_models_dir()
+    else:
+        out = model_output_dir(args.models_dir, args.install)
+        print(f"hyst_identify: model files into {out}", file=sys.stderr)
     t0 = time.monotonic()
     if args.only in (None, "ja") and not args.report_only:
         print(f"hyst_identify: {identify_ja(data, out, args)}", file=sys.stderr)

@@ -44,8 +44,10 @@ multi-threaded BLAS, competing with other loads, was about 4 times slower).
 Outputs: ``<models-dir>/<name>_lssvm_inverse.npz`` and
 ``<models-dir>/<name>_linear_plant.npz`` (``--name``, default ``piezo``; with
 provenance: RMS errors, PSO history, timings, seed, scenario and overrides).
-Run ``make setup`` after writing into the source tree's models folder so the
-installed share folder has them.
+They go to a new folder ``./models_<UTC time>`` unless ``--models-dir``
+names one or ``--install`` asks for the installed models folder
+(:mod:`hyst_bringup.model_output`); run ``make setup`` after writing a new
+file there so the installed share folder has it.
 """
 
 from __future__ import annotations
@@ -60,16 +62,16 @@ from pathlib import Path
 import numpy as np
 
 from hyst_bringup.batch import run_direct
+from hyst_bringup.model_output import add_model_output_arguments, model_output_dir
 from hyst_controller_node.core.lssvm import (LssvmInverseModel, lssvm_features,
                                              lssvm_inverse_sequence, lssvm_solve,
                                              save_lssvm_model, sq_distances, stop_thresholds)
 from hyst_controller_node.core.rst import (LinearPlant, RstBounds, RstDesignParams,
                                            check_design, design_rst, save_linear_plant,
                                            sensitivity_report)
-from hyst_interfaces.topics import DISPLACEMENT
 from hyst_interfaces.console import console_main
+from hyst_interfaces.topics import DISPLACEMENT
 
-from .identify import default_models_dir
 from .open_loop import OpenLoopVoltage, plant_from_scenario
 from .progress import ProgressBar
 from .pso import pso_minimise
@@ -387,8 +389,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="scenario whose plant is identified (default %(default)s)")
     ap.add_argument("--set", action="append", default=[], metavar="NODE.KEY=VALUE",
                     help="scenario override (repeatable)")
-    ap.add_argument("--models-dir", type=Path, default=None,
-                    help="where the model files go (default src/hyst_bringup/models)")
+    add_model_output_arguments(ap, "--models-dir")
     ap.add_argument("--name", default="piezo",
                     help="file stem: <name>_lssvm_inverse.npz, <name>_linear_plant.npz")
     ap.add_argument("--support-vectors", type=int, default=600)
@@ -399,7 +400,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     try:
-        res = identify_lssvm(args.scenario, args.set, args.models_dir or default_models_dir(),
+        res = identify_lssvm(args.scenario, args.set,
+                             model_output_dir(args.models_dir, args.install),
                              stem=args.name, support_vectors=args.support_vectors,
                              stops=args.stops, particles=args.particles,
                              iterations=args.iterations, seed=args.seed,

@@ -32,7 +32,9 @@ Here:
   represent (see the core's tests).
 
 ``hyst_identify_operator`` prints the validation errors of both models and
-writes the two model files (``--out``, default the package's ``models/``).
+writes the two model files into a new folder ``./models_<UTC time>``
+(``--out DIR``: that folder; ``--install``: the installed models folder, see
+:mod:`hyst_bringup.model_output`).
 """
 
 from __future__ import annotations
@@ -42,7 +44,6 @@ import json
 import math
 import sys
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -55,6 +56,7 @@ from hyst_controller_node.core.kp_operator import (fit_kp_model, input_normalisa
                                                    save_kp_model)
 from hyst_interfaces.console import console_main
 
+from ..model_output import add_model_output_arguments, model_output_dir
 from ..results.metrics import error_metrics
 from .open_loop import plant_command_range, plant_open_loop, plant_sample_time
 from .sigmoid_net import fit_sigmoid_network
@@ -202,10 +204,6 @@ def identify(scenario: str, overrides: list[str] = (), n: int = 1200, frequency_
             "validation_data": a_val}
 
 
-def _default_out() -> Path:
-    return Path(__file__).resolve().parents[2] / "models"
-
-
 @console_main
 def main(argv: list[str] | None = None) -> int:
     """``hyst_identify_operator``: identify both models, print and write the errors."""
@@ -220,15 +218,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--epochs", type=int, default=500)
     ap.add_argument("--levels", type=int, default=20, help="KP thresholds (20: 210 operators)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--out", type=Path, default=None,
-                    help="folder for the model files (default: the source models/ folder)")
+    add_model_output_arguments(ap, "--out")
     ap.add_argument("--name", default="operator", help="file stem: <name>_nn.npz, <name>_kp.npz")
     ap.add_argument("--json", action="store_true", help="print the report as JSON")
     a = ap.parse_args(argv)
     res = identify(a.scenario, a.set, n=a.samples, frequency_hz=a.frequency, epochs=a.epochs,
                    levels=a.levels, seed=a.seed)
     rep = res["report"]
-    out = a.out or _default_out()
+    out = model_output_dir(a.out, a.install)
     nn_path = save_operator_nn_model(out / f"{a.name}_nn.npz", res["nn"],
                                      losses=res["training"].losses,
                                      report=np.array(json.dumps(rep)))

@@ -22,9 +22,11 @@ angle cancels it. Steps here:
    output swing) per amplitude, for no phaser, the constant and the variable
    one.
 
-The command writes the model file (default
-``src/hyst_bringup/models/phaser_piezo.npz``) and a markdown report
-(``--report``, default ``docs/results/phaser_design.md``).
+The command writes the model file (``--out FILE``; by default
+``phaser_piezo.npz`` in a new folder ``./models_<UTC time>``, with
+``--install`` in the installed models folder: see
+:mod:`hyst_bringup.model_output`) and, with ``--report FILE``, a markdown
+report.
 """
 
 from __future__ import annotations
@@ -41,7 +43,11 @@ from hyst_controller_node.core.phaser import (PhaserFilter, PhaserModel, lead_re
                                               make_phaser_model, save_phaser_model)
 from hyst_interfaces.console import console_main
 
+from ..model_output import add_model_output_arguments, model_output_file
 from .open_loop import plant_open_loop, plant_sample_time
+
+#: File name of the phaser model when ``--out`` does not give one.
+DEFAULT_FILE = "phaser_piezo.npz"
 
 DEFAULT_AMPLITUDES_V = (5.0, 15.0, 30.0, 45.0, 60.0, 70.0)
 
@@ -191,21 +197,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--centre", type=float, default=50.0, help="drive centre, V")
     ap.add_argument("--frequency", type=float, default=1.0, help="design frequency, Hz")
     ap.add_argument("--band", type=float, nargs=2, default=(0.1, 20.0), help="band, Hz")
-    ap.add_argument("--out", type=Path,
-                    default=Path(__file__).resolve().parents[2] / "models" / "phaser_piezo.npz")
+    add_model_output_arguments(ap, "--out", metavar="FILE",
+                               what=f"the model file (default name {DEFAULT_FILE})")
     ap.add_argument("--report", type=Path, default=None, help="markdown report path")
     a = ap.parse_args(argv)
     res = design(a.scenario, a.set, tuple(a.amplitudes), a.centre, a.frequency,
                  band_hz=tuple(a.band))
     keep = {k: v for k, v in res.items() if k != "model"}
-    save_phaser_model(a.out, res["model"], design=np.array(json.dumps(keep)))
+    out = model_output_file(a.out, a.install, DEFAULT_FILE)
+    save_phaser_model(out, res["model"], design=np.array(json.dumps(keep)))
     cmd = "hyst_design_phaser " + " ".join(argv if argv is not None else sys.argv[1:])
     text = report_markdown(res, cmd.strip())
     if a.report is not None:
         a.report.parent.mkdir(parents=True, exist_ok=True)
         a.report.write_text(text)
     print(text)
-    print(f"wrote {a.out}", file=sys.stderr)
+    print(f"wrote {out}", file=sys.stderr)
     return 0
 
 

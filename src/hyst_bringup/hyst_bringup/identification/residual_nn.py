@@ -20,8 +20,11 @@ adapts online. Here:
 * network: torch, float64, 4 -> ``hidden`` sigmoid -> 1, full-batch L-BFGS,
   seeded; exported as the controller's ``(V, W)``.
 
-Writes ``models/<name>.npz`` and prints the training and held-out RMSE of
-the residual (the held-out part: the last 20 % of each run).
+Writes the model file (``--out FILE``; by default ``residual_nn_example.npz``
+in a new folder ``./models_<UTC time>``, with ``--install`` in the installed
+models folder: see :mod:`hyst_bringup.model_output`) and prints the training
+and held-out RMSE of the residual (the held-out part: the last 20 % of each
+run).
 """
 
 from __future__ import annotations
@@ -29,14 +32,17 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 import numpy as np
 
 from hyst_controller_node.core.pseudo_control import save_residual_model
 from hyst_interfaces.console import console_main
 
+from ..model_output import add_model_output_arguments, model_output_file
 from .sigmoid_net import fit_sigmoid_network
+
+#: File name of the estimator's weights when ``--out`` does not give one.
+DEFAULT_FILE = "residual_nn_example.npz"
 
 TRAINING_REFERENCES: tuple[tuple[str, ...], ...] = (
     ("hyst_controller.reference.kind=reversals", "hyst_controller.reference.amplitude=0.7",
@@ -116,8 +122,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--hidden", type=int, default=35)
     ap.add_argument("--iterations", type=int, default=600)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[2] / "models"
-                    / "residual_nn_example.npz")
+    add_model_output_arguments(ap, "--out", metavar="FILE",
+                               what=f"the model file (default name {DEFAULT_FILE})")
     a = ap.parse_args(argv)
     runs = collect(a.scenario, a.set, tuple(a.pid), a.duration)
     parts = [features(r) for r in runs]
@@ -133,9 +139,10 @@ def main(argv: list[str] | None = None) -> int:
               "train_rmse": float(np.sqrt(np.mean((predict(v, w, x_tr) - t_tr) ** 2))),
               "held_out_rmse": float(np.sqrt(np.mean((predict(v, w, x_te) - t_te) ** 2))),
               "held_out_std": float(np.std(t_te))}
-    save_residual_model(a.out, v, w, p.y_scale, p.v_scale, report=np.array(json.dumps(report)))
+    out = model_output_file(a.out, a.install, DEFAULT_FILE)
+    save_residual_model(out, v, w, p.y_scale, p.v_scale, report=np.array(json.dumps(report)))
     print(json.dumps(report, indent=2))
-    print(f"wrote {a.out}", file=sys.stderr)
+    print(f"wrote {out}", file=sys.stderr)
     return 0
 
 

@@ -11,9 +11,13 @@ A newcomer reads, in order:
 * :mod:`.run`: one case through the batch path and its metrics;
 * :mod:`.report`: ``docs/results/compare.md``.
 
-``make compare`` runs ``hyst_compare --identify --docs docs/results``, ``make
-setup`` (the new model files into the installed share folder) and
-``hyst_compare --report docs/results``. ``--plants`` prints the plants'
+``hyst_compare --identify`` writes the tuned scenarios and model files into a
+new folder ``./compare_<UTC time>/{config,models}`` (``--config-dir`` /
+``--models-dir``: those folders), and into the package's own ``config/`` and
+``models/`` (the committed files the comparison reads by default) only with
+``--install``. ``make compare`` runs ``hyst_compare --identify --install --docs
+docs/results``, ``make setup`` (the new model files into the installed share
+folder) and ``hyst_compare --report docs/results``. ``--plants`` prints the plants'
 open-loop figures, ``--quick`` runs a reduced set (short runs, two
 references) for tests. Results go to ``<out>/results.json``; ``--report
 DIR`` writes ``DIR/compare.md`` from them (``--report-only``: no runs).
@@ -28,6 +32,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from hyst_bringup.model_output import new_folder
 from hyst_interfaces.console import console_main
 
 from .cases import (PLANTS, SOURCE_CONFIG, SOURCE_MODELS, PlantCase, RefCase, Variant,
@@ -89,18 +94,36 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", nargs="*", default=None, help="compensator names to run")
     ap.add_argument("--identify", action="store_true",
                     help="identify and tune every compensator for every plant, write the "
-                         "tuned scenarios and model files, exit")
+                         "tuned scenarios and model files (into a new folder "
+                         "./compare_<UTC time>, --install: the package's config/ and "
+                         "models/), exit")
+    ap.add_argument("--install", action="store_true",
+                    help=f"with --identify: write into {SOURCE_CONFIG} and {SOURCE_MODELS} "
+                         "(replaces the committed files)")
     ap.add_argument("--identify-plants", nargs="*", default=None,
                     help="with --identify: only these plants")
     ap.add_argument("--reuse-models", action="store_true",
                     help="with --identify: keep the model files already there, tune only")
     ap.add_argument("--docs", type=Path, default=None,
                     help="with --identify: folder of the phaser design pages")
-    ap.add_argument("--config-dir", type=Path, default=SOURCE_CONFIG,
-                    help="folder of the tuned scenarios (default: the source config/)")
-    ap.add_argument("--models-dir", type=Path, default=SOURCE_MODELS,
-                    help="folder of the model files (default: the source models/)")
+    ap.add_argument("--config-dir", type=Path, default=None,
+                    help="folder of the tuned scenarios (default: the source config/; "
+                         "--identify: a new folder)")
+    ap.add_argument("--models-dir", type=Path, default=None,
+                    help="folder of the model files (default: the source models/; "
+                         "--identify: a new folder)")
     args = ap.parse_args(argv)
+    if args.install and (not args.identify or args.config_dir or args.models_dir):
+        ap.error("--install goes with --identify, without --config-dir and --models-dir")
+    if args.identify and args.reuse_models and not (args.install or args.models_dir):
+        ap.error("--reuse-models needs the models to reuse: --install or --models-dir")
+    if args.identify and not args.install:
+        fresh = None if args.config_dir and args.models_dir else new_folder(Path.cwd(),
+                                                                             "compare")
+        args.config_dir = args.config_dir or fresh / "config"
+        args.models_dir = args.models_dir or fresh / "models"
+    args.config_dir = args.config_dir or SOURCE_CONFIG
+    args.models_dir = args.models_dir or SOURCE_MODELS
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results_path = out / "results.json"
@@ -116,6 +139,10 @@ def main(argv: list[str] | None = None) -> int:
                          reuse=args.reuse_models)
             if args.models_dir.resolve() == SOURCE_MODELS.resolve():
                 print("hyst_compare: run `make setup` before the comparison (new model files)")
+            else:
+                print(f"hyst_compare: tuned scenarios in {args.config_dir}, model files in "
+                      f"{args.models_dir}; compare with them: hyst_compare --config-dir "
+                      f"{args.config_dir} --models-dir {args.models_dir}")
             return 0
         if args.report_only:
             results = json.loads(results_path.read_text())

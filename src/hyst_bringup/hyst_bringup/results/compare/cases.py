@@ -27,6 +27,7 @@ from typing import Any
 import yaml
 
 from hyst_bringup.identification.open_loop import plant_from_scenario
+from hyst_bringup.model_output import INSTALLED_MODELS
 from hyst_bringup.scenarios import CONTROLLER, PLANT
 from hyst_bringup.scenarios import _flatten_yaml as flat  # noqa: F401 - YAML tree -> dotted
 from hyst_bringup.scenarios import _nest as nest  # noqa: F401 - dotted -> YAML tree
@@ -38,7 +39,7 @@ from hyst_controller_node.core.siso import SisoIoParams
 DIVERGED_SPANS = 10.0
 #: The source tree's config and models folders (the tuned files are written and read there).
 SOURCE_CONFIG = Path(__file__).resolve().parents[3] / "config"
-SOURCE_MODELS = Path(__file__).resolve().parents[3] / "models"
+SOURCE_MODELS = INSTALLED_MODELS
 
 
 @dataclass(frozen=True)
