@@ -158,14 +158,15 @@ def run_batch(folder: Path, dispersions_ma: list[float], frequencies_hz: list[fl
     import multiprocessing
 
     from hyst_bringup.identification.dataset import export_runs
-    from hyst_bringup.identification.progress import ProgressBar
+    from hyst_bringup.progress import ProgressBar
 
     per_run = per_run or {}
     work = [(d, f, list(overrides) + per_run.get(d, [])) for d in dispersions_ma
             for f in frequencies_hz]
-    bar = ProgressBar("hyst_characterise", len(work))
     runs = []
     with multiprocessing.get_context("fork").Pool(jobs) as pool:
+        # forked before the bar's redraw thread starts
+        bar = ProgressBar("hyst_characterise", len(work), unit="run")
         for done, run in enumerate(pool.imap(_batch_run, work), start=1):
             runs.append(run)
             bar.update(done, run.name)
@@ -204,12 +205,22 @@ def check_run(summary: dict, n_samples: int) -> str:
     return ""
 
 
+def stderr_log(bags: Path, dispersion_ma: float) -> Path:
+    """Where a graph run's stderr goes: ``<bags>/<run name>.stderr.log``, beside its bag."""
+    return bags / f"{run_name(dispersion_ma)}.stderr.log"
+
+
 def run_all(bags: Path, dispersions_ma: list[float], overrides: list[str],
             jobs: int, per_run: dict[float, list[str]] | None = None) -> dict[float, dict]:
     """Run every dispersion; returns each run's JSON summary (or its exit code).
 
     ``per_run`` adds overrides to each dispersion's run (the staggered amplitudes).
+    Each run's stderr goes to :func:`stderr_log`; the file is kept, and named
+    with its last lines, when the run did not finish cleanly
+    (:func:`check_run`), and removed otherwise.
     """
+    from hyst_bringup.progress import ProgressBar
+
     per_run = per_run or {}
     # no ROS_DOMAIN_ID for the runs: each hyst_experiment reserves a domain of its own
     # (hyst_interfaces.domains), so parallel runs and other graphs never see each other
@@ -217,26 +228,38 @@ def run_all(bags: Path, dispersions_ma: list[float], overrides: list[str],
     pending = list(dispersions_ma)
     running: dict[int, tuple[float, subprocess.Popen]] = {}
     results: dict[float, dict] = {}
-    while pending or running:
-        for slot in range(jobs):
-            if slot not in running and pending:
-                d = pending.pop(0)
-                running[slot] = (d, subprocess.Popen(_command(bags, d, overrides + per_run.get(d, [])),
-                                                     env=env,
-                                                     stdout=subprocess.PIPE,
-                                                     stderr=subprocess.DEVNULL, text=True))
-        time.sleep(0.05)
-        for slot, (d, proc) in list(running.items()):
-            if proc.poll() is not None:
-                out = proc.stdout.read()
-                proc.stdout.close()
-                try:
-                    results[d] = json.loads(out)
-                except json.JSONDecodeError:
-                    results[d] = {"exit_code": proc.returncode, "state": "no summary"}
-                print(f"hyst_characterise: {run_name(d)} {results[d].get('state')} "
-                      f"(exit {proc.returncode})", file=sys.stderr)
-                del running[slot]
+    n_samples = round(signal_duration_s(overrides) / load_scenario(
+        SCENARIO, overrides).resolved["hyst_plant"]["sample_time_s"])
+    with ProgressBar("hyst_characterise", len(pending), unit="run") as bar:
+        while pending or running:
+            for slot in range(jobs):
+                if slot not in running and pending:
+                    d = pending.pop(0)
+                    with stderr_log(bags, d).open("w") as log:
+                        running[slot] = (d, subprocess.Popen(
+                            _command(bags, d, overrides + per_run.get(d, [])), env=env,
+                            stdout=subprocess.PIPE, stderr=log, text=True))
+            time.sleep(0.05)
+            for slot, (d, proc) in list(running.items()):
+                if proc.poll() is not None:
+                    out = proc.stdout.read()
+                    proc.stdout.close()
+                    try:
+                        results[d] = json.loads(out)
+                    except json.JSONDecodeError:
+                        results[d] = {"exit_code": proc.returncode, "state": "no summary"}
+                    log = stderr_log(bags, d)
+                    why = check_run(results[d], n_samples)
+                    if why:
+                        tail = log.read_text(errors="replace").splitlines()[-5:]
+                        bar.write(f"hyst_characterise: {run_name(d)} failed ({why}); its "
+                                  f"stderr: {log}" + "".join(f"\n  {line}" for line in tail))
+                    else:
+                        log.unlink()
+                        bar.write(f"hyst_characterise: {run_name(d)} "
+                                  f"{results[d].get('state')} (exit {proc.returncode})")
+                    bar.advance(run_name(d))
+                    del running[slot]
     return results
 
 
@@ -374,7 +397,8 @@ def main(argv: list[str] | None = None) -> int:
         runs_file.write_text(json.dumps(record, indent=2))
         bad = {d: why for d, why in problems.items() if why}
         for d, why in bad.items():
-            print(f"hyst_characterise: {run_name(d)} is not usable: {why}", file=sys.stderr)
+            print(f"hyst_characterise: {run_name(d)} is not usable: {why} (stderr: "
+                  f"{stderr_log(folder, d)})", file=sys.stderr)
         if bad:
             return 1
     from hyst_bringup.identification.dataset import export_dataset

@@ -156,15 +156,15 @@ def fit_ja_inverse(data: dict, *, dispersion_a: float = 0.025, decimate: int = 2
     verbose : bool
         Progress bar on stderr.
     """
-    from .progress import ProgressBar
+    from ..progress import ProgressBar
 
     part = run_samples(data, dispersion_a)
     angle = data["angle"][part][::decimate]
     current = data["current"][part][::decimate]
     _DATA.update(angle=angle, current=current, max_step=max_step)
-    bar = ProgressBar("PSO JA fit", iterations, enabled=verbose)
     ctx = multiprocessing.get_context("fork")
-    with ctx.Pool(jobs) as pool:
+    with ctx.Pool(jobs) as pool:  # forked before the bar's redraw thread starts
+        bar = ProgressBar("PSO JA fit", iterations, enabled=verbose, unit="iteration")
         def evaluate(x: np.ndarray) -> np.ndarray:
             return np.array(pool.map(_worker_loss, list(x)))
         result = pso_minimise(evaluate, len(JA_MODEL_KEYS), particles=particles,

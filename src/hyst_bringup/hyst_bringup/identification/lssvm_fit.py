@@ -73,7 +73,7 @@ from hyst_interfaces.console import console_main
 from hyst_interfaces.topics import DISPLACEMENT
 
 from .open_loop import OpenLoopVoltage, plant_from_scenario
-from .progress import ProgressBar
+from ..progress import ProgressBar
 from .pso import pso_minimise
 
 #: Files of the default ``--name`` (piezo).
@@ -247,7 +247,8 @@ def fit_lssvm_inverse(u: np.ndarray, y: np.ndarray, segments: dict[str, slice], 
         loss = float(np.sqrt(np.mean((pred - target[val]) ** 2))) * u_sc
         return loss if math.isfinite(loss) else math.inf
 
-    bar = ProgressBar("PSO (gamma, sigma2)", iterations, enabled=progress)
+    bar = ProgressBar("PSO (gamma, sigma2)", iterations, enabled=progress,
+                      unit="iteration")
     log = (lambda i, best: None) if progress else (
         lambda i, best: print(f"PSO iteration {i}/{iterations}: best {best:.5f} V",
                               flush=True) if i % 10 == 0 else None)
@@ -256,8 +257,7 @@ def fit_lssvm_inverse(u: np.ndarray, y: np.ndarray, segments: dict[str, slice], 
                        cognitive=2.0, social=2.0,
                        progress=lambda i, best: (bar.update(i, f"best {best:.4f} V"),
                                                  log(i, best)))
-    if progress:
-        sys.stderr.write("\n")
+    bar.close()
     gamma, sigma2 = unit_to_hyper(pso.x)
     alpha, b = lssvm_solve(np.exp(-d_sv / sigma2), target[sv], gamma)
     model = base._replace(support=feats[sv].copy(), alpha=alpha, bias=b, sigma2=sigma2,

@@ -47,7 +47,7 @@ import numpy as np
 from hyst_controller_node.core.nn_inverse import (NN_INPUTS, NnInverseModel, lag_limits,
                                                   nn_feature_sequence, nn_network_features)
 
-from .progress import ProgressBar
+from ..progress import ProgressBar
 
 
 def run_features(angle: np.ndarray) -> np.ndarray:
@@ -202,7 +202,7 @@ def train_nn_inverse(x: np.ndarray, y: np.ndarray, *, hidden: int = 128, seed: i
     gen = torch.Generator().manual_seed(seed)
     train_loss, val_loss = [], []
     best, best_state, best_epoch, stale = float("inf"), None, 0, 0
-    bar = ProgressBar("NN training", max_epochs, enabled=verbose)
+    bar = ProgressBar("NN training", max_epochs, enabled=verbose, unit="epoch")
     t0 = time.monotonic()
     for epoch in range(1, max_epochs + 1):
         net.train()

@@ -12,7 +12,9 @@ suites ``--repeat`` times:
   with pytest; every test case counts as one trial.
 
 It writes ``docs/RELIABILITY.md`` (``--out``) and exits 0 when every trial
-survived as specified, 1 otherwise. Run it from the repository root (it
+survived as specified, 1 otherwise. The logs of a failed trial (its nodes'
+output, or the suite's pytest output) are kept in ``--logs`` (default
+``bags/reliability_logs``) and named in the progress lines. Run it from the repository root (it
 needs ``tests/``), after ``source ros2_ws/env.sh``.
 """
 
@@ -22,6 +24,7 @@ import argparse
 import os
 import platform
 import shlex
+import shutil
 import statistics
 import subprocess
 import sys
@@ -32,7 +35,9 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hyst_bringup.progress import ProgressBar
 from hyst_bringup.reliability.faults import FAULTS, FaultOutcome
+from hyst_bringup.scenarios import bags_root
 from hyst_interfaces.domains import bench_dds_environment, reserve_domain
 from hyst_interfaces.console import console_main
 
@@ -212,8 +217,11 @@ class Tally:
             tally[1] += 1
 
 
-def run_faults(repeat: int, workdir: Path, log=print) -> dict[str, Tally]:
-    """Every fault scenario ``repeat`` times (plus the two-host run when possible)."""
+def fault_scenarios() -> tuple[dict, dict[str, tuple[str, str]]]:
+    """The fault scenarios this machine can run, and the skipped ones with why.
+
+    Returns ``({name: run(workdir)}, {name: (what, why skipped)})``.
+    """
     from hyst_bringup.reliability.netns import (netem_unavailable, netns_unavailable,
                                                 relay_unavailable, split_run)
 
@@ -234,37 +242,78 @@ def run_faults(repeat: int, workdir: Path, log=print) -> dict[str, Tally]:
                                           why_relay)
     else:
         skipped["two_hosts"] = ("two hosts over veth", netns_unavailable())
+    return scenarios, skipped
+
+
+def _keep_logs(trial: Path, keep: Path | None) -> str:
+    """Copy the ``*.log`` files (the nodes' stdout and stderr) of a failed trial to ``keep``.
+
+    Returns ``"; logs in <folder>"``, or "" without ``keep`` or logs.
+    """
+    logs = sorted(trial.rglob("*.log")) if trial.is_dir() else []
+    if keep is None or not logs:
+        return ""
+    dest = keep / trial.name
+    dest.mkdir(parents=True, exist_ok=True)
+    for log in logs:
+        shutil.copy2(log, dest / "_".join(log.relative_to(trial).parts))
+    return f"; logs in {dest}"
+
+
+def run_faults(repeat: int, workdir: Path, log=print, keep: Path | None = None,
+               plan: tuple[dict, dict] | None = None) -> dict[str, Tally]:
+    """Every fault scenario ``repeat`` times (plus the two-host run when possible).
+
+    ``log`` is called once per trial, after it; the node logs of a failed
+    trial are copied to ``keep/<scenario>_<i>/`` (:func:`_keep_logs`).
+    ``plan``: the result of :func:`fault_scenarios`, when the caller has it.
+    """
+    scenarios, skipped = plan or fault_scenarios()
     tallies: dict[str, Tally] = {}
     for name, run in scenarios.items():
         for i in range(repeat):
+            trial = workdir / f"{name}_{i}"
             try:
-                outcome = run(workdir / f"{name}_{i}")
+                outcome = run(trial)
             except Exception as e:  # a trial that crashed failed; the others still run
                 outcome = FaultOutcome(name, checks={
                     f"ran without an exception ({type(e).__name__}: {e})"[:160]: False})
             tally = tallies.setdefault(name, Tally(outcome.name))
             tally.add(outcome)
             log(f"{name} #{i + 1}: {'survived' if outcome.survived else 'FAILED'}"
-                f"{'' if outcome.survived else ' ' + str(outcome.failed())}")
+                f"{'' if outcome.survived else ' ' + str(outcome.failed())}"
+                f"{'' if outcome.survived else _keep_logs(trial, keep)}")
     for name, (what, why) in skipped.items():
         tallies[name] = Tally(what, skipped={why: repeat})
     return tallies
 
 
-def run_suites(repeat: int, repo: Path, workdir: Path, log=print) -> dict[str, Tally]:
-    """Every bad-input suite ``repeat`` times with pytest; one trial per test case."""
+def run_suites(repeat: int, repo: Path, workdir: Path, log=print,
+               keep: Path | None = None) -> dict[str, Tally]:
+    """Every bad-input suite ``repeat`` times with pytest; one trial per test case.
+
+    ``log`` is called once per suite run, after it; the pytest output of a
+    run with a failure goes to ``keep/suite_<i>_<j>.log``.
+    """
     tallies = {node: Tally(what) for node, what in SUITES}
     for i in range(repeat):
         for j, (node, _) in enumerate(SUITES):
             xml = workdir / f"suite_{i}_{j}.xml"
-            subprocess.run([sys.executable, "-m", "pytest", *shlex.split(node), "-q", "-p",
-                            "no:cacheprovider", f"--junitxml={xml}"],
-                           cwd=repo, capture_output=True, text=True,
-                           env={**os.environ, "HYST_HYPOTHESIS_RANDOM": "1"})
+            proc = subprocess.run([sys.executable, "-m", "pytest", *shlex.split(node), "-q",
+                                   "-p", "no:cacheprovider", f"--junitxml={xml}"],
+                                  cwd=repo, capture_output=True, text=True,
+                                  env={**os.environ, "HYST_HYPOTHESIS_RANDOM": "1"})
             tally = tallies[node]
+            kept = ""
+            if proc.returncode != 0 and keep is not None:
+                keep.mkdir(parents=True, exist_ok=True)
+                path = keep / f"suite_{i}_{j}.log"
+                path.write_text(f"$ pytest {node}\n{proc.stdout}\n--- stderr ---\n{proc.stderr}")
+                kept = f"; pytest output in {path}"
             if not xml.exists():
                 tally.tried += 1
                 tally.failures["pytest did not run"] += 1
+                log(f"{node} #{i + 1}: pytest did not run (exit {proc.returncode}){kept}")
                 continue
             for case in ET.parse(xml).getroot().iter("testcase"):
                 name = case.get("name", "?")
@@ -277,7 +326,7 @@ def run_suites(repeat: int, repo: Path, workdir: Path, log=print) -> dict[str, T
                     tally.survived += 1
                 else:
                     tally.failures[name] += 1
-            log(f"{node} #{i + 1}: {tally.survived}/{tally.tried} so far")
+            log(f"{node} #{i + 1}: {tally.survived}/{tally.tried} so far{kept}")
     return tallies
 
 
@@ -395,10 +444,6 @@ def render(faults: dict[str, Tally], suites: dict[str, Tally], repeat: int,
     return "\n".join(lines)
 
 
-def _progress(text: str) -> None:
-    print(f"hyst_reliability: {text}", file=sys.stderr, flush=True)
-
-
 @console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_reliability``."""
@@ -410,6 +455,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=Path("docs/RELIABILITY.md"))
     p.add_argument("--repo", type=Path, default=Path.cwd(),
                    help="repository root (holds tests/)")
+    p.add_argument("--logs", type=Path, default=None,
+                   help="where the logs of failed trials are kept (default "
+                        "bags/reliability_logs)")
     args = p.parse_args(argv)
     fault_repeat = args.repeat if args.fault_repeat is None else args.fault_repeat
     if args.repeat < 1 or fault_repeat < 1:
@@ -421,8 +469,16 @@ def main(argv: list[str] | None = None) -> int:
         os.environ["ROS_DOMAIN_ID"] = str(domain.domain_id)
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         bench_dds_environment()
-        faults = run_faults(fault_repeat, Path(tmp), _progress)
-        suites = run_suites(args.repeat, args.repo.resolve(), Path(tmp), _progress)
+        keep = (args.logs or bags_root() / "reliability_logs").resolve()
+        plan = fault_scenarios()
+        total = fault_repeat * len(plan[0]) + args.repeat * len(SUITES)
+        with ProgressBar("hyst_reliability", total, unit="trial") as bar:
+            def progress(text: str) -> None:  # called once per trial (see run_faults)
+                bar.write(f"hyst_reliability: {text}")
+                bar.advance(text.split(":")[0])
+
+            faults = run_faults(fault_repeat, Path(tmp), progress, keep, plan)
+            suites = run_suites(args.repeat, args.repo.resolve(), Path(tmp), progress, keep)
     text = render(faults, suites, args.repeat, time.monotonic() - t0, fault_repeat)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     tmp_out = args.out.with_suffix(".md.tmp")

@@ -39,7 +39,7 @@ from pathlib import Path
 
 from hyst_bringup.analysis.latm_control import sine_metrics, step_metrics
 from hyst_bringup.batch import run_direct, scenario_cores
-from hyst_bringup.identification.progress import ProgressBar
+from hyst_bringup.progress import ProgressBar
 from hyst_bringup.scenarios import bags_root, load_scenario
 from hyst_interfaces.console import console_main
 
@@ -166,10 +166,10 @@ def run_matrix(cases: list[Case], timing: Timing, jobs: int, extra: list[str] = 
     """Every case's metrics (in the order of ``cases``), ``jobs`` processes at once."""
     # longest runs first so that the pool ends together
     order = sorted(range(len(cases)), key=lambda j: cases[j].test != "steps")
-    bar = ProgressBar("hyst_sweep", len(cases), enabled=verbose)
     results: list[dict | None] = [None] * len(cases)
     ctx = multiprocessing.get_context("fork")
-    with ctx.Pool(jobs) as pool:
+    with ctx.Pool(jobs) as pool:  # forked before the bar's redraw thread starts
+        bar = ProgressBar("hyst_sweep", len(cases), enabled=verbose, unit="case")
         work = [(cases[j], timing, list(extra)) for j in order]
         for done, (j, r) in enumerate(zip(order, pool.imap(_worker, work)), start=1):
             results[j] = r

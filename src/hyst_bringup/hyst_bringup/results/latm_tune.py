@@ -27,7 +27,7 @@ import numpy as np
 from hyst_bringup.analysis.latm_control import (CHATTER_STEP_V, UNSTABLE_CHATTER,
                                                 UNSTABLE_SATURATION, step_itae)
 from hyst_bringup.batch import scenario_cores
-from hyst_bringup.identification.progress import ProgressBar
+from hyst_bringup.progress import ProgressBar
 from hyst_bringup.results.latm import Case, Timing, case_overrides
 from hyst_bringup.scenarios import bags_root, load_scenario
 from hyst_interfaces.stamps import ns_to_s
@@ -97,9 +97,10 @@ def main(argv: list[str] | None = None) -> int:
     kis = [m * PAPER_KI_A_PER_RAD_S for m in KI_MULTIPLES]
     jobs = [(kp, ki, args.feedforward, args.dispersion_ma, args.hold_s) for kp in kps
             for ki in kis]
-    bar = ProgressBar("hyst_tune_latm", len(jobs))
     t0 = time.monotonic()
     with multiprocessing.get_context("fork").Pool(args.jobs) as pool:
+        # forked before the bar's redraw thread starts
+        bar = ProgressBar("hyst_tune_latm", len(jobs), unit="run")
         itae = []
         for j, v in enumerate(pool.imap(itae_of, jobs), start=1):
             itae.append(v)

@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from hyst_bringup.batch import run_direct, scenario_cores
-from hyst_bringup.identification.progress import ProgressBar
+from hyst_bringup.progress import ProgressBar
 from hyst_bringup.results.metrics import error_metrics
 from hyst_bringup.scenarios import config_dir, load_scenario
 from hyst_controller_node.core.lssvm import load_lssvm_model
@@ -119,7 +119,7 @@ def tune(progress: bool) -> tuple[dict, dict, list, list]:
     pid_rows, rst_rows = [], []
     grid = list(itertools.product(KP_GRID, KI_GRID))
     rst_grid = list(itertools.product(RST_F_GRID, RST_ZETA_GRID))
-    bar = ProgressBar("tuning", len(grid) + len(rst_grid), enabled=progress)
+    bar = ProgressBar("tuning", len(grid) + len(rst_grid), enabled=progress, unit="run")
     done = 0
     for kp, ki in grid:
         m = run_case(TUNING_REF, {"law": "pid", "pid.kp": kp, "pid.ki": ki})
@@ -136,8 +136,7 @@ def tune(progress: bool) -> tuple[dict, dict, list, list]:
         rst_rows.append((f, z, rep, bad, m))
         done += 1
         bar.update(done)
-    if progress:
-        sys.stderr.write("\n")
+    bar.close()
 
     def score(m):
         return math.inf if m is None or m["fault"] else m["rmse"]

@@ -32,10 +32,12 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import math
 import sys
 from pathlib import Path
 
 from hyst_bringup.batch import run_direct, scenario_cores
+from hyst_bringup.progress import ProgressBar
 from hyst_bringup.results.metrics import error_metrics
 from hyst_bringup.scenarios import load_scenario
 from hyst_interfaces.console import console_main
@@ -57,8 +59,41 @@ def run_errors(scenario: str, overrides: list[str], *skips: int) -> list[dict[st
     return out
 
 
-def pseudo_control_cases() -> tuple[list[dict], dict]:
-    """The example-plant cases (section 2) and the PID tuning result."""
+#: The cases of section 2 beside the PID tuned on the plant (label, overrides).
+PSEUDO_CONTROL_CASES = (
+    ("PID, paper gains 22, 1, 13 / b_hat", ["hyst_controller.law=pid"]),
+    ("pseudo-control, no estimator", ["hyst_controller.estimator.enabled=false",
+                                      "hyst_controller.robust.enabled=false"]),
+    ("pseudo-control, online estimator (paper law)", []),
+    ("pseudo-control, offline-trained estimator + online adaptation",
+     [f"hyst_controller.estimator.model_file={RESIDUAL_MODEL}"]),
+)
+#: The phasers of sections 3 and 4 (name, overrides).
+PHASER_VARIANTS = (
+    ("none", ["hyst_controller.phaser.mode=none"]),
+    ("constant", ["hyst_controller.phaser.mode=constant"]),
+    ("variable, instantaneous \\|u\\|", [
+        "hyst_controller.phaser.mode=variable",
+        "hyst_controller.phaser.amplitude_source=instantaneous",
+        "hyst_controller.phaser.magnitude_of=input"]),
+    ("variable, half swing at reversals", [
+        "hyst_controller.phaser.mode=variable",
+        "hyst_controller.phaser.amplitude_source=reversal",
+        "hyst_controller.phaser.magnitude_of=feedforward"]),
+)
+#: The loops each phaser runs in (name, overrides).
+PHASER_LOOPS = (("feedforward only", ["hyst_controller.pid.kp=0.0", "hyst_controller.pid.ki=0.0",
+                                      "hyst_controller.feedforward=true"]),
+                ("with PID", []))
+#: Batch runs of :func:`pseudo_control_cases`: the tuning grid, the tuned PID, the cases.
+PSEUDO_CONTROL_RUNS = math.prod(len(v) for v in TUNING_GRID.values()) + 1 + len(
+    PSEUDO_CONTROL_CASES)
+#: Batch runs of one :func:`phaser_cases`.
+PHASER_RUNS = len(PHASER_LOOPS) * len(PHASER_VARIANTS)
+
+
+def pseudo_control_cases(bar: ProgressBar | None = None) -> tuple[list[dict], dict]:
+    """The example-plant cases (section 2) and the PID tuning result (``bar``: one unit a run)."""
     sc = "pseudo_control_example"
     n_half = 10000
     best = None
@@ -66,47 +101,34 @@ def pseudo_control_cases() -> tuple[list[dict], dict]:
         e = run_errors(sc, ["hyst_controller.law=pid", f"hyst_controller.pid.kp={kp}",
                             f"hyst_controller.pid.ki={ki}", f"hyst_controller.pid.kd={kd}",
                             "hyst_plant.duration_s=10.0"], 5000)[0]
+        if bar is not None:
+            bar.advance(f"PID kp {kp:g} ki {ki:g} kd {kd:g}")
         if e["fault"] is None and (best is None or e["rmse"] < best[0]):
             best = (e["rmse"], kp, ki, kd)
     tuned = [f"hyst_controller.pid.kp={best[1]}", f"hyst_controller.pid.ki={best[2]}",
              f"hyst_controller.pid.kd={best[3]}"]
-    cases = [
-        ("PID, paper gains 22, 1, 13 / b_hat", ["hyst_controller.law=pid"]),
-        (f"PID tuned on this plant (kp {best[1]:g}, ki {best[2]:g}, kd {best[3]:g})",
-         ["hyst_controller.law=pid"] + tuned),
-        ("pseudo-control, no estimator", ["hyst_controller.estimator.enabled=false",
-                                          "hyst_controller.robust.enabled=false"]),
-        ("pseudo-control, online estimator (paper law)", []),
-        ("pseudo-control, offline-trained estimator + online adaptation",
-         [f"hyst_controller.estimator.model_file={RESIDUAL_MODEL}"]),
-    ]
+    cases = list(PSEUDO_CONTROL_CASES)
+    cases.insert(1, (f"PID tuned on this plant (kp {best[1]:g}, ki {best[2]:g}, kd {best[3]:g})",
+                     ["hyst_controller.law=pid"] + tuned))
     out = []
     for label, sets in cases:
         second_half, whole = run_errors(sc, sets, n_half, 0)  # one run, two windows
+        if bar is not None:
+            bar.advance(label)
         out.append({"case": label, "overrides": sets,
                     "second_half": second_half, "whole": whole})
     return out, {"grid": {k: list(v) for k, v in TUNING_GRID.items()}, "best": list(best)}
 
 
-def phaser_cases(scenario: str = "phaser_piezo", skip: int = 500) -> list[dict]:
-    """The phaser cases of one scenario (sections 3 and 4)."""
-    variants = [("none", ["hyst_controller.phaser.mode=none"]),
-                ("constant", ["hyst_controller.phaser.mode=constant"]),
-                ("variable, instantaneous \\|u\\|", [
-                    "hyst_controller.phaser.mode=variable",
-                    "hyst_controller.phaser.amplitude_source=instantaneous",
-                    "hyst_controller.phaser.magnitude_of=input"]),
-                ("variable, half swing at reversals", [
-                    "hyst_controller.phaser.mode=variable",
-                    "hyst_controller.phaser.amplitude_source=reversal",
-                    "hyst_controller.phaser.magnitude_of=feedforward"])]
-    loops = [("feedforward only", ["hyst_controller.pid.kp=0.0", "hyst_controller.pid.ki=0.0",
-                                   "hyst_controller.feedforward=true"]),
-             ("with PID", [])]
+def phaser_cases(scenario: str = "phaser_piezo", skip: int = 500,
+                 bar: ProgressBar | None = None) -> list[dict]:
+    """The phaser cases of one scenario (sections 3 and 4; ``bar``: one unit a run)."""
     out = []
-    for (loop, lsets), (name, psets) in itertools.product(loops, variants):
+    for (loop, lsets), (name, psets) in itertools.product(PHASER_LOOPS, PHASER_VARIANTS):
         out.append({"loop": loop, "phaser": name,
                     "errors": run_errors(scenario, lsets + psets, skip)[0]})
+        if bar is not None:
+            bar.advance(f"{scenario}: {name}, {loop}")
     return out
 
 
@@ -179,10 +201,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, default=None, help="also write the raw results")
     a = ap.parse_args(argv)
     from hyst_bringup.identification.operator_nn import identify
-    ident = identify("piezo_stage_characterise")["report"]
-    pc, tuning = pseudo_control_cases()
-    ph = phaser_cases()
-    ph_backlash = phaser_cases("phaser_backlash_example", 10000)
+    with ProgressBar("hyst_results_pseudo_phaser", 1 + PSEUDO_CONTROL_RUNS + 2 * PHASER_RUNS,
+                     unit="run") as bar:
+        ident = identify("piezo_stage_characterise")["report"]
+        bar.advance("operator models identified")
+        pc, tuning = pseudo_control_cases(bar)
+        ph = phaser_cases(bar=bar)
+        ph_backlash = phaser_cases("phaser_backlash_example", 10000, bar)
     text = report(ident, pc, tuning, ph, ph_backlash)
     a.report.parent.mkdir(parents=True, exist_ok=True)
     a.report.write_text(text)

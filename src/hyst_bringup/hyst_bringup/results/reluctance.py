@@ -11,7 +11,10 @@ over the noise seeds 0-4, and both again on a second reference profile that
 was not used while choosing the parameters (``*_profile2``). ``--reuse``
 keeps bags that exist already (only the document is rewritten). The runs
 use the discovery range ``OFF`` (the composed nodes share one process), so
-no other ROS run on the machine can cross-talk with them.
+no other ROS run on the machine can cross-talk with them. A run that fails
+leaves its stderr beside its bag (``<bags-dir>/<case>.stderr.log``, named in
+the one-line error). Exit codes: 0 done, 1 a run failed, 2 a bag exists
+already (without ``--reuse``).
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from hyst_bringup.analysis import reluctance as ana
+from hyst_bringup.progress import ProgressBar
 from hyst_bringup.scenarios import bags_root
 from hyst_interfaces.console import console_main
 
@@ -62,15 +66,15 @@ def _run(scenario: str, comp: str, seed: int, bags_dir: Path, name: str, domain:
            f"hyst_plant.seed={seed}", "--launch", "composed", "--executor", "events",
            "--bags-dir", str(bags_dir), "--run-name", name, "--json"]
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)} exited with {proc.returncode}:\n{proc.stderr[-2000:]}")
+    log = bags_dir / f"{name}.stderr.log"  # kept beside the bag when the run failed
     start = proc.stdout.find("{\n")
-    if start < 0:
-        raise RuntimeError(f"{name}: no summary on stdout ({proc.stdout[-500:]!r}); "
-                           f"stderr: {proc.stderr[-2000:]}")
-    state = json.loads(proc.stdout[start:])["state"]
-    if state != "finished":
-        raise RuntimeError(f"{name}: run ended in state {state}")
+    state = json.loads(proc.stdout[start:]).get("state") if start >= 0 else None
+    if proc.returncode != 0 or state != "finished":
+        log.write_text(proc.stderr)
+        why = (f"exited with {proc.returncode}" if proc.returncode != 0 else
+               f"no summary on stdout ({proc.stdout[-200:]!r})" if state is None else
+               f"ended in state {state}")
+        raise RuntimeError(f"{name}: {' '.join(cmd)} {why}; its stderr: {log}")
 
 
 def run_all(bags_dir: Path, seeds: list[int], jobs: int, reuse: bool) -> None:
@@ -99,9 +103,10 @@ def run_all(bags_dir: Path, seeds: list[int], jobs: int, reuse: bool) -> None:
             _run(scenario, comp, seed, bags_dir, name, domain)
         finally:
             domains.put(domain)
-        print(f"  {name}: {time.monotonic() - t0:.1f} s", file=sys.stderr)
+        bar.advance(f"{name} {time.monotonic() - t0:.1f} s")
 
-    with ThreadPoolExecutor(max_workers=jobs) as pool:
+    with ProgressBar("hyst_results_reluctance", len(todo), unit="run") as bar, \
+            ThreadPoolExecutor(max_workers=jobs) as pool:
         list(pool.map(work, todo))
 
 
@@ -351,7 +356,7 @@ def choices_section(sweep: list[tuple[str, dict]], sens: dict, seed: int) -> lis
         "computed on the batch path, which equals the graph bit for bit); `gamma_v` stays at "
         "the paper's 0.01:",
         "",
-        "| update | max \|error\| over the run [N] | max \|error\| after the transient [N] |",
+        r"| update | max \|error\| over the run [N] | max \|error\| after the transient [N] |",
         "| --- | --- | --- |",
     ]
     lines += [f"| {label} | {f['max_abs_error_n']:.4f} | "
@@ -396,7 +401,14 @@ def main(argv: list[str] | None = None) -> int:
     bags_dir.mkdir(parents=True, exist_ok=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
-    run_all(bags_dir, args.seeds, max(1, args.jobs), args.reuse)
+    try:
+        run_all(bags_dir, args.seeds, max(1, args.jobs), args.reuse)
+    except FileExistsError as e:
+        print(f"hyst_results_reluctance: {e}", file=sys.stderr)
+        return 2
+    except RuntimeError as e:
+        print(f"hyst_results_reluctance: {e}", file=sys.stderr)
+        return 1
     print(f"runs done in {time.monotonic() - t0:.0f} s", file=sys.stderr)
     path = write_document(bags_dir, args.out, args.seeds)
     print(f"wrote {path} ({time.monotonic() - t0:.0f} s in all)", file=sys.stderr)

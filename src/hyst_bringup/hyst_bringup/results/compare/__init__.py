@@ -33,6 +33,7 @@ import time
 from pathlib import Path
 
 from hyst_bringup.model_output import new_folder
+from hyst_bringup.progress import ProgressBar
 from hyst_interfaces.console import console_main
 
 from .cases import (PLANTS, SOURCE_CONFIG, SOURCE_MODELS, PlantCase, RefCase, Variant,
@@ -52,6 +53,7 @@ def run_all(folder: Path, *, quick: bool = False, only: list[str] | None = None,
     t0 = time.perf_counter()
     rows, appl = [], []
     figures = {p.name: plant_figures(p, folder) for p in PLANTS}
+    plan = []  # (variant, plant, tuned name, values, references) of the applicable pairs
     for v in variants():
         if only is not None and v.name not in only:
             continue
@@ -60,9 +62,10 @@ def run_all(folder: Path, *, quick: bool = False, only: list[str] | None = None,
             name, values = tuning(v.controller, p, config) if ok else ("", {})
             appl.append({"variant": v.name, "controller": v.controller, "plant": p.name,
                          "applies": ok, "reason": why, "tuned": bool(name)})
-            if not ok:
-                continue
-            refs = p.references[:2] if quick else p.references
+            if ok:
+                plan.append((v, p, name, values, p.references[:2] if quick else p.references))
+    with ProgressBar("hyst_compare", sum(len(refs) for *_, refs in plan), unit="case") as bar:
+        for v, p, name, values, refs in plan:
             for ref in refs:
                 if not name:
                     rows.append({"variant": v.name, "controller": v.controller,
@@ -71,11 +74,13 @@ def run_all(folder: Path, *, quick: bool = False, only: list[str] | None = None,
                                  f"compare_{p.name}_{v.controller}.yaml (run hyst_compare "
                                  "--identify)", "rmse": None, "mae": None, "max_error": None,
                                  "samples": 0, "wall_s": 0.0})
+                    bar.advance()
                     continue
                 dur = min(ref.duration_s, p.settle_s + 1.0) if quick else None
                 row = run_case(v, p, ref, folder, dur, values, name)
-                print(f"{v.name:40s} {p.name:22s} {ref.name:36s} {row['status']:10s} "
-                      f"rmse={row['rmse']} ({row['wall_s']:.1f} s)", flush=True)
+                bar.write(f"{v.name:40s} {p.name:22s} {ref.name:36s} {row['status']:10s} "
+                          f"rmse={row['rmse']} ({row['wall_s']:.1f} s)", file=sys.stdout)
+                bar.advance(f"{v.name} on {p.name}")
                 rows.append(row)
     return {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "quick": quick,
             "wall_s": time.perf_counter() - t0, "plants": figures, "applicability": appl,

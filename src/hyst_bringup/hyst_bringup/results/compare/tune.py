@@ -36,6 +36,7 @@ import contextlib
 import io
 import itertools
 import json
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -43,6 +44,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from hyst_bringup.progress import ProgressBar
 from hyst_bringup.scenarios import CONTROLLER, EXPERIMENT, load_scenario
 from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_controller_node.core.rst import (RstBounds, RstDesignParams, check_design,
@@ -269,25 +271,31 @@ def identify_all(folder: Path, *, config: Path = SOURCE_CONFIG, models: Path = S
     models.mkdir(parents=True, exist_ok=True)
     summary: dict[str, Any] = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
                                "quick": quick, "plants": {}}
-    for plant in PLANTS:
-        if plant.tuning_reference is None or (plants and plant.name not in plants):
-            continue
-        per: dict[str, Any] = {"tuning_reference": plant.tuning_reference.name}
-        steps = (("lssvm_loop", lambda: tune_lssvm_loop(plant, models, folder, quick, reuse)),
-                 ("phaser", lambda: tune_phaser(plant, models, docs, folder, quick, reuse)),
-                 ("pseudo_control", lambda: tune_pseudo_control(plant, folder, quick)))
-        for controller, step in steps:
-            if not any(applies(v, plant)[0] for v in _variants_of(controller)):
-                continue
-            t1 = time.perf_counter()
-            res = step()
-            res["wall_s"] = time.perf_counter() - t1
-            res["scenario"] = write_tuned_scenario(controller, plant, res["values"], config).name
-            per[controller] = res
-            print(f"{plant.name:22s} {controller:16s} tuned in {res['wall_s']:.0f} s -> "
-                  f"{res['scenario']}", flush=True)
-        per["operator_identification"] = identify_operator(plant, models, quick, reuse)
-        summary["plants"][plant.name] = per
+    chosen = [p for p in PLANTS
+              if p.tuning_reference is not None and not (plants and p.name not in plants)]
+    controllers = ("lssvm_loop", "phaser", "pseudo_control")
+    todo = {p.name: [c for c in controllers if any(applies(v, p)[0] for v in _variants_of(c))]
+            for p in chosen}
+    with ProgressBar("hyst_compare --identify", sum(len(c) + 1 for c in todo.values()),
+                     unit="step") as bar:
+        for plant in chosen:
+            per: dict[str, Any] = {"tuning_reference": plant.tuning_reference.name}
+            steps = {"lssvm_loop": lambda: tune_lssvm_loop(plant, models, folder, quick, reuse),
+                     "phaser": lambda: tune_phaser(plant, models, docs, folder, quick, reuse),
+                     "pseudo_control": lambda: tune_pseudo_control(plant, folder, quick)}
+            for controller in todo[plant.name]:
+                t1 = time.perf_counter()
+                res = steps[controller]()
+                res["wall_s"] = time.perf_counter() - t1
+                res["scenario"] = write_tuned_scenario(controller, plant, res["values"],
+                                                       config).name
+                per[controller] = res
+                bar.write(f"{plant.name:22s} {controller:16s} tuned in {res['wall_s']:.0f} s "
+                          f"-> {res['scenario']}", file=sys.stdout)
+                bar.advance(f"{plant.name} {controller}")
+            per["operator_identification"] = identify_operator(plant, models, quick, reuse)
+            bar.advance(f"{plant.name} operator models")
+            summary["plants"][plant.name] = per
     summary["wall_s"] = time.perf_counter() - t0
     if plants:  # a partial run keeps the other plants of the last summary
         previous = load_summary(models).get("plants", {})
