@@ -49,8 +49,8 @@ from pathlib import Path
 
 from hyst_bringup.scenarios import CONTROLLER, bags_root, load_scenario
 from hyst_controller_node.core.open_loop import OpenLoopSineParams
-from hyst_interfaces.params import ParameterError, build, describe
 from hyst_interfaces.console import console_main
+from hyst_interfaces.params import ParameterError, build, describe
 
 SCENARIO = "latm_characterise"
 #: The paper's dispersions: 0 to 50 mA in 5 mA steps.

@@ -47,10 +47,10 @@ from hyst_bringup.scenarios import (CONTROLLER, PLANT, RECORDER,
                                     write_params_file)
 from hyst_bringup.summary import final_statuses, summarize
 from hyst_controller_node.core.current import COMPENSATION_KINDS
+from hyst_interfaces.console import console_main
 from hyst_interfaces.domains import isolate_run
 from hyst_interfaces.params import ParameterError
 from hyst_interfaces.ros_edge import LocalTap, make_executor, ros_session, spin_some
-from hyst_interfaces.console import console_main
 
 EXIT_FAILURE, EXIT_INVALID = 1, 2
 #: Wall time the recorder process gets after the plant process ended [s].

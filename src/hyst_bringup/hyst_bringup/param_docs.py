@@ -14,10 +14,10 @@ from hyst_bringup.recorder_node import RecorderParams
 from hyst_bringup.scenarios import ExperimentParams
 from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_controller_node.node_params import ControllerNodeParams
+from hyst_interfaces.console import console_main
 from hyst_interfaces.params import describe
 from hyst_plant_node.core.registry import PLANT_MODELS
 from hyst_plant_node.node_params import BenchParams, PlantSelection
-from hyst_interfaces.console import console_main
 
 #: (heading, node name, [(parameter set, prefix, note)]) in the order shown.
 SECTIONS = [

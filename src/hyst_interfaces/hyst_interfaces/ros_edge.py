@@ -396,6 +396,7 @@ def ros_session(args: list[str] | None = None, **init_kwargs) -> Iterator[None]:
 #: The bench executors, by their ``--executor`` name.
 EXECUTORS = ("single_threaded", "events")
 
+
 def parse_node_arguments(prog: str, description: str,
                          args: list[str] | None = None) -> argparse.Namespace:
     """The node's own command line, parsed after the ROS arguments are taken out.

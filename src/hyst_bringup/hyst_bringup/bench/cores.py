@@ -60,10 +60,10 @@ import numpy as np
 from hyst_bringup.batch import run_direct, scenario_cores
 from hyst_bringup.scenarios import CONTROLLER, PLANT, config_dir, load_scenario
 from hyst_controller_node.core.registry import CONTROLLERS
+from hyst_interfaces.console import console_main
 from hyst_interfaces.params import describe
 from hyst_interfaces.stamps import ns_to_s
 from hyst_plant_node.core.registry import PLANT_MODELS
-from hyst_interfaces.console import console_main
 
 #: Issue 7's target for one step of plant plus controller, microseconds.
 TARGET_US = 20.0

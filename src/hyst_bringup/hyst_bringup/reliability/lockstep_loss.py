@@ -30,8 +30,8 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from hyst_interfaces.domains import isolate_run
 from hyst_interfaces.console import console_main
+from hyst_interfaces.domains import isolate_run
 
 #: An XML profile file that changes nothing (one profile, not a default one, that no
 #: entity uses: Fast DDS's defaults; a file without any profile logs an error).

@@ -14,8 +14,8 @@ suites ``--repeat`` times:
 It writes ``docs/RELIABILITY.md`` (``--out``) and exits 0 when every trial
 survived as specified, 1 otherwise. The logs of a failed trial (its nodes'
 output, or the suite's pytest output) are kept in ``--logs`` (default
-``bags/reliability_logs``) and named in the progress lines. Run it from the repository root (it
-needs ``tests/``), after ``source ros2_ws/env.sh``.
+``bags/reliability_logs``) and named in the progress lines. Run it from the
+repository root (it needs ``tests/``), after ``source ros2_ws/env.sh``.
 """
 
 from __future__ import annotations
@@ -38,8 +38,8 @@ from pathlib import Path
 from hyst_bringup.progress import ProgressBar
 from hyst_bringup.reliability.faults import FAULTS, FaultOutcome
 from hyst_bringup.scenarios import bags_root
-from hyst_interfaces.domains import bench_dds_environment, reserve_domain
 from hyst_interfaces.console import console_main
+from hyst_interfaces.domains import bench_dds_environment, reserve_domain
 
 #: The bad-input suites: pytest arguments (node ids relative to the repository, maybe a
 #: ``-k`` selection) and what they try.

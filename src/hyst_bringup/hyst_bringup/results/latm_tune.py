@@ -30,9 +30,9 @@ from hyst_bringup.batch import scenario_cores
 from hyst_bringup.progress import ProgressBar
 from hyst_bringup.results.latm import Case, Timing, case_overrides
 from hyst_bringup.scenarios import bags_root, load_scenario
+from hyst_interfaces.console import console_main
 from hyst_interfaces.stamps import ns_to_s
 from hyst_controller_node.core.pi_feedforward import PAPER_KI_A_PER_RAD_S, PAPER_KP_A_PER_RAD
-from hyst_interfaces.console import console_main
 
 #: Grid multiples of the paper's gains (kp beyond 16x limit-cycles on the steps, and a
 #: limit cycle makes the plant's JA integration slow: thousands of substeps per sample).

@@ -17,8 +17,8 @@ new folder ``./compare_<UTC time>/{config,models}`` (``--config-dir`` /
 ``models/`` (the committed files the comparison reads by default) only with
 ``--install``. ``make compare`` runs ``hyst_compare --identify --install --docs
 docs/results``, ``make setup`` (the new model files into the installed share
-folder) and ``hyst_compare --report docs/results``. ``--plants`` prints the plants'
-open-loop figures, ``--quick`` runs a reduced set (short runs, two
+folder) and ``hyst_compare --report docs/results``. ``--plants`` prints the
+plants' open-loop figures, ``--quick`` runs a reduced set (short runs, two
 references) for tests. Results go to ``<out>/results.json``; ``--report
 DIR`` writes ``DIR/compare.md`` from them (``--report-only``: no runs).
 """
