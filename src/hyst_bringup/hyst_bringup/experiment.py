@@ -47,6 +47,7 @@ from hyst_bringup.scenarios import (CONTROLLER, PLANT, RECORDER,
                                     write_params_file)
 from hyst_bringup.summary import final_statuses, summarize
 from hyst_controller_node.core.current import COMPENSATION_KINDS
+from hyst_interfaces.console import console_main
 from hyst_interfaces.domains import isolate_run
 from hyst_interfaces.params import ParameterError
 from hyst_interfaces.ros_edge import LocalTap, make_executor, ros_session, spin_some
@@ -328,6 +329,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_experiment``."""
     args = build_parser().parse_args(argv)

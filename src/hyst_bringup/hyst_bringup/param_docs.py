@@ -14,6 +14,7 @@ from hyst_bringup.recorder_node import RecorderParams
 from hyst_bringup.scenarios import ExperimentParams
 from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_controller_node.node_params import ControllerNodeParams
+from hyst_interfaces.console import console_main
 from hyst_interfaces.params import describe
 from hyst_plant_node.core.registry import PLANT_MODELS
 from hyst_plant_node.node_params import BenchParams, PlantSelection
@@ -62,6 +63,7 @@ def markdown() -> str:
     return "\n".join(out)
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Print the parameter reference."""
     argparse.ArgumentParser(prog="hyst_params", description=__doc__.split("\n\n")[0]) \

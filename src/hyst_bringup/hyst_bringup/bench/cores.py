@@ -60,6 +60,7 @@ import numpy as np
 from hyst_bringup.batch import run_direct, scenario_cores
 from hyst_bringup.scenarios import CONTROLLER, PLANT, config_dir, load_scenario
 from hyst_controller_node.core.registry import CONTROLLERS
+from hyst_interfaces.console import console_main
 from hyst_interfaces.params import describe
 from hyst_interfaces.stamps import ns_to_s
 from hyst_plant_node.core.registry import PLANT_MODELS
@@ -378,6 +379,7 @@ def ratio_table(base: list[dict[str, Any]], new: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_bench_cores``."""
     p = argparse.ArgumentParser(prog="hyst_bench_cores", description=__doc__.split("\n\n")[0])

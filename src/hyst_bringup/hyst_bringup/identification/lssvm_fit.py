@@ -44,8 +44,10 @@ multi-threaded BLAS, competing with other loads, was about 4 times slower).
 Outputs: ``<models-dir>/<name>_lssvm_inverse.npz`` and
 ``<models-dir>/<name>_linear_plant.npz`` (``--name``, default ``piezo``; with
 provenance: RMS errors, PSO history, timings, seed, scenario and overrides).
-Run ``make setup`` after writing into the source tree's models folder so the
-installed share folder has them.
+They go to a new folder ``./models_<UTC time>`` unless ``--models-dir``
+names one or ``--install`` asks for the installed models folder
+(:mod:`hyst_bringup.model_output`); run ``make setup`` after writing a new
+file there so the installed share folder has it.
 """
 
 from __future__ import annotations
@@ -60,17 +62,18 @@ from pathlib import Path
 import numpy as np
 
 from hyst_bringup.batch import run_direct
+from hyst_bringup.model_output import add_model_output_arguments, model_output_dir
 from hyst_controller_node.core.lssvm import (LssvmInverseModel, lssvm_features,
                                              lssvm_inverse_sequence, lssvm_solve,
                                              save_lssvm_model, sq_distances, stop_thresholds)
 from hyst_controller_node.core.rst import (LinearPlant, RstBounds, RstDesignParams,
                                            check_design, design_rst, save_linear_plant,
                                            sensitivity_report)
+from hyst_interfaces.console import console_main
 from hyst_interfaces.topics import DISPLACEMENT
 
-from .identify import default_models_dir
 from .open_loop import OpenLoopVoltage, plant_from_scenario
-from .progress import ProgressBar
+from ..progress import ProgressBar
 from .pso import pso_minimise
 
 #: Files of the default ``--name`` (piezo).
@@ -244,7 +247,8 @@ def fit_lssvm_inverse(u: np.ndarray, y: np.ndarray, segments: dict[str, slice], 
         loss = float(np.sqrt(np.mean((pred - target[val]) ** 2))) * u_sc
         return loss if math.isfinite(loss) else math.inf
 
-    bar = ProgressBar("PSO (gamma, sigma2)", iterations, enabled=progress)
+    bar = ProgressBar("PSO (gamma, sigma2)", iterations, enabled=progress,
+                      unit="iteration")
     log = (lambda i, best: None) if progress else (
         lambda i, best: print(f"PSO iteration {i}/{iterations}: best {best:.5f} V",
                               flush=True) if i % 10 == 0 else None)
@@ -253,8 +257,7 @@ def fit_lssvm_inverse(u: np.ndarray, y: np.ndarray, segments: dict[str, slice], 
                        cognitive=2.0, social=2.0,
                        progress=lambda i, best: (bar.update(i, f"best {best:.4f} V"),
                                                  log(i, best)))
-    if progress:
-        sys.stderr.write("\n")
+    bar.close()
     gamma, sigma2 = unit_to_hyper(pso.x)
     alpha, b = lssvm_solve(np.exp(-d_sv / sigma2), target[sv], gamma)
     model = base._replace(support=feats[sv].copy(), alpha=alpha, bias=b, sigma2=sigma2,
@@ -378,6 +381,7 @@ def identify_lssvm(scenario: str, overrides: list[str], out: Path, *, stem: str 
             "sample_time_s": dt}
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Command line entry point (``hyst_identify_lssvm``)."""
     ap = argparse.ArgumentParser(prog="hyst_identify_lssvm", description=__doc__.split("\n")[0])
@@ -385,8 +389,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="scenario whose plant is identified (default %(default)s)")
     ap.add_argument("--set", action="append", default=[], metavar="NODE.KEY=VALUE",
                     help="scenario override (repeatable)")
-    ap.add_argument("--models-dir", type=Path, default=None,
-                    help="where the model files go (default src/hyst_bringup/models)")
+    add_model_output_arguments(ap, "--models-dir")
     ap.add_argument("--name", default="piezo",
                     help="file stem: <name>_lssvm_inverse.npz, <name>_linear_plant.npz")
     ap.add_argument("--support-vectors", type=int, default=600)
@@ -397,7 +400,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     try:
-        res = identify_lssvm(args.scenario, args.set, args.models_dir or default_models_dir(),
+        res = identify_lssvm(args.scenario, args.set,
+                             model_output_dir(args.models_dir, args.install),
                              stem=args.name, support_vectors=args.support_vectors,
                              stops=args.stops, particles=args.particles,
                              iterations=args.iterations, seed=args.seed,

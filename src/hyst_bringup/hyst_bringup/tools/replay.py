@@ -18,7 +18,8 @@ bag's ``/bench/sensors`` into a fresh controller node and compares its
 commands with the recorded ones (see :mod:`.controller_check`).
 
 Exit codes: 0 done (check: the commands match bit for bit), 1 mismatch, 2
-bad arguments or no bag, 130 stopped by SIGINT.
+bad arguments, no bag, or (check) a bag that is not of a lockstep run, 130
+stopped by SIGINT.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from typing import Any, Iterable, Iterator
 
 from hyst_bringup.bag.reader import RawMessage, iter_raw_messages
 from hyst_interfaces import topics as bench_topics
+from hyst_interfaces.console import console_main
 
 TIMINGS = ("log", "clock", "asap")
 _NS_PER_S = 1_000_000_000
@@ -225,7 +227,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="first wait until every topic has N subscribers")
     p.add_argument("--controller-check", action="store_true",
                    help="feed the recorded /bench/sensors to a fresh controller node and "
-                        "compare its /bench/command with the recorded one, bit for bit")
+                        "compare its /bench/command with the recorded one, bit for bit "
+                        "(lockstep bags only)")
     p.add_argument("--set", metavar="PARAM=VALUE", action="append", default=[],
                    help="with --controller-check: override a controller parameter "
                         "(e.g. pid.kp=4.6e5)")
@@ -235,6 +238,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_replay``."""
     import json

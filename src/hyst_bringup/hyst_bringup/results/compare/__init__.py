@@ -11,10 +11,14 @@ A newcomer reads, in order:
 * :mod:`.run`: one case through the batch path and its metrics;
 * :mod:`.report`: ``docs/results/compare.md``.
 
-``make compare`` runs ``hyst_compare --identify --docs docs/results``, ``make
-setup`` (the new model files into the installed share folder) and
-``hyst_compare --report docs/results``. ``--plants`` prints the plants'
-open-loop figures, ``--quick`` runs a reduced set (short runs, two
+``hyst_compare --identify`` writes the tuned scenarios and model files into a
+new folder ``./compare_<UTC time>/{config,models}`` (``--config-dir`` /
+``--models-dir``: those folders), and into the package's own ``config/`` and
+``models/`` (the committed files the comparison reads by default) only with
+``--install``. ``make compare`` runs ``hyst_compare --identify --install --docs
+docs/results``, ``make setup`` (the new model files into the installed share
+folder) and ``hyst_compare --report docs/results``. ``--plants`` prints the
+plants' open-loop figures, ``--quick`` runs a reduced set (short runs, two
 references) for tests. Results go to ``<out>/results.json``; ``--report
 DIR`` writes ``DIR/compare.md`` from them (``--report-only``: no runs).
 """
@@ -27,6 +31,10 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from hyst_bringup.model_output import new_folder
+from hyst_bringup.progress import ProgressBar
+from hyst_interfaces.console import console_main
 
 from .cases import (PLANTS, SOURCE_CONFIG, SOURCE_MODELS, PlantCase, RefCase, Variant,
                     applies, is_siso_loop, tuning, variants)
@@ -45,6 +53,7 @@ def run_all(folder: Path, *, quick: bool = False, only: list[str] | None = None,
     t0 = time.perf_counter()
     rows, appl = [], []
     figures = {p.name: plant_figures(p, folder) for p in PLANTS}
+    plan = []  # (variant, plant, tuned name, values, references) of the applicable pairs
     for v in variants():
         if only is not None and v.name not in only:
             continue
@@ -53,9 +62,10 @@ def run_all(folder: Path, *, quick: bool = False, only: list[str] | None = None,
             name, values = tuning(v.controller, p, config) if ok else ("", {})
             appl.append({"variant": v.name, "controller": v.controller, "plant": p.name,
                          "applies": ok, "reason": why, "tuned": bool(name)})
-            if not ok:
-                continue
-            refs = p.references[:2] if quick else p.references
+            if ok:
+                plan.append((v, p, name, values, p.references[:2] if quick else p.references))
+    with ProgressBar("hyst_compare", sum(len(refs) for *_, refs in plan), unit="case") as bar:
+        for v, p, name, values, refs in plan:
             for ref in refs:
                 if not name:
                     rows.append({"variant": v.name, "controller": v.controller,
@@ -64,17 +74,20 @@ def run_all(folder: Path, *, quick: bool = False, only: list[str] | None = None,
                                  f"compare_{p.name}_{v.controller}.yaml (run hyst_compare "
                                  "--identify)", "rmse": None, "mae": None, "max_error": None,
                                  "samples": 0, "wall_s": 0.0})
+                    bar.advance()
                     continue
                 dur = min(ref.duration_s, p.settle_s + 1.0) if quick else None
                 row = run_case(v, p, ref, folder, dur, values, name)
-                print(f"{v.name:40s} {p.name:22s} {ref.name:36s} {row['status']:10s} "
-                      f"rmse={row['rmse']} ({row['wall_s']:.1f} s)", flush=True)
+                bar.write(f"{v.name:40s} {p.name:22s} {ref.name:36s} {row['status']:10s} "
+                          f"rmse={row['rmse']} ({row['wall_s']:.1f} s)", file=sys.stdout)
+                bar.advance(f"{v.name} on {p.name}")
                 rows.append(row)
     return {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "quick": quick,
             "wall_s": time.perf_counter() - t0, "plants": figures, "applicability": appl,
             "cases": rows, "identification": load_summary(models)}
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Command line of ``hyst_compare``."""
     ap = argparse.ArgumentParser(prog="hyst_compare", description=__doc__.split("\n")[0])
@@ -86,18 +99,36 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", nargs="*", default=None, help="compensator names to run")
     ap.add_argument("--identify", action="store_true",
                     help="identify and tune every compensator for every plant, write the "
-                         "tuned scenarios and model files, exit")
+                         "tuned scenarios and model files (into a new folder "
+                         "./compare_<UTC time>, --install: the package's config/ and "
+                         "models/), exit")
+    ap.add_argument("--install", action="store_true",
+                    help=f"with --identify: write into {SOURCE_CONFIG} and {SOURCE_MODELS} "
+                         "(replaces the committed files)")
     ap.add_argument("--identify-plants", nargs="*", default=None,
                     help="with --identify: only these plants")
     ap.add_argument("--reuse-models", action="store_true",
                     help="with --identify: keep the model files already there, tune only")
     ap.add_argument("--docs", type=Path, default=None,
                     help="with --identify: folder of the phaser design pages")
-    ap.add_argument("--config-dir", type=Path, default=SOURCE_CONFIG,
-                    help="folder of the tuned scenarios (default: the source config/)")
-    ap.add_argument("--models-dir", type=Path, default=SOURCE_MODELS,
-                    help="folder of the model files (default: the source models/)")
+    ap.add_argument("--config-dir", type=Path, default=None,
+                    help="folder of the tuned scenarios (default: the source config/; "
+                         "--identify: a new folder)")
+    ap.add_argument("--models-dir", type=Path, default=None,
+                    help="folder of the model files (default: the source models/; "
+                         "--identify: a new folder)")
     args = ap.parse_args(argv)
+    if args.install and (not args.identify or args.config_dir or args.models_dir):
+        ap.error("--install goes with --identify, without --config-dir and --models-dir")
+    if args.identify and args.reuse_models and not (args.install or args.models_dir):
+        ap.error("--reuse-models needs the models to reuse: --install or --models-dir")
+    if args.identify and not args.install:
+        fresh = None if args.config_dir and args.models_dir else new_folder(Path.cwd(),
+                                                                             "compare")
+        args.config_dir = args.config_dir or fresh / "config"
+        args.models_dir = args.models_dir or fresh / "models"
+    args.config_dir = args.config_dir or SOURCE_CONFIG
+    args.models_dir = args.models_dir or SOURCE_MODELS
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results_path = out / "results.json"
@@ -113,6 +144,10 @@ def main(argv: list[str] | None = None) -> int:
                          reuse=args.reuse_models)
             if args.models_dir.resolve() == SOURCE_MODELS.resolve():
                 print("hyst_compare: run `make setup` before the comparison (new model files)")
+            else:
+                print(f"hyst_compare: tuned scenarios in {args.config_dir}, model files in "
+                      f"{args.models_dir}; compare with them: hyst_compare --config-dir "
+                      f"{args.config_dir} --models-dir {args.models_dir}")
             return 0
         if args.report_only:
             results = json.loads(results_path.read_text())
