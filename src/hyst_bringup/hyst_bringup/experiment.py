@@ -22,9 +22,15 @@ other bench run on this machine holds (:mod:`hyst_interfaces.domains`), with
 localhost-only discovery, so concurrent runs never see each other's topics.
 It waits for the plant to end the run and the recorder to finish the bag,
 stops the controller, and prints a summary read back from the bag
-(``--json`` for machines). Exit codes: 0 finished, 1 failure, 2 invalid
-scenario or parameter, 3 the plant ended in its safe state, 4 a command
-timed out, 130 or 143 stopped by SIGINT or SIGTERM (the bag is finished).
+(``--json`` for machines). A recorder that did not finish its bag (stopped
+or killed) is continued and stopped, and its bag repaired
+(:mod:`hyst_bringup.bag.repair`); a bag that lacks messages gives the state
+``incomplete``. Exit codes (:data:`hyst_interfaces.topics.STATE_EXIT_CODES`):
+0 finished, 1 failure, 2 invalid scenario or parameter, 3 the plant ended in
+its safe state, 4 a command timed out, 5 incomplete (the bag lacks messages;
+this overrides 0, 1, 3, 4 and 6), 6 wall clock: more missed commands than
+``bench.max_missed_fraction``, 130 or 143 stopped by SIGINT or SIGTERM (the
+bag is finished).
 """
 
 from __future__ import annotations
@@ -42,16 +48,19 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from hyst_bringup.bag.repair import needs_repair, repair_bag
 from hyst_bringup.scenarios import (CONTROLLER, PLANT, RECORDER,
                                     Scenario, bags_root, load_scenario,
                                     write_params_file)
 from hyst_bringup.summary import final_statuses, summarize
 from hyst_controller_node.core.current import COMPENSATION_KINDS
+from hyst_interfaces import topics
 from hyst_interfaces.domains import isolate_run
 from hyst_interfaces.params import ParameterError
 from hyst_interfaces.ros_edge import LocalTap, make_executor, ros_session, spin_some
 
-EXIT_FAILURE, EXIT_INVALID = 1, 2
+EXIT_FAILURE, EXIT_INVALID, EXIT_INCOMPLETE = (topics.EXIT_FAILURE, topics.EXIT_INVALID,
+                                               topics.EXIT_INCOMPLETE)
 #: Wall time the recorder process gets after the plant process ended [s].
 RECORDER_GRACE_S = 30.0
 
@@ -163,9 +172,14 @@ def runtime_values(clock_mode: str, launch_mode: str, bags_dir: Path | str,
     # is the source of /clock and the controller works from the sample stamps and a
     # steady-clock watchdog; under use_sim_time each would take every /clock message
     # (a delivery and a Python callback per sample) for nothing.
+    plant = {"use_sim_time": False, "bench.clock_mode": clock_mode,
+             "bench.lockstep_thread": lockstep and own_thread}
+    if not own_thread:
+        # composed: the recorder takes every message by function call (LocalTap) before
+        # the publish returns; no flow control through DDS is needed
+        plant["bench.recorder_window"] = 0
     return {
-        PLANT: {"use_sim_time": False, "bench.clock_mode": clock_mode,
-                "bench.lockstep_thread": lockstep and own_thread},
+        PLANT: plant,
         # the recorder runs in every experiment: the first commands wait for its readers
         # wall clock: the controller answers each sample from a real-time thread, best
         # effort; lockstep: reliable (the plant waits for every answer)
@@ -202,6 +216,15 @@ class _Stop:
         return 128 + int(self.signum)
 
 
+def _stopped(proc: subprocess.Popen) -> bool:
+    """True when ``proc`` runs but is stopped (SIGSTOP; state ``T`` in ``/proc``)."""
+    try:
+        stat = Path(f"/proc/{proc.pid}/stat").read_text()
+    except OSError:
+        return False
+    return proc.poll() is None and stat.rsplit(")", 1)[-1].split()[0] in ("T", "t")
+
+
 def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
     """Run the three nodes as processes; return the plant's exit code."""
     procs: dict[str, subprocess.Popen] = {}
@@ -220,6 +243,11 @@ def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
         while plant.poll() is None or recorder.poll() is None:
             if plant.poll() is not None and plant_ended is None:
                 plant_ended = time.monotonic()
+                if _stopped(recorder):
+                    # a recorder stopped by SIGSTOP would never finish the bag
+                    print("hyst_experiment: the recorder is stopped (SIGSTOP); continuing it "
+                          "so it finishes the bag", file=sys.stderr)
+                    recorder.send_signal(signal.SIGCONT)
             if plant_ended is not None and time.monotonic() > plant_ended + RECORDER_GRACE_S:
                 # the recorder never saw the plant's final status (lost in flight):
                 # stop it, it finishes the bag and names what it lacks
@@ -241,6 +269,8 @@ def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
     finally:
         for p in procs.values():
             if p.poll() is None:
+                # a stopped (SIGSTOP) node would keep the SIGINT pending: continue it first
+                p.send_signal(signal.SIGCONT)
                 p.send_signal(signal.SIGINT)
         for p in procs.values():
             try:
@@ -252,8 +282,8 @@ def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
         return stop.exit_code
     if code is None:
         return EXIT_FAILURE
-    if code == 0 and procs[RECORDER].returncode not in (0, None):
-        return EXIT_FAILURE
+    if code == 0 and procs[RECORDER].returncode not in (0, EXIT_INCOMPLETE, None):
+        return EXIT_FAILURE  # (an incomplete bag is told by the summary)
     return code
 
 
@@ -373,10 +403,26 @@ def main(argv: list[str] | None = None) -> int:
         if req.bag.is_dir():
             shutil.copy(params_file, req.bag / "params.yaml")
     wall = time.monotonic() - t0
+    if req.bag.is_dir() and list(req.bag.glob("*.mcap")) and needs_repair(req.bag):
+        # the recorder did not finish its bag (stopped or killed): what it wrote is kept
+        try:
+            report = repair_bag(req.bag)
+            print(f"hyst_experiment: the recorder did not finish the bag; repaired "
+                  f"{req.bag} ({report.messages} messages, original kept as "
+                  f"{report.original.name}); the run is incomplete", file=sys.stderr)
+        except (OSError, ValueError) as e:
+            print(f"hyst_experiment: the recorder did not finish the bag {req.bag} and it "
+                  f"could not be repaired: {e}", file=sys.stderr)
     if not (req.bag / "metadata.yaml").exists():
         print(f"hyst_experiment: no bag was written at {req.bag}", file=sys.stderr)
         return code or EXIT_FAILURE
     summary = summarize(req.bag, exp.tracking_reference, exp.tracking_output, exp.tracking_unit)
+    if summary.state == topics.STATE_INCOMPLETE and code not in (
+            EXIT_INVALID, stop.exit_code if stop.requested else None):
+        print(f"hyst_experiment: the bag is incomplete: {summary.incomplete_reason}"
+              + (f" ({', '.join(f'{t} {n}' for t, n in summary.missing.items())})"
+                 if summary.missing else ""), file=sys.stderr)
+        code = EXIT_INCOMPLETE
     timing = run_timing(req.bag)
     if args.json:
         out = {"scenario": scenario.name, "launch_mode": req.launch_mode,

@@ -29,6 +29,22 @@ last one (state ``plant_ended``, at most :data:`FINAL_STATUS_GRACE_S` more),
 finishes the bag, logs what it got against what was announced and sets
 :attr:`RecorderNode.done`.
 
+Flow control (lockstep): once every one of its readers has a matched
+publisher, the recorder publishes its progress on
+:data:`~hyst_interfaces.topics.RECORDER_PROGRESS` (``diagnostic_msgs/KeyValue``:
+its node name and the samples it holds on every per-sample topic,
+:func:`~hyst_interfaces.topics.recorded_samples`) every ``progress_every``
+samples and every :data:`PROGRESS_PERIOD_S` while it changes (at least every
+:data:`PROGRESS_KEEPALIVE_S`). The plant publishes sample *k* only when every
+recorder it has matched holds sample *k* - ``bench.recorder_window``, so no
+writer or reader history (keep-last ``qos_depth``) ever holds more than the
+window of unrecorded messages: lossless whatever the load. The first progress
+message is also the recorder's "ready": the plant starts no run before it.
+
+A bag that lacks messages the plant announced says so in its metadata:
+``hyst.complete: 'false'`` with the per-topic ``hyst.missing_counts`` (and
+``hyst.expected_counts``); the node then exits with 5 (incomplete).
+
 Cost: the bench publishes five messages per sample, and rclpy's
 ``SingleThreadedExecutor`` rebuilds its wait set for every message it
 delivers, which cost the recorder more than writing the bag. So each
@@ -65,7 +81,7 @@ from typing import Any
 
 import rclpy
 import rclpy.logging
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
@@ -90,6 +106,11 @@ FINAL_STATUS_GRACE_S = 0.5
 #: Longest wait for the controller's writers before subscribing to the samples [s]
 #: (see :meth:`RecorderNode._subscribe_sensors`).
 SENSORS_GATE_TIMEOUT_S = 10.0
+#: Period of the progress timer: a changed progress is published at least this often [s].
+PROGRESS_PERIOD_S = 0.01
+#: An unchanged progress is published again after this long [s] (a plant that matched
+#: the progress topic late still gets the recorder's "ready").
+PROGRESS_KEEPALIVE_S = 0.2
 
 
 @parameter_set
@@ -111,6 +132,9 @@ class RecorderParams:
                                     "publish time (needs MessageInfo callbacks, which this "
                                     "rclpy's EventsExecutor cannot deliver; false: publish "
                                     "time = log time)")
+    progress_every: int = param(50, "publish the recording progress (lockstep flow control, "
+                                "/bench/recorder_progress) each time it grows by this many "
+                                "samples (and every 10 ms while it changes)", "", 1, 100000)
     drain_queues: bool = param(True, "after each message, take every message already queued "
                                "on the subscriptions (one executor wake-up per burst; for the "
                                "SingleThreadedExecutor, false under the EventsExecutor)")
@@ -132,13 +156,6 @@ def default_run_name(now: datetime | None = None) -> str:
 def _message_class(type_name: str) -> type:
     package, _, name = type_name.split("/")
     return getattr(importlib.import_module(f"{package}.msg"), name)
-
-
-def _int_value(values: dict[str, str], key: str) -> int | None:
-    try:
-        return int(values[key])
-    except (KeyError, ValueError):
-        return None
 
 
 class RecorderNode(Node):
@@ -195,6 +212,17 @@ class RecorderNode(Node):
             self._end_timer = None
             qos = qos_profile(QosSpec(self.params.qos_reliable, self.params.qos_depth))
             self._qos = qos
+            # flow control: the progress the plant waits for (published once every reader
+            # has a matched publisher: that first message is the recorder's "ready")
+            self._progress_name = self.get_fully_qualified_name()
+            self._pub_progress = self.create_publisher(
+                KeyValue, topics.RECORDER_PROGRESS,
+                qos_profile(QosSpec(True, topics.RECORDER_PROGRESS_DEPTH)))
+            self._ready = tap is not None
+            self._progress_sent = -1
+            self._progress_sent_at = 0.0
+            self._progress_timer = self.create_timer(PROGRESS_PERIOD_S, self._progress_tick,
+                                                     clock=self._steady)
             self._topic_subs = []
             for topic, type_name in topics.BENCH_TOPICS.items():
                 self._writer.add_topic(TopicInfo(topic, type_name, qos))
@@ -291,6 +319,35 @@ class RecorderNode(Node):
         self._record(topic, data, info)
         if self.params.drain_queues:
             self._drain()
+        if self._ready and self._progress() - self._progress_sent >= self.params.progress_every:
+            self._publish_progress()
+
+    # -- flow control --------------------------------------------------------
+    def _progress(self) -> int:
+        """Samples held on every per-sample topic (``/clock`` too under simulated time)."""
+        return topics.recorded_samples(self._writer.counts, self._sim_time)
+
+    def _publish_progress(self) -> None:
+        progress = self._progress()
+        self._progress_sent = progress
+        self._progress_sent_at = time.monotonic()
+        self._pub_progress.publish(KeyValue(key=self._progress_name, value=str(progress)))
+
+    def _progress_tick(self) -> None:
+        """Publish a changed progress (and, now and then, an unchanged one); become ready."""
+        if self._done:
+            self._progress_timer.cancel()
+            return
+        if not self._ready:
+            subs = [sub for _, sub in self._topic_subs]
+            self._ready = len(subs) == len(topics.BENCH_TOPICS) and all(
+                sub.get_publisher_count() >= 1 for sub in subs)
+            if not self._ready:
+                return
+            self.get_logger().info("every reader matched: publishing the recording progress")
+        if (self._progress() != self._progress_sent
+                or time.monotonic() - self._progress_sent_at >= PROGRESS_KEEPALIVE_S):
+            self._publish_progress()
 
     def _record(self, topic: str, data: bytes, info: dict) -> None:
         if self._sim_time:
@@ -345,21 +402,11 @@ class RecorderNode(Node):
                 self._start_end(state, values)
 
     def _start_end(self, state: str, values: dict[str, str]) -> None:
-        samples = _int_value(values, "samples")
-        clock = _int_value(values, "clock_messages")
-        commands = _int_value(values, "commands")
-        if samples is None or commands is None:
+        expected = topics.expected_counts(values)
+        if topics.SENSORS not in expected or topics.COMMAND not in expected:
             self.get_logger().warning(
                 f"final plant status '{state}' lacks integer 'samples'/'commands' "
                 f"({values}); finishing without waiting for counts")
-        expected: dict[str, int] = {}
-        if samples is not None:
-            expected[topics.SENSORS] = samples
-            expected[topics.TRUTH] = samples
-            expected[topics.CLOCK] = samples if clock is None else clock
-        if commands is not None:
-            expected[topics.COMMAND] = commands
-            expected[topics.INTERNALS] = commands
         self._end_state = state
         self._expected = expected
         self._end_started = time.monotonic()
@@ -414,6 +461,9 @@ class RecorderNode(Node):
             w.set_custom_data("hyst.end_state", self._end_state or "interrupted")
             w.set_custom_data("hyst.expected_counts", json.dumps(self._expected, sort_keys=True))
             w.set_custom_data("hyst.missing_counts", json.dumps(self._missing, sort_keys=True))
+            # complete: the plant announced its counts and every message is here
+            w.set_custom_data("hyst.complete", "true" if not self._missing and self._end_state
+                              not in (None, topics.STATE_RECORDER_TIMEOUT) else "false")
             w.finish()
         got = ", ".join(f"{t} {counts[t]}" + (f"/{self._expected[t]}" if t in self._expected
                                               else "") for t in counts)
@@ -431,8 +481,8 @@ class RecorderNode(Node):
 
     @property
     def exit_code(self) -> int:
-        """0 when the bag holds every announced message, 1 when some are missing."""
-        return 1 if self._missing else 0
+        """0 when the bag holds every announced message, 5 (incomplete) when some are missing."""
+        return topics.EXIT_INCOMPLETE if self._missing else 0
 
     def destroy_node(self) -> None:
         """Finish the bag, then destroy the node."""
@@ -446,8 +496,8 @@ def main(args: list[str] | None = None) -> int:
     Returns
     -------
     int
-        0 when the bag holds every announced message, 1 when messages are
-        missing, 2 for an invalid parameter or an existing bag directory,
+        0 when the bag holds every announced message, 5 when messages are
+        missing (incomplete), 2 for an invalid parameter or an existing bag directory,
         128 + the signal when stopped by SIGINT (130) or SIGTERM (143); the
         bag is finished then too.
     """

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from hyst_bringup.bag.completeness import bag_completeness
 from hyst_bringup.bag.reader import read_channel_vectors, read_messages
 from hyst_interfaces import topics
 
@@ -20,7 +21,8 @@ class RunSummary:
     bag : str
         Bag folder.
     state : str
-        The plant's final run state.
+        The run state: the plant's final state, or ``incomplete`` when the
+        bag lacks messages (:func:`hyst_bringup.bag.completeness.bag_completeness`).
     fault : str
         Why the run ended early, empty when it finished.
     steps : int
@@ -44,6 +46,12 @@ class RunSummary:
     round_trip_s : dict
         Round-trip latency, publishing a sample to receiving its command:
         ``mean``, ``p99``, ``max`` [s] (empty when the bag has none).
+    plant_state : str
+        The plant's final run state (``state`` unless the bag is incomplete).
+    missing : dict
+        Messages the bag lacks per topic (empty when complete or not known).
+    incomplete_reason : str
+        Why the bag is incomplete, empty when it is complete.
     """
 
     bag: str
@@ -60,6 +68,9 @@ class RunSummary:
     unit: str
     counters: dict
     round_trip_s: dict
+    plant_state: str = ""
+    missing: dict = field(default_factory=dict)
+    incomplete_reason: str = ""
 
     def as_dict(self) -> dict:
         """Plain dict for ``--json``."""
@@ -70,7 +81,10 @@ class RunSummary:
         scale, shown = {"m": (1e6, "um"), "N": (1.0, "N"), "rad": (1.0, "rad")}[self.unit]
         lines = [
             f"bag               {self.bag}",
-            f"state             {self.state}{' (' + self.fault + ')' if self.fault else ''}",
+            f"state             {self.state}{' (' + self.fault + ')' if self.fault else ''}"
+            + (f" (plant: {self.plant_state}; {self.incomplete_reason}"
+               + "".join(f", {t} {n}" for t, n in self.missing.items()) + ")"
+               if self.incomplete_reason else ""),
             f"steps             {self.steps} samples, {self.commands} commands",
             f"simulated time    {self.sim_time_s:.4f} s",
             f"loop wall time    {self.loop_wall_s:.3f} s "
@@ -135,8 +149,12 @@ def summarize(bag: Path, reference: str, output: str, unit: str) -> RunSummary:
     round_trip = {k: float(status[f"rtt_{k}_s"]) for k in ("mean", "p99", "max")
                   if f"rtt_{k}_s" in status}
     ae = np.abs(e)
+    plant_state = status.get("state", "unknown")
+    completeness = bag_completeness(bag)
     return RunSummary(
-        bag=str(bag), state=status.get("state", "unknown"), fault=status.get("fault", ""),
+        bag=str(bag), state=plant_state if completeness.complete else topics.STATE_INCOMPLETE,
+        plant_state=plant_state, missing=dict(completeness.missing),
+        incomplete_reason=completeness.reason, fault=status.get("fault", ""),
         steps=n_sensors, commands=n_commands, sim_time_s=sim_time, loop_wall_s=wall,
         real_time_factor=sim_time / wall if wall > 0 else float("nan"),
         max_abs_error=float(ae.max()) if ae.size else float("nan"),

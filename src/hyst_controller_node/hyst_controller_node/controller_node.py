@@ -17,7 +17,10 @@ Guards at the edge:
 * a steady-clock watchdog: no sensor sample for ``sensor_timeout_s`` after the
   first one stops the output (state ``sensor_timeout``) until samples come
   again; once the plant has announced the end of the run on ``/diagnostics``
-  (state ``plant_ended``) the silence that follows is expected and not an error;
+  (state ``plant_ended``) the silence that follows is expected and not an error,
+  and the node ends (:attr:`ControllerNode.done`; its process exits with 0) once
+  its last status is acknowledged by every reader (at most
+  :data:`FINAL_ACK_TIMEOUT_S`);
 * ``fault_injection.drop_probability`` drops computed commands on purpose
   (seeded), to test the plant's handling of lost messages.
 
@@ -53,6 +56,7 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
@@ -70,6 +74,8 @@ from hyst_interfaces.topics import QosSpec
 #: Controller states on /diagnostics (key ``state``).
 STATE_WAITING, STATE_RUNNING, STATE_SENSOR_TIMEOUT = "waiting", "running", "sensor_timeout"
 STATE_PLANT_ENDED = "plant_ended"
+#: Longest wait for the readers to acknowledge the last status before the node ends [s].
+FINAL_ACK_TIMEOUT_S = 2.0
 
 
 class ControllerNode(Node):
@@ -88,7 +94,10 @@ class ControllerNode(Node):
     sensor_timeouts : int
         Times the sensor stream stopped for ``sensor_timeout_s``.
     state : str
-        ``waiting`` (no sample yet), ``running`` or ``sensor_timeout``.
+        ``waiting`` (no sample yet), ``running``, ``sensor_timeout`` or
+        ``plant_ended``.
+    done : bool
+        True once the plant has ended the run and the last status has left.
     """
 
     def __init__(self, tap: LocalTap | None = None, **kwargs) -> None:
@@ -148,6 +157,7 @@ class ControllerNode(Node):
         self.dropped_commands = 0
         self.sensor_timeouts = 0
         self.state = STATE_WAITING
+        self.done = False
         self._last_stamp = -1
         self._last_sample_wall = 0.0
         self._last_status_wall = 0.0
@@ -329,6 +339,10 @@ class ControllerNode(Node):
             if state in topics.FINAL_STATES:
                 self._set_state(STATE_PLANT_ENDED, f"the plant ended the run ({state}) after "
                                 f"{self.steps} steps; output stopped")
+                # the run is over: end once the last status (and commands) have left
+                for pub in (self._pub_diag, self._pub_command, self._pub_internals):
+                    pub.wait_for_all_acked(Duration(seconds=FINAL_ACK_TIMEOUT_S))
+                self.done = True
                 return
 
     def _check_sensors(self) -> None:

@@ -29,7 +29,7 @@ class ControllerNodeParams:
     sensor_timeout_s: float = param(0.5, "steady (wall) time without a sensor sample after "
                                     "which the controller stops its output and reports "
                                     "sensor_timeout on /diagnostics", "s", 1e-3, 3600.0)
-    wait_for_recorder: bool = param(False, "before the first answer, also wait (at most "
+    wait_for_recorder: bool = param(True, "before the first answer, also wait (at most "
                                     "sensor_timeout_s) until a second /bench/command "
                                     "subscriber and a /controller/internals subscriber (the "
                                     "recorder) are matched, so the bag gets the first commands")

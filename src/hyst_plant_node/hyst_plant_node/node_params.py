@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from hyst_interfaces.params import group, param, parameter_set
+from hyst_interfaces.params import ParameterError, group, param, parameter_set
 from hyst_interfaces.realtime import RealtimeParams
 from hyst_plant_node.core.registry import PLANT_MODELS
 
@@ -39,6 +39,18 @@ class BenchParams:
                                        "every reliable subscriber has acknowledged the last "
                                        "messages (so a recorder gets the whole run)", "s",
                                        0.0, 60.0)
+    max_missed_fraction: float = param(0.1, "wallclock: a run that missed more than this "
+                                       "fraction of its commands ends with state "
+                                       "missed_commands (exit code 6)", "", 0.0, 1.0)
+    recorder_window: int = param(200, "lockstep flow control: the plant publishes sample k "
+                                 "only when every recorder has recorded sample k - window "
+                                 "(/bench/recorder_progress), and starts only when every "
+                                 "recorder is ready; 0: no flow control (a recorder in the "
+                                 "same process, or none); below qos_depth", "samples",
+                                 0, 100000)
+    recorder_timeout_s: float = param(30.0, "lockstep: wall time to wait for a recorder that "
+                                      "lags by the whole window before ending the run "
+                                      "(state recorder_timeout)", "s", 0.01, 3600.0)
     qos_reliable: bool = param(True, "reliable (true) or best-effort bench topics")
     qos_depth: int = param(1000, "history depth of the bench topics", "", 1, 100000)
     lockstep_thread: bool = param(False, "lockstep: take the commands in a thread of the "
@@ -48,3 +60,11 @@ class BenchParams:
                           "before each tick, then busy-waits to it (a timer wake-up comes "
                           "tens of microseconds late)", "s", 0.0, 0.01)
     realtime: RealtimeParams = group(RealtimeParams)
+
+    def validate(self) -> None:
+        """The flow-control window must fit in the topics' history."""
+        if self.recorder_window >= self.qos_depth:
+            raise ParameterError(
+                f"parameter 'bench.recorder_window' = {self.recorder_window} must be below "
+                f"'bench.qos_depth' = {self.qos_depth} (the unrecorded messages of the window "
+                "stay in the history)")

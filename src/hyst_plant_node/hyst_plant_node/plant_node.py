@@ -30,6 +30,20 @@ messages at the edge. Two clocks:
     (:class:`~hyst_interfaces.realtime.RealtimeSession`, ``bench.realtime.*``);
     the running status is published by the executor, off the loop.
 
+Flow control (lockstep, ``bench.recorder_window`` W > 0): every recorder
+publishes how many samples it holds on every per-sample topic
+(:data:`~hyst_interfaces.topics.RECORDER_PROGRESS`). The plant starts only
+when every recorder it has matched has said so (its readers are matched) and
+its own writers are matched, and it publishes sample *k* only once every one
+of them holds sample *k - W*; otherwise it holds the sample until the progress
+comes. No history (keep-last ``qos_depth`` > W, at the writers and at the
+readers) then holds more than W unrecorded messages, so the recorder loses
+none, however late it is scheduled; the plant's memory stays that of its
+histories. A recorder that stays W behind for ``bench.recorder_timeout_s``
+ends the run (state ``recorder_timeout``). Wall clock cannot wait: a run that
+missed more than ``bench.max_missed_fraction`` of its commands ends with state
+``missed_commands`` (exit code 6).
+
 A command stamped before the newest sample is counted as stale, one stamped
 after it as a future command; both are ignored. The round-trip latency
 (monotonic wall time from publishing a sample to receiving its answer) is
@@ -83,8 +97,7 @@ from hyst_plant_node.core.registry import PLANT_MODELS
 from hyst_plant_node.node_params import BenchParams, PlantSelection
 
 #: Exit codes of a run, shared by the nodes and the experiment runner.
-EXIT_CODES = {topics.STATE_FINISHED: 0, topics.STATE_SAFE_STOP: 3,
-              topics.STATE_TIMEOUT: 4}
+EXIT_CODES = topics.STATE_EXIT_CODES
 
 
 class RoundTripTimes:
@@ -252,6 +265,17 @@ class PlantNode(Node):
         self._command_codec = VectorCodec(self.sim.command_channels)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._lockstep = self.bench.clock_mode == "lockstep"
+        # flow control: the progress of every recorder (by node name), served by the
+        # executor; the recorders heard before the start are the ones waited for
+        self._window = self.bench.recorder_window
+        self._progress: dict[str, int] = {}
+        self._recorders: frozenset[str] | None = None  # fixed at the start
+        self._held_since = 0.0  # monotonic time a sample was first held for the window
+        self.held_samples = 0   # samples held back for a recorder
+        self._sub_progress = (self.create_subscription(
+            KeyValue, topics.RECORDER_PROGRESS, self._on_progress,
+            qos_profile(QosSpec(True, topics.RECORDER_PROGRESS_DEPTH)))
+            if self._window else None)
 
         # counters
         self.samples_published = 0
@@ -289,9 +313,36 @@ class PlantNode(Node):
 
     # -- start ---------------------------------------------------------------
     def _peers_ready(self) -> bool:
-        return (self._pub_sensors.get_subscription_count() >= self.bench.wait_for_subscribers
+        if not (self._pub_sensors.get_subscription_count() >= self.bench.wait_for_subscribers
                 and (self.bench.wait_for_subscribers == 0
-                     or self._sub_command.get_publisher_count() >= 1))
+                     or self._sub_command.get_publisher_count() >= 1)):
+            return False
+        if not self._window:
+            return True
+        # every matched recorder is ready (its readers are matched), and the writers that
+        # only a recorder reads have matched it (discovery is pair by pair)
+        recorders = self._sub_progress.get_publisher_count()
+        only_recorded = [self._pub_truth] + ([self._pub_clock] if self._lockstep else [])
+        return (recorders >= 1 and len(self._progress) >= recorders
+                and all(p.get_subscription_count() >= 1 for p in only_recorded))
+
+    def _on_progress(self, msg: KeyValue) -> None:
+        """A recorder's progress: samples it holds on every per-sample topic."""
+        try:
+            recorded = int(msg.value)
+        except ValueError:
+            return
+        with self._lockstep_lock:
+            if self._recorders is not None and msg.key not in self._recorders:
+                return  # a recorder that joined after the start is not waited for
+            self._progress[msg.key] = max(recorded, self._progress.get(msg.key, 0))
+            if self._held_since and not self.done and self._window_open():
+                self._publish_sample()
+
+    def _window_open(self) -> bool:
+        """Every recorder holds sample ``k - window`` (``k``: the next sample to publish)."""
+        return not self._progress or (min(self._progress.values())
+                                      > self.samples_published - self._window)
 
     def _try_start(self) -> None:
         if not self._peers_ready():
@@ -302,6 +353,8 @@ class PlantNode(Node):
             return
         self._start_timer.cancel()
         self._loop_start_wall = time.monotonic()
+        with self._lockstep_lock:
+            self._recorders = frozenset(self._progress)
         if self._lockstep:
             period = min(0.05, self.bench.command_timeout_s / 4)
             self._watchdog = self.create_timer(period, self._check_timeout, clock=self._steady)
@@ -321,6 +374,13 @@ class PlantNode(Node):
 
     # -- publishing ----------------------------------------------------------
     def _publish_sample(self) -> None:
+        if self._lockstep and self._window and not self._window_open():
+            # flow control: held until every recorder has caught up (_on_progress)
+            if not self._held_since:
+                self._held_since = time.monotonic()
+                self.held_samples += 1
+            return
+        self._held_since = 0.0
         t_ns = self.sim.t_ns
         if self._lockstep:
             self._pub_clock.publish(self._clock_codec.encode(t_ns))
@@ -347,6 +407,7 @@ class PlantNode(Node):
             "overruns": self.overruns, "max_tick_s": f"{self.max_tick_s:.9f}",
             "loop_wall_s": f"{self._loop_wall_s:.6f}", "sim_time_s": f"{self.sim.t_ns * 1e-9:.9f}",
             "clock_mode": self.bench.clock_mode, "fault": self.fault or "",
+            "held_samples": self.held_samples,
             **self.rtt.stats(percentile=self.done or self.state != topics.STATE_RUNNING),
         }
         if not self._lockstep:
@@ -432,6 +493,15 @@ class PlantNode(Node):
         with self._lockstep_lock:
             if self.done:
                 return
+            if self._held_since:  # waiting for a recorder, not for a command
+                waited = time.monotonic() - self._held_since
+                if waited > self.bench.recorder_timeout_s:
+                    lag = self.samples_published - min(self._progress.values())
+                    self._end(topics.STATE_RECORDER_TIMEOUT,
+                              f"a recorder stayed {lag} samples behind for {waited:.3f} s "
+                              f"(bench.recorder_window={self._window}, "
+                              f"bench.recorder_timeout_s={self.bench.recorder_timeout_s:g} s)")
+                return
             waited = time.monotonic() - self._last_publish_wall
             if waited > self.bench.command_timeout_s:
                 self._end(topics.STATE_TIMEOUT,
@@ -505,7 +575,7 @@ class PlantNode(Node):
                               f"(bench.max_missed_commands={self.bench.max_missed_commands})")
                     return
                 if self.sim.k >= self._n_samples:
-                    self._end(topics.STATE_FINISHED, None)
+                    self._end_wallclock()
                     return
                 self._publish_sample()
                 t1 = time.monotonic()
@@ -517,6 +587,17 @@ class PlantNode(Node):
                     self.overruns += 1
                     # resynchronise: skip the ticks that are already past
                     next_tick += period * int((t1 - next_tick) // period)
+
+    def _end_wallclock(self) -> None:
+        """The last tick of a wall-clock run: finished, unless it missed too many commands."""
+        fraction = self.missed_commands / max(1, self.sim.k)
+        if fraction > self.bench.max_missed_fraction:
+            self._end(topics.STATE_MISSED_COMMANDS,
+                      f"missed {self.missed_commands} of {self.sim.k} commands "
+                      f"({fraction:.1%} > bench.max_missed_fraction="
+                      f"{self.bench.max_missed_fraction:g})")
+        else:
+            self._end(topics.STATE_FINISHED, None)
 
     # -- end -----------------------------------------------------------------
     def _end(self, state: str, fault: str | None) -> None:
@@ -543,7 +624,7 @@ class PlantNode(Node):
         log(f"run ended: {state}{': ' + fault if fault else ''} after {self.samples_published} "
             f"samples, {self.commands_received} commands, {self.missed_commands} missed, "
             f"{self.stale_commands} stale, {self.future_commands} future, "
-            f"{self.overruns} overruns; " + (f"every subscriber acknowledged in {ack_s:.3f} s"
+            f"{self.overruns} overruns, {self.held_samples} held for a recorder; " + (f"every subscriber acknowledged in {ack_s:.3f} s"
                                              if acked else
                                              f"not every subscriber acknowledged after "
                                              f"{ack_s:.3f} s"))

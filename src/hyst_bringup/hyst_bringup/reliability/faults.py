@@ -9,13 +9,20 @@ behaved as specified, what was measured, and how many messages the bag lost
 
 Runs use the fixed-target scenario (one amplifier) with 2 ms sampling in
 wall-clock mode (a rate this machine sustains) and are cut short by the
-fault, so each takes a few seconds.
+fault, so each takes a few seconds. The two stress cases
+(:data:`STRESS_FAULTS`) run the whole 32,000-sample force-tracking run in
+lockstep under load (a CPU hog on every core) and with the recorder stopped
+(SIGSTOP) for 2 s mid-run: the plant's flow control must lose nothing.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import signal
+import subprocess
+import sys
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -36,6 +43,10 @@ SCENARIO = "reluctance_force_tracking"
 WALLCLOCK = ["hyst_plant.sample_time_s=0.002", "hyst_controller.sample_time_s=0.002"]
 #: Bag bytes that show samples are flowing (the first zstd chunks are on disk).
 FLOWING_BYTES = 40_000
+#: Samples of the stress cases: the scenario's whole run (16 s at 0.5 ms).
+STRESS_SAMPLES = 32_000
+#: Sample time of the scenario [s].
+SAMPLE_TIME_S = 0.0005
 #: Truth sample j shows the voltage applied over [t_(j-1), t_j): the command
 #: answering sample k drives truth sample k + delay_samples + 1 (delay 1).
 APPLIED_OFFSET = 2
@@ -351,6 +362,91 @@ def nominal_lockstep(workdir: Path) -> FaultOutcome:
     return out
 
 
+@contextlib.contextmanager
+def cpu_hogs(n: int | None = None):
+    """``n`` busy-looping processes (default: one per core) for the ``with`` block."""
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
+            for _ in range(n or os.cpu_count() or 1)]
+    try:
+        yield hogs
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
+
+
+def _stress_checks(out: FaultOutcome, b: BenchProcesses, samples: int, plant: int | None,
+                   recorder: int | None, controller: int | None) -> None:
+    """The lossless-lockstep checks of a stress case (counted per topic from the bag)."""
+    out.checks["plant finished (exit 0)"] = plant == 0
+    out.checks["recorder finished the bag (exit 0)"] = recorder == 0
+    out.checks["controller exited by itself (exit 0)"] = controller == 0
+    out.checks["bag readable by rosbags"] = _readable(b.bag)
+    if not out.checks["bag readable by rosbags"]:
+        return
+    counts = {t["topic_metadata"]["name"]: t["message_count"]
+              for t in read_metadata(b.bag)["topics_with_message_count"]}
+    short = {t: samples - counts.get(t, 0) for t in topics.PER_SAMPLE_TOPICS
+             if counts.get(t, 0) != samples}
+    out.checks[f"{samples} messages on every per-sample topic"] = not short
+    out.lost = _lost(b.bag, out=out)
+    for t, n in short.items():  # counted from the bag, whatever the recorder announced
+        out.lost_by_topic[t] = max(out.lost_by_topic.get(t, 0), n)
+    out.lost = max(out.lost, sum(out.lost_by_topic.values()))
+    out.checks["no message lost"] = out.lost == 0
+    status = final_statuses(b.bag).get("hyst_plant", {})
+    out.measures["loop wall [s]"] = float(status.get("loop_wall_s", "nan"))
+    out.measures["samples held for the recorder"] = float(status.get("held_samples", "nan"))
+
+
+def lockstep_cpu_hogs(workdir: Path, samples: int = STRESS_SAMPLES) -> FaultOutcome:
+    """The force-tracking run in lockstep (process mode) with a CPU hog on every core.
+
+    Specified: the run finishes (exit 0) and the bag holds every message of
+    every per-sample topic (``/clock``, sensors, truth, command, internals:
+    one per sample), counted from the bag; the controller exits by itself.
+    """
+    out = FaultOutcome(f"lockstep, {samples} samples, a CPU hog on every core")
+    with cpu_hogs(), BenchProcesses(
+            SCENARIO, [f"hyst_plant.duration_s={samples * SAMPLE_TIME_S:g}"], workdir,
+            "lockstep") as b:
+        plant = b.wait(PLANT, 30 + samples * 0.01)
+        recorder = b.wait(RECORDER, 30)
+        controller = b.wait(CONTROLLER, 15)
+    _stress_checks(out, b, samples, plant, recorder, controller)
+    return out
+
+
+def lockstep_recorder_stopped(workdir: Path, samples: int = STRESS_SAMPLES,
+                              stop_s: float = 2.0) -> FaultOutcome:
+    """The force-tracking run in lockstep with the recorder stopped (SIGSTOP) for 2 s mid-run.
+
+    Specified: the plant waits for the stopped recorder (flow control), the
+    run finishes (exit 0) once it is continued (SIGCONT), and the bag holds
+    every message of every per-sample topic, counted from the bag; the
+    controller exits by itself.
+    """
+    out = FaultOutcome(f"lockstep, {samples} samples, recorder stopped {stop_s:g} s mid-run")
+    with BenchProcesses(SCENARIO, [f"hyst_plant.duration_s={samples * SAMPLE_TIME_S:g}"],
+                        workdir, "lockstep") as b:
+        flowing = b.wait_for_bag_bytes(FLOWING_BYTES, 30)
+        b.signal(RECORDER, signal.SIGSTOP)
+        time.sleep(stop_s)
+        b.signal(RECORDER, signal.SIGCONT)
+        plant = b.wait(PLANT, 30 + samples * 0.01)
+        recorder = b.wait(RECORDER, 30)
+        controller = b.wait(CONTROLLER, 15)
+    out.checks["samples flowed before the stop"] = flowing
+    _stress_checks(out, b, samples, plant, recorder, controller)
+    if out.checks.get("bag readable by rosbags"):
+        out.checks[f"the plant waited for the stopped recorder (loop wall >= {stop_s:g} s)"] = \
+            out.measures["loop wall [s]"] >= stop_s
+    return out
+
+
+#: The stress cases (``hyst_reliability --stress-repeat``; short runs in the test suite).
+STRESS_FAULTS = ("lockstep_cpu_hogs", "lockstep_recorder_stopped")
+
 #: Every fault scenario, by the name the report uses.
 FAULTS: dict[str, Callable[[Path], FaultOutcome]] = {
     "nominal_lockstep": nominal_lockstep,
@@ -359,4 +455,6 @@ FAULTS: dict[str, Callable[[Path], FaultOutcome]] = {
     "plant_killed": plant_killed,
     "recorder_sigkill": recorder_sigkill,
     "message_loss": message_loss,
+    "lockstep_cpu_hogs": lockstep_cpu_hogs,
+    "lockstep_recorder_stopped": lockstep_recorder_stopped,
 }

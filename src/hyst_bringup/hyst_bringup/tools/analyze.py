@@ -17,6 +17,12 @@ internals over time, plus the experiment module's own plots.
 ``--compare A B`` overlays two runs in those plots and prints their metrics
 side by side. ``--export csv|npz`` writes chosen topics and channels with
 time in seconds from the run start (the first ``/bench/sensors`` sample).
+
+A bag that lacks messages (:func:`hyst_bringup.bag.completeness.bag_completeness`)
+gives no metrics and no plots: the tool names what it lacks and exits with 5
+(incomplete), unless ``--allow-incomplete``, which computes them and prints a
+warning per such bag (``"incomplete"`` in the JSON). Exports are written
+either way, with the warning.
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from hyst_bringup.analysis.registry import analysis_module, bag_parameters, experiment_type
+from hyst_bringup.bag.completeness import bag_completeness
 from hyst_bringup.bag.reader import (ChannelVectors, read_channel_vector_topics,
                                      read_channel_vectors)
 from hyst_bringup.summary import summarize, tracking_error
@@ -306,11 +313,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fields", nargs="+", metavar="CHANNEL",
                    help="channels to export (default all of each topic)")
     p.add_argument("--out", type=Path, default=Path("."), help="export folder (default .)")
+    p.add_argument("--allow-incomplete", action="store_true",
+                   help="compute metrics and plots also from a bag that lacks messages "
+                        "(with a warning); without it such a bag exits with 5")
     return p
 
 
+def incomplete_bags(bags: Sequence[Path]) -> dict[Path, str]:
+    """The bags among ``bags`` that lack messages, with what they lack (one line each)."""
+    out = {}
+    for b in bags:
+        folder = b.parent if b.suffix == ".mcap" else b
+        c = bag_completeness(folder) if (folder / "metadata.yaml").is_file() else None
+        if c is None:
+            out[b] = "no metadata.yaml (the recorder did not finish; hyst_bag_info --repair)"
+        elif not c.complete:
+            out[b] = c.reason + (f" (missing {c.missing_text()})" if c.missing else "")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``hyst_analyze``; 0 done, 2 bad arguments or no bag."""
+    """Entry point of ``hyst_analyze``; 0 done, 2 bad arguments or no bag, 5 an incomplete
+    bag (without ``--allow-incomplete``)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -323,12 +347,26 @@ def main(argv: list[str] | None = None) -> int:
             if not args.bags:
                 parser.error("name a bag, a folder of bags, or --compare A B")
             bags = [b for path in args.bags for b in bags_in(path)]
+        incomplete = incomplete_bags(bags)
+        for b, why in incomplete.items():
+            if args.export or args.allow_incomplete:
+                print(f"hyst_analyze: warning: {b} is incomplete: {why}; "
+                      f"{'exported' if args.export else 'metrics computed'} anyway",
+                      file=sys.stderr)
+            else:
+                print(f"hyst_analyze: {b} is incomplete: {why}; no metrics from it "
+                      "(--allow-incomplete to compute them anyway)", file=sys.stderr)
+        if incomplete and not (args.export or args.allow_incomplete):
+            return topics.EXIT_INCOMPLETE
         if args.export:
             for b in bags:
                 for path in export(b, args.export, args.topics, args.fields, args.out):
                     print(f"wrote {path}", file=sys.stderr)
             return 0
         results = [analyze_bag(b) for b in bags]
+        for b, r in zip(bags, results):
+            if b in incomplete:
+                r["incomplete"] = incomplete[b]
         if args.plots:
             groups = [bags] if args.compare else [[b] for b in bags]
             for group in groups:

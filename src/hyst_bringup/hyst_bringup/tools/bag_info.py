@@ -7,7 +7,9 @@ against those counts. ``--repair`` rewrites a bag cut short (its writer
 killed) into a complete one and keeps the original as ``<file>.orig`` (see
 :mod:`hyst_bringup.bag.repair`). Exit codes: 0 a complete bag with valid
 metadata (or repaired), 1 a bag cut short or with metadata problems, 2 no
-bag at the path.
+bag at the path, 5 an incomplete bag: it lacks messages the plant announced,
+or its recorder did not finish it (``Complete: no`` with the per-topic counts;
+:func:`hyst_bringup.bag.completeness.bag_completeness`).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import sys
 from datetime import datetime, timezone
 from pathlib import Path
 
+from hyst_bringup.bag.completeness import Completeness, bag_completeness
 from hyst_bringup.bag.info import BagStats, metadata_problems, scan_bag
 from hyst_bringup.bag.repair import repair_bag
 
@@ -68,8 +71,19 @@ def consistency_problems(stats: BagStats) -> list[str]:
     return problems
 
 
-def table(stats: BagStats, problems: list[str]) -> str:
-    """The ``ros2 bag info`` style text."""
+def _complete_line(stats: BagStats, completeness: Completeness | None) -> str:
+    if not stats.complete:
+        return (f"no: cut short, {stats.readable_bytes} readable bytes "
+                "(hyst_bag_info --repair)")
+    if completeness is not None and not completeness.complete:
+        counts = completeness.missing_text()
+        return f"no: {completeness.reason}" + (f" (missing {counts})" if counts else "")
+    return "yes"
+
+
+def table(stats: BagStats, problems: list[str],
+          completeness: Completeness | None = None) -> str:
+    """The ``ros2 bag info`` style text (``completeness``: the messages the bag lacks)."""
     meta = stats.metadata or {}
     lines = [
         f"Files:             {', '.join(name for name, _ in stats.files)}",
@@ -82,9 +96,7 @@ def table(stats: BagStats, problems: list[str]) -> str:
         f"Start:             {_time(stats.start_ns)}",
         f"End:               {_time(stats.end_ns)}",
         f"Messages:          {stats.message_count}",
-        f"Complete:          {'yes' if stats.complete else 'no: cut short, '}"
-        + ("" if stats.complete else f"{stats.readable_bytes} readable bytes "
-           "(hyst_bag_info --repair)"),
+        f"Complete:          {_complete_line(stats, completeness)}",
     ]
     for i, t in enumerate(stats.topics.values()):
         head = "Topic information: " if i == 0 else " " * 19
@@ -125,11 +137,25 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hyst_bag_info: {e}", file=sys.stderr)
         return 2
     problems = consistency_problems(stats)
+    completeness = None
+    if stats.metadata is not None:
+        try:
+            completeness = bag_completeness(args.bag)
+        except (OSError, ValueError) as e:
+            problems.append(f"completeness unknown: {e}")
     if args.json:
-        print(json.dumps(dict(stats.as_dict(), problems=problems), indent=2))
+        print(json.dumps(dict(stats.as_dict(), problems=problems,
+                              messages_complete=None if completeness is None
+                              else completeness.complete,
+                              missing_counts=None if completeness is None
+                              else completeness.missing,
+                              incomplete_reason="" if completeness is None
+                              else completeness.reason), indent=2))
     else:
-        print(table(stats, problems))
-    return 0 if stats.complete and not problems else 1
+        print(table(stats, problems, completeness))
+    if not stats.complete or problems:
+        return 1
+    return 5 if completeness is not None and not completeness.complete else 0
 
 
 if __name__ == "__main__":
