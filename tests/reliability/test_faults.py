@@ -15,16 +15,24 @@ from __future__ import annotations
 
 import pytest
 
-from hyst_bringup.reliability.faults import FAULTS
+from hyst_bringup.reliability.faults import FAULTS, STRESS_FAULTS
 
 pytestmark = pytest.mark.ros
 
 LOSS = "no message lost"
 SUMMARY = "summary reports the round trip"
+#: The stress cases here run 4,000 samples (hyst_reliability: 32,000, 20 times each).
+SHORT_STRESS_SAMPLES = 4000
 
 
 @pytest.mark.parametrize("name", sorted(FAULTS))
 def test_fault_is_survived_as_specified(tmp_path, name):
+    if name in STRESS_FAULTS:
+        # lossless by construction: every check holds, the loss check included
+        outcome = FAULTS[name](tmp_path, samples=SHORT_STRESS_SAMPLES)
+        assert outcome.survived, (f"{outcome.name}: failed {outcome.failed()}; lost "
+                                  f"{outcome.lost_by_topic}; measures {outcome.measures}")
+        return
     outcome = FAULTS[name](tmp_path)
     # a bag that lacks a whole topic cannot be summarised: that is the counted loss
     ignored = {LOSS, SUMMARY} if outcome.lost > 0 else {LOSS}

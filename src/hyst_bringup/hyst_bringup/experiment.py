@@ -63,6 +63,9 @@ EXIT_FAILURE, EXIT_INVALID, EXIT_INCOMPLETE = (topics.EXIT_FAILURE, topics.EXIT_
                                                topics.EXIT_INCOMPLETE)
 #: Wall time the recorder process gets after the plant process ended [s].
 RECORDER_GRACE_S = 30.0
+#: ... when it had been stopped (SIGSTOP) and the runner continued it: it has missed the
+#: plant's end, most likely, and is stopped (it finishes the bag) after this long [s].
+CONTINUED_GRACE_S = 5.0
 
 #: Timing keys of the plant's (wall clock) and the controller's final /diagnostics status.
 PLANT_TIMING = ("ticks", "period_mean_s", "period_min_s", "period_max_s", "jitter_p50_s",
@@ -240,6 +243,7 @@ def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
             procs[node] = subprocess.Popen(cmd, stdout=sys.stderr, start_new_session=True)
         plant, recorder = procs[PLANT], procs[RECORDER]
         plant_ended = None
+        grace = RECORDER_GRACE_S
         while plant.poll() is None or recorder.poll() is None:
             if plant.poll() is not None and plant_ended is None:
                 plant_ended = time.monotonic()
@@ -248,11 +252,12 @@ def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
                     print("hyst_experiment: the recorder is stopped (SIGSTOP); continuing it "
                           "so it finishes the bag", file=sys.stderr)
                     recorder.send_signal(signal.SIGCONT)
-            if plant_ended is not None and time.monotonic() > plant_ended + RECORDER_GRACE_S:
+                    grace = CONTINUED_GRACE_S
+            if plant_ended is not None and time.monotonic() > plant_ended + grace:
                 # the recorder never saw the plant's final status (lost in flight):
                 # stop it, it finishes the bag and names what it lacks
                 print(f"hyst_experiment: the recorder did not finish within "
-                      f"{RECORDER_GRACE_S:g} s of the plant's end; stopping it", file=sys.stderr)
+                      f"{grace:g} s of the plant's end; stopping it", file=sys.stderr)
                 break
             early = [n for n, p in procs.items() if p.poll() not in (None, 0)
                      and not (n == PLANT and recorder.poll() is None)]

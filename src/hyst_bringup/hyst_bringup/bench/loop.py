@@ -9,7 +9,11 @@ process and read its ``--json`` summary and the bag's final
   run (``loop_wall_s`` is the plant's wall time from the first sample to the
   end, so start-up is not counted);
 * :func:`wallclock` -- a wall-clock run's achieved period, jitter, execution
-  time of the plant's tick and of the controller's step, and overruns.
+  time of the plant's tick and of the controller's step, and overruns;
+* :func:`flow_control_cost` -- lockstep process runs with the plant's flow
+  control (``bench.recorder_window``, the default) and without it
+  (``bench.recorder_window=0``, which can lose messages under load), in
+  alternating rounds: the cost of losslessness to the loop rate.
 
 ``python -m hyst_bringup.bench.loop`` prints both for the default scenarios,
 each lockstep configuration beside the raw ping-pong measured right before it
@@ -57,6 +61,8 @@ class LoopResult:
         The plant's final state.
     error : str
         Why it failed, empty when it finished.
+    lost : int
+        Messages the bag lacks (the run's ``missing`` counts summed).
     """
 
     scenario: str
@@ -69,6 +75,7 @@ class LoopResult:
     real_time_factor: float
     state: str
     error: str = ""
+    lost: int = 0
 
 
 @dataclass(frozen=True)
@@ -140,15 +147,16 @@ def _run(scenario: str, args: list[str], timeout_s: float) -> tuple[dict, Path, 
 
 
 def lockstep(scenario: str, sample_time_s: float, launch: str, executor: str,
-             steps: int = 4000, timeout_s: float = 120.0) -> LoopResult:
-    """Steps per second of one lockstep run of ``steps`` samples."""
+             steps: int = 4000, timeout_s: float = 120.0,
+             sets: tuple[str, ...] = ()) -> LoopResult:
+    """Steps per second of one lockstep run of ``steps`` samples (``sets``: more ``--set``)."""
     import shutil
 
     duration = steps * sample_time_s
     summary, bag, err = _run(scenario, ["--launch", launch, "--executor", executor,
                                         "--clock", "lockstep",
-                                        "--set", f"hyst_plant.duration_s={duration!r}"],
-                             timeout_s)
+                                        "--set", f"hyst_plant.duration_s={duration!r}"]
+                             + [a for s in sets for a in ("--set", s)], timeout_s)
     shutil.rmtree(bag.parent, ignore_errors=True)
     if not summary:
         return LoopResult(scenario, sample_time_s, launch, executor, 0, float("nan"),
@@ -159,7 +167,8 @@ def lockstep(scenario: str, sample_time_s: float, launch: str, executor: str,
     return LoopResult(scenario, sample_time_s, launch, executor, n, wall,
                       n / wall if wall > 0 else float("nan"),
                       float(summary["real_time_factor"]), state,
-                      "" if state == "finished" else summary.get("fault", state))
+                      "" if state == "finished" else summary.get("fault") or state,
+                      int(sum(summary.get("missing", {}).values())))
 
 
 def wallclock(scenario: str, sample_time_s: float, duration_s: float, launch: str = "process",
@@ -199,6 +208,46 @@ def wallclock(scenario: str, sample_time_s: float, duration_s: float, launch: st
                            p.get("overruns", 0) / ticks if ticks else float("nan"),
                            err if state != "finished" else "", sched,
                            p.get("missed_commands", 0) / ticks if ticks else float("nan"))
+
+
+#: The plant without flow control (the baseline of :func:`flow_control_cost`).
+NO_FLOW_CONTROL = ("hyst_plant.bench.recorder_window=0",)
+
+
+def flow_control_cost(scenario: str, sample_time_s: float, steps: int = 4000,
+                      rounds: int = 3, executor: str = "single_threaded",
+                      log=None) -> dict:
+    """Lockstep process runs with and without the plant's flow control, alternating.
+
+    Each round runs ``scenario`` once with ``bench.recorder_window`` at its
+    default and once at 0 (no flow control), so both see the same machine load.
+
+    Returns
+    -------
+    dict
+        ``with`` and ``without``: lists of :class:`LoopResult` fields;
+        ``with_median_steps_per_s``, ``without_median_steps_per_s`` and
+        ``ratio`` (with over without, medians).
+    """
+    import statistics
+
+    runs: dict[str, list[dict]] = {"with": [], "without": []}
+    for i in range(rounds):
+        for key, sets in (("with", ()), ("without", NO_FLOW_CONTROL)):
+            if log:
+                log(f"flow control {key}, round {i + 1} of {rounds} ...")
+            runs[key].append(asdict(lockstep(scenario, sample_time_s, "process", executor,
+                                             steps, sets=sets)))
+
+    def median(key: str) -> float:  # an incomplete run (lost messages) ran at full speed too
+        rates = [r["steps_per_s"] for r in runs[key] if r["state"] in ("finished", "incomplete")]
+        return statistics.median(rates) if rates else float("nan")
+
+    w, wo = median("with"), median("without")
+    return {"scenario": scenario, "sample_time_s": sample_time_s, "steps": steps,
+            "executor": executor, "rounds": rounds, **runs,
+            "with_median_steps_per_s": w, "without_median_steps_per_s": wo,
+            "ratio": w / wo if wo == wo and wo > 0 else float("nan")}
 
 
 def wallclock_table(results: list[dict]) -> str:

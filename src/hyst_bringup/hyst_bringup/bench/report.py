@@ -130,6 +130,8 @@ def run_all(quick: bool, log=print) -> dict[str, Any]:
             for ex in ("single_threaded", "events"):
                 log(f"lockstep {scenario} {launch} {ex} ...")
                 out["loop"].append(asdict(loop.lockstep(scenario, dt, launch, ex, steps)))
+    out["flow_control"] = loop.flow_control_cost(*loop.RELUCTANCE, steps=steps,
+                                                 rounds=1 if quick else 3, log=log)
     log("core step costs ...")
     from hyst_bringup.bench import cores
     out["cores"] = cores.measure(steps=500 if quick else 2000, repeats=1 if quick else 3,
@@ -264,6 +266,24 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
           f"{r['executor']} | {r['steps']} | {_f(rate)} | {_f(r['real_time_factor'], '.2f')} | "
           f"{_f(ratio, '.2f')} | {_met(ok)}{' (' + r['error'] + ')' if r['error'] else ''} |")
     w("")
+
+    fc = out.get("flow_control")
+    if fc:
+        w("Cost of the lockstep flow control (the plant holds sample k until the recorder "
+          "holds sample k - `bench.recorder_window`; `--set hyst_plant.bench.recorder_window=0` "
+          f"turns it off and can lose messages under load): {fc['scenario']}, process launch, "
+          f"{fc['executor']}, {fc['steps']} samples, {fc['rounds']} alternating round(s) "
+          "(`loop.flow_control_cost`), medians:")
+        w("")
+        w("| flow control | steps/s per run | median steps/s | samples lost |")
+        w("| --- | --- | ---: | --- |")
+        for key, label in (("with", "on (default)"), ("without", "off (window 0)")):
+            rates = ", ".join(_f(r["steps_per_s"]) for r in fc[key])
+            lost = ", ".join(str(r.get("lost", "-")) for r in fc[key])
+            w(f"| {label} | {rates} | {_f(fc[key + '_median_steps_per_s'])} | {lost} |")
+        w("")
+        w(f"Ratio on/off: {_f(fc['ratio'], '.2f')}.")
+        w("")
 
     # -- cores
     w("## 3. Core step cost (no ROS)")
