@@ -47,7 +47,11 @@ def spin_until(executor, predicate, timeout_s: float) -> bool:
 
 
 def run_fake_plant(tmp_path, monkeypatch, n: int, announced: int, end_timeout_s: float):
-    """Publish ``n`` samples and commands, then a final status announcing ``announced``."""
+    """Publish ``n`` samples and commands, then a final status announcing ``announced``.
+
+    Returns the recorder, the wall time it took to finish after the final status,
+    and the progress values it published (flow control).
+    """
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
@@ -60,6 +64,10 @@ def run_fake_plant(tmp_path, monkeypatch, n: int, announced: int, end_timeout_s:
         plant = Node("fake_plant", context=ctx)
         nodes += [recorder, plant]
         qos = qos_profile(QosSpec())
+        progress: list[tuple[str, int]] = []
+        plant.create_subscription(KeyValue, topics.RECORDER_PROGRESS,
+                                  lambda m: progress.append((m.key, int(m.value))),
+                                  qos_profile(QosSpec(True, topics.RECORDER_PROGRESS_DEPTH)))
         pubs = {t: plant.create_publisher(
             {topics.CLOCK_TYPE: Clock, topics.JOINT_STATE: JointState,
              topics.DIAGNOSTIC_ARRAY: DiagnosticArray}[ty], t, qos)
@@ -68,6 +76,9 @@ def run_fake_plant(tmp_path, monkeypatch, n: int, announced: int, end_timeout_s:
             executor.add_node(node)
         assert spin_until(executor, lambda: all(p.get_subscription_count() >= 1
                                                 for p in pubs.values()), 5.0), "no discovery"
+        # the first progress message: every reader of the recorder is matched (ready)
+        assert spin_until(executor, lambda: progress, 15.0), "the recorder never got ready"
+        assert progress[0] == ("/hyst_recorder", 0)
         for k in range(n):
             c = Clock()
             c.clock.nanosec = k * DT_NS
@@ -76,11 +87,13 @@ def run_fake_plant(tmp_path, monkeypatch, n: int, announced: int, end_timeout_s:
             pubs[topics.TRUTH].publish(make_vector(k * DT_NS, CHANNELS, [k * 2e-6, 0.0]))
             pubs[topics.COMMAND].publish(make_vector(k * DT_NS, ("amp1_voltage",), [0.1 * k]))
             pubs[topics.INTERNALS].publish(make_vector(k * DT_NS, ("reference",), [1.0]))
+        # the progress grows to every sample held on every per-sample topic
+        assert spin_until(executor, lambda: progress[-1][1] == n, 5.0), progress
         pubs[topics.DIAGNOSTICS].publish(status("running", n // 2, n // 2))
         pubs[topics.DIAGNOSTICS].publish(status(topics.STATE_FINISHED, announced, n))
         t0 = time.monotonic()
         assert spin_until(executor, lambda: recorder.done, end_timeout_s + 5.0)
-        return recorder, time.monotonic() - t0
+        return recorder, time.monotonic() - t0, [v for _, v in progress]
     finally:
         executor.shutdown()
         for node in nodes:
@@ -93,8 +106,12 @@ pytestmark = pytest.mark.ros
 
 def test_recorder_records_every_topic_until_the_final_state(tmp_path, monkeypatch):
     n = 30
-    recorder, _ = run_fake_plant(tmp_path, monkeypatch, n, announced=n, end_timeout_s=5.0)
+    recorder, _, progress = run_fake_plant(tmp_path, monkeypatch, n, announced=n,
+                                           end_timeout_s=5.0)
     assert recorder.end_state == topics.STATE_FINISHED and recorder.missing == {}
+    assert recorder.exit_code == 0
+    # progress: the samples held on every per-sample topic (no /clock without sim time)
+    assert progress == sorted(progress) and progress[-1] == n
     assert recorder.counts == {topics.CLOCK: n, topics.SENSORS: n, topics.COMMAND: n,
                                topics.TRUTH: n, topics.INTERNALS: n, topics.DIAGNOSTICS: 2}
     bag = tmp_path / "run"
@@ -104,6 +121,7 @@ def test_recorder_records_every_topic_until_the_final_state(tmp_path, monkeypatc
     assert info["custom_data"]["hyst.end_state"] == topics.STATE_FINISHED
     assert info["custom_data"]["hyst.recorder.output_dir"] == str(tmp_path)
     assert info["custom_data"]["hyst.missing_counts"] == "{}"
+    assert info["custom_data"]["hyst.complete"] == "true"
 
     sensors = read_channel_vectors(bag, topics.SENSORS)
     assert sensors.names == CHANNELS
@@ -121,13 +139,15 @@ def test_recorder_records_every_topic_until_the_final_state(tmp_path, monkeypatc
 
 def test_recorder_gives_up_after_end_timeout_and_reports_missing(tmp_path, monkeypatch):
     n = 10
-    recorder, waited = run_fake_plant(tmp_path, monkeypatch, n, announced=n + 3,
-                                      end_timeout_s=0.4)
+    recorder, waited, _ = run_fake_plant(tmp_path, monkeypatch, n, announced=n + 3,
+                                         end_timeout_s=0.4)
+    assert recorder.exit_code == topics.EXIT_INCOMPLETE
     assert waited >= 0.35
     assert recorder.missing == {topics.SENSORS: 3, topics.TRUTH: 3, topics.CLOCK: 3}
     info = read_metadata(tmp_path / "run")
     assert info["custom_data"]["hyst.missing_counts"] == (
         '{"/bench/sensors": 3, "/bench/truth": 3, "/clock": 3}')
+    assert info["custom_data"]["hyst.complete"] == "false"
     assert info["message_count"] == 5 * n + 2
 
 

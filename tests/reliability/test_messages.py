@@ -172,7 +172,8 @@ def test_plant_counts_and_ignores_future_stamps(ctx):
     context, add, spin_until = ctx
     add(FutureStamps(context))
     plant = add(PlantNode(context=context, parameter_overrides=[
-        Parameter("duration_s", value=0.005), Parameter("bench.wait_for_subscribers", value=1)]))
+        Parameter("duration_s", value=0.005), Parameter("bench.wait_for_subscribers", value=1),
+        Parameter("bench.recorder_window", value=0)]))  # no recorder: no flow control
     assert spin_until(lambda: plant.done, 20.0)
     assert plant.state == topics.STATE_FINISHED
     assert plant.future_commands == plant.commands_received == 10

@@ -6,7 +6,8 @@ bag lacks per topic (``hyst.missing_counts``) and ``hyst.complete``. A bag
 whose recorder did not finish (stopped, killed) and was repaired has none of
 them; its counts are then taken from the plant's final status in the bag, if
 the bag holds it (:func:`hyst_interfaces.topics.expected_counts`), and the
-bag is incomplete either way: the recorder did not see the run to its end.
+bag is incomplete either way: the recorder did not see the run to its end. (A
+repaired bag without ``/bench/sensors`` is not taken for a bench recording.)
 Every tool that reads a bag asks :func:`bag_completeness`.
 """
 
@@ -105,14 +106,16 @@ def bag_completeness(bag: Path | str) -> Completeness:
                                 "the plant ended the run early: the recorder fell behind "
                                 "(recorder_timeout)")
         return Completeness(True, {}, expected)
-    if "hyst.repaired_from" not in custom and "hyst.end_state" not in custom:
+    counts = _recorded_counts(bag, meta)
+    if "hyst.end_state" not in custom and ("hyst.repaired_from" not in custom
+                                           or topics.SENSORS not in counts):
+        # not a bench recording (a repaired one holds the plant's sensor topic)
         return Completeness(True, announced=False)
-    # a recorder that did not finish: its bag was repaired
+    # a bench recorder that did not finish: its bag was repaired
     expected = _plant_final_counts(bag)
     if not expected:
         return Completeness(False, reason="the recorder did not finish the bag and it lacks "
                                           "the plant's final status (the end of the run)")
-    counts = _recorded_counts(bag, meta)
     missing = {t: n - counts.get(t, 0) for t, n in expected.items() if counts.get(t, 0) < n}
     return Completeness(False, missing, expected,
                         "the recorder did not finish the bag (repaired)"
