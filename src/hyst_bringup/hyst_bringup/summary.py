@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hyst_bringup.bag.completeness import bag_completeness
+from hyst_bringup.bag.completeness import Completeness, bag_completeness
 from hyst_bringup.bag.reader import read_channel_vectors, read_messages
 from hyst_interfaces import topics
 
@@ -150,7 +150,11 @@ def summarize(bag: Path, reference: str, output: str, unit: str) -> RunSummary:
                   if f"rtt_{k}_s" in status}
     ae = np.abs(e)
     plant_state = status.get("state", "unknown")
-    completeness = bag_completeness(bag)
+    try:
+        completeness = bag_completeness(bag)
+    except FileNotFoundError:  # read from its MCAP file alone: its recorder did not finish
+        completeness = Completeness(False, reason="no metadata.yaml (the recorder did not "
+                                                  "finish the bag)")
     return RunSummary(
         bag=str(bag), state=plant_state if completeness.complete else topics.STATE_INCOMPLETE,
         plant_state=plant_state, missing=dict(completeness.missing),

@@ -35,7 +35,6 @@ RECORDER_PROGRESS_DEPTH = 10
 JOINT_STATE = "sensor_msgs/msg/JointState"
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
-KEY_VALUE = "diagnostic_msgs/msg/KeyValue"
 
 #: Every bench topic with its type, as the recorder subscribes to them.
 BENCH_TOPICS: dict[str, str] = {
@@ -98,10 +97,10 @@ FINAL_STATES = frozenset({STATE_FINISHED, STATE_SAFE_STOP, STATE_TIMEOUT,
                           STATE_MISSED_COMMANDS, STATE_RECORDER_TIMEOUT})
 
 #: Exit codes of a run (the nodes, the runner and the bag tools use them): 0 finished,
-#: 1 failure, 2 invalid scenario or parameter, 3 safe stop,
-#: 4 command timeout, 5 incomplete (the bag lacks messages), 6 too many missed commands
-#: (wall clock); 7 is taken by the foreign-publisher check; 130/143 SIGINT/SIGTERM.
-#: A ``recorder_timeout`` run is incomplete (5): it lacks the rest of its samples.
+#: 1 failure, 2 invalid scenario or parameter, 3 safe stop, 4 command timeout,
+#: 5 incomplete (the bag lacks messages; also a ``recorder_timeout`` run, which lacks
+#: the rest of its samples), 6 too many missed commands (wall clock); 7 is taken by the
+#: foreign-publisher check; 130/143 SIGINT/SIGTERM.
 EXIT_FINISHED, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2
 EXIT_SAFE_STOP, EXIT_TIMEOUT, EXIT_INCOMPLETE, EXIT_MISSED_COMMANDS = 3, 4, 5, 6
 #: The exit code of each final plant state (any other: :data:`EXIT_FAILURE`).
@@ -149,6 +148,8 @@ def recorded_samples(counts: dict[str, int], clock: bool) -> int:
         Count ``/clock`` too (lockstep; in wall clock it is not published).
     """
     return min(counts.get(t, 0) for t in PER_SAMPLE_TOPICS if clock or t != CLOCK)
+
+
 #: The name of the controller's status in /diagnostics, and its state once the plant
 #: has ended the run (its last status of a run).
 CONTROLLER_STATUS = "hyst_controller"

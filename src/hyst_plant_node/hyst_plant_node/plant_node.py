@@ -624,10 +624,9 @@ class PlantNode(Node):
         log(f"run ended: {state}{': ' + fault if fault else ''} after {self.samples_published} "
             f"samples, {self.commands_received} commands, {self.missed_commands} missed, "
             f"{self.stale_commands} stale, {self.future_commands} future, "
-            f"{self.overruns} overruns, {self.held_samples} held for a recorder; " + (f"every subscriber acknowledged in {ack_s:.3f} s"
-                                             if acked else
-                                             f"not every subscriber acknowledged after "
-                                             f"{ack_s:.3f} s"))
+            f"{self.overruns} overruns, {self.held_samples} held for a recorder; "
+            + (f"every subscriber acknowledged in {ack_s:.3f} s" if acked else
+               f"not every subscriber acknowledged after {ack_s:.3f} s"))
         self.done = True
 
     @property
