@@ -9,6 +9,7 @@ how the others end. Every node's output goes to ``<workdir>/<node>.log``.
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import time
@@ -44,6 +45,8 @@ class BenchProcesses:
     procs : dict of str to subprocess.Popen
         The processes by node name (``hyst_plant``, ``hyst_controller``,
         ``hyst_recorder``).
+    max_rss_kib : dict of str to int
+        Peak resident memory [KiB] of each node that :meth:`wait` saw end.
     """
 
     def __init__(self, scenario: str, overrides: list[str], workdir: Path,
@@ -59,6 +62,7 @@ class BenchProcesses:
                                              runtime_values(req.clock_mode, req.launch_mode,
                                                             req.bags_dir, req.run_name))
         self.procs: dict[str, subprocess.Popen] = {}
+        self.max_rss_kib: dict[str, int] = {}
         self._wrappers = wrappers or {}
         self._env = env
         self._logs = []
@@ -92,9 +96,27 @@ class BenchProcesses:
         return time.monotonic()
 
     def wait(self, node: str, timeout_s: float) -> int | None:
-        """Exit code of ``node`` once it ends, None if it still runs after ``timeout_s``."""
+        """Exit code of ``node`` once it ends, None if it still runs after ``timeout_s``.
+
+        Reaps the process itself (``os.wait4``) to keep its peak memory in
+        :attr:`max_rss_kib`.
+        """
+        p = self.procs[node]
+        deadline = time.monotonic() + timeout_s
+        while p.returncode is None:
+            try:
+                pid, status, usage = os.wait4(p.pid, os.WNOHANG)
+            except ChildProcessError:  # reaped already (by a poll)
+                break
+            if pid:
+                p.returncode = os.waitstatus_to_exitcode(status)
+                self.max_rss_kib[node] = usage.ru_maxrss
+                break
+            if time.monotonic() > deadline:
+                return None
+            time.sleep(0.01)
         try:
-            return self.procs[node].wait(timeout=timeout_s)
+            return p.wait(timeout=max(0.0, deadline - time.monotonic()))
         except subprocess.TimeoutExpired:
             return None
 

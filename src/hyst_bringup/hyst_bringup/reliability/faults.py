@@ -397,6 +397,9 @@ def _stress_checks(out: FaultOutcome, b: BenchProcesses, samples: int, plant: in
     status = final_statuses(b.bag).get("hyst_plant", {})
     out.measures["loop wall [s]"] = float(status.get("loop_wall_s", "nan"))
     out.measures["samples held for the recorder"] = float(status.get("held_samples", "nan"))
+    for node, who in ((RECORDER, "recorder"), (PLANT, "plant")):  # bounded memory
+        if node in b.max_rss_kib:
+            out.measures[f"{who} peak memory [MiB]"] = b.max_rss_kib[node] / 1024
 
 
 def lockstep_cpu_hogs(workdir: Path, samples: int = STRESS_SAMPLES) -> FaultOutcome:

@@ -107,7 +107,17 @@ patterns have been seen on this bench:
   `/bench/sensors` only once its command and internals readers each have a
   matched publisher (`recorder_node.SENSORS_GATE_TIMEOUT_S`); what this
   leaves is the writer side: the controller's writer may match the recorder's
-  reader a few samples after the reader matched it.
+  reader a few samples after the reader matched it. The controller therefore
+  sends its first answer only once its writers have matched the recorder's
+  readers (`wait_for_recorder`, default true), and the plant starts only once
+  every recorder has said it is ready (its first progress message).
+- *gaps in the middle of the run on every topic, under load*: with keep-last
+  histories of 1000 the plant and the controller ran ahead of a recorder that
+  was not scheduled for a while, and the oldest samples were overwritten
+  before the recorder took them. The plant's flow control
+  (`bench.recorder_window`: it publishes sample k only once the recorder holds
+  sample k - window) makes that impossible; the stress trials above (a CPU
+  hog on every core; the recorder stopped for 2 s) count it per topic.
 """
 
 
