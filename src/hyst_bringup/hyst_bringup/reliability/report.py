@@ -162,13 +162,13 @@ one machine: own interfaces, addresses and routes). On two real machines:
 2. Controller machine: start the recorder first, `recorder --ros-args
    --params-file <scenario>.yaml -p use_sim_time:=true -p output_dir:=bags`,
    then `controller_node --ros-args --params-file <scenario>.yaml -p
-   use_sim_time:=true`; give them a second to discover each other (the plant
-   knows when the controller and the recorder subscribe to its samples, not
-   whether the recorder has found the controller yet).
+   use_sim_time:=true` (in any order: the plant starts only once the
+   recorder says all its readers are matched, and the controller answers
+   only once its writers have matched the recorder).
 3. Plant machine: `plant_node --ros-args --params-file <scenario>.yaml -p
-   use_sim_time:=true`. It waits for the two sensor subscribers and a
-   command publisher, runs, and the recorder finishes the bag when the plant
-   announces the end; stop the controller with Ctrl-C. `hyst_bag_info
+   use_sim_time:=true`. It waits for the two sensor subscribers, a command
+   publisher and the recorder's progress, runs, and every node exits when the
+   plant announces the end (the recorder once the bag is finished). `hyst_bag_info
    bags/<run>` lists the messages, and the summary's `round trip` line (from
    the plant's `/diagnostics`) gives the loop's latency over the network.
 
