@@ -30,7 +30,8 @@ from hyst_plant_node.plant_node import PlantNode
 
 pytestmark = pytest.mark.ros
 
-FORCE = [Parameter("controller", value="force")]
+#: A controller without a recorder in the graph: its first answer waits for none.
+FORCE = [Parameter("controller", value="force"), Parameter("wait_for_recorder", value=False)]
 SENSORS = (topics.LOAD_CELL_FORCE, topics.COIL1_CURRENT)
 
 
