@@ -30,7 +30,8 @@ from hyst_plant_node.plant_node import PlantNode
 
 pytestmark = pytest.mark.ros
 
-FORCE = [Parameter("controller", value="force")]
+#: A controller without a recorder in the graph: its first answer waits for none.
+FORCE = [Parameter("controller", value="force"), Parameter("wait_for_recorder", value=False)]
 SENSORS = (topics.LOAD_CELL_FORCE, topics.COIL1_CURRENT)
 
 
@@ -172,7 +173,8 @@ def test_plant_counts_and_ignores_future_stamps(ctx):
     context, add, spin_until = ctx
     add(FutureStamps(context))
     plant = add(PlantNode(context=context, parameter_overrides=[
-        Parameter("duration_s", value=0.005), Parameter("bench.wait_for_subscribers", value=1)]))
+        Parameter("duration_s", value=0.005), Parameter("bench.wait_for_subscribers", value=1),
+        Parameter("bench.recorder_window", value=0)]))  # no recorder: no flow control
     assert spin_until(lambda: plant.done, 20.0)
     assert plant.state == topics.STATE_FINISHED
     assert plant.future_commands == plant.commands_received == 10

@@ -36,8 +36,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from hyst_bringup.progress import ProgressBar
-from hyst_bringup.reliability.faults import FAULTS, FaultOutcome
+from hyst_bringup.reliability.faults import FAULTS, STRESS_FAULTS, FaultOutcome
 from hyst_bringup.scenarios import bags_root
+from hyst_interfaces import topics
 from hyst_interfaces.console import console_main
 from hyst_interfaces.domains import bench_dds_environment, reserve_domain
 
@@ -79,7 +80,7 @@ SUITES: tuple[tuple[str, str], ...] = (
 #: The fault scenarios that run in lockstep (every message must reach the bag).
 LOCKSTEP_FAULTS = frozenset({"nominal_lockstep", "controller_killed_lockstep",
                              "recorder_sigkill", "two_hosts", "two_hosts_netem",
-                             "two_hosts_relay"})
+                             "two_hosts_relay", *STRESS_FAULTS})
 
 
 #: How to read the messages-lost column: the two ways a bag has been seen to lose messages.
@@ -112,7 +113,17 @@ patterns have been seen on this bench:
   `/bench/sensors` only once its command and internals readers each have a
   matched publisher (`recorder_node.SENSORS_GATE_TIMEOUT_S`); what this
   leaves is the writer side: the controller's writer may match the recorder's
-  reader a few samples after the reader matched it.
+  reader a few samples after the reader matched it. The controller therefore
+  sends its first answer only once its writers have matched the recorder's
+  readers (`wait_for_recorder`, default true), and the plant starts only once
+  every recorder has said it is ready (its first progress message).
+- *gaps in the middle of the run on every topic, under load*: with keep-last
+  histories of 1000 the plant and the controller ran ahead of a recorder that
+  was not scheduled for a while, and the oldest samples were overwritten
+  before the recorder took them. The plant's flow control
+  (`bench.recorder_window`: it publishes sample k only once the recorder holds
+  sample k - window) makes that impossible; the stress trials above (a CPU
+  hog on every core; the recorder stopped for 2 s) count it per topic.
 """
 
 
@@ -157,13 +168,13 @@ one machine: own interfaces, addresses and routes). On two real machines:
 2. Controller machine: start the recorder first, `recorder --ros-args
    --params-file <scenario>.yaml -p use_sim_time:=true -p output_dir:=bags`,
    then `controller_node --ros-args --params-file <scenario>.yaml -p
-   use_sim_time:=true`; give them a second to discover each other (the plant
-   knows when the controller and the recorder subscribe to its samples, not
-   whether the recorder has found the controller yet).
+   use_sim_time:=true` (in any order: the plant starts only once the
+   recorder says all its readers are matched, and the controller answers
+   only once its writers have matched the recorder).
 3. Plant machine: `plant_node --ros-args --params-file <scenario>.yaml -p
-   use_sim_time:=true`. It waits for the two sensor subscribers and a
-   command publisher, runs, and the recorder finishes the bag when the plant
-   announces the end; stop the controller with Ctrl-C. `hyst_bag_info
+   use_sim_time:=true`. It waits for the two sensor subscribers, a command
+   publisher and the recorder's progress, runs, and every node exits when the
+   plant announces the end (the recorder once the bag is finished). `hyst_bag_info
    bags/<run>` lists the messages, and the summary's `round trip` line (from
    the plant's `/diagnostics`) gives the loop's latency over the network.
 
@@ -217,10 +228,12 @@ class Tally:
             tally[1] += 1
 
 
-def fault_scenarios() -> tuple[dict, dict[str, tuple[str, str]]]:
+def fault_scenarios(only: frozenset[str] | None = None
+                    ) -> tuple[dict, dict[str, tuple[str, str]]]:
     """The fault scenarios this machine can run, and the skipped ones with why.
 
-    Returns ``({name: run(workdir)}, {name: (what, why skipped)})``.
+    ``only``: just these fault scenarios (by name). Returns ``({name:
+    run(workdir)}, {name: (what, why skipped)})``.
     """
     from hyst_bringup.reliability.netns import (netem_unavailable, netns_unavailable,
                                                 relay_unavailable, split_run)
@@ -242,7 +255,15 @@ def fault_scenarios() -> tuple[dict, dict[str, tuple[str, str]]]:
                                           why_relay)
     else:
         skipped["two_hosts"] = ("two hosts over veth", netns_unavailable())
+    if only is not None:
+        scenarios = {k: v for k, v in scenarios.items() if k in only}
+        skipped = {k: v for k, v in skipped.items() if k in only}
     return scenarios, skipped
+
+
+def trial_count(name: str, repeat: int, stress_repeat: int) -> int:
+    """How many trials of fault scenario ``name``: the stress cases run ``stress_repeat`` times."""
+    return stress_repeat if name in STRESS_FAULTS else repeat
 
 
 def _keep_logs(trial: Path, keep: Path | None) -> str:
@@ -261,17 +282,21 @@ def _keep_logs(trial: Path, keep: Path | None) -> str:
 
 
 def run_faults(repeat: int, workdir: Path, log=print, keep: Path | None = None,
-               plan: tuple[dict, dict] | None = None) -> dict[str, Tally]:
+               plan: tuple[dict, dict] | None = None,
+               stress_repeat: int | None = None) -> dict[str, Tally]:
     """Every fault scenario ``repeat`` times (plus the two-host run when possible).
 
+    The stress cases (:data:`~hyst_bringup.reliability.faults.STRESS_FAULTS`)
+    run ``stress_repeat`` times (default ``repeat``); 0 leaves them out.
     ``log`` is called once per trial, after it; the node logs of a failed
     trial are copied to ``keep/<scenario>_<i>/`` (:func:`_keep_logs`).
     ``plan``: the result of :func:`fault_scenarios`, when the caller has it.
     """
+    stress_repeat = repeat if stress_repeat is None else stress_repeat
     scenarios, skipped = plan or fault_scenarios()
     tallies: dict[str, Tally] = {}
     for name, run in scenarios.items():
-        for i in range(repeat):
+        for i in range(trial_count(name, repeat, stress_repeat)):
             trial = workdir / f"{name}_{i}"
             try:
                 outcome = run(trial)
@@ -351,8 +376,13 @@ def _measures(t: Tally) -> str:
 
 def _notes(t: Tally) -> str:
     notes = [f"failed: {k} ({n}x)" for k, n in t.failures.items()]
-    notes += [f"lost {topic}: {n} in {trials} trial(s)"
-              for topic, (n, trials) in sorted(t.lost_topics.items())]
+    if t.lost:  # per topic, zeros included, over the trials with a final status
+        per_topic = {topic: t.lost_topics.get(topic, [0, 0])
+                     for topic in topics.PER_SAMPLE_TOPICS}
+        per_topic.update(t.lost_topics)
+        notes.append("lost per topic: " + ", ".join(
+            f"{topic} {n}" + (f" in {trials} trial(s)" if trials else "")
+            for topic, (n, trials) in per_topic.items()))
     notes += [f"skipped {n}x: {why}" for why, n in t.skipped.items()]
     return "; ".join(notes)
 
@@ -366,7 +396,8 @@ def _lost_cell(t: Tally) -> str:
 
 
 def render(faults: dict[str, Tally], suites: dict[str, Tally], repeat: int,
-           wall_s: float, fault_repeat: int | None = None) -> str:
+           wall_s: float, fault_repeat: int | None = None,
+           stress_repeat: int | None = None, only: frozenset[str] | None = None) -> str:
     """The markdown report."""
     from rclpy.utilities import get_rmw_implementation_identifier
 
@@ -378,7 +409,9 @@ def render(faults: dict[str, Tally], suites: dict[str, Tally], repeat: int,
     lines = [
         "# Reliability report",
         "",
-        f"Generated by `hyst_reliability --repeat {repeat} --fault-repeat {fault_repeat}` "
+        f"Generated by `hyst_reliability --repeat {repeat} --fault-repeat {fault_repeat}"
+        + (f" --stress-repeat {stress_repeat}" if stress_repeat is not None else "")
+        + "".join(f" --only {name}" for name in sorted(only or ())) + "` "
         f"(about {wall_s / 60:.0f} min); "
         "do not edit by hand. Every fault and bad input below was tried the number of times "
         "shown; *survived* counts the trials in which the bench behaved as specified (every "
@@ -452,6 +485,14 @@ def main(argv: list[str] | None = None) -> int:
                    "(and of each fault, unless --fault-repeat)")
     p.add_argument("--fault-repeat", type=int, default=None,
                    help="trials of each fault scenario (default: --repeat)")
+    p.add_argument("--stress-repeat", type=int, default=20,
+                   help="trials of each stress case (the 32,000-sample lockstep run with a "
+                        "CPU hog on every core, and with the recorder stopped for 2 s); "
+                        "0 leaves them out")
+    p.add_argument("--only", action="append", choices=sorted(FAULTS), metavar="FAULT",
+                   help="run only this fault scenario (repeatable; no test suites), e.g. "
+                        "--only lockstep_cpu_hogs --only lockstep_recorder_stopped "
+                        "--out /tmp/stress.md")
     p.add_argument("--out", type=Path, default=Path("docs/RELIABILITY.md"))
     p.add_argument("--repo", type=Path, default=Path.cwd(),
                    help="repository root (holds tests/)")
@@ -460,8 +501,8 @@ def main(argv: list[str] | None = None) -> int:
                         "bags/reliability_logs)")
     args = p.parse_args(argv)
     fault_repeat = args.repeat if args.fault_repeat is None else args.fault_repeat
-    if args.repeat < 1 or fault_repeat < 1:
-        p.error("--repeat and --fault-repeat must be >= 1")
+    if args.repeat < 1 or fault_repeat < 1 or args.stress_repeat < 0:
+        p.error("--repeat and --fault-repeat must be >= 1, --stress-repeat >= 0")
     if not (args.repo / "tests").is_dir():
         p.error(f"{args.repo} has no tests/ folder; run from the repository root or --repo")
     t0 = time.monotonic()
@@ -469,17 +510,22 @@ def main(argv: list[str] | None = None) -> int:
         os.environ["ROS_DOMAIN_ID"] = str(domain.domain_id)
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         bench_dds_environment()
+        only = frozenset(args.only) if args.only else None
         keep = (args.logs or bags_root() / "reliability_logs").resolve()
-        plan = fault_scenarios()
-        total = fault_repeat * len(plan[0]) + args.repeat * len(SUITES)
+        plan = fault_scenarios(only)
+        total = (sum(trial_count(name, fault_repeat, args.stress_repeat) for name in plan[0])
+                 + (0 if only else args.repeat * len(SUITES)))
         with ProgressBar("hyst_reliability", total, unit="trial") as bar:
             def progress(text: str) -> None:  # called once per trial (see run_faults)
                 bar.write(f"hyst_reliability: {text}")
                 bar.advance(text.split(":")[0])
 
-            faults = run_faults(fault_repeat, Path(tmp), progress, keep, plan)
-            suites = run_suites(args.repeat, args.repo.resolve(), Path(tmp), progress, keep)
-    text = render(faults, suites, args.repeat, time.monotonic() - t0, fault_repeat)
+            faults = run_faults(fault_repeat, Path(tmp), progress, keep, plan,
+                                args.stress_repeat)
+            suites = ({} if only else
+                      run_suites(args.repeat, args.repo.resolve(), Path(tmp), progress, keep))
+    text = render(faults, suites, args.repeat, time.monotonic() - t0, fault_repeat,
+                  args.stress_repeat, only)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     tmp_out = args.out.with_suffix(".md.tmp")
     tmp_out.write_text(text)
