@@ -174,7 +174,10 @@ def test_piped_into_head_the_rest_is_dropped_quietly(tmp_path):
 def test_controller_check_refuses_a_wallclock_bag(tmp_path):
     proc = subprocess.run(["hyst_experiment", "reluctance_stage_move", "--clock", "wallclock",
                            "--bags-dir", str(tmp_path), "--run-name", "wall",
-                           "--set", "hyst_plant.duration_s=0.05"],
+                           "--set", "hyst_plant.duration_s=0.05",
+                           # a wall-clock bag is all this needs, however many commands a
+                           # loaded machine misses
+                           "--set", "hyst_plant.bench.max_missed_fraction=1.0"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     proc = subprocess.run(["hyst_replay", str(tmp_path / "wall"), "--controller-check"],
