@@ -72,8 +72,11 @@ def test_layout_parser_and_fallbacks(tmp_path):
         w.add_topic(TopicInfo(topics.TRUTH, topics.JOINT_STATE, BENCH_QOS))
         for k, names in enumerate((("a", "b"), ("a", "b"), ("a", "c"))):
             w.write(topics.TRUTH, serialize_message(make_vector(k, names, [1.0, 2.0])), k, k)
-    with pytest.raises(ValueError, match="channels change at message 2"):
-        read_channel_vectors(tmp_path / "renamed", topics.TRUTH)
+    # a message of other channels (another publisher's) is left out and counted, not fatal
+    with pytest.warns(RuntimeWarning, match="1 message"):
+        renamed = read_channel_vectors(tmp_path / "renamed", topics.TRUTH)
+    assert (renamed.names, len(renamed), renamed.stray) == (("a", "b"), 2, 1)
+    assert renamed.t_ns.tolist() == [0, 1]
 
 
 def test_raw_messages_are_the_written_bytes(tmp_path):

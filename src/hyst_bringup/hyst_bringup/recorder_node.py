@@ -99,8 +99,10 @@ class RecorderParams:
     Attributes are documented by their :func:`param` descriptions.
     """
 
-    output_dir: str = param("bags", "directory that receives the run's bag directory")
-    run_name: str = param("", "bag directory name; empty: hyst_<yyyy_mm_dd-hh_mm_ss> (local time)")
+    output_dir: str = param("bags", "directory that receives the run's bag directory",
+                            read_only=True)
+    run_name: str = param("", "bag directory name; empty: hyst_<yyyy_mm_dd-hh_mm_ss> (local "
+                          "time)", read_only=True)
     qos_reliable: bool = param(True, "reliable (true) or best-effort subscriptions, as the plant's")
     qos_depth: int = param(1000, "history depth of the subscriptions", "", 1, 100000)
     end_timeout_s: float = param(5.0, "wall time to wait for the announced message counts "

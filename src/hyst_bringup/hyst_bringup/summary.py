@@ -39,8 +39,10 @@ class RunSummary:
         Unit of the tracked quantity.
     counters : dict
         The plant's counters (missed, stale, future and bad commands,
-        overruns) and the controller's (``controller_*``: bad and stale
-        samples, commands dropped by fault injection, sensor timeouts).
+        overruns), the controller's (``controller_*``: bad and stale
+        samples, commands dropped by fault injection, sensor timeouts), and
+        the samples and commands of another channel layout, left out of the
+        figures (``stray_samples``, ``stray_commands``).
     round_trip_s : dict
         Round-trip latency, publishing a sample to receiving its command:
         ``mean``, ``p99``, ``max`` [s] (empty when the bag has none).
@@ -123,8 +125,9 @@ def summarize(bag: Path, reference: str, output: str, unit: str) -> RunSummary:
     status = statuses.get("hyst_plant", {})
     controller = statuses.get("hyst_controller", {})
     t, e = tracking_error(bag, reference, output)
-    n_sensors = len(read_channel_vectors(bag, topics.SENSORS).t_ns)
-    n_commands = len(read_channel_vectors(bag, topics.COMMAND).t_ns)
+    sensors = read_channel_vectors(bag, topics.SENSORS)
+    commands = read_channel_vectors(bag, topics.COMMAND)
+    n_sensors, n_commands = len(sensors), len(commands)
     sim_time = float(status.get("sim_time_s", "nan"))
     wall = float(status.get("loop_wall_s", "nan"))
     counters = {k: int(status[k]) for k in ("missed_commands", "stale_commands",
@@ -132,6 +135,8 @@ def summarize(bag: Path, reference: str, output: str, unit: str) -> RunSummary:
                 if k in status}
     counters.update({f"controller_{k}": int(controller[k]) for k in (
         "bad_samples", "stale_samples", "dropped_commands", "sensor_timeouts") if k in controller})
+    # messages of another channel layout (another publisher's), left out of the figures
+    counters.update(stray_samples=sensors.stray, stray_commands=commands.stray)
     round_trip = {k: float(status[f"rtt_{k}_s"]) for k in ("mean", "p99", "max")
                   if f"rtt_{k}_s" in status}
     ae = np.abs(e)

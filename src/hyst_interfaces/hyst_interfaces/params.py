@@ -47,6 +47,9 @@ class ParamInfo:
         One-line description.
     choices : tuple of str
         Allowed values of a string parameter (empty: any string).
+    read_only : bool
+        Set once, at start: a node rejects a runtime change (its value is
+        used only when the node starts).
     """
 
     name: str
@@ -56,6 +59,7 @@ class ParamInfo:
     unit: str
     doc: str
     choices: tuple[str, ...]
+    read_only: bool = False
 
     def range_text(self) -> str:
         """Human-readable range, e.g. ``[0, 10] V`` or ``one of {a, b}``."""
@@ -103,7 +107,8 @@ def parameter_set(cls: type | None = None, *, prefix: str = "") -> Any:
 
 
 def param(default: Any, doc: str, unit: str = "", low: float | None = None,
-          high: float | None = None, choices: Sequence[str] = ()) -> Any:
+          high: float | None = None, choices: Sequence[str] = (), read_only: bool = False
+          ) -> Any:
     """Declare a leaf parameter field.
 
     Parameters
@@ -118,9 +123,12 @@ def param(default: Any, doc: str, unit: str = "", low: float | None = None,
         Inclusive bounds, applied to every element of an array parameter.
     choices : sequence of str, optional
         Allowed values of a string parameter.
+    read_only : bool, optional
+        The value is read once, at start; a runtime change is rejected
+        (``ParameterDescriptor.read_only``).
     """
     meta = {_META: dict(doc=doc, unit=unit, low=low, high=high,
-                        choices=tuple(choices))}
+                        choices=tuple(choices), read_only=read_only)}
     return dataclasses.field(default=default, metadata=meta)
 
 
@@ -160,36 +168,65 @@ def describe(cls: type, prefix: str = "") -> list[ParamInfo]:
     return out
 
 
+#: Range of a ROS integer parameter (int64).
+INT64_RANGE = (-2**63, 2**63 - 1)
+#: Longest value shown in an error message, characters.
+_SHOWN = 60
+
+
+def shown(value: Any) -> str:
+    """``repr(value)``, shortened to one readable piece of a message."""
+    try:
+        text = repr(value)
+    except ValueError:  # an integer beyond Python's int-to-text limit
+        return f"an integer of about {int(value.bit_length() * math.log10(2))} digits"
+    return text if len(text) <= _SHOWN else f"{text[:_SHOWN - 20]}...{text[-12:]} " \
+        f"({len(text)} characters)"
+
+
+def _as_float(name: str, value: int) -> float:
+    """An integer given for a float parameter, as a float (or a ParameterError)."""
+    try:
+        return float(value)
+    except OverflowError:
+        raise ParameterError(f"parameter '{name}' = {shown(value)} is too large for a "
+                             "float") from None
+
+
 def _check_value(info: ParamInfo, value: Any) -> None:
     expected = type(info.default)
     if expected is float and isinstance(value, int) and not isinstance(value, bool):
-        value = float(value)
+        value = _as_float(info.name, value)
     if expected is tuple:
         if not isinstance(value, (tuple, list)):
             raise ParameterError(
-                f"parameter '{info.name}' must be a list of numbers, got {value!r}")
+                f"parameter '{info.name}' must be a list of numbers, got {shown(value)}")
         values = list(value)
     else:
         if not isinstance(value, expected) or (expected is not bool and isinstance(value, bool)):
             raise ParameterError(
                 f"parameter '{info.name}' must be of type {expected.__name__}, "
-                f"got {type(value).__name__} {value!r}")
+                f"got {type(value).__name__} {shown(value)}")
         values = [value]
     if info.choices and value not in info.choices:
         raise ParameterError(
-            f"parameter '{info.name}' = {value!r} is not {info.range_text()}")
+            f"parameter '{info.name}' = {shown(value)} is not {info.range_text()}")
     for v in values:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             if expected is tuple:
                 raise ParameterError(
-                    f"parameter '{info.name}' must hold numbers, got {v!r}")
+                    f"parameter '{info.name}' must hold numbers, got {shown(v)}")
             continue
         if isinstance(v, float) and not math.isfinite(v):
             raise ParameterError(
-                f"parameter '{info.name}' = {v!r} is not finite; range {info.range_text()}")
+                f"parameter '{info.name}' = {shown(v)} is not finite; range {info.range_text()}")
         if (info.low is not None and v < info.low) or (info.high is not None and v > info.high):
             raise ParameterError(
-                f"parameter '{info.name}' = {v!r} is outside its range {info.range_text()}")
+                f"parameter '{info.name}' = {shown(v)} is outside its range {info.range_text()}")
+        if expected is int and not INT64_RANGE[0] <= v <= INT64_RANGE[1]:
+            raise ParameterError(
+                f"parameter '{info.name}' = {shown(v)} is outside the range of a ROS integer "
+                f"[-2^63, 2^63 - 1]")
 
 
 def check(obj: Any, prefix: str = "") -> None:
@@ -251,10 +288,10 @@ def _build(cls: type, values: Mapping[str, Any], prefix: str) -> Any:
         elif _leaf_meta(f) is not None and name in values:
             v = values[name]
             if isinstance(f.default, float) and isinstance(v, int) and not isinstance(v, bool):
-                v = float(v)
+                v = _as_float(name, v)
             if isinstance(f.default, tuple) and isinstance(v, list):
-                v = tuple(float(e) if isinstance(e, int) and not isinstance(e, bool) else e
-                          for e in v)
+                v = tuple(_as_float(name, e) if isinstance(e, int) and not isinstance(e, bool)
+                          else e for e in v)
             # check here, with the full dotted name, before the nested set's
             # own __post_init__ sees it under its short name
             _check_value(ParamInfo(name=name, default=f.default, **_leaf_meta(f)), v)

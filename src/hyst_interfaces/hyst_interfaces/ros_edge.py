@@ -36,7 +36,8 @@ _STAMP = struct.Struct("<iI")
 def _descriptor(info: ParamInfo) -> ParameterDescriptor:
     unit = f" [{info.unit}]" if info.unit else ""
     d = ParameterDescriptor(description=f"{info.doc}{unit}",
-                            additional_constraints=f"range {info.range_text()}")
+                            additional_constraints=f"range {info.range_text()}",
+                            read_only=info.read_only)
     numeric = isinstance(info.default, (int, float)) and not isinstance(info.default, bool)
     if numeric and (info.low is not None or info.high is not None):
         lo = -_BIG if info.low is None else info.low

@@ -21,7 +21,8 @@ import importlib
 from pathlib import Path
 from types import ModuleType
 
-import yaml
+from hyst_bringup.bag.reader import read_yaml_file
+from hyst_bringup.bag.stream import BagError
 
 #: Experiment type -> module that analyses it.
 ANALYSES: dict[str, str] = {
@@ -43,14 +44,40 @@ def analysis_module(kind: str) -> ModuleType:
 
 
 def bag_parameters(bag: Path) -> dict:
-    """The parameters of the run recorded in ``bag`` (its ``params.yaml``), by node."""
+    """The parameters of the run recorded in ``bag`` (its ``params.yaml``), by node.
+
+    Raises
+    ------
+    BagError
+        When ``params.yaml`` is not a ROS params file (a mapping of node
+        sections, each with a ``ros__parameters`` mapping).
+    """
     path = Path(bag) / "params.yaml"
     if not path.exists():
         return {}
-    doc = yaml.safe_load(path.read_text()) or {}
+    doc = read_yaml_file(path) or {}
+    if not isinstance(doc, dict) or not all(
+            isinstance(body, dict) and isinstance(body.get("ros__parameters", {}), dict)
+            for body in doc.values()):
+        raise BagError(f"{path} is not a ROS params file (node: {{ros__parameters: {{...}}}})")
     return {node: body.get("ros__parameters", {}) for node, body in doc.items()}
+
+
+def experiment_parameter(bag: Path, name: str) -> str:
+    """A text parameter of the bag's ``hyst_experiment`` section, "" when absent.
+
+    Raises
+    ------
+    BagError
+        When the value is not text.
+    """
+    value = bag_parameters(bag).get("hyst_experiment", {}).get(name, "")
+    if not isinstance(value, str):
+        raise BagError(f"{Path(bag) / 'params.yaml'}: hyst_experiment.{name} = {value!r} "
+                       "is not text")
+    return value
 
 
 def experiment_type(bag: Path) -> str:
     """The experiment type of a bag (``hyst_experiment.analysis``), "" when unknown."""
-    return bag_parameters(bag).get("hyst_experiment", {}).get("analysis", "")
+    return experiment_parameter(bag, "analysis")

@@ -18,7 +18,7 @@ from typing import Any
 import yaml
 
 from hyst_bringup.bag.reader import mcap_files, read_metadata
-from hyst_bringup.bag.stream import McapScan, ends_with_magic
+from hyst_bringup.bag.stream import BagError, McapScan, ends_with_magic
 
 
 @dataclass
@@ -155,16 +155,36 @@ def scan_bag(bag: Path | str) -> BagStats:
         if scan.header is not None:
             stats.profile, stats.library = scan.header.profile, scan.header.library
     stats.compression = sorted(compression)
-    if bag.is_dir() and (bag / "metadata.yaml").is_file():
+    if bag.is_dir() and (bag / "metadata.yaml").exists():
         stats.metadata = read_metadata(bag)
     return stats
+
+
+def offered_qos(scan: McapScan, ch: int) -> list[dict[str, Any]]:
+    """The ``offered_qos_profiles`` of a channel, a list of mappings.
+
+    Raises
+    ------
+    BagError
+        When the channel's metadata holds no list of mappings there.
+    """
+    channel = scan.channels[ch]
+    try:
+        qos = yaml.safe_load(channel.metadata.get("offered_qos_profiles", "") or "[]") or []
+    except yaml.YAMLError as e:
+        raise BagError(f"{scan.path}: channel {channel.topic}: offered_qos_profiles is not "
+                       f"valid YAML ({' '.join(str(e).split())})") from None
+    if not isinstance(qos, list) or not all(isinstance(q, dict) for q in qos):
+        raise BagError(f"{scan.path}: channel {channel.topic}: offered_qos_profiles is not "
+                       "a list of QoS mappings")
+    return qos
 
 
 def _topic(scan: McapScan, ch: int, topics: dict) -> TopicStats:
     channel = scan.channels[ch]
     if channel.topic in topics:
         return topics[channel.topic]
-    qos = yaml.safe_load(channel.metadata.get("offered_qos_profiles", "") or "[]") or []
+    qos = offered_qos(scan, ch)
     t = TopicStats(name=channel.topic, type=scan.topic_type(ch)[1],
                    serialization_format=channel.message_encoding,
                    type_hash=channel.metadata.get("topic_type_hash", ""), qos=qos)

@@ -24,9 +24,14 @@ import yaml
 from mcap.exceptions import McapError
 from mcap_ros2.decoder import DecoderFactory
 
-from hyst_bringup.bag.stream import McapScan
+from hyst_bringup.bag.stream import BagError, McapScan, regular_file
 
 _NS_PER_S = 1_000_000_000
+#: Largest YAML file of a bag read (``metadata.yaml``, ``params.yaml``) [bytes].
+MAX_YAML_BYTES = 16 * 1024 * 1024
+#: What ``mcap_ros2`` raises on a schema or message it cannot decode.
+_DECODE_ERRORS = (McapError, struct.error, ValueError, RuntimeError, IndexError,
+                  NotImplementedError, UnicodeDecodeError)
 
 
 @dataclass(frozen=True)
@@ -55,39 +60,92 @@ class BagMessage:
     message: Any
 
 
+def read_yaml_file(path: Path | str) -> Any:
+    """The YAML document of one file of a bag (``metadata.yaml``, ``params.yaml``).
+
+    Raises
+    ------
+    BagError
+        When the file is not a regular file, is larger than
+        :data:`MAX_YAML_BYTES`, is not UTF-8 or not valid YAML.
+    """
+    path = Path(path)
+    if regular_file(path).st_size > MAX_YAML_BYTES:
+        raise BagError(f"{path} is larger than {MAX_YAML_BYTES} bytes")
+    try:
+        with open(path, encoding="utf-8") as f:
+            return yaml.safe_load(f)
+    except UnicodeDecodeError as e:
+        raise BagError(f"{path} is not UTF-8 text: {e.reason} at byte {e.start}") from None
+    except (yaml.YAMLError, ValueError) as e:  # ValueError: an integer beyond Python's limit
+        raise BagError(f"{path} is not valid YAML: {' '.join(str(e).split())}") from None
+
+
 def read_metadata(bag_dir: Path | str) -> dict[str, Any]:
     """The ``rosbag2_bagfile_information`` mapping of a bag's ``metadata.yaml``.
 
     Raises
     ------
-    FileNotFoundError
-        When the bag has no ``metadata.yaml`` (its writer did not finish).
+    BagError
+        When the bag has no ``metadata.yaml`` (its writer did not finish), or
+        it is no rosbag2 metadata (see :func:`read_yaml_file`).
     """
     path = Path(bag_dir) / "metadata.yaml"
-    with open(path, encoding="utf-8") as f:
-        doc = yaml.safe_load(f)
-    if not isinstance(doc, dict) or "rosbag2_bagfile_information" not in doc:
-        raise ValueError(f"{path} is not rosbag2 metadata (no rosbag2_bagfile_information)")
+    doc = read_yaml_file(path)
+    if not isinstance(doc, dict) or not isinstance(doc.get("rosbag2_bagfile_information"),
+                                                   dict):
+        raise BagError(f"{path} is not rosbag2 metadata (no rosbag2_bagfile_information "
+                       "mapping)")
     return doc["rosbag2_bagfile_information"]
+
+
+def _inside(bag: Path, name: Any, where: str) -> Path:
+    """``bag / name`` for a file name of ``metadata.yaml`` that stays inside ``bag``."""
+    if not isinstance(name, str) or not name:
+        raise BagError(f"{bag / 'metadata.yaml'}: {where} = {name!r} is not a file name")
+    path = bag / name
+    root = bag.resolve()
+    if Path(name).is_absolute() or not path.resolve().is_relative_to(root):
+        raise BagError(f"{bag / 'metadata.yaml'}: {where} = {name!r} is outside the bag "
+                       f"folder {bag}")
+    return path
 
 
 def mcap_files(bag: Path | str) -> list[Path]:
     """The MCAP files of a bag: those named by ``metadata.yaml``, else ``*.mcap``.
 
-    ``bag`` may also be one ``.mcap`` file.
+    ``bag`` may also be one ``.mcap`` file. Every file is a regular file
+    inside the bag folder (a name of ``metadata.yaml`` that leads outside it,
+    by ``..``, an absolute path or a symbolic link, is refused).
+
+    Raises
+    ------
+    BagError
+        No bag at ``bag``, a file name that leaves the folder, a file that is
+        not a regular file, or no ``.mcap`` file.
     """
     bag = Path(bag)
-    if bag.is_file():
-        return [bag]
     if not bag.is_dir():
-        raise FileNotFoundError(f"no bag at {bag}")
-    if (bag / "metadata.yaml").is_file():
-        files = [bag / p for p in read_metadata(bag).get("relative_file_paths", [])]
-        if files and all(f.is_file() for f in files):
+        if not bag.exists():
+            raise BagError(f"no bag at {bag}")
+        regular_file(bag)
+        return [bag]
+    if (bag / "metadata.yaml").exists():
+        paths = read_metadata(bag).get("relative_file_paths", [])
+        if not isinstance(paths, list):
+            raise BagError(f"{bag / 'metadata.yaml'}: relative_file_paths is not a list")
+        files = [_inside(bag, p, f"relative_file_paths[{i}]") for i, p in enumerate(paths)]
+        if files and all(f.exists() for f in files):
+            for f in files:
+                regular_file(f)
             return files
     files = sorted(bag.glob("*.mcap"))
     if not files:
-        raise FileNotFoundError(f"bag {bag} holds no .mcap file")
+        raise BagError(f"bag {bag} holds no .mcap file")
+    for f in files:
+        if not f.resolve().is_relative_to(bag.resolve()):
+            raise BagError(f"{f} leads outside the bag folder {bag}")
+        regular_file(f)
     return files
 
 
@@ -115,17 +173,26 @@ def read_messages(bag_dir: Path | str, topics: Iterable[str] | None = None
         n = 0
         for ch, _, log, pub, data in scan.messages(wanted):
             decode = decoders.get(ch)
+            topic, type_name = scan.topic_type(ch)
             if decode is None:
                 channel = scan.channels[ch]
-                decode = factory.decoder_for(channel.message_encoding,
-                                             scan.schemas.get(channel.schema_id))
+                try:
+                    decode = factory.decoder_for(channel.message_encoding,
+                                                 scan.schemas.get(channel.schema_id))
+                except _DECODE_ERRORS as e:
+                    raise BagError(f"{path}: the schema of {topic} ({type_name}) does not "
+                                   f"parse: {e}") from None
                 if decode is None:
-                    raise McapError(f"{path}: no decoder for channel {channel.topic} "
-                                    f"({channel.message_encoding})")
+                    raise BagError(f"{path}: no decoder for channel {channel.topic} "
+                                   f"({channel.message_encoding})")
                 decoders[ch] = decode
             n += 1
-            topic, type_name = scan.topic_type(ch)
-            yield BagMessage(topic, type_name, log, pub, decode(bytes(data)))
+            try:
+                message = decode(bytes(data))
+            except _DECODE_ERRORS as e:
+                raise BagError(f"{path}: message {n} of {topic} ({type_name}) does not "
+                               f"decode: {e or type(e).__name__}") from None
+            yield BagMessage(topic, type_name, log, pub, message)
         if not scan.complete:
             warnings.warn(f"{path} ends early after {n} messages (its writer did not "
                           "finish)", RuntimeWarning, stacklevel=2)
@@ -190,12 +257,17 @@ class ChannelVectors:
         Channel names, in column order.
     values : numpy.ndarray of float64, shape (n, n_channels)
         Channel values in SI units (the messages' ``position``).
+    stray : int
+        Messages of the topic left out of the arrays: their channel names,
+        or the number of their values, differ from those of most of the
+        topic's messages (e.g. a command of another publisher).
     """
 
     topic: str
     t_ns: np.ndarray
     names: tuple[str, ...]
     values: np.ndarray
+    stray: int = 0
 
     @property
     def t_s(self) -> np.ndarray:
@@ -224,11 +296,9 @@ class ChannelVectors:
 def read_channel_vectors(bag_dir: Path | str, topic: str) -> ChannelVectors:
     """Read a ``JointState`` channel-vector topic into arrays.
 
-    Raises
-    ------
-    ValueError
-        When the channel names change within the topic, or a message's
-        ``position`` does not match its ``name`` list.
+    The arrays hold the messages with the topic's main layout, the channel
+    names most of its messages have (one value per name); the others are
+    counted in :attr:`ChannelVectors.stray`, with a ``RuntimeWarning``.
     """
     return read_channel_vector_topics(bag_dir, [topic])[topic]
 
@@ -284,30 +354,36 @@ def read_channel_vector_topics(bag_dir: Path | str, topics: Iterable[str]
 
 
 def _decode_each(bag_dir: Path | str, topic: str) -> ChannelVectors:
-    """Message-by-message decoding (any JointState layout)."""
-    stamps: list[int] = []
-    rows: list[Any] = []
-    names: tuple[str, ...] | None = None
+    """Message-by-message decoding (any JointState layout); the main layout's
+    messages go into the arrays, the others are counted as stray."""
+    decoded: list[tuple[tuple[str, ...], int, Any]] = []
+    layouts: dict[tuple[str, ...], int] = {}
+    malformed = 0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # warned once by the fast pass
         for m in read_messages(bag_dir, [topic]):
             msg = m.message
-            if names is None:
-                names = tuple(msg.name)
-            elif len(msg.name) != len(names) or tuple(msg.name) != names:
-                raise ValueError(f"{topic}: channels change at message {len(rows)}: "
-                                 f"{tuple(msg.name)} after {names}")
+            names = tuple(msg.name)
             if len(msg.position) != len(names):
-                raise ValueError(f"{topic}: message {len(rows)} has {len(msg.position)} "
-                                 f"positions for {len(names)} channels")
-            stamps.append(msg.header.stamp.sec * _NS_PER_S + msg.header.stamp.nanosec)
-            rows.append(msg.position)
-    names = names or ()
+                malformed += 1
+                continue
+            layouts[names] = layouts.get(names, 0) + 1
+            decoded.append((names, msg.header.stamp.sec * _NS_PER_S + msg.header.stamp.nanosec,
+                            msg.position))
+    # the main layout: the most frequent; on a tie the first seen
+    main = max(layouts, key=layouts.get) if layouts else ()
+    stamps = [t for names, t, _ in decoded if names == main]
+    rows = [position for names, _, position in decoded if names == main]
+    stray = len(decoded) - len(rows) + malformed
+    if stray:
+        warnings.warn(f"{topic}: {stray} message(s) left out: their channels differ from "
+                      f"the topic's {main} (or their values do not match their names)",
+                      RuntimeWarning, stacklevel=4)
     t_ns = np.array(stamps, dtype=np.int64)
-    values = (np.array(rows, dtype=np.float64).reshape(len(rows), len(names)))
+    values = (np.array(rows, dtype=np.float64).reshape(len(rows), len(main)))
     t_ns.flags.writeable = False
     values.flags.writeable = False
-    return ChannelVectors(topic, t_ns, names, values)
+    return ChannelVectors(topic, t_ns, main, values, stray)
 
 
 _CDR_LE = b"\x00\x01"

@@ -7,8 +7,13 @@ and indexes, and no ``metadata.yaml``; seeking readers (``ros2 bag info``,
 of the complete records (schemas and channel metadata as they were,
 message times and sequence numbers kept) goes into a new MCAP file written
 by :class:`~hyst_bringup.bag.writer.BagWriter`, with summary, indexes and a
-``metadata.yaml`` holding the real counts. The original file is kept as
-``<file>.orig``.
+``metadata.yaml`` holding the real counts.
+
+The repair writes only inside the bag folder: the new files go into a work
+folder there (``.repair``) and are swapped in only once they are complete;
+every file they replace is kept, the MCAP file as ``<file>.orig`` and
+``metadata.yaml`` as ``metadata.yaml.orig``. A repair that fails leaves the
+bag as it was.
 """
 
 from __future__ import annotations
@@ -17,12 +22,15 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
+from hyst_bringup.bag.info import offered_qos
 from hyst_bringup.bag.reader import mcap_files, read_metadata
-from hyst_bringup.bag.stream import McapScan, ends_with_magic
+from hyst_bringup.bag.stream import BagError, McapScan, ends_with_magic
 from hyst_bringup.bag.writer import BagWriter, TopicInfo
 
-#: Suffix of the original file kept by a repair.
+#: Suffix of the original files kept by a repair.
 ORIGINAL_SUFFIX = ".orig"
+#: The repair's work folder, inside the bag folder.
+WORK_DIR = ".repair"
 
 
 @dataclass(frozen=True)
@@ -54,7 +62,7 @@ class RepairReport:
 def needs_repair(bag: Path | str) -> bool:
     """True when the bag has no ``metadata.yaml`` or its MCAP file is not complete."""
     bag = Path(bag)
-    return not (bag / "metadata.yaml").is_file() or not all(
+    return not (bag / "metadata.yaml").exists() or not all(
         ends_with_magic(p) for p in mcap_files(bag))
 
 
@@ -70,47 +78,67 @@ def repair_bag(bag: Path | str, force: bool = False) -> RepairReport:
 
     Raises
     ------
+    BagError
+        When ``bag`` is not a bag folder (a ``.mcap`` file is refused: the
+        repair writes ``metadata.yaml`` beside it), holds more than one MCAP
+        file, or cannot be read (see :func:`~hyst_bringup.bag.reader.mcap_files`).
     FileExistsError
-        When ``<file>.orig`` exists already (an earlier repair).
-    ValueError
-        When the bag holds more than one MCAP file.
+        When a ``.orig`` file of an earlier repair exists.
     """
     bag = Path(bag)
+    if not bag.is_dir():
+        raise BagError(f"--repair takes a bag folder; {bag} is not one"
+                       + (f" (its folder: {bag.parent})" if bag.exists() else ""))
     files = mcap_files(bag)
     if len(files) != 1:
-        raise ValueError(f"bag {bag} holds {len(files)} MCAP files; the repair takes one")
+        raise BagError(f"bag {bag} holds {len(files)} MCAP files; the repair takes one")
     (path,) = files
     if not force and not needs_repair(bag):
         return RepairReport(bag, False, 0, 0, None)
+    metadata = bag / "metadata.yaml"
     original = path.with_name(path.name + ORIGINAL_SUFFIX)
-    if original.exists():
-        raise FileExistsError(f"{original} exists (an earlier repair); move it away first")
+    kept_metadata = metadata.with_name(metadata.name + ORIGINAL_SUFFIX)
+    for p in (original, kept_metadata):
+        if p.exists():
+            raise FileExistsError(f"{p} exists (an earlier repair); move it away first")
     custom: dict[str, str] = {}
-    if (bag / "metadata.yaml").is_file():
-        custom = dict(read_metadata(bag).get("custom_data") or {})
-    work = bag.parent / f".{bag.name}.repair"
+    if metadata.exists():
+        data = read_metadata(bag).get("custom_data") or {}
+        if not isinstance(data, dict):
+            raise BagError(f"{metadata}: custom_data is not a mapping")
+        custom = {str(k): str(v) for k, v in data.items()}
+    work = bag / WORK_DIR
+    if work.is_symlink() or (work.exists() and not work.is_dir()):
+        raise BagError(f"{work} is in the way of the repair's work folder; move it away")
     shutil.rmtree(work, ignore_errors=True)
     scan = McapScan(path)
     writer = BagWriter(work / bag.name, custom_data=custom, file_name=path.name)
-    writer.open()
-    added: set[int] = set()
     try:
-        for ch, seq, log, pub, data in scan.messages():
-            if ch not in added:
-                _add_channel(writer, scan, ch)
-                added.add(ch)
-            writer.write(scan.channels[ch].topic, bytes(data), log, pub, seq)
-        for ch in scan.channels:
-            if ch not in added:
-                _add_channel(writer, scan, ch)
-        dropped = path.stat().st_size - scan.bytes_read if not scan.complete else 0
-        writer.set_custom_data("hyst.repaired_from", original.name)
-        writer.set_custom_data("hyst.repair_dropped_bytes", dropped)
-    finally:
-        writer.finish()
+        writer.open()
+        added: set[int] = set()
+        try:
+            for ch, seq, log, pub, data in scan.messages():
+                if ch not in added:
+                    _add_channel(writer, scan, ch)
+                    added.add(ch)
+                writer.write(scan.channels[ch].topic, bytes(data), log, pub, seq)
+            for ch in scan.channels:
+                if ch not in added:
+                    _add_channel(writer, scan, ch)
+            dropped = path.stat().st_size - scan.bytes_read if not scan.complete else 0
+            writer.set_custom_data("hyst.repaired_from", original.name)
+            writer.set_custom_data("hyst.repair_dropped_bytes", dropped)
+        finally:
+            writer.finish()
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+    # every new file is complete: swap them in, keeping each original
     path.rename(original)
     writer.mcap_path.rename(path)
-    writer.metadata_path.replace(bag / "metadata.yaml")
+    if metadata.exists():
+        metadata.rename(kept_metadata)
+    writer.metadata_path.rename(metadata)
     shutil.rmtree(work, ignore_errors=True)
     return RepairReport(bag, True, writer.message_count, dropped, original)
 
@@ -118,7 +146,12 @@ def repair_bag(bag: Path | str, force: bool = False) -> RepairReport:
 def _add_channel(writer: BagWriter, scan: McapScan, ch: int) -> None:
     channel = scan.channels[ch]
     schema = scan.schemas.get(channel.schema_id)
-    topic = TopicInfo(channel.topic, schema.name if schema else "",
-                      channel.metadata.get("offered_qos_profiles", ""), channel.message_encoding)
-    writer.add_topic(topic, definition=schema.data if schema else None,
-                     topic_type_hash=channel.metadata.get("topic_type_hash", ""))
+    offered_qos(scan, ch)  # QoS the writer's metadata.yaml can take, or a BagError
+    try:
+        topic = TopicInfo(channel.topic, schema.name if schema else "",
+                          channel.metadata.get("offered_qos_profiles", ""),
+                          channel.message_encoding)
+        writer.add_topic(topic, definition=schema.data if schema else None,
+                         topic_type_hash=channel.metadata.get("topic_type_hash", ""))
+    except ValueError as e:  # a channel the bag format does not allow
+        raise BagError(f"{scan.path}: channel {ch} cannot be rewritten: {e}") from None

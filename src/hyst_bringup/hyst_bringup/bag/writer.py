@@ -390,8 +390,13 @@ class BagWriter:
                 self._file.close()
         finally:
             tmp = self.metadata_path.with_suffix(".yaml.tmp")
-            tmp.write_text(_dump({"rosbag2_bagfile_information": info}), encoding="utf-8")
-            tmp.replace(self.metadata_path)
+            try:
+                tmp.write_text(_dump({"rosbag2_bagfile_information": info}), encoding="utf-8")
+                tmp.replace(self.metadata_path)
+            except BaseException:
+                # a full disk or a read-only folder: no half-written metadata left behind
+                tmp.unlink(missing_ok=True)
+                raise
 
 
 def _dump(data: Any) -> str:

@@ -17,6 +17,7 @@ internals over time, plus the experiment module's own plots.
 ``--compare A B`` overlays two runs in those plots and prints their metrics
 side by side. ``--export csv|npz`` writes chosen topics and channels with
 time in seconds from the run start (the first ``/bench/sensors`` sample).
+Exit codes: see :data:`EXIT_CODES`.
 """
 
 from __future__ import annotations
@@ -30,9 +31,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from hyst_bringup.analysis.registry import analysis_module, bag_parameters, experiment_type
+from hyst_bringup.analysis.registry import analysis_module, experiment_parameter, experiment_type
 from hyst_bringup.bag.reader import (ChannelVectors, read_channel_vector_topics,
                                      read_channel_vectors)
+from hyst_bringup.bag.stream import BagError
 from hyst_bringup.summary import summarize, tracking_error
 from hyst_interfaces import topics
 
@@ -42,6 +44,10 @@ from hyst_interfaces import topics
 LOOP_INPUT = f"{topics.TRUTH}:true_coil1_current"
 LOOP_OUTPUT = f"{topics.TRUTH}:coil1_magnetising_current"
 EXPORT_FORMATS = ("csv", "npz")
+#: The exit codes, as ``--help`` prints them.
+EXIT_CODES = """exit codes:
+  0  done
+  2  bad arguments, or a bag that cannot be read (one line on stderr says why)"""
 
 
 # -- bags -----------------------------------------------------------------------
@@ -78,9 +84,8 @@ def run_start_ns(bag: Path) -> int:
 
 
 def _tracking(bag: Path) -> tuple[str, str, str]:
-    exp = bag_parameters(bag).get("hyst_experiment", {})
-    return (exp.get("tracking_reference", ""), exp.get("tracking_output", ""),
-            exp.get("tracking_unit", ""))
+    return tuple(experiment_parameter(bag, f"tracking_{k}")
+                 for k in ("reference", "output", "unit"))
 
 
 # -- metrics --------------------------------------------------------------------
@@ -288,6 +293,7 @@ def export(bag: Path, fmt: str, topic_names: Sequence[str], fields: Sequence[str
 def build_parser() -> argparse.ArgumentParser:
     """The command-line interface."""
     p = argparse.ArgumentParser(prog="hyst_analyze", description=__doc__.split("\n\n")[0],
+                                epilog=EXIT_CODES,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("bags", type=Path, nargs="*", help="bag folders, or folders of bags")
     p.add_argument("--compare", type=Path, nargs=2, metavar=("A", "B"),
@@ -339,8 +345,9 @@ def main(argv: list[str] | None = None) -> int:
                     files += experiment_plots(b, out / b.name if args.compare else out)
                 for f in files:
                     print(f"wrote {f}", file=sys.stderr)
-    except (FileNotFoundError, KeyError, ValueError) as e:
-        print(f"hyst_analyze: {e}", file=sys.stderr)
+    except (BagError, FileNotFoundError, KeyError, ValueError) as e:
+        text = e.args[0] if isinstance(e, KeyError) and e.args else e  # KeyError quotes
+        print(f"hyst_analyze: {text}", file=sys.stderr)
         return 2
     if args.json:
         print(json.dumps(results if len(results) > 1 else results[0], indent=2))

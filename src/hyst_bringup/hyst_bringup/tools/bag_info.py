@@ -4,10 +4,9 @@ The figures are counted from the MCAP file itself (one streaming pass, see
 :func:`hyst_bringup.bag.info.scan_bag`), so a bag cut short is described
 too; ``metadata.yaml`` is checked against the rosbag2 Jazzy format and
 against those counts. ``--repair`` rewrites a bag cut short (its writer
-killed) into a complete one and keeps the original as ``<file>.orig`` (see
-:mod:`hyst_bringup.bag.repair`). Exit codes: 0 a complete bag with valid
-metadata (or repaired), 1 a bag cut short or with metadata problems, 2 no
-bag at the path.
+killed) into a complete one and keeps the originals as ``<file>.orig`` and
+``metadata.yaml.orig`` (see :mod:`hyst_bringup.bag.repair`); it takes a bag
+folder. Exit codes: see :data:`EXIT_CODES`.
 """
 
 from __future__ import annotations
@@ -20,8 +19,14 @@ from pathlib import Path
 
 from hyst_bringup.bag.info import BagStats, metadata_problems, scan_bag
 from hyst_bringup.bag.repair import repair_bag
+from hyst_bringup.bag.stream import BagError
 
 _NS_PER_S = 1_000_000_000
+#: The exit codes, as ``--help`` prints them.
+EXIT_CODES = """exit codes:
+  0  a complete bag with valid metadata (or repaired)
+  1  a bag cut short or with metadata problems; --repair could not write its files
+  2  bad arguments, or no readable bag at the path (one line on stderr says why)"""
 
 
 def _time(ns: int) -> str:
@@ -52,18 +57,24 @@ def consistency_problems(stats: BagStats) -> list[str]:
     meta = stats.metadata
     problems = metadata_problems(meta)
     if meta.get("message_count") != stats.message_count:
-        problems.append(f"metadata.yaml counts {meta.get('message_count')} messages, "
+        problems.append(f"metadata.yaml counts {meta.get('message_count')!r} messages, "
                         f"the MCAP file holds {stats.message_count}")
-    for t in meta.get("topics_with_message_count") or []:
-        name = (t.get("topic_metadata") or {}).get("name")
+    listed = meta.get("topics_with_message_count")
+    for t in listed if isinstance(listed, list) else []:
+        # wrong types are reported by metadata_problems; here only what can be compared
+        topic = t.get("topic_metadata") if isinstance(t, dict) else None
+        name = topic.get("name") if isinstance(topic, dict) else None
+        if not isinstance(name, str):
+            continue
         found = stats.topics.get(name)
         if found is None:
             problems.append(f"metadata.yaml names topic {name}, the MCAP file has no channel")
         elif t.get("message_count") != found.count:
-            problems.append(f"{name}: metadata.yaml counts {t.get('message_count')}, "
+            problems.append(f"{name}: metadata.yaml counts {t.get('message_count')!r}, "
                             f"the MCAP file holds {found.count}")
-    if stats.message_count and (meta.get("starting_time") or {}).get(
-            "nanoseconds_since_epoch") != stats.start_ns:
+    start = meta.get("starting_time")
+    if stats.message_count and (start.get("nanoseconds_since_epoch") if isinstance(
+            start, dict) else None) != stats.start_ns:
         problems.append("metadata.yaml starting_time is not the first message's time")
     return problems
 
@@ -99,12 +110,14 @@ def table(stats: BagStats, problems: list[str]) -> str:
 
 def build_parser() -> argparse.ArgumentParser:
     """The command-line interface."""
-    p = argparse.ArgumentParser(prog="hyst_bag_info", description=__doc__.split("\n\n")[0])
-    p.add_argument("bag", type=Path, help="bag folder (or .mcap file)")
+    p = argparse.ArgumentParser(prog="hyst_bag_info", description=__doc__.split("\n\n")[0],
+                                epilog=EXIT_CODES,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("bag", type=Path, help="bag folder (or .mcap file, not with --repair)")
     p.add_argument("--json", action="store_true", help="print as JSON")
     p.add_argument("--repair", action="store_true",
-                   help="rewrite a bag cut short (summary, index, metadata.yaml); "
-                        "keeps the original as <file>.orig")
+                   help="rewrite a bag folder cut short (summary, index, metadata.yaml); "
+                        "keeps the originals as <file>.orig and metadata.yaml.orig")
     return p
 
 
@@ -121,9 +134,13 @@ def main(argv: list[str] | None = None) -> int:
             else:
                 print(f"{args.bag} is complete; nothing to repair", file=sys.stderr)
         stats = scan_bag(args.bag)
-    except (FileNotFoundError, FileExistsError, ValueError) as e:
+    except (BagError, FileExistsError) as e:
         print(f"hyst_bag_info: {e}", file=sys.stderr)
         return 2
+    except OSError as e:  # the repair could not write (full disk, read-only folder)
+        print(f"hyst_bag_info: {args.bag}: {'the repair failed (the bag is as it was): ' if args.repair else ''}{e}",
+              file=sys.stderr)
+        return 1
     problems = consistency_problems(stats)
     if args.json:
         print(json.dumps(dict(stats.as_dict(), problems=problems), indent=2))

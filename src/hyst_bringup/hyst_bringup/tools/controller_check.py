@@ -24,6 +24,7 @@ from typing import Iterable
 
 import numpy as np
 
+from hyst_bringup.analysis.registry import bag_parameters
 from hyst_bringup.bag.reader import iter_raw_messages
 from hyst_interfaces import topics
 
@@ -183,8 +184,9 @@ def check_controller(bag: Path | str, overrides: dict[str, str] | None = None, *
 
     bag = Path(bag)
     params = bag / "params.yaml"
-    if not params.is_file():
+    if not params.exists():
         raise FileNotFoundError(f"bag {bag} has no params.yaml (the run's parameters)")
+    bag_parameters(bag)  # a params file rcl can read, or a BagError
     overrides = dict(overrides or {})
     sensors = [m.data for m in iter_raw_messages(bag, [topics.SENSORS])]
     if not sensors:

@@ -17,8 +17,7 @@ times, ``--loop``: until stopped). ``--controller-check`` instead feeds the
 bag's ``/bench/sensors`` into a fresh controller node and compares its
 commands with the recorded ones (see :mod:`.controller_check`).
 
-Exit codes: 0 done (check: the commands match bit for bit), 1 mismatch, 2
-bad arguments or no bag, 130 stopped by SIGINT.
+Exit codes: see :data:`EXIT_CODES`.
 """
 
 from __future__ import annotations
@@ -33,9 +32,16 @@ from pathlib import Path
 from typing import Any, Iterable, Iterator
 
 from hyst_bringup.bag.reader import RawMessage, iter_raw_messages
+from hyst_bringup.bag.stream import BagError
 from hyst_interfaces import topics as bench_topics
 
 TIMINGS = ("log", "clock", "asap")
+#: The exit codes, as ``--help`` prints them.
+EXIT_CODES = """exit codes:
+  0    done (--controller-check: the commands match bit for bit)
+  1    --controller-check: a mismatch
+  2    bad arguments, or a bag that cannot be read (one line on stderr says why)
+  130  stopped by SIGINT"""
 _NS_PER_S = 1_000_000_000
 
 
@@ -133,8 +139,14 @@ def qos_from_offered(profiles: list[dict[str, Any]]) -> Any:
 
 
 def _message_class(type_name: str) -> type:
-    package, _, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{package}.msg"), name)
+    """The installed rclpy message class of ``pkg/msg/Type``; BagError when there is none."""
+    package, sep, name = type_name.partition("/msg/")
+    try:
+        if sep and package.isidentifier() and name.isidentifier():
+            return getattr(importlib.import_module(f"{package}.msg"), name)
+    except (ImportError, AttributeError):
+        pass
+    raise BagError(f"the bag's type {type_name!r} is not an installed message type")
 
 
 @dataclass
@@ -212,7 +224,9 @@ def _remap(text: str) -> tuple[str, str]:
 
 def build_parser() -> argparse.ArgumentParser:
     """The command-line interface."""
-    p = argparse.ArgumentParser(prog="hyst_replay", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="hyst_replay", description=__doc__.split("\n\n")[0],
+                                epilog=EXIT_CODES,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("bag", type=Path, help="bag folder")
     p.add_argument("--timing", choices=TIMINGS, default="log", help="time base (default log)")
     p.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1)")
@@ -248,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             result = check_controller(args.bag, parse_overrides(args.set),
                                       compare_internals=args.internals)
-        except (ValueError, FileNotFoundError) as e:
+        except (BagError, ValueError, FileNotFoundError) as e:
             print(f"hyst_replay: {e}", file=sys.stderr)
             return 2
         print(json.dumps(result.as_dict(), indent=2) if args.json else result.text())
@@ -267,7 +281,7 @@ def main(argv: list[str] | None = None) -> int:
             report = replay(args.bag, options, node, args.wait_for_subscribers)
         except KeyboardInterrupt:
             return 130
-        except ValueError as e:
+        except (BagError, ValueError) as e:
             print(f"hyst_replay: {e}", file=sys.stderr)
             return 2
         finally:

@@ -78,7 +78,7 @@ class ForceLimitsParams:
 class ForceControllerParams:
     """All parameters of the fixed-target force controller."""
 
-    sample_time_s: float = param(0.5e-3, "controller sample time", "s", 1e-5, 0.1)
+    sample_time_s: float = param(0.5e-3, "controller sample time", "s", 1e-5, 0.1, read_only=True)
     compensation: str = param("none", "current compensator", choices=COMPENSATION_KINDS)
     reference: ReferenceProfileParams = group(ReferenceProfileParams)
     model: ForceModelParams = group(ForceModelParams)

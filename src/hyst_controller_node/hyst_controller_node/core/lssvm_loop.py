@@ -87,7 +87,7 @@ class LssvmLoopParams:
         specification, reference signal).
     """
 
-    sample_time_s: float = param(2e-3, "controller sample time", "s", 1e-6, 0.1)
+    sample_time_s: float = param(2e-3, "controller sample time", "s", 1e-6, 0.1, read_only=True)
     law: str = param(LAW_RST, "feedback law", choices=(LAW_RST, LAW_PID, LAW_NONE))
     compensation: str = param("lssvm", "inverse-hysteresis feedforward",
                               choices=("none", "lssvm"))

@@ -68,7 +68,7 @@ class OpenLoopSineParams:
         Amplifier gain estimate and command range.
     """
 
-    sample_time_s: float = param(1e-4, "controller sample time", "s", 1e-6, 0.1)
+    sample_time_s: float = param(1e-4, "controller sample time", "s", 1e-6, 0.1, read_only=True)
     frequency_hz: float = param(1.0, "sine frequency", "Hz", 1e-3, 1e3)
     amplitudes_a: tuple = param((0.1, 0.2, 0.3, 0.4, 0.5), "current amplitudes, in the "
                                 "order played", "A", 0.0, 10.0)

@@ -42,7 +42,7 @@ class OpenLoopSignalParams:
         Sensor and command channels and the command range.
     """
 
-    sample_time_s: float = param(2e-3, "controller sample time", "s", 1e-6, 0.1)
+    sample_time_s: float = param(2e-3, "controller sample time", "s", 1e-6, 0.1, read_only=True)
     kind: str = param(SINE, "signal kind (see references)", choices=REFERENCE_KINDS)
     offset_v: float = param(50.0, "offset added to every kind", "V", -1e3, 1e3)
     amplitude_v: float = param(70.0, "amplitude (sine, reversals, decaying_sine, "

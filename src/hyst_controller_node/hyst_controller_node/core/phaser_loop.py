@@ -70,7 +70,7 @@ class PhaserLoopParams:
         Parameter groups.
     """
 
-    sample_time_s: float = param(2e-3, "controller sample time", "s", 1e-6, 0.1)
+    sample_time_s: float = param(2e-3, "controller sample time", "s", 1e-6, 0.1, read_only=True)
     feedforward: bool = param(True, "nominal inverse static gain feedforward of the reference")
     phaser: PhaserOptions = group(PhaserOptions)
     io: SisoIoParams = group(SisoIoParams)

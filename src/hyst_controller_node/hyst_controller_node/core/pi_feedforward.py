@@ -144,7 +144,7 @@ class LatmPiParams:
         Parameter groups.
     """
 
-    sample_time_s: float = param(1e-4, "controller sample time", "s", 1e-6, 0.1)
+    sample_time_s: float = param(1e-4, "controller sample time", "s", 1e-6, 0.1, read_only=True)
     feedforward: str = param("nn", "inverse-hysteresis feedforward", choices=("none", "ja", "nn"))
     ja_model_file: str = param("package://hyst_bringup/models/latm_ja_inverse.npz",
                                "JA-inverse model file (path or package:// URI)")

@@ -178,7 +178,7 @@ class PseudoControlParams:
         Parameter groups.
     """
 
-    sample_time_s: float = param(1e-3, "controller sample time", "s", 1e-6, 0.1)
+    sample_time_s: float = param(1e-3, "controller sample time", "s", 1e-6, 0.1, read_only=True)
     law: str = param("pseudo_control", "control law", choices=("pseudo_control", "pid"))
     v_offset: float = param(0.0, "drive at f_hat = 0 (and the PID's zero)", "V", -1e4, 1e4)
     velocity_filter_hz: float = param(100.0, "low-pass of the differentiated displacement",

@@ -8,7 +8,7 @@ group (conventionally ``io``), e.g.::
 
     @parameter_set
     class MyLoopParams:
-        sample_time_s: float = param(2e-3, "controller sample time", "s", 1e-6, 0.1)
+        sample_time_s: float = param(2e-3, "controller sample time", "s", 1e-6, 0.1, read_only=True)
         io: SisoIoParams = group(SisoIoParams)
 
     class MyLoop:

@@ -128,7 +128,7 @@ class StageLimitsParams:
 class StageControllerParams:
     """All parameters of the stage position controller."""
 
-    sample_time_s: float = param(0.5e-3, "controller sample time", "s", 1e-5, 0.1)
+    sample_time_s: float = param(0.5e-3, "controller sample time", "s", 1e-5, 0.1, read_only=True)
     compensation: str = param("none", "current compensator", choices=COMPENSATION_KINDS)
     setpoint: SetpointParams = group(SetpointParams)
     pid: PositionPidParams = group(PositionPidParams)
