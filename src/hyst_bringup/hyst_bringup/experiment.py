@@ -42,13 +42,15 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from hyst_bringup.bag.stream import BagError
+from hyst_bringup.bag.writer import bag_name_problem
 from hyst_bringup.scenarios import (CONTROLLER, PLANT, RECORDER,
                                     Scenario, bags_root, load_scenario,
                                     write_params_file)
 from hyst_bringup.summary import final_statuses, summarize
 from hyst_controller_node.core.current import COMPENSATION_KINDS
 from hyst_interfaces.domains import isolate_run
-from hyst_interfaces.params import ParameterError
+from hyst_interfaces.params import ParameterError, shown
 from hyst_interfaces.ros_edge import LocalTap, make_executor, ros_session, spin_some
 
 EXIT_FAILURE, EXIT_INVALID = 1, 2
@@ -341,9 +343,20 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INVALID
     exp = scenario.experiment
     bags_dir = (args.bags_dir or bags_root()).resolve()
-    bags_dir.mkdir(parents=True, exist_ok=True)
+    try:  # a folder the recorder can write into, or exit 2 before anything starts
+        bags_dir.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=bags_dir):
+            pass
+    except OSError as e:
+        print(f"hyst_experiment: bags folder {bags_dir} cannot be written: "
+              f"{e.strerror or e}", file=sys.stderr)
+        return EXIT_INVALID
     run_name = args.run_name or _unique_run_name(
         bags_dir, f"{scenario.name}_{time.strftime('%Y%m%d_%H%M%S')}")
+    problem = bag_name_problem(run_name)
+    if problem:
+        print(f"hyst_experiment: run name {shown(run_name)} {problem}", file=sys.stderr)
+        return EXIT_INVALID
     if (bags_dir / run_name).exists():
         print(f"hyst_experiment: bag {bags_dir / run_name} exists already", file=sys.stderr)
         return EXIT_INVALID
@@ -371,13 +384,26 @@ def main(argv: list[str] | None = None) -> int:
             for s, h in old.items():
                 signal.signal(s, h)
         if req.bag.is_dir():
-            shutil.copy(params_file, req.bag / "params.yaml")
+            try:
+                shutil.copy(params_file, req.bag / "params.yaml")
+            except OSError as e:  # a full disk: no half-written params.yaml in the bag
+                (req.bag / "params.yaml").unlink(missing_ok=True)
+                print(f"hyst_experiment: cannot write {req.bag / 'params.yaml'}: "
+                      f"{e.strerror or e}", file=sys.stderr)
+                code = code or EXIT_FAILURE
     wall = time.monotonic() - t0
     if not (req.bag / "metadata.yaml").exists():
-        print(f"hyst_experiment: no bag was written at {req.bag}", file=sys.stderr)
+        print(f"hyst_experiment: the bag at {req.bag} is cut short (no metadata.yaml; "
+              "hyst_bag_info --repair recovers its chunks)" if any(req.bag.glob("*.mcap"))
+              else f"hyst_experiment: no bag was written at {req.bag}", file=sys.stderr)
         return code or EXIT_FAILURE
-    summary = summarize(req.bag, exp.tracking_reference, exp.tracking_output, exp.tracking_unit)
-    timing = run_timing(req.bag)
+    try:
+        summary = summarize(req.bag, exp.tracking_reference, exp.tracking_output,
+                            exp.tracking_unit)
+        timing = run_timing(req.bag)
+    except BagError as e:  # the bag is kept; it is what it is
+        print(f"hyst_experiment: the bag cannot be summarised: {e}", file=sys.stderr)
+        return code or EXIT_FAILURE
     if args.json:
         out = {"scenario": scenario.name, "launch_mode": req.launch_mode,
                "ros_domain_id": int(os.environ["ROS_DOMAIN_ID"]),

@@ -71,9 +71,9 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.time import Time
 
-from hyst_bringup.bag.writer import BagWriter, TopicInfo
+from hyst_bringup.bag.writer import BagWriter, TopicInfo, bag_name_problem
 from hyst_interfaces import topics
-from hyst_interfaces.params import ParameterError, flatten, param, parameter_set
+from hyst_interfaces.params import ParameterError, flatten, param, parameter_set, shown
 from hyst_interfaces.ros_edge import LocalTap, declare_parameter_set, qos_profile, run_node
 from hyst_interfaces.topics import QosSpec
 
@@ -121,9 +121,9 @@ class RecorderParams:
         """Cross-parameter rules (after every range check)."""
         if not self.output_dir:
             raise ParameterError("parameter 'output_dir' must not be empty")
-        if "/" in self.run_name or self.run_name in (".", ".."):
-            raise ParameterError(
-                f"parameter 'run_name' = {self.run_name!r} must be a plain directory name")
+        problem = bag_name_problem(self.run_name) if self.run_name else None
+        if problem:
+            raise ParameterError(f"parameter 'run_name' = {shown(self.run_name)} {problem}")
 
 
 def default_run_name(now: datetime | None = None) -> str:
@@ -167,6 +167,7 @@ class RecorderNode(Node):
         super().__init__("hyst_recorder", **kwargs)
         self.params: RecorderParams = declare_parameter_set(self, RecorderParams)
         self.run_name = self.params.run_name or default_run_name()
+        self._write_error = ""  # why the bag could not be written, once it could not
         self.bag_dir = Path(self.params.output_dir) / self.run_name
         custom = {"hyst.run_name": self.run_name}
         custom.update({f"hyst.recorder.{k}": str(v) for k, v in flatten(self.params).items()})
@@ -309,8 +310,17 @@ class RecorderNode(Node):
         with self._lock:
             if self._done:
                 return
-            self._writer.write(topic, data, log_ns, info.get("source_timestamp") or log_ns,
-                               info.get("publication_sequence_number") or 0)
+            try:
+                self._writer.write(topic, data, log_ns, info.get("source_timestamp") or log_ns,
+                                   info.get("publication_sequence_number") or 0)
+            except OSError as e:  # a full disk, a folder gone read-only: stop recording
+                self._write_error = f"{e.strerror or e}"
+        if self._write_error:
+            self.get_logger().error(f"cannot write the bag {self.bag_dir}: {self._write_error}; "
+                                    "recording stopped (hyst_bag_info --repair recovers the "
+                                    "chunks written)")
+            self.finish()
+            return
         if topic == topics.DIAGNOSTICS and not (self._end_state and self._controller_final):
             self._on_diagnostics(data)
 
@@ -416,7 +426,15 @@ class RecorderNode(Node):
             w.set_custom_data("hyst.end_state", self._end_state or "interrupted")
             w.set_custom_data("hyst.expected_counts", json.dumps(self._expected, sort_keys=True))
             w.set_custom_data("hyst.missing_counts", json.dumps(self._missing, sort_keys=True))
-            w.finish()
+            try:
+                w.finish()
+            except OSError as e:
+                self._write_error = self._write_error or f"{e.strerror or e}"
+        if self._write_error:
+            (self.get_logger() if self.context.ok() else rclpy.logging.get_logger(
+                self.get_name())).error(f"bag {self.bag_dir} is cut short: "
+                                        f"{self._write_error}")
+            return
         got = ", ".join(f"{t} {counts[t]}" + (f"/{self._expected[t]}" if t in self._expected
                                               else "") for t in counts)
         # after a SIGINT the context is shut down and /rosout is gone
@@ -433,8 +451,9 @@ class RecorderNode(Node):
 
     @property
     def exit_code(self) -> int:
-        """0 when the bag holds every announced message, 1 when some are missing."""
-        return 1 if self._missing else 0
+        """0 when the bag holds every announced message, 1 when some are missing or
+        the bag could not be written."""
+        return 1 if self._missing or self._write_error else 0
 
     def destroy_node(self) -> None:
         """Finish the bag, then destroy the node."""

@@ -24,9 +24,11 @@ from typing import Any, Mapping
 import yaml
 
 from hyst_bringup.analysis.registry import ANALYSES
+from hyst_bringup.bag.reader import yaml_error_text
 from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_controller_node.node_params import ControllerNodeParams
-from hyst_interfaces.params import ParameterError, build, describe, flatten, param, parameter_set
+from hyst_interfaces.params import (ParameterError, build, describe, flatten, param,
+                                    parameter_set, shown)
 from hyst_plant_node.core.registry import PLANT_MODELS
 from hyst_plant_node.node_params import BenchParams, PlantSelection
 
@@ -106,6 +108,8 @@ def scenario_path(name_or_path: str) -> Path:
     """Resolve a scenario name (``config/<name>.yaml``) or a path to a YAML file."""
     p = Path(name_or_path)
     if p.suffix in (".yaml", ".yml") and p.exists():
+        if not p.is_file():
+            raise ParameterError(f"scenario {p} is not a file")
         return p
     candidate = config_dir() / f"{name_or_path}.yaml"
     if candidate.exists():
@@ -166,16 +170,24 @@ def parse_override(text: str) -> tuple[str, str, Any]:
                              f"e.g. hyst_plant.seed=3")
     key, raw = text.split("=", 1)
     section, name = key.split(".", 1)
-    return section, name, yaml.safe_load(raw)
+    try:
+        return section, name, yaml.safe_load(raw)
+    except (yaml.YAMLError, ValueError) as e:  # ValueError: an integer beyond Python's limit
+        raise ParameterError(f"override {key}: value {shown(raw)} is not valid YAML "
+                             f"({yaml_error_text(e)})") from None
 
 
 def load_scenario(name_or_path: str, overrides: list[str] = ()) -> Scenario:
     """Load a scenario, apply ``node.parameter=value`` overrides and check it all."""
     path = scenario_path(name_or_path)
     try:
-        doc = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as e:
-        raise ParameterError(f"{path}: not valid YAML: {e}") from None
+        doc = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    except UnicodeDecodeError as e:
+        raise ParameterError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+    except OSError as e:
+        raise ParameterError(f"{path}: cannot be read: {e.strerror or e}") from None
+    except (yaml.YAMLError, ValueError) as e:  # ValueError: an integer beyond Python's limit
+        raise ParameterError(f"{path}: not valid YAML: {yaml_error_text(e)}") from None
     if not isinstance(doc, dict):
         raise ParameterError(f"{path}: expected a mapping of node sections")
     sections: dict[str, dict[str, Any]] = {}
@@ -196,9 +208,43 @@ def load_scenario(name_or_path: str, overrides: list[str] = ()) -> Scenario:
             resolved[section].update(flatten(built, prefix))
         if "use_sim_time" in values:
             resolved[section]["use_sim_time"] = bool(values["use_sim_time"])
+    check_across_nodes(resolved)
     experiment = build(ExperimentParams, sections.get(EXPERIMENT, {}))
     return Scenario(name=path.stem, path=path, experiment=experiment, sections=sections,
                     resolved=resolved)
+
+
+#: Sensor subscribers a run starts: the controller and the recorder.
+RUN_SENSOR_SUBSCRIBERS = 2
+
+
+def check_across_nodes(resolved: Mapping[str, Mapping[str, Any]]) -> None:
+    """Rules that tie the nodes of a run together.
+
+    The controller's sample time is the plant's (the controller's laws are
+    discretised with it; a controller of another sample time would run
+    silently wrong), and the plant waits for every sensor subscriber the run
+    starts (with fewer it would start before the recorder or the controller
+    listens, and the bag would lack the run's start).
+
+    Raises
+    ------
+    ParameterError
+        Naming both parameters and their values.
+    """
+    plant, controller = resolved.get(PLANT, {}), resolved.get(CONTROLLER, {})
+    dt_plant, dt_controller = plant.get("sample_time_s"), controller.get("sample_time_s")
+    if dt_plant is not None and dt_controller is not None and dt_plant != dt_controller:
+        raise ParameterError(
+            f"{CONTROLLER}.sample_time_s = {dt_controller:g} s differs from "
+            f"{PLANT}.sample_time_s = {dt_plant:g} s; the controller runs at the plant's "
+            "sample time")
+    wait = plant.get("bench.wait_for_subscribers", RUN_SENSOR_SUBSCRIBERS)
+    if wait < RUN_SENSOR_SUBSCRIBERS:
+        raise ParameterError(
+            f"{PLANT}.bench.wait_for_subscribers = {wait}: a run starts "
+            f"{RUN_SENSOR_SUBSCRIBERS} sensor subscribers (controller, recorder); with fewer "
+            "the plant starts before they listen and the bag lacks the run's start")
 
 
 def _flatten_yaml(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:

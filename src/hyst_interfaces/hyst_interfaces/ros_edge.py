@@ -448,6 +448,9 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
             except (ParameterError, FileExistsError) as e:
                 print(f"invalid parameter: {e}", file=sys.stderr)
                 return 2
+            except OSError as e:  # e.g. a recorder's bag folder that cannot be written
+                print(f"cannot start: {e}", file=sys.stderr)
+                return 2
             executor = make_executor(executor_name)
             executor.add_node(node)
             while rclpy.ok() and not stopped_by and not getattr(node, "done", False):

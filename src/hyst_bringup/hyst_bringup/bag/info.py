@@ -17,7 +17,7 @@ from typing import Any
 
 import yaml
 
-from hyst_bringup.bag.reader import mcap_files, read_metadata
+from hyst_bringup.bag.reader import mcap_files, read_metadata, yaml_error_text
 from hyst_bringup.bag.stream import BagError, McapScan, ends_with_magic
 
 
@@ -173,7 +173,7 @@ def offered_qos(scan: McapScan, ch: int) -> list[dict[str, Any]]:
         qos = yaml.safe_load(channel.metadata.get("offered_qos_profiles", "") or "[]") or []
     except yaml.YAMLError as e:
         raise BagError(f"{scan.path}: channel {channel.topic}: offered_qos_profiles is not "
-                       f"valid YAML ({' '.join(str(e).split())})") from None
+                       f"valid YAML ({yaml_error_text(e)})") from None
     if not isinstance(qos, list) or not all(isinstance(q, dict) for q in qos):
         raise BagError(f"{scan.path}: channel {channel.topic}: offered_qos_profiles is not "
                        "a list of QoS mappings")

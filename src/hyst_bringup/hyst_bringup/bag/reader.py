@@ -60,6 +60,15 @@ class BagMessage:
     message: Any
 
 
+def yaml_error_text(error: Exception) -> str:
+    """One line saying why YAML text did not load (the problem and where)."""
+    problem = getattr(error, "problem", None)
+    mark = getattr(error, "problem_mark", None)
+    if problem and mark is not None:
+        return f"{problem} at line {mark.line + 1}, column {mark.column + 1}"
+    return " ".join(str(error).split())
+
+
 def read_yaml_file(path: Path | str) -> Any:
     """The YAML document of one file of a bag (``metadata.yaml``, ``params.yaml``).
 
@@ -78,7 +87,7 @@ def read_yaml_file(path: Path | str) -> Any:
     except UnicodeDecodeError as e:
         raise BagError(f"{path} is not UTF-8 text: {e.reason} at byte {e.start}") from None
     except (yaml.YAMLError, ValueError) as e:  # ValueError: an integer beyond Python's limit
-        raise BagError(f"{path} is not valid YAML: {' '.join(str(e).split())}") from None
+        raise BagError(f"{path} is not valid YAML: {yaml_error_text(e)}") from None
 
 
 def read_metadata(bag_dir: Path | str) -> dict[str, Any]:

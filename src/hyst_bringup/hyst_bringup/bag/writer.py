@@ -46,6 +46,27 @@ DEFAULT_CHUNK_SIZE = 256 * 1024
 _NS_PER_S = 1_000_000_000
 #: BagWriter's compression names -> the MCAP chunk compression field.
 _COMPRESSION = {"zstd": "zstd", "lz4": "lz4", "none": ""}
+#: Longest bag folder name [bytes of UTF-8]: its files (``<name>_0.mcap.orig``) must
+#: stay within the 255 bytes a file name can have.
+MAX_BAG_NAME_BYTES = 200
+
+
+def bag_name_problem(name: str) -> str | None:
+    """Why ``name`` cannot name a bag folder (None when it can).
+
+    A bag name is one plain folder name: not empty, not ``.`` or ``..``,
+    without ``/`` or NUL, at most :data:`MAX_BAG_NAME_BYTES` bytes.
+    """
+    if not name:
+        return "is empty"
+    if name in (".", ".."):
+        return "is not a folder name"
+    if "/" in name or "\0" in name:
+        return "must be one folder name, without '/'"
+    size = len(name.encode("utf-8", "surrogateescape"))
+    if size > MAX_BAG_NAME_BYTES:
+        return f"is {size} bytes long; at most {MAX_BAG_NAME_BYTES}"
+    return None
 
 
 def _policy_name(policy: Any) -> str:
