@@ -141,3 +141,51 @@ def test_runtime_change_out_of_range_is_rejected_with_the_reason(graph):
     assert not choice.successful and "compensation" in choice.reason
     (good,) = node.set_parameters([Parameter("pid.kp", value=4.0e5)])
     assert good.successful and node.core.params.pid.kp == 4.0e5
+
+
+@pytest.mark.parametrize("node_cls, name, value", [
+    (ControllerNode, "sample_time_s", 1e-3),   # the controller's laws were discretised with it
+    (PlantNode, "sample_time_s", 1e-3),        # the simulator's step was made with it
+    (RecorderNode, "output_dir", "/tmp/elsewhere"),  # the bag is open already
+    (RecorderNode, "run_name", "other"),
+])
+def test_parameters_read_at_start_reject_runtime_changes(graph, tmp_path, node_cls, name,
+                                                         value):
+    overrides = ([Parameter("output_dir", value=str(tmp_path))] if node_cls is RecorderNode
+                 else [])
+    node = graph.add(node_cls(context=graph.context, parameter_overrides=overrides))
+    before = node.get_parameter(name).value
+    (result,) = node.set_parameters([Parameter(name, value=value)])
+    assert not result.successful and "read-only" in result.reason
+    assert node.get_parameter(name).value == before
+    assert node.describe_parameter(name).read_only
+
+
+def test_a_stray_command_of_other_channels_is_counted_not_fatal(graph, tmp_path, capsys):
+    """A command of other channel names after the sample's answer: the plant ignores it
+    (stale); the summary and hyst_analyze read the bag and count the stray command."""
+    from hyst_bringup.summary import summarize
+    from hyst_bringup.tools import analyze
+
+    class WithStranger(ScriptedController):
+        def _on_sensors(self, msg):
+            super()._on_sensors(msg)
+            if self.k == 4:  # another publisher's layout on the command topic
+                self._pub.publish(make_vector(vector_stamp_ns(msg), ("valve",), [1.0]))
+
+    recorder = graph.add(RecorderNode(context=graph.context, parameter_overrides=[
+        Parameter("output_dir", value=str(tmp_path)), Parameter("run_name", value="run"),
+        Parameter("end_timeout_s", value=2.0)]))
+    graph.add(WithStranger(graph.context, lambda k: [1.0, 1.0]))
+    plant = graph.add(PlantNode(context=graph.context,
+                                parameter_overrides=[Parameter("duration_s", value=0.05)]))
+    assert graph.spin_until(lambda: recorder.done, 20.0)
+    bag = tmp_path / "run"
+    with pytest.warns(RuntimeWarning, match="1 message"):
+        commands = read_channel_vectors(bag, topics.COMMAND)
+    assert commands.stray == 1 and commands.names == (topics.AMP1_VOLTAGE, topics.AMP2_VOLTAGE)
+    assert plant.state == topics.STATE_FINISHED and plant.stale_commands == 1
+    summary = summarize(bag, "/bench/truth:true_position", "/bench/truth:true_position", "m")
+    assert summary.counters["stray_commands"] == 1 and summary.commands == len(commands)
+    assert summary.counters["stray_samples"] == 0
+    assert analyze.main([str(bag), "--json"]) == 0, capsys.readouterr().err

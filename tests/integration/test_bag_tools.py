@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -18,7 +19,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from hyst_bringup.analysis import registry
 from hyst_bringup.bag import iter_raw_messages, read_channel_vectors
-from hyst_bringup.tools import analyze
+from hyst_bringup.tools import analyze, bag_info, replay
 from hyst_bringup.tools.controller_check import check_controller
 from hyst_bringup.tools.replay import ReplayOptions, clock_stamp_ns, timed
 from hyst_interfaces import topics
@@ -232,3 +233,141 @@ def test_rosbags_and_the_fast_reader_agree_on_every_topic(runs):
         vec = read_channel_vectors(a, topic)
         np.testing.assert_array_equal(np.array([m.position for m in decoded[topic]]), vec.values)
         assert vec.names == tuple(decoded[topic][0].name)
+
+
+# -- hostile bags -------------------------------------------------------------------
+MAGIC = b"\x89MCAP0\r\n"
+
+
+def _set_metadata(bag, key, value):
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())
+    meta["rosbag2_bagfile_information"][key] = value
+    (bag / "metadata.yaml").write_text(yaml.safe_dump(meta))
+
+
+def _flip(bag):
+    path = bag / "a_0.mcap"
+    data = bytearray(path.read_bytes())
+    for i in range(200, len(data) - 200, 997):  # inside the chunks
+        data[i] ^= 0x5A
+    path.write_bytes(bytes(data))
+
+
+#: name -> (mutation of a copy of run a, words of the one line on stderr)
+HOSTILE = {
+    "under 8 bytes": (lambda b: (b / "a_0.mcap").write_bytes(MAGIC[:5]), "no magic"),
+    "empty": (lambda b: (b / "a_0.mcap").write_bytes(b""), "no magic"),
+    "random bytes": (lambda b: (b / "a_0.mcap").write_bytes(
+        np.random.default_rng(1).bytes(5000)), "no magic"),
+    "random body with the magic": (lambda b: (b / "a_0.mcap").write_bytes(
+        MAGIC + np.random.default_rng(2).bytes(5000)), "not a header"),
+    "flipped bytes": (_flip, "record at byte"),
+    "metadata.yaml not YAML": (lambda b: (b / "metadata.yaml").write_text(
+        "rosbag2_bagfile_information: [1, 2\n"), "not valid YAML"),
+    "metadata.yaml not UTF-8": (lambda b: (b / "metadata.yaml").write_bytes(b"\xff\xfe"),
+                                "not UTF-8"),
+    "metadata.yaml a list": (lambda b: (b / "metadata.yaml").write_text("- 1\n"),
+                             "not rosbag2 metadata"),
+    "relative_file_paths of the wrong type": (
+        lambda b: _set_metadata(b, "relative_file_paths", {"a": 1}), "not a list"),
+    "relative_file_paths leaving the bag": (
+        lambda b: _set_metadata(b, "relative_file_paths", ["../../victim.mcap"]),
+        "outside the bag folder"),
+    "params.yaml of the wrong type": (lambda b: (b / "params.yaml").write_text(
+        "hyst_experiment: {ros__parameters: {analysis: [1]}}\n"), None),
+    "the .mcap a symbolic link out": (lambda b: ((b / "a_0.mcap").unlink(), (
+        b / "a_0.mcap").symlink_to(b.parent.parent / "victim.mcap")), "outside the bag"),
+    "an empty folder": (lambda b: [p.unlink() for p in b.iterdir()],
+                        ("no .mcap file", "holds no bag folders")),
+}
+
+
+@pytest.fixture
+def hostile(runs, tmp_path):
+    """A copy of run a in ``tmp_path/case/a`` (a victim .mcap two levels up) to mutate."""
+    _, a, _ = runs
+    bag = tmp_path / "case" / "a"
+    shutil.copytree(a, bag)
+    shutil.copy(a / "a_0.mcap", tmp_path / "victim.mcap")
+    return bag
+
+
+def _snapshot(folder, bag):
+    return {p: (p.stat().st_size, p.stat().st_mtime_ns) for p in sorted(folder.rglob("*"))
+            if bag not in p.parents and p != bag}
+
+
+@pytest.mark.parametrize("case", list(HOSTILE))
+def test_bag_tools_on_hostile_bags_one_line_and_exit_2(hostile, tmp_path, capsys, case):
+    mutation, words = HOSTILE[case]
+    mutation(hostile)
+    before = _snapshot(tmp_path, hostile)
+    for prog, main, extra in (("hyst_bag_info", bag_info.main, []),
+                              ("hyst_analyze", analyze.main, []),
+                              ("hyst_replay", replay.main, ["--timing", "asap"])):
+        if words is None and prog != "hyst_analyze":
+            continue  # params.yaml is the analysis's
+        code = main([str(hostile), *extra])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(err) == 1 and err[0].startswith(f"{prog}: "), (prog, err)
+        assert any(w in err[0] for w in ((words,) if isinstance(words, str) else
+                                         words or ("params.yaml",))), err
+    assert _snapshot(tmp_path, hostile) == before, "nothing written outside the bag"
+
+
+def test_a_fifo_in_place_of_the_mcap_is_refused_not_waited_on(hostile):
+    (hostile / "a_0.mcap").unlink()
+    os.mkfifo(hostile / "a_0.mcap")
+    for tool in (["hyst_bag_info"], ["hyst_analyze"], ["hyst_replay", "--timing", "asap"],
+                 ["hyst_bag_info", "--repair"]):
+        proc = subprocess.run([*tool, str(hostile)], capture_output=True, text=True,
+                              timeout=60)
+        assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+        assert proc.stderr.strip().endswith("a_0.mcap is a FIFO, not a regular file")
+
+
+def test_repair_never_writes_outside_the_bag(hostile, tmp_path):
+    victim = tmp_path / "victim.mcap"
+    cut = victim.read_bytes()[:len(victim.read_bytes()) // 2]
+    victim.write_bytes(cut)  # a victim that looks cut short: a repair would rewrite it
+    _set_metadata(hostile, "relative_file_paths", ["../../victim.mcap"])
+    before = _snapshot(tmp_path, hostile)
+    assert bag_info.main([str(hostile), "--repair"]) == 2
+    assert _snapshot(tmp_path, hostile) == before and victim.read_bytes() == cut
+
+
+def test_repair_of_an_mcap_path_is_refused_and_touches_nothing(hostile, capsys):
+    mcap = hostile / "a_0.mcap"
+    (hostile / "metadata.yaml").unlink()  # so the bag would need a repair
+    data = mcap.read_bytes()
+    assert bag_info.main([str(mcap), "--repair"]) == 2
+    assert "takes a bag folder" in capsys.readouterr().err
+    assert mcap.read_bytes() == data and sorted(p.name for p in hostile.iterdir()) == [
+        "a_0.mcap", "params.yaml"]
+
+
+def test_repair_keeps_every_original_and_swaps_in_only_complete_files(hostile, tmp_path):
+    mcap, meta = hostile / "a_0.mcap", hostile / "metadata.yaml"
+    full, metadata = mcap.read_bytes(), meta.read_bytes()
+    mcap.write_bytes(full[:len(full) * 2 // 3])  # cut short, metadata.yaml of the whole run
+    cut = mcap.read_bytes()
+    before = _snapshot(tmp_path, hostile)
+    assert bag_info.main([str(hostile), "--repair"]) in (0, 1)
+    assert (hostile / "a_0.mcap.orig").read_bytes() == cut
+    assert (hostile / "metadata.yaml.orig").read_bytes() == metadata
+    assert not (hostile / ".repair").exists()
+    assert _snapshot(tmp_path, hostile) == before
+    with Reader(hostile) as r:  # the new pair is complete and consistent
+        assert r.message_count == yaml.safe_load(meta.read_text())[
+            "rosbag2_bagfile_information"]["message_count"]
+    # a second repair refuses to overwrite the originals; a failing one changes nothing
+    (hostile / "a_0.mcap.orig").rename(hostile / "kept")
+    with pytest.raises(FileExistsError, match="metadata.yaml.orig"):
+        from hyst_bringup.bag.repair import repair_bag
+        repair_bag(hostile, force=True)
+    (hostile / "metadata.yaml.orig").unlink()
+    _flip(hostile)
+    state = {p.name: p.read_bytes() for p in hostile.iterdir() if p.is_file()}
+    assert bag_info.main([str(hostile), "--repair"]) == 2
+    assert {p.name: p.read_bytes() for p in hostile.iterdir() if p.is_file()} == state
+    assert not (hostile / ".repair").exists()

@@ -21,8 +21,9 @@ import importlib
 from pathlib import Path
 from types import ModuleType
 
-from hyst_bringup.bag.reader import read_yaml_file
+from hyst_bringup.bag.reader import bag_file, read_yaml_file
 from hyst_bringup.bag.stream import BagError
+from hyst_interfaces.params import shown
 
 #: Experiment type -> module that analyses it.
 ANALYSES: dict[str, str] = {
@@ -53,8 +54,9 @@ def bag_parameters(bag: Path) -> dict:
         sections, each with a ``ros__parameters`` mapping).
     """
     path = Path(bag) / "params.yaml"
-    if not path.exists():
+    if not path.exists() and not path.is_symlink():
         return {}
+    path = bag_file(bag, "params.yaml")
     doc = read_yaml_file(path) or {}
     if not isinstance(doc, dict) or not all(
             isinstance(body, dict) and isinstance(body.get("ros__parameters", {}), dict)
@@ -73,7 +75,7 @@ def experiment_parameter(bag: Path, name: str) -> str:
     """
     value = bag_parameters(bag).get("hyst_experiment", {}).get(name, "")
     if not isinstance(value, str):
-        raise BagError(f"{Path(bag) / 'params.yaml'}: hyst_experiment.{name} = {value!r} "
+        raise BagError(f"{Path(bag) / 'params.yaml'}: hyst_experiment.{name} = {shown(value)} "
                        "is not text")
     return value
 

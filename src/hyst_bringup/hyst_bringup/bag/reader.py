@@ -25,6 +25,7 @@ from mcap.exceptions import McapError
 from mcap_ros2.decoder import DecoderFactory
 
 from hyst_bringup.bag.stream import BagError, McapScan, regular_file
+from hyst_interfaces.params import shown
 
 _NS_PER_S = 1_000_000_000
 #: Largest YAML file of a bag read (``metadata.yaml``, ``params.yaml``) [bytes].
@@ -90,6 +91,21 @@ def read_yaml_file(path: Path | str) -> Any:
         raise BagError(f"{path} is not valid YAML: {yaml_error_text(e)}") from None
 
 
+def bag_file(bag: Path | str, name: str) -> Path:
+    """``bag / name``, a file of the bag folder that does not lead outside it.
+
+    Raises
+    ------
+    BagError
+        When ``name`` (or a symbolic link on the way) leads outside ``bag``.
+    """
+    bag = Path(bag)
+    path = bag / name
+    if Path(name).is_absolute() or not path.resolve().is_relative_to(bag.resolve()):
+        raise BagError(f"{path} leads outside the bag folder {bag}")
+    return path
+
+
 def read_metadata(bag_dir: Path | str) -> dict[str, Any]:
     """The ``rosbag2_bagfile_information`` mapping of a bag's ``metadata.yaml``.
 
@@ -99,7 +115,7 @@ def read_metadata(bag_dir: Path | str) -> dict[str, Any]:
         When the bag has no ``metadata.yaml`` (its writer did not finish), or
         it is no rosbag2 metadata (see :func:`read_yaml_file`).
     """
-    path = Path(bag_dir) / "metadata.yaml"
+    path = bag_file(bag_dir, "metadata.yaml")
     doc = read_yaml_file(path)
     if not isinstance(doc, dict) or not isinstance(doc.get("rosbag2_bagfile_information"),
                                                    dict):
@@ -111,13 +127,12 @@ def read_metadata(bag_dir: Path | str) -> dict[str, Any]:
 def _inside(bag: Path, name: Any, where: str) -> Path:
     """``bag / name`` for a file name of ``metadata.yaml`` that stays inside ``bag``."""
     if not isinstance(name, str) or not name:
-        raise BagError(f"{bag / 'metadata.yaml'}: {where} = {name!r} is not a file name")
-    path = bag / name
-    root = bag.resolve()
-    if Path(name).is_absolute() or not path.resolve().is_relative_to(root):
-        raise BagError(f"{bag / 'metadata.yaml'}: {where} = {name!r} is outside the bag "
-                       f"folder {bag}")
-    return path
+        raise BagError(f"{bag / 'metadata.yaml'}: {where} = {shown(name)} is not a file name")
+    try:
+        return bag_file(bag, name)
+    except BagError:
+        raise BagError(f"{bag / 'metadata.yaml'}: {where} = {shown(name)} is outside the bag "
+                       f"folder {bag}") from None
 
 
 def mcap_files(bag: Path | str) -> list[Path]:
@@ -152,9 +167,7 @@ def mcap_files(bag: Path | str) -> list[Path]:
     if not files:
         raise BagError(f"bag {bag} holds no .mcap file")
     for f in files:
-        if not f.resolve().is_relative_to(bag.resolve()):
-            raise BagError(f"{f} leads outside the bag folder {bag}")
-        regular_file(f)
+        regular_file(bag_file(bag, f.name))
     return files
 
 

@@ -125,15 +125,16 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_bag_info``."""
     args = build_parser().parse_args(argv)
     try:
+        done = ""
         if args.repair:
             report = repair_bag(args.bag)
-            if report.repaired:
-                print(f"repaired {report.bag}: {report.messages} messages, "
-                      f"{report.dropped_bytes} bytes after the last complete record dropped, "
-                      f"original kept as {report.original.name}", file=sys.stderr)
-            else:
-                print(f"{args.bag} is complete; nothing to repair", file=sys.stderr)
+            done = (f"repaired {report.bag}: {report.messages} messages, "
+                    f"{report.dropped_bytes} bytes after the last complete record dropped, "
+                    f"original kept as {report.original.name}" if report.repaired
+                    else f"{args.bag} is complete; nothing to repair")
         stats = scan_bag(args.bag)
+        if done:  # said once the bag is known to be readable
+            print(done, file=sys.stderr)
     except (BagError, FileExistsError) as e:
         print(f"hyst_bag_info: {e}", file=sys.stderr)
         return 2
