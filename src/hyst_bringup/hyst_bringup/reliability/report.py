@@ -45,8 +45,11 @@ SUITES: tuple[tuple[str, str], ...] = (
      "future command stamps; NaN, infinite or incomplete sensor samples; stale sensor "
      "stamps; sensor watchdog; seeded drop injection; reliability parameter ranges"),
     ("tests/integration/test_bad_input_cli.py",
-     "malformed YAML, unknown keys or sections, values out of range or of the wrong type in "
-     "a scenario or on a node's command line (exit 2, nothing written)"),
+     "malformed, non-UTF-8 or folder scenarios, unknown keys or sections, values out of "
+     "range, of the wrong type, 400-digit or invalid YAML in a scenario, an override or on "
+     "a node's command line; a controller sample time other than the plant's; run names "
+     "with '/', '..' or 300 characters; read-only, missing or full bags folders (one line, "
+     "exit 2, nothing written; a full disk: exit 1, no half-written file)"),
     ("tests/core/test_controller_latm.py -k model_file",
      "missing, unreadable or mismatched model files (format, version, keys, values), also "
      "at the controller's start"),
@@ -54,6 +57,17 @@ SUITES: tuple[tuple[str, str], ...] = (
      "SIGINT and SIGTERM to the runner: every node exits, the bag is finished, exit 130/143"),
     ("tests/bag/test_bag_stream.py::test_bag_info_and_repair_of_a_killed_writer",
      "a bag writer killed mid-chunk: readable to the last complete chunk, repaired"),
+    ("tests/integration/test_bag_tools.py -k 'hostile or fifo or repair'",
+     "hostile bags (files under 8 bytes, empty, random, random body after the magic, "
+     "flipped bytes, bad or wrong-typed metadata.yaml and params.yaml, paths and links out "
+     "of the bag, an empty folder, a FIFO) through hyst_bag_info, hyst_analyze, "
+     "hyst_replay: one line, exit 2; --repair writes only inside the bag, keeps every "
+     "original"),
+    ("tests/integration/test_bag_fuzz.py -m 'not slow'",
+     "hypothesis: mutated copies of a real bag (truncation, bit flips, metadata.yaml and "
+     "params.yaml values of other types, file names out of the bag, a FIFO, a folder or a "
+     "link in place of a file) through every bag tool under a time limit: documented exit "
+     "code, no exception, nothing written outside the bag"),
     ("tests/core/test_properties_plant.py",
      "hypothesis: Lambert-W, play (backlash), Jiles-Atherton, amplifier, sensors, whole "
      "plant models"),
@@ -267,6 +281,11 @@ def run_suites(repeat: int, repo: Path, workdir: Path, log=print) -> dict[str, T
                 continue
             for case in ET.parse(xml).getroot().iter("testcase"):
                 name = case.get("name", "?")
+                for prop in case.iter("property"):  # e.g. fuzz_cases of a fuzz test
+                    try:
+                        tally.measures[prop.get("name", "?")].append(float(prop.get("value")))
+                    except (TypeError, ValueError):
+                        pass
                 skip = case.find("skipped")
                 if skip is not None:
                     tally.skipped[skip.get("message", "skipped")] += 1
@@ -301,6 +320,9 @@ def _measures(t: Tally) -> str:
 
 def _notes(t: Tally) -> str:
     notes = [f"failed: {k} ({n}x)" for k, n in t.failures.items()]
+    if t.measures.get("fuzz_cases"):
+        cases = t.measures["fuzz_cases"]
+        notes.append(f"{sum(cases):.0f} fuzz cases over {len(cases)} fuzz runs")
     notes += [f"lost {topic}: {n} in {trials} trial(s)"
               for topic, (n, trials) in sorted(t.lost_topics.items())]
     notes += [f"skipped {n}x: {why}" for why, n in t.skipped.items()]
