@@ -292,7 +292,11 @@ def run_composed(req: RunRequest, params_file: Path, stop: _Stop) -> int:
                 spin_some(executor, 0.05)
             if stop.requested:
                 return stop.exit_code
-            return plant.exit_code if recorder.done else EXIT_FAILURE
+            if not recorder.done:
+                return EXIT_FAILURE
+            # as in process mode: a bag that lacks messages or could not be written fails
+            return EXIT_FAILURE if plant.exit_code == 0 and recorder.exit_code else \
+                plant.exit_code
         finally:
             for n in reversed(nodes):
                 if hasattr(n, "finish"):
