@@ -12,8 +12,8 @@ mutated paths point at, is compared before and after).
 
 The default run tries :data:`DEFAULT_EXAMPLES` cases (``HYST_BAG_FUZZ_EXAMPLES``
 overrides it); the ``slow`` test tries :data:`SLOW_EXAMPLES`. Each records its
-case count as the junit property ``fuzz_cases``, which ``hyst_reliability``
-reports in docs/RELIABILITY.md.
+case count as the junit test-suite property ``fuzz_cases``, which
+``hyst_reliability`` reports in docs/RELIABILITY.md.
 """
 
 from __future__ import annotations
@@ -237,7 +237,7 @@ def run_case(real_bag: Path, ops: list) -> dict[str, int]:
     return codes
 
 
-def _fuzz(real_bag: Path, examples: int, record_property) -> None:
+def _fuzz(real_bag: Path, examples: int, record_testsuite_property) -> None:
     cases = []
 
     @settings(max_examples=examples, deadline=None, derandomize=DERANDOMIZE,
@@ -248,17 +248,17 @@ def _fuzz(real_bag: Path, examples: int, record_property) -> None:
         cases.append(run_case(real_bag, ops))
 
     case()
-    record_property("fuzz_cases", len(cases))
+    record_testsuite_property("fuzz_cases", len(cases))
     assert len(cases) >= min(examples, 10)
     # the mutations reach every outcome: readable bags, bags with problems, refused bags
     seen = {c for codes in cases for c in codes.values()}
     assert {0, 2} <= seen, seen
 
 
-def test_bag_tools_survive_mutated_bags(real_bag, record_property):
-    _fuzz(real_bag, DEFAULT_EXAMPLES, record_property)
+def test_bag_tools_survive_mutated_bags(real_bag, record_testsuite_property):
+    _fuzz(real_bag, DEFAULT_EXAMPLES, record_testsuite_property)
 
 
 @pytest.mark.slow
-def test_bag_tools_survive_many_mutated_bags(real_bag, record_property):
-    _fuzz(real_bag, SLOW_EXAMPLES, record_property)
+def test_bag_tools_survive_many_mutated_bags(real_bag, record_testsuite_property):
+    _fuzz(real_bag, SLOW_EXAMPLES, record_testsuite_property)

@@ -279,13 +279,14 @@ def run_suites(repeat: int, repo: Path, workdir: Path, log=print) -> dict[str, T
                 tally.tried += 1
                 tally.failures["pytest did not run"] += 1
                 continue
-            for case in ET.parse(xml).getroot().iter("testcase"):
+            root = ET.parse(xml).getroot()
+            for prop in root.iter("property"):  # e.g. fuzz_cases of a fuzz test
+                try:
+                    tally.measures[prop.get("name", "?")].append(float(prop.get("value")))
+                except (TypeError, ValueError):
+                    pass
+            for case in root.iter("testcase"):
                 name = case.get("name", "?")
-                for prop in case.iter("property"):  # e.g. fuzz_cases of a fuzz test
-                    try:
-                        tally.measures[prop.get("name", "?")].append(float(prop.get("value")))
-                    except (TypeError, ValueError):
-                        pass
                 skip = case.find("skipped")
                 if skip is not None:
                     tally.skipped[skip.get("message", "skipped")] += 1
