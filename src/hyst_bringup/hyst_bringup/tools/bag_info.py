@@ -20,6 +20,7 @@ from pathlib import Path
 from hyst_bringup.bag.info import BagStats, metadata_problems, scan_bag
 from hyst_bringup.bag.repair import repair_bag
 from hyst_bringup.bag.stream import BagError
+from hyst_interfaces.params import shown
 
 _NS_PER_S = 1_000_000_000
 #: The exit codes, as ``--help`` prints them.
@@ -57,7 +58,7 @@ def consistency_problems(stats: BagStats) -> list[str]:
     meta = stats.metadata
     problems = metadata_problems(meta)
     if meta.get("message_count") != stats.message_count:
-        problems.append(f"metadata.yaml counts {meta.get('message_count')!r} messages, "
+        problems.append(f"metadata.yaml counts {shown(meta.get('message_count'))} messages, "
                         f"the MCAP file holds {stats.message_count}")
     listed = meta.get("topics_with_message_count")
     for t in listed if isinstance(listed, list) else []:
@@ -70,7 +71,7 @@ def consistency_problems(stats: BagStats) -> list[str]:
         if found is None:
             problems.append(f"metadata.yaml names topic {name}, the MCAP file has no channel")
         elif t.get("message_count") != found.count:
-            problems.append(f"{name}: metadata.yaml counts {t.get('message_count')!r}, "
+            problems.append(f"{name}: metadata.yaml counts {shown(t.get('message_count'))}, "
                             f"the MCAP file holds {found.count}")
     start = meta.get("starting_time")
     if stats.message_count and (start.get("nanoseconds_since_epoch") if isinstance(
@@ -139,8 +140,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hyst_bag_info: {e}", file=sys.stderr)
         return 2
     except OSError as e:  # the repair could not write (full disk, read-only folder)
-        print(f"hyst_bag_info: {args.bag}: {'the repair failed (the bag is as it was): ' if args.repair else ''}{e}",
-              file=sys.stderr)
+        failed = "the repair failed (the bag is as it was): " if args.repair else ""
+        print(f"hyst_bag_info: {args.bag}: {failed}{e}", file=sys.stderr)
         return 1
     problems = consistency_problems(stats)
     if args.json:

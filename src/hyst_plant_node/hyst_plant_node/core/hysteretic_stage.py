@@ -192,7 +192,8 @@ class HystereticStageParams:
         Parameter groups.
     """
 
-    sample_time_s: float = param(2e-3, "sample time (whole number of ns)", "s", 1e-6, 0.1, read_only=True)
+    sample_time_s: float = param(2e-3, "sample time (whole number of ns)", "s", 1e-6, 0.1,
+                                 read_only=True)
     delay_samples: int = param(1, "computation delay of the command", "samples", 0, 10)
     duration_s: float = param(10.0, "run length", "s", 1e-3, 3600.0)
     seed: int = param(0, "seed of the sensor noise generator", "", 0, 2**32 - 1)

@@ -180,7 +180,8 @@ class LatmPlantParams:
         Parameter groups.
     """
 
-    sample_time_s: float = param(1e-4, "sample time (whole number of ns)", "s", 1e-6, 1e-2, read_only=True)
+    sample_time_s: float = param(1e-4, "sample time (whole number of ns)", "s", 1e-6, 1e-2,
+                                 read_only=True)
     delay_samples: int = param(1, "computation delay of the command", "samples", 0, 10)
     duration_s: float = param(25.0, "run length", "s", 1e-3, 3600.0)
     seed: int = param(0, "seed of the sensor noise generator", "", 0, 2**32 - 1)

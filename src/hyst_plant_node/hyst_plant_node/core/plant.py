@@ -139,7 +139,8 @@ class ReluctancePlantParams:
     configuration: str = param(STAGE, "bench configuration: moving stage (example 2) or "
                                "fixed target with load cell (example 1)",
                                choices=(STAGE, FIXED_TARGET))
-    sample_time_s: float = param(0.5e-3, "sample time (whole number of ns)", "s", 1e-5, 1e-2, read_only=True)
+    sample_time_s: float = param(0.5e-3, "sample time (whole number of ns)", "s", 1e-5, 1e-2,
+                                 read_only=True)
     substeps: int = param(10, "integration substeps per sample", "", 1, 1000)
     delay_samples: int = param(1, "computation delay of the command", "samples", 0, 10)
     duration_s: float = param(0.4, "run length", "s", 1e-3, 3600.0)
