@@ -87,10 +87,10 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.time import Time
 
-from hyst_bringup.bag.writer import BagWriter, TopicInfo
+from hyst_bringup.bag.writer import BagWriter, TopicInfo, bag_name_problem
 from hyst_interfaces import topics
 from hyst_interfaces.console import console_main, node_description
-from hyst_interfaces.params import ParameterError, flatten, param, parameter_set
+from hyst_interfaces.params import ParameterError, flatten, param, parameter_set, shown
 from hyst_interfaces.ros_edge import LocalTap, declare_parameter_set, qos_profile, run_node
 from hyst_interfaces.topics import QosSpec
 
@@ -121,8 +121,10 @@ class RecorderParams:
     Attributes are documented by their :func:`param` descriptions.
     """
 
-    output_dir: str = param("bags", "directory that receives the run's bag directory")
-    run_name: str = param("", "bag directory name; empty: hyst_<yyyy_mm_dd-hh_mm_ss> (local time)")
+    output_dir: str = param("bags", "directory that receives the run's bag directory",
+                            read_only=True)
+    run_name: str = param("", "bag directory name; empty: hyst_<yyyy_mm_dd-hh_mm_ss> (local "
+                          "time)", read_only=True)
     qos_reliable: bool = param(True, "reliable (true) or best-effort subscriptions, as the plant's")
     qos_depth: int = param(1000, "history depth of the subscriptions", "", 1, 100000)
     end_timeout_s: float = param(5.0, "wall time to wait for the announced message counts "
@@ -144,9 +146,9 @@ class RecorderParams:
         """Cross-parameter rules (after every range check)."""
         if not self.output_dir:
             raise ParameterError("parameter 'output_dir' must not be empty")
-        if "/" in self.run_name or self.run_name in (".", ".."):
-            raise ParameterError(
-                f"parameter 'run_name' = {self.run_name!r} must be a plain directory name")
+        problem = bag_name_problem(self.run_name) if self.run_name else None
+        if problem:
+            raise ParameterError(f"parameter 'run_name' = {shown(self.run_name)} {problem}")
 
 
 def default_run_name(now: datetime | None = None) -> str:
@@ -183,6 +185,7 @@ class RecorderNode(Node):
         super().__init__("hyst_recorder", **kwargs)
         self.params: RecorderParams = declare_parameter_set(self, RecorderParams)
         self.run_name = self.params.run_name or default_run_name()
+        self._write_error = ""  # why the bag could not be written, once it could not
         self.bag_dir = Path(self.params.output_dir) / self.run_name
         custom = {"hyst.run_name": self.run_name}
         custom.update({f"hyst.recorder.{k}": str(v) for k, v in flatten(self.params).items()})
@@ -365,8 +368,17 @@ class RecorderNode(Node):
         with self._lock:
             if self._done:
                 return
-            self._writer.write(topic, data, log_ns, info.get("source_timestamp") or log_ns,
-                               info.get("publication_sequence_number") or 0)
+            try:
+                self._writer.write(topic, data, log_ns, info.get("source_timestamp") or log_ns,
+                                   info.get("publication_sequence_number") or 0)
+            except OSError as e:  # a full disk, a folder gone read-only: stop recording
+                self._write_error = f"{e.strerror or e}"
+        if self._write_error:
+            self.get_logger().error(f"cannot write the bag {self.bag_dir}: {self._write_error}; "
+                                    "recording stopped (hyst_bag_info --repair recovers the "
+                                    "chunks written)")
+            self.finish()
+            return
         if topic == topics.DIAGNOSTICS and not (self._end_state and self._controller_final):
             self._on_diagnostics(data)
 
@@ -465,7 +477,15 @@ class RecorderNode(Node):
             # complete: the plant announced its counts and every message is here
             w.set_custom_data("hyst.complete", "true" if not self._missing and self._end_state
                               not in (None, topics.STATE_RECORDER_TIMEOUT) else "false")
-            w.finish()
+            try:
+                w.finish()
+            except OSError as e:
+                self._write_error = self._write_error or f"{e.strerror or e}"
+        if self._write_error:
+            (self.get_logger() if self.context.ok() else rclpy.logging.get_logger(
+                self.get_name())).error(f"bag {self.bag_dir} is cut short: "
+                                        f"{self._write_error}")
+            return
         got = ", ".join(f"{t} {counts[t]}" + (f"/{self._expected[t]}" if t in self._expected
                                               else "") for t in counts)
         # after a SIGINT the context is shut down and /rosout is gone
@@ -482,7 +502,10 @@ class RecorderNode(Node):
 
     @property
     def exit_code(self) -> int:
-        """0 when the bag holds every announced message, 5 (incomplete) when some are missing."""
+        """0 when the bag holds every announced message, 5 (incomplete) when some are
+        missing, 1 when the bag could not be written."""
+        if self._write_error:
+            return 1
         return topics.EXIT_INCOMPLETE if self._missing else 0
 
     def destroy_node(self) -> None:

@@ -39,7 +39,8 @@ _STAMP = struct.Struct("<iI")
 def _descriptor(info: ParamInfo) -> ParameterDescriptor:
     unit = f" [{info.unit}]" if info.unit else ""
     d = ParameterDescriptor(description=f"{info.doc}{unit}",
-                            additional_constraints=f"range {info.range_text()}")
+                            additional_constraints=f"range {info.range_text()}",
+                            read_only=info.read_only)
     numeric = isinstance(info.default, (int, float)) and not isinstance(info.default, bool)
     if numeric and (info.low is not None or info.high is not None):
         lo = -_BIG if info.low is None else info.low
@@ -479,6 +480,9 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
                 node = make_node()
             except (ParameterError, FileExistsError) as e:
                 print(f"invalid parameter: {e}", file=sys.stderr)
+                return 2
+            except OSError as e:  # e.g. a recorder's bag folder that cannot be written
+                print(f"cannot start: {e}", file=sys.stderr)
                 return 2
             executor = make_executor(executor_name)
             executor.add_node(node)
