@@ -14,7 +14,10 @@ pytestmark = pytest.mark.ros
 
 def test_wallclock_run_publishes_period_jitter_and_execution_time(tmp_path):
     sets = ["hyst_plant.sample_time_s=0.002", "hyst_controller.sample_time_s=0.002",
-            "hyst_plant.duration_s=0.4"]
+            "hyst_plant.duration_s=0.4",
+            # the mode's behaviour, not the missed-command limit (test_lossless has that):
+            # a loaded machine may miss more than the default 10 % here
+            "hyst_plant.bench.max_missed_fraction=1.0"]
     proc = subprocess.run(
         ["hyst_experiment", "reluctance_force_tracking", "--clock", "wallclock",
          "--bags-dir", str(tmp_path), "--run-name", "run", "--json"]

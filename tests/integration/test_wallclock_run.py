@@ -17,7 +17,10 @@ def test_wallclock_run_paces_to_real_time_and_reports_its_counters(tmp_path):
     # 2 ms sampling: a rate this machine sustains with margin, so the test is
     # about the mode's behaviour, not about speed (that is `make bench`)
     sets = ["hyst_plant.sample_time_s=0.002", "hyst_controller.sample_time_s=0.002",
-            "hyst_plant.duration_s=0.6"]
+            "hyst_plant.duration_s=0.6",
+            # the mode's behaviour, not the missed-command limit (test_lossless has that):
+            # a loaded machine may miss more than the default 10 % here
+            "hyst_plant.bench.max_missed_fraction=1.0"]
     proc = subprocess.run(
         ["hyst_experiment", "reluctance_force_tracking", "--clock", "wallclock",
          "--bags-dir", str(tmp_path), "--run-name", "run", "--json"]
