@@ -8,10 +8,12 @@ PYTEST_ARGS ?=
 setup:
 	@bash ros2_ws/setup.sh
 
-# The main job: the default experiment (example-2 stage move, baseline
-# controller, lockstep, three processes), recorded to bags/.
+# The main job: the example-2 stage move (lockstep, three processes) without
+# and with the MNN compensator, both recorded to bags/; prints the two
+# summaries side by side with their ratio and writes the paper-style figure
+# (figures 10-13) next to the bags (about 15-20 s after set-up).
 demo: setup
-	@$(ENV) hyst_experiment reluctance_stage_move
+	@$(ENV) hyst_demo
 
 # The default test run (long experiments are marked `slow` and skipped).
 test: setup

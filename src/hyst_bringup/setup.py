@@ -26,6 +26,7 @@ setup(
         'console_scripts': [
             'recorder = hyst_bringup.recorder_node:main',
             'hyst_experiment = hyst_bringup.experiment:main',
+            'hyst_demo = hyst_bringup.demo:main',
             'hyst_params = hyst_bringup.param_docs:main',
             'hyst_results_reluctance = hyst_bringup.results.reluctance:main',
             'hyst_bench_mnn = hyst_bringup.bench.mnn:main',

@@ -376,7 +376,13 @@ def main(argv: list[str] | None = None) -> int:
     if not (req.bag / "metadata.yaml").exists():
         print(f"hyst_experiment: no bag was written at {req.bag}", file=sys.stderr)
         return code or EXIT_FAILURE
-    summary = summarize(req.bag, exp.tracking_reference, exp.tracking_output, exp.tracking_unit)
+    try:
+        summary = summarize(req.bag, exp.tracking_reference, exp.tracking_output,
+                            exp.tracking_unit)
+    except KeyError as e:  # e.g. stopped before the first sample: the bag is kept
+        print(f"hyst_experiment: the bag {req.bag} has no tracking samples to summarise "
+              f"({e.args[0]})", file=sys.stderr)
+        return code or EXIT_FAILURE
     timing = run_timing(req.bag)
     if args.json:
         out = {"scenario": scenario.name, "launch_mode": req.launch_mode,

@@ -228,8 +228,21 @@ def plot_force_tracking(bags: dict[str, Path], out_dir: Path, stem: str) -> list
     return paths
 
 
-def plot_stage_move(bags: dict[str, Path], out_dir: Path, stem: str) -> list[Path]:
-    """Figures 10-13 of the paper: reference, tracking error, zooms on two segments."""
+def plot_stage_move(bags: dict[str, Path], out_dir: Path, stem: str, title: str = ""
+                    ) -> list[Path]:
+    """Figures 10-13 of the paper: reference, tracking error, zooms on two segments.
+
+    Parameters
+    ----------
+    bags : dict
+        Legend label -> stage-move bag; the segments come from the first.
+    out_dir : Path
+        Folder of the PNG, ``<stem>.png``.
+    stem : str
+        File name without ``.png``.
+    title : str, optional
+        Title over the four panels.
+    """
     plt = _pyplot()
     out_dir.mkdir(parents=True, exist_ok=True)
     sig = {label: stage_signals(Path(b)) for label, b in bags.items()}
@@ -241,28 +254,42 @@ def plot_stage_move(bags: dict[str, Path], out_dir: Path, stem: str) -> list[Pat
     fig, axes = plt.subplots(2, 2, figsize=(11, 7))
     ax = axes[0, 0]
     rel = s0["t"] - t_move
-    ax.plot(rel, s0["ref"] * 1e3, "k", lw=0.8, label="position [mm]")
+    ax.plot(rel, s0["ref"] * 1e6, "k", lw=0.8)
     v = np.gradient(s0["ref"], s0["t"]) * 1e3
     ax2 = ax.twinx()
     ax2.plot(rel, v, "C2", lw=0.8)
     ax.set(xlim=(-0.005, t_end - t_move + 0.03), xlabel="t - t_move [s]",
-           ylabel="reference position [mm]", title="reference (fig. 10)")
+           ylabel="reference position [um]", title="reference (fig. 10)")
+    ax.grid(True, alpha=0.3)
     ax2.set_ylabel("reference velocity [mm/s]", color="C2")
+    ax2.tick_params(axis="y", colors="C2")
     views = [(axes[0, 1], (-0.005, 0.35), "tracking error (fig. 11)"),
              (axes[1, 0], (segs["constant_velocity"][0] - t_move,
                            segs["constant_velocity"][1] - t_move),
               "constant-velocity segment (fig. 12)"),
              (axes[1, 1], (segs["stop"][0] - t_move, segs["stop"][0] - t_move + 0.03),
-              "stop segment (fig. 13)")]
-    for ax, xlim, title in views:
+              "stop segment, after the move (fig. 13)")]
+    for ax, xlim, panel in views:
+        shown = []
         for label, s in sig.items():
-            ax.plot(s["t"] - t_move, s["error"] * 1e6, lw=0.8, label=label)
-        ax.set(xlim=xlim, xlabel="t - t_move [s]", ylabel="tracking error [um]", title=title)
+            t_rel, e_um = s["t"] - t_move, s["error"] * 1e6
+            ax.plot(t_rel, e_um, lw=0.8, label=label)
+            shown.append(e_um[(t_rel >= xlim[0]) & (t_rel <= xlim[1])])
+        ax.set(xlim=xlim, xlabel="t - t_move [s]", ylabel="tracking error r - x [um]",
+               title=panel)
+        inside = np.concatenate(shown)
+        if inside.size:  # the y range of what the zoom shows, not of the whole run
+            lo, hi = min(inside.min(), -SETTLE_TOL_M * 1e6), max(inside.max(), SETTLE_TOL_M * 1e6)
+            pad = 0.08 * (hi - lo)
+            ax.set_ylim(lo - pad, hi + pad)
         ax.grid(True, alpha=0.3)
         ax.legend()
     for ax in (axes[1, 0], axes[1, 1]):
-        ax.axhspan(-SETTLE_TOL_M * 1e6, SETTLE_TOL_M * 1e6, color="0.85", zorder=0)
-    axes[1, 0].set_ylim(-4, 4)
+        ax.axhspan(-SETTLE_TOL_M * 1e6, SETTLE_TOL_M * 1e6, color="0.85", zorder=0,
+                   label=f"±{SETTLE_TOL_M * 1e6:g} um band")
+        ax.legend()
+    if title:
+        fig.suptitle(title)
     fig.tight_layout()
     path = out_dir / f"{stem}.png"
     fig.savefig(path, dpi=110)
