@@ -47,7 +47,8 @@ def bag_parameters(bag: Path) -> dict:
     path = Path(bag) / "params.yaml"
     if not path.exists():
         return {}
-    doc = yaml.safe_load(path.read_text()) or {}
+    # libyaml's safe loader when the wheel has it: a tenth of the pure-Python time
+    doc = yaml.load(path.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader)) or {}
     return {node: body.get("ros__parameters", {}) for node, body in doc.items()}
 
 

@@ -290,7 +290,9 @@ def plot_stage_move(bags: dict[str, Path], out_dir: Path, stem: str, title: str 
         ax.legend()
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    # fixed margins (the twin axis's label between the columns): no layout pass
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.08, top=0.9 if title else 0.95,
+                        wspace=0.32, hspace=0.36)
     path = out_dir / f"{stem}.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -10,12 +10,16 @@ For every bag (a bag folder, or a folder of bags) it prints
   registry (:mod:`hyst_bringup.analysis.registry`) names for it, or the line
   ``no analysis for type X`` when none is registered;
 
-as a table, or as JSON with ``--json``. ``--plots DIR`` writes PNG files:
-reference and output, tracking error, a hysteresis loop (``--loop-output``
-against ``--loop-input``, ``topic:channel`` each) and the controller
-internals over time, plus the experiment module's own plots.
-``--compare A B`` overlays two runs in those plots and prints their metrics
-side by side. ``--export csv|npz`` writes chosen topics and channels with
+as a table, or as JSON with ``--json``. ``--plots DIR`` writes PNG files in
+engineering units (um, mN, mrad, mA, ...): reference and output, tracking
+error, a hysteresis loop (``--loop-output`` against ``--loop-input``,
+``topic:channel`` each; by default the hysteresis element of the bag's
+plant) and the controller internals over time, plus the experiment
+module's own plots.
+``--compare A B`` overlays two runs in those plots (into ``--plots DIR``,
+by default ``./compare_<A>_vs_<B>``), legends naming each run by its
+scenario and the parameters that differ, and prints their metrics side by
+side. ``--export csv|npz`` writes chosen topics and channels with
 time in seconds from the run start (the first ``/bench/sensors`` sample).
 """
 
@@ -31,16 +35,12 @@ from typing import Any, Sequence
 import numpy as np
 
 from hyst_bringup.analysis.registry import analysis_module, bag_parameters, experiment_type
+from hyst_bringup.analysis.units import channel_unit, engineering, unit_label
 from hyst_bringup.bag.reader import (ChannelVectors, read_channel_vector_topics,
                                      read_channel_vectors)
 from hyst_bringup.summary import summarize, tracking_error
 from hyst_interfaces import topics
 
-#: Default channels of the hysteresis loop: the coil's magnetising current
-#: (the Lambert-W operator's output y) against its current; both bench
-#: configurations have coil 1.
-LOOP_INPUT = f"{topics.TRUTH}:true_coil1_current"
-LOOP_OUTPUT = f"{topics.TRUTH}:coil1_magnetising_current"
 EXPORT_FORMATS = ("csv", "npz")
 
 
@@ -73,7 +73,10 @@ def _split(spec: str) -> tuple[str, str]:
 
 def run_start_ns(bag: Path) -> int:
     """Time of the run's first sample: the first ``/bench/sensors`` stamp [ns]."""
-    sensors = read_channel_vectors(bag, topics.SENSORS)
+    return _first_stamp_ns(read_channel_vectors(bag, topics.SENSORS))
+
+
+def _first_stamp_ns(sensors: ChannelVectors) -> int:
     return int(sensors.t_ns[0]) if len(sensors) else 0
 
 
@@ -152,88 +155,278 @@ def metrics_table(results: Sequence[dict[str, Any]]) -> str:
 
 
 # -- plots ----------------------------------------------------------------------
-def _pyplot():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+#: Default hysteresis loop of each plant model (``hyst_plant.plant``): the
+#: input and the output of its hysteresis element, ``topic:channel`` each.
+LOOP_CHANNELS: dict[str, tuple[str, str]] = {
+    # the coil's current against its magnetising current (the Lambert-W operator's
+    # input and output y); both configurations have coil 1
+    "reluctance": (f"{topics.TRUTH}:true_coil1_current",
+                   f"{topics.TRUTH}:coil1_magnetising_current"),
+    # the Jiles-Atherton core: field H against magnetisation M
+    "latm": (f"{topics.TRUTH}:field_h", f"{topics.TRUTH}:magnetisation_m"),
+    "hysteretic_stage": (f"{topics.TRUTH}:hysteresis_input",
+                         f"{topics.TRUTH}:hysteresis_output"),
+}
+#: Parameters that differ between any two runs and say nothing about them.
+RUN_SPECIFIC_PARAMETERS = frozenset({"hyst_recorder.output_dir", "hyst_recorder.run_name"})
+#: Parameters named first in a legend when they differ.
+LEGEND_FIRST = ("hyst_experiment.description", "hyst_controller.controller",
+                "hyst_controller.compensation", "hyst_plant.plant")
+#: At most this many differing parameters name a run in a legend.
+LEGEND_PARAMETERS = 3
+#: Layout of the figures [inches]: fixed margins, so no layout pass at save time.
+_MARGIN = {"left": 0.8, "right": 0.2, "top": 0.5, "bottom": 0.5}
+_GAP_W, _GAP_H = 0.75, 0.5
+_TITLE_H, _LEGEND_ROW_H = 0.3, 0.22
+#: Tick steps of the small panels (round numbers: 0.1, 0.2, 0.25, 0.5, ...).
+_TICK_STEPS = [1, 2, 2.5, 5, 10]
+_DPI = 100
 
 
-def _series(bag: Path, spec: str, start_ns: int) -> tuple[np.ndarray, np.ndarray]:
+def plant_of(bag: Path) -> str:
+    """The plant model of a bag's run (``hyst_plant.plant``; the node's default when absent)."""
+    return bag_parameters(bag).get("hyst_plant", {}).get("plant", "reluctance")
+
+
+def _scenario(bag: Path) -> str:
+    return bag_parameters(bag).get("hyst_experiment", {}).get("description", "") or bag.name
+
+
+def _value_text(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:g}"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_value_text(x) for x in v) + "]"
+    return str(v)
+
+
+def run_labels(bags: Sequence[Path]) -> list[str]:
+    """Legend names of runs: the scenario and what differs between them.
+
+    The parameters come from each bag's ``params.yaml``. One run is named by
+    its scenario (``hyst_experiment.description``), its controller and its
+    compensation; several runs by the scenario and the parameters whose
+    values differ between them (the controller, the compensation and the
+    plant first, then the others by name; at most
+    :data:`LEGEND_PARAMETERS`, the rest counted), or by their folder names
+    when nothing differs.
+    """
+    flat = [{k: v for k, v in flatten(bag_parameters(b)).items()
+             if k not in RUN_SPECIFIC_PARAMETERS} for b in bags]
+    if len(bags) == 1:
+        ctl = flat[0]
+        parts = [f"{k.rpartition('.')[2]} {ctl[k]}" for k in
+                 ("hyst_controller.controller", "hyst_controller.compensation") if k in ctl]
+        return [_scenario(bags[0]) + (f" ({', '.join(parts)})" if parts else "")]
+    keys = list(dict.fromkeys(k for f in flat for k in f))
+    differ = [k for k in keys if len({repr(f.get(k)) for f in flat}) > 1]
+    differ = [k for k in LEGEND_FIRST if k in differ] + sorted(
+        k for k in differ if k not in LEGEND_FIRST)
+    labels = []
+    for bag, f in zip(bags, flat):
+        parts = [f"{k.removeprefix('hyst_')}={_value_text(f.get(k, '-'))}"
+                 for k in differ[:LEGEND_PARAMETERS] if k != "hyst_experiment.description"]
+        more = len(differ) - LEGEND_PARAMETERS
+        text = ", ".join(parts) + (f" (+{more} more)" if more > 0 else "")
+        labels.append(f"{_scenario(bag)}: {text}" if text else _scenario(bag))
+    if len(set(labels)) < len(labels):  # same parameters: the folders tell them apart
+        labels = [f"{label} [{b.name}]" for label, b in zip(labels, bags)]
+    return labels
+
+
+def _figure(rows: int, cols: int, panel_w: float, panel_h: float, title: str = "",
+            legend_rows: int = 0, **kw):
+    """A figure of ``rows x cols`` panels [inches] with fixed margins (no layout engine).
+
+    ``title`` goes on top, then ``legend_rows`` lines of room for a figure legend.
+    The figure is not pyplot's (nothing to close); ``savefig`` renders it with Agg.
+    """
+    from matplotlib.figure import Figure
+
+    top = _MARGIN["top"] + (_TITLE_H if title else 0.0) + legend_rows * _LEGEND_ROW_H
+    width = cols * panel_w + (cols - 1) * _GAP_W + _MARGIN["left"] + _MARGIN["right"]
+    height = rows * panel_h + (rows - 1) * _GAP_H + top + _MARGIN["bottom"]
+    grid = {"left": _MARGIN["left"] / width, "right": 1 - _MARGIN["right"] / width,
+            "bottom": _MARGIN["bottom"] / height, "top": 1 - top / height,
+            "wspace": _GAP_W / panel_w, "hspace": _GAP_H / panel_h}
+    fig = Figure(figsize=(width, height))
+    axes = fig.subplots(rows, cols, squeeze=False, gridspec_kw=grid, **kw)
+    if title:  # one line, cut to the figure's width (about 12 characters an inch)
+        cut = int(width * 12)
+        fig.suptitle(title if len(title) <= cut else title[:cut - 3] + "...",
+                     y=1 - 0.12 / height, va="top", fontsize=9)
+    return fig, axes
+
+
+#: The channel-vector topics the plots read, once per bag.
+PLOTTED_TOPICS = (topics.SENSORS, topics.COMMAND, topics.TRUTH, topics.INTERNALS)
+
+
+def _series(vectors: dict[str, ChannelVectors], spec: str, start_ns: int
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Times [s from ``start_ns``] and values of ``topic:channel`` from a bag's topics."""
     topic, name = _split(spec)
-    vec = read_channel_vectors(bag, topic)
-    return (vec.t_ns - start_ns) * 1e-9, vec.column(name)
+    if topic not in vectors:
+        raise KeyError(f"{topic} is not a channel-vector topic of the bench "
+                       f"({', '.join(PLOTTED_TOPICS)})")
+    vec = vectors[topic]
+    return (vec.t_ns - start_ns) / 1e9, vec.column(name)
 
 
-def generic_plots(bags: Sequence[Path], out_dir: Path, loop_input: str = LOOP_INPUT,
-                  loop_output: str = LOOP_OUTPUT, internals: Sequence[str] | None = None
+def _loop_specs(bags: Sequence[Path], loop_input: str | None,
+                loop_output: str | None) -> tuple[str, str] | None:
+    """The loop's channels: the ones given, else those of the runs' plant (None: unknown)."""
+    plants = {plant_of(b) for b in bags}
+    defaults = [LOOP_CHANNELS.get(p) for p in sorted(plants)]
+    if loop_input and loop_output:
+        return loop_input, loop_output
+    if len(plants) > 1:
+        raise ValueError(f"the runs' plants differ ({', '.join(sorted(plants))}): give "
+                         "--loop-input and --loop-output")
+    if defaults[0] is None:
+        return None
+    return loop_input or defaults[0][0], loop_output or defaults[0][1]
+
+
+def generic_plots(bags: Sequence[Path], out_dir: Path, loop_input: str | None = None,
+                  loop_output: str | None = None, internals: Sequence[str] | None = None
                   ) -> list[Path]:
+    """Write the figures of :func:`generic_figures` into ``out_dir``; returns the PNG files."""
+    figures = generic_figures(bags, loop_input, loop_output, internals)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, fig in figures:
+        path = out_dir / name
+        # zlib level 1: a few percent larger files, several times faster to write
+        fig.savefig(path, dpi=_DPI, pil_kwargs={"compress_level": 1})
+        written.append(path)
+    return written
+
+
+def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
+                    loop_output: str | None = None, internals: Sequence[str] | None = None
+                    ) -> list[tuple[str, Any]]:
     """Reference/output, tracking error, hysteresis loop and internals of one or more bags.
 
-    Each figure overlays the bags (labelled by folder name); returns the PNG
-    files written into ``out_dir``.
+    Each figure overlays the bags, named by :func:`run_labels`; every axis is
+    in engineering units (:mod:`hyst_bringup.analysis.units`). The loop is
+    ``loop_output`` against ``loop_input`` (``topic:channel``; by default the
+    input and output of the hysteresis element of the bags' plant,
+    :data:`LOOP_CHANNELS`). Returns ``(file name, matplotlib figure)`` pairs.
     """
-    plt = _pyplot()
-    out_dir.mkdir(parents=True, exist_ok=True)
-    starts = [run_start_ns(b) for b in bags]
-    written = []
+    import matplotlib
+    from matplotlib.ticker import MaxNLocator
+    data = [read_channel_vector_topics(b, PLOTTED_TOPICS) for b in bags]
+    starts = [_first_stamp_ns(d[topics.SENSORS]) for d in data]
+    labels = run_labels(bags)
+    plants = [plant_of(b) for b in bags]
+    title = labels[0] if len(bags) == 1 else ""
+    figures: list[tuple[str, Any]] = []
 
     def save(fig, name: str) -> None:
-        fig.tight_layout()
-        path = out_dir / name
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
-        written.append(path)
+        figures.append((name, fig))
 
-    tracked = [(b, s, *_tracking(b)) for b, s in zip(bags, starts)]
-    tracked = [x for x in tracked if x[2] and x[3]]
-    if tracked:
-        fig, ax = plt.subplots(figsize=(9, 4))
-        fig_e, ax_e = plt.subplots(figsize=(9, 4))
-        for bag, start, reference, output, unit in tracked:
-            for spec, style in ((reference, "--"), (output, "-")):
-                t, y = _series(bag, spec, start)
-                ax.plot(t, y, style, label=f"{bag.name}: {spec}")
-            t_ns, e = tracking_error(bag, reference, output)
-            ax_e.plot((t_ns - start) * 1e-9, e, label=bag.name)
-        unit = tracked[0][4]
-        ax.set(xlabel="t [s]", ylabel=f"[{unit}]", title="reference and output")
-        ax_e.set(xlabel="t [s]", ylabel=f"reference - output [{unit}]", title="tracking error")
-        for a in (ax, ax_e):
-            a.grid(True)
-            a.legend(fontsize="small")
-        save(fig, "reference_output.png")
-        save(fig_e, "tracking_error.png")
+    with matplotlib.rc_context({"axes.formatter.useoffset": False, "axes.grid": True,
+                         "grid.alpha": 0.3, "legend.fontsize": "small",
+                         "lines.linewidth": 0.9}):
+        tracked = [(i, *_tracking(b)) for i, b in enumerate(bags)]
+        tracked = [x for x in tracked if x[1] and x[2]]
+        units = {x[3] for x in tracked}
+        if len(units) > 1:
+            raise ValueError(f"the runs track quantities in different units "
+                             f"({', '.join(sorted(units))}); compare runs of one kind")
+        if tracked:
+            unit = tracked[0][3]
+            ref_out = [(i, _series(data[i], r, starts[i]), _series(data[i], y, starts[i]))
+                       for i, r, y, _ in tracked]
+            scale, shown = engineering(unit, [s[1] for _, rs, ys in ref_out for s in (rs, ys)])
+            fig, axes = _figure(1, 1, 8.0, 3.2, title)
+            ax = axes[0, 0]
+            for (i, reference, output, _), (_, (t_r, r), (t_y, y)) in zip(tracked, ref_out):
+                run = f", {labels[i]}" if len(bags) > 1 else ""
+                ax.plot(t_r, r * scale, "--", color=f"C{i}", label=_split(reference)[1] + run)
+                ax.plot(t_y, y * scale, color=f"C{i}", label=_split(output)[1] + run)
+            ax.set(xlabel="t [s]", ylabel=f"reference and output {unit_label(shown)}",
+                   title="reference (dashed) and output")
+            ax.legend()
+            save(fig, "reference_output.png")
+            errors = []
+            for i, reference, output, _ in tracked:
+                t_ns, e = tracking_error(bags[i], reference, output)
+                errors.append((i, (t_ns - starts[i]) / 1e9, e, reference, output))
+            scale, shown = engineering(unit, [e for _, _, e, _, _ in errors])
+            fig, axes = _figure(1, 1, 8.0, 3.2, title)
+            ax = axes[0, 0]
+            for i, t, e, _, _ in errors:
+                ax.plot(t, e * scale, color=f"C{i}", label=labels[i])
+            _, _, _, reference, output = errors[0]
+            ax.set(xlabel="t [s]", ylabel=f"error {unit_label(shown)}",
+                   title=f"tracking error {_split(reference)[1]} - {_split(output)[1]}")
+            if len(bags) > 1:
+                ax.legend()
+            save(fig, "tracking_error.png")
 
-    fig, ax = plt.subplots(figsize=(6, 5))
-    for bag, start in zip(bags, starts):
-        _, u = _series(bag, loop_input, start)
-        _, y = _series(bag, loop_output, start)
-        ax.plot(u, y, label=bag.name)
-    ax.set(xlabel=loop_input, ylabel=loop_output, title="hysteresis loop")
-    ax.grid(True)
-    ax.legend(fontsize="small")
-    save(fig, "hysteresis_loop.png")
+        specs = _loop_specs(bags, loop_input, loop_output)
+        if specs is None:
+            print(f"hyst_analyze: no default hysteresis loop for the plant {plants[0]!r}; "
+                  "give --loop-input and --loop-output", file=sys.stderr)
+        else:
+            loops = [(_series(d, specs[0], s)[1], _series(d, specs[1], s)[1])
+                     for d, s in zip(data, starts)]
+            sx, ux = engineering(channel_unit(specs[0], plants[0]), [u for u, _ in loops])
+            sy, uy = engineering(channel_unit(specs[1], plants[0]), [y for _, y in loops])
+            fig, axes = _figure(1, 1, 5.0, 4.2, title)
+            ax = axes[0, 0]
+            for i, (u, y) in enumerate(loops):
+                ax.plot(u * sx, y * sy, color=f"C{i}", label=labels[i])
+            ax.set(xlabel=f"{_split(specs[0])[1]} {unit_label(ux)}",
+                   ylabel=f"{_split(specs[1])[1]} {unit_label(uy)}", title="hysteresis loop")
+            if len(bags) > 1:
+                ax.legend()
+            save(fig, "hysteresis_loop.png")
 
-    vecs = [read_channel_vectors(b, topics.INTERNALS) for b in bags]
-    names = list(internals or vecs[0].names)
-    if names:
-        cols = min(3, len(names))
-        rows = math.ceil(len(names) / cols)
-        fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 2.2 * rows), sharex=True,
-                                 squeeze=False)
-        for ax, name in zip(axes.flat, names):
-            for bag, start, vec in zip(bags, starts, vecs):
-                if name in vec.names:
-                    ax.plot((vec.t_ns - start) * 1e-9, vec.column(name), label=bag.name)
-            ax.set_title(name, fontsize="small")
-            ax.grid(True)
-        for ax in list(axes.flat)[len(names):]:
-            ax.set_visible(False)
-        for ax in axes[-1]:
-            ax.set_xlabel("t [s]")
-        save(fig, "internals.png")
-    return written
+        vecs = [d[topics.INTERNALS] for d in data]
+        names = list(internals or dict.fromkeys(n for v in vecs for n in v.names))
+        if names:
+            for name in names:
+                if not any(name in v.names for v in vecs):
+                    raise KeyError(f"{topics.INTERNALS} has no channel {name!r} in any "
+                                   f"bag; channels: {', '.join(vecs[0].names)}")
+            times = [(v.t_ns - s) / 1e9 for v, s in zip(vecs, starts)]
+            span = [t for t in times if t.size]
+            t_lim = (min(t[0] for t in span), max(t[-1] for t in span)) if span else (0, 1)
+            cols = min(3, len(names))
+            rows = math.ceil(len(names) / cols)
+            with matplotlib.rc_context({"font.size": 8}):
+                # many small panels: what costs is each axis's ticks and text, so
+                # few ticks, titles at a fixed place (no search for the tick labels
+                # above), no shared axes (their labels would be placed as a group)
+                fig, axes = _figure(rows, cols, 3.4, 1.5, title,
+                                    legend_rows=len(bags) if len(bags) > 1 else 0)
+                for k, (ax, name) in enumerate(zip(axes.flat, names)):
+                    cols_of = [(i, v) for i, v in enumerate(vecs) if name in v.names]
+                    scale, shown = engineering(channel_unit(name, plants[cols_of[0][0]]),
+                                               [v.column(name) for _, v in cols_of])
+                    for i, v in cols_of:
+                        ax.plot(times[i], v.column(name) * scale, color=f"C{i}",
+                                label=labels[i])
+                    ax.set_title(f"{name} {unit_label(shown)}", fontsize=8, y=1.0, pad=3)
+                    ax.set_xlim(*t_lim)
+                    ax.xaxis.set_major_locator(MaxNLocator(5, steps=_TICK_STEPS))
+                    ax.yaxis.set_major_locator(MaxNLocator(4, steps=_TICK_STEPS))
+                    last = k + cols >= len(names)  # the last panel of its column
+                    ax.tick_params(labelbottom=last)
+                    if last:
+                        ax.set_xlabel("t [s]")
+                for ax in list(axes.flat)[len(names):]:
+                    ax.set_visible(False)
+                if len(bags) > 1:
+                    # above the panel titles, in the room _figure left for it
+                    bottom = axes[0, 0].get_gridspec().top + 0.3 / fig.get_figheight()
+                    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="lower center",
+                               bbox_to_anchor=(0.5, bottom), frameon=False)
+                save(fig, "internals.png")
+    return figures
 
 
 def experiment_plots(bag: Path, out_dir: Path) -> list[Path]:
@@ -267,12 +460,14 @@ def export(bag: Path, fmt: str, topic_names: Sequence[str], fields: Sequence[str
         vec: ChannelVectors = read_channel_vectors(bag, topic)
         names = list(fields) if fields else list(vec.names)
         columns = [vec.column(n) for n in names]
-        t_s = (vec.t_ns - start) * 1e-9
+        t_s = (vec.t_ns - start) / 1e9  # the float nearest each time: 0.0005, not 0.0005000...1
         if fmt == "csv":
             path = out_dir / f"{bag.name}{topic.replace('/', '_')}.csv"
             table = np.column_stack([t_s] + columns) if len(vec) else np.zeros((0, len(names) + 1))
-            np.savetxt(path, table, delimiter=",", header=",".join(["t_s"] + names),
-                       comments="", fmt="%.17g")
+            with open(path, "w", encoding="utf-8") as f:
+                f.write(",".join(["t_s"] + names) + "\n")
+                # repr: the shortest text that reads back as the same float
+                f.writelines(",".join(map(repr, row)) + "\n" for row in table.tolist())
             written.append(path)
         else:
             arrays[f"{topic}:t_s"] = t_s
@@ -293,11 +488,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--compare", type=Path, nargs=2, metavar=("A", "B"),
                    help="two bags: overlay them and print their metrics side by side")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
-    p.add_argument("--plots", type=Path, metavar="DIR", help="write PNG plots into DIR")
-    p.add_argument("--loop-input", default=LOOP_INPUT, metavar="TOPIC:CHANNEL",
-                   help=f"hysteresis loop abscissa (default {LOOP_INPUT})")
-    p.add_argument("--loop-output", default=LOOP_OUTPUT, metavar="TOPIC:CHANNEL",
-                   help=f"hysteresis loop ordinate (default {LOOP_OUTPUT})")
+    p.add_argument("--plots", type=Path, metavar="DIR",
+                   help="write PNG plots into DIR (with --compare: by default "
+                        "./compare_<A>_vs_<B>)")
+    p.add_argument("--loop-input", metavar="TOPIC:CHANNEL",
+                   help="hysteresis loop abscissa (default: the input of the hysteresis "
+                        "element of the bag's plant)")
+    p.add_argument("--loop-output", metavar="TOPIC:CHANNEL",
+                   help="hysteresis loop ordinate (default: that element's output)")
     p.add_argument("--internals", nargs="+", metavar="CHANNEL",
                    help="controller internals to plot (default all)")
     p.add_argument("--export", choices=EXPORT_FORMATS, help="export topics as CSV or npz")
@@ -329,10 +527,13 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"wrote {path}", file=sys.stderr)
             return 0
         results = [analyze_bag(b) for b in bags]
-        if args.plots:
+        plots_dir = args.plots
+        if args.compare and plots_dir is None:  # the overlay is what --compare is for
+            plots_dir = Path(f"compare_{bags[0].name}_vs_{bags[1].name}")
+        if plots_dir:
             groups = [bags] if args.compare else [[b] for b in bags]
             for group in groups:
-                out = args.plots if len(groups) == 1 else args.plots / group[0].name
+                out = plots_dir if len(groups) == 1 else plots_dir / group[0].name
                 files = generic_plots(group, out, args.loop_input, args.loop_output,
                                       args.internals)
                 for b in group:
