@@ -259,7 +259,8 @@ def plot_stage_move(bags: dict[str, Path], out_dir: Path, stem: str, title: str 
     ax2 = ax.twinx()
     ax2.plot(rel, v, "C2", lw=0.8)
     ax.set(xlim=(-0.005, t_end - t_move + 0.03), xlabel="t - t_move [s]",
-           ylabel="reference position [um]", title="reference (fig. 10)")
+           ylabel="reference position [um]")
+    ax.set_title("reference (fig. 10)", y=1.0)  # a fixed place: no search around the ticks
     ax.grid(True, alpha=0.3)
     ax2.set_ylabel("reference velocity [mm/s]", color="C2")
     ax2.tick_params(axis="y", colors="C2")
@@ -275,8 +276,8 @@ def plot_stage_move(bags: dict[str, Path], out_dir: Path, stem: str, title: str 
             t_rel, e_um = s["t"] - t_move, s["error"] * 1e6
             ax.plot(t_rel, e_um, lw=0.8, label=label)
             shown.append(e_um[(t_rel >= xlim[0]) & (t_rel <= xlim[1])])
-        ax.set(xlim=xlim, xlabel="t - t_move [s]", ylabel="tracking error r - x [um]",
-               title=panel)
+        ax.set(xlim=xlim, xlabel="t - t_move [s]", ylabel="tracking error r - x [um]")
+        ax.set_title(panel, y=1.0)
         inside = np.concatenate(shown)
         if inside.size:  # the y range of what the zoom shows, not of the whole run
             lo, hi = min(inside.min(), -SETTLE_TOL_M * 1e6), max(inside.max(), SETTLE_TOL_M * 1e6)
