@@ -315,6 +315,7 @@ def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
     :data:`LOOP_CHANNELS`). Returns ``(file name, matplotlib figure)`` pairs.
     """
     import matplotlib
+    from matplotlib.lines import Line2D
     from matplotlib.ticker import MaxNLocator
     data = [read_channel_vector_topics(b, PLOTTED_TOPICS) for b in bags]
     starts = [_first_stamp_ns(d[topics.SENSORS]) for d in data]
@@ -327,8 +328,8 @@ def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
         figures.append((name, fig))
 
     with matplotlib.rc_context({"axes.formatter.useoffset": False, "axes.grid": True,
-                         "grid.alpha": 0.3, "legend.fontsize": "small",
-                         "lines.linewidth": 0.9}):
+                                "grid.alpha": 0.3, "legend.fontsize": "small",
+                                "lines.linewidth": 0.9}):
         tracked = [(i, *_tracking(b)) for i, b in enumerate(bags)]
         tracked = [x for x in tracked if x[1] and x[2]]
         units = {x[3] for x in tracked}
@@ -423,8 +424,9 @@ def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
                 if len(bags) > 1:
                     # above the panel titles, in the room _figure left for it
                     bottom = axes[0, 0].get_gridspec().top + 0.3 / fig.get_figheight()
-                    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="lower center",
-                               bbox_to_anchor=(0.5, bottom), frameon=False)
+                    fig.legend([Line2D([], [], color=f"C{i}") for i in range(len(bags))],
+                               labels, loc="lower center", bbox_to_anchor=(0.5, bottom),
+                               frameon=False)
                 save(fig, "internals.png")
     return figures
 
