@@ -11,7 +11,7 @@ setup:
 # The main job: the example-2 stage move (lockstep, three processes) without
 # and with the MNN compensator, both recorded to bags/; prints the two
 # summaries side by side with their ratio and writes the paper-style figure
-# (figures 10-13) next to the bags (about 15-20 s after set-up).
+# (figures 10-13) next to the bags (well under a minute after set-up).
 demo: setup
 	@$(ENV) hyst_demo
 
