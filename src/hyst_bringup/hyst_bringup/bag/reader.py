@@ -65,7 +65,9 @@ def read_metadata(bag_dir: Path | str) -> dict[str, Any]:
     """
     path = Path(bag_dir) / "metadata.yaml"
     with open(path, encoding="utf-8") as f:
-        doc = yaml.safe_load(f)
+        # libyaml's safe loader when the wheel has it (every read of a topic checks
+        # the metadata: a tenth of the pure-Python parse)
+        doc = yaml.load(f, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     if not isinstance(doc, dict) or "rosbag2_bagfile_information" not in doc:
         raise ValueError(f"{path} is not rosbag2 metadata (no rosbag2_bagfile_information)")
     return doc["rosbag2_bagfile_information"]
