@@ -258,6 +258,13 @@ def _figure(rows: int, cols: int, panel_w: float, panel_h: float, title: str = "
     return fig, axes
 
 
+def _round_ticks(lo: float, hi: float, n: int) -> list[float]:
+    """At most about ``n`` round tick values (steps 1, 2, 2.5, 5 x 10^k) inside ``[lo, hi]``."""
+    from matplotlib.ticker import MaxNLocator
+    return [float(v) for v in MaxNLocator(n, steps=_TICK_STEPS).tick_values(lo, hi)
+            if lo <= v <= hi]
+
+
 #: The channel-vector topics the plots read, once per bag.
 PLOTTED_TOPICS = (topics.SENSORS, topics.COMMAND, topics.TRUTH, topics.INTERNALS)
 
@@ -316,7 +323,7 @@ def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
     """
     import matplotlib
     from matplotlib.lines import Line2D
-    from matplotlib.ticker import MaxNLocator
+    from matplotlib.ticker import FixedLocator
     data = [read_channel_vector_topics(b, PLOTTED_TOPICS) for b in bags]
     starts = [_first_stamp_ns(d[topics.SENSORS]) for d in data]
     labels = run_labels(bags)
@@ -396,6 +403,7 @@ def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
             times = [(v.t_ns - s) / 1e9 for v, s in zip(vecs, starts)]
             span = [t for t in times if t.size]
             t_lim = (min(t[0] for t in span), max(t[-1] for t in span)) if span else (0, 1)
+            x_ticks = _round_ticks(*t_lim, 5)
             cols = min(3, len(names))
             rows = math.ceil(len(names) / cols)
             with matplotlib.rc_context({"font.size": 8}):
@@ -413,8 +421,10 @@ def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
                                 label=labels[i])
                     ax.set_title(f"{name} {unit_label(shown)}", fontsize=8, y=1.0, pad=3)
                     ax.set_xlim(*t_lim)
-                    ax.xaxis.set_major_locator(MaxNLocator(5, steps=_TICK_STEPS))
-                    ax.yaxis.set_major_locator(MaxNLocator(4, steps=_TICK_STEPS))
+                    # ticks fixed here, inside the limits: no locator pass and no tick
+                    # objects beyond the axis at draw time
+                    ax.xaxis.set_major_locator(FixedLocator(x_ticks))
+                    ax.yaxis.set_major_locator(FixedLocator(_round_ticks(*ax.get_ylim(), 4)))
                     last = k + cols >= len(names)  # the last panel of its column
                     ax.tick_params(labelbottom=last)
                     if last:
