@@ -455,6 +455,10 @@ def main(argv: list[str] | None = None) -> int:
     except BagError as e:  # the bag is kept; it is what it is
         print(f"hyst_experiment: the bag cannot be summarised: {e}", file=sys.stderr)
         return code or EXIT_FAILURE
+    except KeyError as e:  # e.g. stopped before the first sample: the bag is kept
+        print(f"hyst_experiment: the bag {req.bag} has no tracking samples to summarise "
+              f"({e.args[0]})", file=sys.stderr)
+        return code or EXIT_FAILURE
     if summary.state == topics.STATE_INCOMPLETE and code not in (
             EXIT_INVALID, stop.exit_code if stop.requested else None):
         print(f"hyst_experiment: the bag is incomplete: {summary.incomplete_reason}"

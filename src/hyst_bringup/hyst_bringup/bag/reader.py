@@ -84,7 +84,8 @@ def read_yaml_file(path: Path | str) -> Any:
         raise BagError(f"{path} is larger than {MAX_YAML_BYTES} bytes")
     try:
         with open(path, encoding="utf-8") as f:
-            return yaml.safe_load(f)
+            # libyaml's safe loader when the wheel has it: a tenth of the pure-Python parse
+            return yaml.load(f, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except UnicodeDecodeError as e:
         raise BagError(f"{path} is not UTF-8 text: {e.reason} at byte {e.start}") from None
     except (yaml.YAMLError, ValueError) as e:  # ValueError: an integer beyond Python's limit
