@@ -56,4 +56,17 @@ if [ "$(cat "$ws/.stamp-build" 2>/dev/null || true)" != "$src_hash" ] || [ ! -f 
   )
   echo "$src_hash" > "$ws/.stamp-build"
 fi
+# The compiled kernels: cached once here, so a first run pays no compilation.
+kernel_hash="$( (echo "$req_hash"; cd "$root/src" && find . -name '*.py' -type f | LC_ALL=C sort \
+  | xargs sha256sum) | sha256sum | cut -c1-32)"
+if [ "$(cat "$ws/.stamp-kernels" 2>/dev/null || true)" != "$kernel_hash" ]; then
+  echo "[setup] compiling the kernels into the cache"
+  (
+    set +u
+    # shellcheck disable=SC1091
+    source "$ws/env.sh"
+    python -m hyst_bringup.warm_kernels
+  )
+  echo "$kernel_hash" > "$ws/.stamp-kernels"
+fi
 mkdir -p "$root/bags"

@@ -3,15 +3,18 @@
 Tests that start nodes (in-process or as child processes) inherit these
 variables. The domain id is reserved with a lock file
 (:mod:`hyst_interfaces.domains`) for the whole session, so parallel test
-runs and bench runs on one machine never share a domain.
+runs and bench runs on one machine never share a domain. The compiled kernels load from
+the workspace's cache (``NUMBA_CACHE_DIR``, :mod:`hyst_interfaces.jit`).
 """
 
 import os
 
 from hyst_interfaces.domains import bench_dds_environment, reserve_domain
+from hyst_interfaces.jit import numba_cache_environment
 
 _RESERVATION = reserve_domain()
 os.environ["ROS_DOMAIN_ID"] = str(_RESERVATION.domain_id)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
 bench_dds_environment()
+numba_cache_environment()  # the workspace's compiled-kernel cache, for children too

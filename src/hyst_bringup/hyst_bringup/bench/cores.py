@@ -94,7 +94,7 @@ def _median_us(make: Callable[[], Any], run: Callable[[Any], int], repeats: int,
     return statistics.median(costs)
 
 
-def _variants(controller: str) -> list[str]:
+def controller_variants(controller: str) -> list[str]:
     """``compensation=...`` overrides of a controller, or one empty variant."""
     for info in describe(CONTROLLERS[controller].params):
         if info.name == VARIANT_PARAMETER and info.choices:
@@ -240,7 +240,7 @@ def measure(steps: int = 2000, repeats: int = 5,
                 continue
             for scenario in pairs.get((model, controller), []):
                 used = True
-                for variant in _variants(controller):
+                for variant in controller_variants(controller):
                     try:
                         rows.append(measure_scenario(scenario, variant, steps, repeats,
                                                      clock))
