@@ -8,7 +8,7 @@ from hyst_bringup.bench import latm
 
 
 def test_measure_returns_rows_with_measured_costs_and_targets():
-    rows = latm.measure(samples=1000, jobs=2, step_samples=1000, arrays=True)
+    rows = latm.measure(samples=1000, jobs=2, step_samples=1000)
     by_name = {r["figure"]: r for r in rows}
     for ff in ("none", "ja", "nn"):
         r = by_name[f"LATM batch path, feedforward {ff} (1 Hz, 25 mA)"]
@@ -16,9 +16,6 @@ def test_measure_returns_rows_with_measured_costs_and_targets():
     assert by_name["LATM batch path, feedforward nn (1 Hz, 25 mA)"]["target"] == 20.0
     for ff in ("ja", "nn"):
         assert by_name[f"LATM batch path, feedforward {ff} (5 s steps, 25 mA)"]["value"] > 0.0
-        arrays = by_name[f"LATM batch path through the array loop, feedforward {ff} "
-                         f"(5 s steps, 25 mA)"]
-        assert arrays["value"] > 0.0 and "times faster" in arrays["note"]
     estimate = by_name["LATM matrix, estimated from the measured costs"]
     assert estimate["target"] == latm.SWEEP_TARGET_S and estimate["value"] > 0.0
     assert "97,448,400 samples" in estimate["note"]  # 252 runs, 5 s steps

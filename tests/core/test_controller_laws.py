@@ -100,9 +100,9 @@ def test_voltage_saturates():
 
 
 def test_no_compensation_and_factory():
-    c = make_compensator("none")
+    c = make_compensator("none")  # one actuator
     assert isinstance(c, NoCompensation)
-    assert c.step(0.1, 15.0, 14.0, 0.5) == 0.0
+    assert c.step(0.1, (15.0,), (14.0,), (0.5,)) == [0.0]
     c.reset()
     with pytest.raises(ValueError, match="mnn"):
         make_compensator("lssvm")

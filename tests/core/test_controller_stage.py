@@ -62,7 +62,7 @@ def test_channels():
     assert ctl.sensor_channels == (ENCODER_POSITION, ACCELEROMETER)
     assert ctl.command_channels == (AMP1_VOLTAGE, AMP2_VOLTAGE)
     u, internals = ctl.step(0.0, np.array([0.0, 0.0]))
-    assert u.shape == (2,) and internals.shape == (len(ctl.internal_channels),)
+    assert len(u) == 2 and len(internals) == len(ctl.internal_channels)
     assert len(set(ctl.internal_channels)) == len(ctl.internal_channels)
     for name in ("ref_position", "ref_velocity", "ref_acceleration", "position_error",
                  "force_demand", "force1_demand", "force2_demand", "gap1", "gap2",
@@ -127,13 +127,14 @@ def test_deterministic_and_reset():
         assert np.array_equal(ua, uc) and np.array_equal(ia, ic)
 
 
-def test_step_returns_new_arrays():
+def test_step_returns_floats_that_later_steps_leave_alone():
     ctl = StageController(StageControllerParams())
     y = np.array([1e-6, 0.0])
     u1, i1 = ctl.step(0.0, y)
-    u2, i2 = ctl.step(0.0005, y)
-    assert u1 is not u2 and i1 is not i2
-    assert not np.shares_memory(u1, u2) and not np.shares_memory(i1, i2)
+    kept = (tuple(u1), tuple(i1))
+    ctl.step(0.0005, y)
+    assert (tuple(u1), tuple(i1)) == kept
+    assert all(type(v) is float for v in (*u1, *i1))
 
 
 def test_voltages_saturate():

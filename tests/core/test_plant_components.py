@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from hyst_interfaces.params import ParameterError
-from hyst_plant_node.core.amplifier import (AmplifierParams, amplifier_step,
-                                            amplifier_substep_currents, decay_powers)
+from hyst_plant_node.core.amplifier import (AmplifierParams, amplifier_step, decay_powers,
+                                            substep_currents)
 from hyst_plant_node.core.reluctance import (ActuatorParams, integrate_stage, reluctance_force,
                                              stage_gaps, stage_travel)
 from hyst_plant_node.core.sensors import lowpass_factor, quantise, sensor_reading
@@ -45,7 +45,10 @@ def test_amplifier_step_response_equals_closed_form():
         np.testing.assert_allclose(i, closed, rtol=1e-12, atol=1e-15)
     # substep block equals repeated single steps over the substep
     h = dt / 7
-    block = amplifier_substep_currents(np.array([0.1, 0.0]), u, decay_powers(p, h, 7), p)
+    block = np.empty((7, 2))
+    for j, i0 in enumerate((0.1, 0.0)):
+        substep_currents(i0, u[j], decay_powers(p, h, 7), p.transconductance_a_per_v,
+                         p.voltage_limit_v, p.current_limit_a, block[:, j])
     i = np.array([0.1, 0.0])
     for s in range(7):
         i = amplifier_step(i, u, p, h)
@@ -61,9 +64,9 @@ def test_amplifier_ideal_mode_and_clamps():
     np.testing.assert_allclose(amplifier_step(np.zeros(1), np.array([25.0]), lag, 1.0), [10.0])
     # current clamp, also inside a substep block (which stays monotone)
     lag = AmplifierParams(current_limit_a=2.0, transconductance_a_per_v=1.0)
-    block = amplifier_substep_currents(np.zeros(1), np.array([10.0]),
-                                       decay_powers(lag, 1e-4, 10), lag)
-    assert block.max() == 2.0 and np.all(np.diff(block[:, 0]) >= 0.0)
+    block = np.empty(10)
+    substep_currents(0.0, 10.0, decay_powers(lag, 1e-4, 10), 1.0, lag.voltage_limit_v, 2.0, block)
+    assert block.max() == 2.0 and np.all(np.diff(block) >= 0.0)
     with pytest.raises(ParameterError, match="bandwidth_hz"):
         AmplifierParams(bandwidth_hz=-1.0)
 
@@ -94,14 +97,14 @@ def test_stage_integration_is_exact_for_constant_force_and_holds_at_the_stop():
     x_min, x_max = stage_travel(p)
     h, n = 1e-5, 50
     # coil 1 alone at a tiny current: force nearly constant, x = a t^2 / 2
-    y1 = [0.01] * n
-    x, v, acc = integrate_stage(0.0, 0.0, 0.0, y1, [0.0] * n, h, p.k, p.gap1_0_m, p.gap2_0_m,
+    y1 = np.full(n, 0.01)
+    x, v, acc = integrate_stage(0.0, 0.0, 0.0, y1, np.zeros(n), h, p.k, p.gap1_0_m, p.gap2_0_m,
                                 10.0, 0.0, x_min, x_max, 1.0)
     a0 = reluctance_force(0.01, 400e-6, p.k) / 10.0
     assert x == pytest.approx(0.5 * a0 * (n * h) ** 2, rel=1e-6)
     assert v == pytest.approx(a0 * n * h, rel=1e-6)
     assert acc == pytest.approx(a0, rel=1e-6)  # beta = 1: the filter follows at once
     # a strong pull on coil 2 drives the stage into the lower stop, where it stays
-    x, v, _ = integrate_stage(0.0, 0.0, 0.0, [0.0] * 2000, [0.5] * 2000, h, p.k, p.gap1_0_m,
+    x, v, _ = integrate_stage(0.0, 0.0, 0.0, np.zeros(2000), np.full(2000, 0.5), h, p.k, p.gap1_0_m,
                               p.gap2_0_m, 10.0, 0.0, x_min, x_max, 1.0)
     assert x == x_min and v == 0.0

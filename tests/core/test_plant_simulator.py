@@ -8,8 +8,8 @@ import pytest
 from hyst_interfaces.params import ParameterError, build
 from hyst_interfaces.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE, COIL1_CURRENT,
                                     COIL2_CURRENT, ENCODER_POSITION, LOAD_CELL_FORCE)
-from hyst_plant_node.core.plant import (ReluctancePlantParams, discretise, initial_state,
-                                        plant_step, plant_truth)
+from hyst_plant_node.core.plant import (ACC_FILTERED, ReluctancePlantParams, discretise,
+                                        initial_state, plant_step, plant_truth)
 from hyst_plant_node.core.sensors import quantise
 from hyst_plant_node.core.simulator import NOISE_BLOCK, PlantSimulator
 
@@ -70,7 +70,7 @@ def test_noise_off_gives_exact_truth_derived_values():
     for u in bias_commands(300):
         y, z = sim.measure(), dict(zip(sim.truth_channels, sim.truth()))
         assert y[0] == quantise(z["true_position"], 1e-9)
-        assert y[1] == quantise(sim.state.acc_filtered, 1e-5)
+        assert y[1] == quantise(sim.state.values[ACC_FILTERED], 1e-5)
         assert y[2] == quantise(z["true_coil1_current"], 1e-5)
         assert y[3] == quantise(z["true_coil2_current"], 1e-5)
         sim.advance(u)
@@ -105,7 +105,7 @@ def test_direct_plant_step_loop_equals_the_simulator():
     for k, u in enumerate(bias_commands(100)):
         np.testing.assert_array_equal(sim.truth(), plant_truth(x, model))
         sim.advance(u)
-        x = plant_step(k * params.sample_time_s, x, u, model)
+        plant_step(x, u, model)
     np.testing.assert_array_equal(sim.truth(), plant_truth(x, model))
 
 

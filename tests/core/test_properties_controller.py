@@ -131,7 +131,7 @@ def test_mnn_output_and_weights_stay_in_their_boxes(hidden, gamma_w, gamma_v, i_
     net = MnnCompensator(p, current_limit_a=i_max)
     for k, (f_d, f_m, i_d) in enumerate(steps):
         i_d = min(i_d, i_max)
-        i_c = net.step(k * 5e-4, f_d, f_m, i_d)
+        i_c, = net.step(k * 5e-4, (f_d,), (f_m,), (i_d,))
         assert math.isfinite(i_c)
         assert -i_d - 1e-12 <= i_c <= i_max - i_d + 1e-12
         assert np.all(np.abs(net.W) <= p.w_bound_a) and np.all(np.abs(net.V) <= p.v_bound)

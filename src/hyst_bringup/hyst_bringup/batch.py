@@ -4,15 +4,8 @@
 (measure, convert the stamp, select the controller's channels by name, step
 the controller, advance the plant), so a bag recorded through the graph and
 the arrays returned here hold the same numbers, bit for bit. Sweeps and
-tests use it where the ROS transport is not under study.
-
-A controller with ``step_values`` (plain floats in and out, the numbers of
-its ``step``) runs with the plant's plain-float forms (``measure_values``,
-``truth_values``, ``advance_values`` of
-:class:`hyst_plant_node.core.simulator.SampledPlant`): no array per channel
-vector per sample; the rows are collected in flat lists of floats and
-become the record's arrays once, at the end. The numbers are the same as
-with the array forms (a test compares the two loops bit for bit).
+tests use it where the ROS transport is not under study. The rows go
+straight into the record's arrays, allocated once for the whole run.
 """
 
 from __future__ import annotations
@@ -77,73 +70,30 @@ def run_direct(sim: Any, controller: Any, n_samples: int, *, truth: bool = True)
         and the controller's internals.
     """
     index = [sim.sensor_channels.index(c) for c in controller.sensor_channels]
-    identity = index == list(range(len(sim.sensor_channels)))
-    if getattr(controller, "step_values", None) is not None:  # every SampledPlant has one
-        return _run_values(sim, controller, n_samples, truth, None if identity else index)
-    index = np.array(index)
-    t, ys, zs, us, ws = [], [], [], [], []
+    select = None if index == list(range(len(sim.sensor_channels))) else np.array(index)
+    t = np.empty(n_samples, dtype=np.int64)
+    ys = np.empty((n_samples, len(sim.sensor_channels)))
+    zs = np.empty((n_samples if truth else 0, len(sim.truth_channels)))
+    us = np.empty((n_samples, len(controller.command_channels)))
+    ws = np.empty((n_samples, len(controller.internal_channels)))
     measure, advance, step = sim.measure, sim.advance, controller.step
     read_truth = sim.truth if truth else None
-    for _ in range(n_samples):
+    n = 0
+    while n < n_samples:
         t_ns = sim.t_ns
         y = measure()
         if read_truth is not None:
-            zs.append(read_truth())
-        u, w = step(ns_to_s(t_ns), y if identity else y[index])
-        t.append(t_ns)
-        ys.append(y)
-        us.append(u)
-        ws.append(w)
+            zs[n] = read_truth()
+        u, w = step(ns_to_s(t_ns), y if select is None else y[select])
+        t[n] = t_ns
+        ys[n] = y
+        us[n] = u
+        ws[n] = w
+        n += 1
         advance(u)
         if sim.safe_state:
             break
-    truth_rows = np.array(zs) if truth else np.empty((0, len(sim.truth_channels)))
-    return _record(sim, controller, np.array(t, dtype=np.int64), np.array(ys), truth_rows,
-                   np.array(us), np.array(ws))
-
-
-def _run_values(sim: Any, controller: Any, n_samples: int, truth: bool,
-                index: list[int] | None) -> LoopRecord:
-    """:func:`run_direct` through the plain-float forms (the same calls, the same numbers).
-
-    The rows go into flat lists of floats (no container per sample: nothing
-    for the cyclic garbage collector to scan, however long the run) and
-    become arrays once, at the end.
-    """
-    t: list[int] = []
-    ys: list[float] = []
-    zs: list[float] = []
-    us: list[float] = []
-    ws: list[float] = []
-    measure, advance, step = sim.measure_values, sim.advance_values, controller.step_values
-    read_truth = sim.truth_values if truth else None
-    add_t, add_y, add_z, add_u, add_w = t.append, ys.extend, zs.extend, us.extend, ws.extend
-    for _ in range(n_samples):
-        t_ns = sim.t_ns
-        y = measure()
-        if read_truth is not None:
-            add_z(read_truth())
-        u, w = step(ns_to_s(t_ns), y if index is None else [y[i] for i in index])
-        add_t(t_ns)
-        add_y(y)
-        add_u(u)
-        add_w(w)
-        advance(u)
-        if sim.safe_state:
-            break
-
-    def rows(values: list[float], names: tuple[str, ...], n_rows: int) -> np.ndarray:
-        if len(values) != n_rows * len(names):
-            raise ValueError(f"run_direct: {len(values)} values for {n_rows} rows of "
-                             f"{len(names)} channels ({', '.join(names)})")
-        return np.array(values, dtype=float).reshape(n_rows, len(names))
-
-    n = len(t)
-    return _record(sim, controller, np.array(t, dtype=np.int64),
-                   rows(ys, sim.sensor_channels, n),
-                   rows(zs, sim.truth_channels, n if truth else 0),
-                   rows(us, controller.command_channels, n),
-                   rows(ws, controller.internal_channels, n))
+    return _record(sim, controller, t[:n], ys[:n], zs[:n], us[:n], ws[:n])
 
 
 def _record(sim: Any, controller: Any, t_ns: np.ndarray, sensors: np.ndarray,

@@ -100,9 +100,7 @@ class ControllerNode(Node):
         model = CONTROLLERS[self.node_params.controller]
         self.params = declare_parameter_set(self, model.params)
         self.core = model.driver(self.params)
-        # the core's plain-float step where it has one (the codecs take any sequence):
-        # its array step is the same call plus two arrays per sample
-        self._core_step = getattr(self.core, "step_values", None) or self.core.step
+        self._core_step = self.core.step  # sequences of floats out (the codecs take any)
         watch_parameter_set(self, model.params, self._apply_params)
         qos = qos_profile(QosSpec(self.node_params.qos_reliable, self.node_params.qos_depth))
         self._pub_command = tapped(tap, self.create_publisher(JointState, topics.COMMAND, qos))

@@ -14,9 +14,6 @@ Prints (and :func:`measure` returns as rows for ``docs/PERFORMANCE.md``)
   estimated from those costs, each kind of run weighted by its share of the
   matrix's samples (steps at the steps cost; sines at the mean of the 1 Hz
   and 10 Hz costs);
-* with ``--arrays``: the same steps runs through the batch path's array
-  loop (the per-sample arrays the node graph exchanges; the same numbers),
-  side by side with the plain-float loop, and their ratio;
 * the wall time of the last sweep (``results.json`` of ``hyst_sweep``, with
   the machine's load average during it) against the 10-minute target;
 * the NN training time recorded in the model file (``hyst_identify``), per
@@ -46,32 +43,20 @@ TRAINING_TARGET_S = 300.0
 PAPER_SAMPLES = 2_750_000
 
 
-class ArrayForms:
-    """A controller driver seen without ``step_values``: :func:`run_direct` takes its array loop."""
-
-    def __init__(self, controller: Any) -> None:
-        self.controller = controller
-        self.sensor_channels = controller.sensor_channels
-        self.command_channels = controller.command_channels
-        self.internal_channels = controller.internal_channels
-        self.step = controller.step
-
-
 def batch_cost_us(feedforward: str, samples: int, test: str = "sine",
-                  arrays: bool = False, frequency_hz: float = 1.0) -> float:
+                  frequency_hz: float = 1.0) -> float:
     """CPU time per sample of the batch path, us.
 
     ``test`` ``sine``: a sine of ``frequency_hz`` at 25 mA; ``steps``: the
     matrix's steps case at 25 mA (5 s holds); the first ``samples`` samples
-    of each. ``arrays``: through the array loop (:class:`ArrayForms`).
+    of each.
     """
     case = Case(test, feedforward, 25.0, frequency_hz if test == "sine" else 0.0)
     scenario, sets = case_overrides(case, Timing())
     sim, controller, _ = scenario_cores(load_scenario(
         scenario, sets + [f"hyst_plant.duration_s={samples * 1e-4!r}"]))
     t0 = time.process_time()
-    rec = run_direct(sim, ArrayForms(controller) if arrays else controller, samples,
-                     truth=False)
+    rec = run_direct(sim, controller, samples, truth=False)
     return 1e6 * (time.process_time() - t0) / len(rec.t_ns)
 
 
@@ -96,8 +81,8 @@ def _row(figure: str, value: Any, unit: str, target: float | None = None,
             "target_met": met, "note": note}
 
 
-def measure(samples: int = 20000, jobs: int = 2, step_samples: int = 100000,
-            arrays: bool = False) -> list[dict[str, Any]]:
+def measure(samples: int = 20000, jobs: int = 2,
+            step_samples: int = 100000) -> list[dict[str, Any]]:
     """The LATM figures of issue 7 as rows (plain JSON types).
 
     Parameters
@@ -108,8 +93,6 @@ def measure(samples: int = 20000, jobs: int = 2, step_samples: int = 100000,
         Processes the matrix estimate assumes.
     step_samples : int
         Samples of each steps cost measurement.
-    arrays : bool
-        Also measure the steps runs through the array loop.
 
     Returns
     -------
@@ -128,13 +111,6 @@ def measure(samples: int = 20000, jobs: int = 2, step_samples: int = 100000,
         rows.append(_row(f"LATM batch path, feedforward {ff} (5 s steps, 25 mA)", round(c, 2),
                          "us per sample (CPU)", 20.0 if ff == "nn" else None,
                          f"the first {step_samples:,} samples of the matrix's steps case"))
-    if arrays:
-        for ff, c in steps.items():
-            a = batch_cost_us(ff, step_samples, "steps", arrays=True)
-            rows.append(_row(f"LATM batch path through the array loop, feedforward {ff} "
-                             f"(5 s steps, 25 mA)", round(a, 2), "us per sample (CPU)",
-                             note=f"the plain-float loop of this run: {c:.2f} us, "
-                                  f"{a / c:.2f} times faster"))
     fast = {ff: batch_cost_us(ff, samples, frequency_hz=10.0) for ff in ("ja", "nn")}
     for ff, c in fast.items():
         rows.append(_row(f"LATM batch path, feedforward {ff} (10 Hz, 25 mA)", round(c, 2),
@@ -182,12 +158,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--step-samples", type=int, default=100000,
                    help="samples of each steps run (default 100000: 10 s)")
     p.add_argument("--jobs", type=int, default=2)
-    p.add_argument("--arrays", action="store_true",
-                   help="also run the steps through the array loop (side by side)")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
     p.add_argument("--epoch", action="store_true", help="time one NN training epoch")
     args = p.parse_args(argv)
-    rows = measure(args.samples, args.jobs, args.step_samples, args.arrays)
+    rows = measure(args.samples, args.jobs, args.step_samples)
     if args.json:
         print(json.dumps(rows, indent=1))
     else:

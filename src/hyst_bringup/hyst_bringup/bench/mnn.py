@@ -1,8 +1,8 @@
 """``hyst_bench_mnn``: per-step cost of the MNN current compensator (forward plus update).
 
-Steps one :class:`~hyst_controller_node.core.mnn.MnnCompensator` (the force
-loop's) and an :class:`~hyst_controller_node.core.mnn.MnnBank` of two nets
-(the stage loop's, one per actuator) with force demands and measured forces
+Steps a :class:`~hyst_controller_node.core.mnn.MnnCompensator` of one net
+(the force loop's) and of two nets (the stage loop's, one per actuator)
+with force demands and measured forces
 that keep the update active (a 50 N/s ramp with a load-cell-sized error),
 after a warm-up, and prints the median over repeats of the mean cost per
 ``step`` plus ``norms`` call (what a controller sample does) in
@@ -16,7 +16,7 @@ import statistics
 import sys
 import time
 
-from hyst_controller_node.core.mnn import MnnBank, MnnCompensator, MnnParams
+from hyst_controller_node.core.mnn import MnnCompensator, MnnParams
 
 
 def step_cost_us(hidden_units: int, steps: int, repeats: int, nets: int = 1) -> float:
@@ -29,21 +29,14 @@ def step_cost_us(hidden_units: int, steps: int, repeats: int, nets: int = 1) -> 
     steps, repeats : int
         Steps per repeat and repeats.
     nets : int
-        1: a lone :class:`MnnCompensator`; more: a :class:`MnnBank` of that many.
+        Nets stepped together (1: the force loop's, 2: the stage loop's).
     """
     dt = 0.5e-3
-    if nets == 1:
-        comp = MnnCompensator(MnnParams(hidden_units=hidden_units), current_limit_a=3.0)
+    comp = MnnCompensator(MnnParams(hidden_units=hidden_units), 3.0, nets)
 
-        def step(k: int, f: float, f_m: float, i_d: float) -> None:
-            comp.step(k * dt, f, f_m, i_d)
-            comp.norms()
-    else:
-        bank = MnnBank(MnnParams(hidden_units=hidden_units), 3.0, nets)
-
-        def step(k: int, f: float, f_m: float, i_d: float) -> None:
-            bank.step(k * dt, [f] * nets, [f_m] * nets, [i_d] * nets)
-            bank.norms()
+    def step(k: int, f: float, f_m: float, i_d: float) -> None:
+        comp.step(k * dt, (f,) * nets, (f_m,) * nets, (i_d,) * nets)
+        comp.norms()
     for k in range(1000):
         step(k, 50.0, 49.9, 1.4)
     costs = []
@@ -63,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--repeats", type=int, default=5, help="repeats (the median is printed)")
     p.add_argument("--hidden-units", type=int, nargs="+", default=[40, 10, 128])
     p.add_argument("--nets", type=int, nargs="+", default=[1, 2],
-                   help="nets stepped together (1: MnnCompensator; 2: the stage's MnnBank)")
+                   help="nets stepped together (1: the force loop's; 2: the stage's)")
     args = p.parse_args(argv)
     print("MNN compensator, forward plus update plus norms per step (median of "
           f"{args.repeats} x {args.steps} steps):")

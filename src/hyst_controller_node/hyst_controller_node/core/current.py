@@ -7,22 +7,22 @@ k_hat)``, evaluated with the measured gap. The force only attracts, so a
 negative demand is clipped to zero current.
 
 A current compensator adds ``i_c`` to ``i_d`` to cancel what the inverse
-misses (the hysteresis). The controller calls one compensator per actuator,
-every sample, through :class:`CurrentCompensator`; the amplifier command is
-then ``u = (i_d + i_c) / g_hat``, saturated to the amplifier input range.
-The compensators are ``none`` (``i_c = 0``) and ``mnn``, the adaptive
-multilayer NN of :mod:`.mnn`; their parameters are the ``mnn.*`` group of
-both controllers. A controller with several actuators steps one
-independent compensator per actuator through a :class:`CompensatorBank`
-(:func:`make_compensator_bank`), which shares the array work between them.
+misses (the hysteresis). The controller steps one independent compensator
+per actuator, every sample, through one :class:`CurrentCompensator` of ``n``
+actuators (:func:`make_compensator`); the amplifier command is then ``u =
+(i_d + i_c) / g_hat``, saturated to the amplifier input range. The
+compensators are ``none`` (``i_c = 0``) and ``mnn``, the adaptive multilayer
+NN of :mod:`.mnn`; their parameters are the ``mnn.*`` group of both
+controllers.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Protocol
 
-from .mnn import MnnBank, MnnCompensator, MnnParams
+from .mnn import MnnCompensator, MnnParams
 
 #: Names of the available current compensators (``compensation`` parameter).
 COMPENSATION_KINDS: tuple[str, ...] = ("none", "mnn")
@@ -76,33 +76,34 @@ def voltage_for_current(i: float, g_hat: float, u_max: float) -> float:
 
 
 class CurrentCompensator(Protocol):
-    """A per-actuator current compensator (stateful, e.g. an adaptive net).
+    """Per-actuator current compensators of ``n`` actuators (stateful, e.g. adaptive nets).
 
-    The controller calls :meth:`step` once per sample for each actuator with
-    what the real-time machine knows at that sample; the compensator keeps
-    whatever history (previous demands and forces) it needs itself.
+    The controller calls :meth:`step` once per sample with what the
+    real-time machine knows at that sample, one entry per actuator; actuator
+    ``j``'s compensator sees only entry ``j`` and keeps whatever history
+    (previous demands and forces) it needs itself.
     """
 
-    def step(self, t: float, f_demand: float, f_measured: float,
-             i_demand: float) -> float:
-        """Compensation current of this sample.
+    def step(self, t: float, f_demand: Sequence[float], f_measured: Sequence[float],
+             i_demand: Sequence[float]) -> list[float]:
+        """Compensation currents of this sample, one per actuator.
 
         Parameters
         ----------
         t : float
             Sample time [s].
-        f_demand : float
-            This actuator's force demand ``F_d`` of this sample [N].
-        f_measured : float
-            Newest measured (or estimated) force of this actuator [N]; it
+        f_demand : sequence of float, length n
+            Each actuator's force demand ``F_d`` of this sample [N].
+        f_measured : sequence of float, length n
+            Newest measured (or estimated) force of each actuator [N]; it
             answers a command of an earlier sample.
-        i_demand : float
-            Current from the nonlinear compensator ``i_d`` [A].
+        i_demand : sequence of float, length n
+            Currents from the nonlinear compensator ``i_d`` [A].
 
         Returns
         -------
-        float
-            ``i_c`` [A], added to ``i_d``.
+        list of float
+            ``i_c`` [A] of each actuator, added to ``i_d``.
         """
         ...
 
@@ -114,88 +115,13 @@ class CurrentCompensator(Protocol):
         """Take changed compensator parameters at runtime (learned state kept where it fits)."""
         ...
 
-    def norms(self) -> tuple[float, float]:
-        """Sizes of the learned state, ``(||W||_2 [A], ||V||_F)``; zeros when there is none."""
-        ...
-
-
-class NoCompensation:
-    """The ``none`` compensator: ``i_c = 0`` always."""
-
-    def step(self, t: float, f_demand: float, f_measured: float,
-             i_demand: float) -> float:
-        """Return 0 A (see :meth:`CurrentCompensator.step`)."""
-        return 0.0
-
-    def reset(self) -> None:
-        """Nothing to reset."""
-
-    def set_params(self, params: MnnParams, current_limit_a: float) -> None:
-        """Nothing to configure."""
-
-    def norms(self) -> tuple[float, float]:
-        """No learned state: ``(0, 0)``."""
-        return 0.0, 0.0
-
-
-def make_compensator(kind: str, params: MnnParams | None = None,
-                     current_limit_a: float = math.inf) -> CurrentCompensator:
-    """Make one compensator of the named kind.
-
-    Parameters
-    ----------
-    kind : str
-        One of :data:`COMPENSATION_KINDS`.
-    params : MnnParams, optional
-        Parameters of the ``mnn`` compensator (default: its defaults).
-    current_limit_a : float, optional
-        Largest total coil current the amplifier command allows, ``g_hat
-        u_max`` [A]; the compensator keeps ``i_d + i_c`` inside ``[0, limit]``.
-
-    Raises
-    ------
-    ValueError
-        For an unknown kind.
-    """
-    if kind == "none":
-        return NoCompensation()
-    if kind == "mnn":
-        return MnnCompensator(params if params is not None else MnnParams(), current_limit_a)
-    raise ValueError(f"unknown current compensator {kind!r}; "
-                     f"known: {', '.join(COMPENSATION_KINDS)}")
-
-
-class CompensatorBank(Protocol):
-    """``n`` independent per-actuator current compensators stepped together.
-
-    Net ``j`` sees exactly what a lone :class:`CurrentCompensator` of
-    actuator ``j`` would see; the bank only does the work of all in one pass.
-    """
-
-    def step(self, t: float, f_demand: list[float], f_measured: list[float],
-             i_demand: list[float]) -> list[float]:
-        """Compensation currents ``i_c`` of this sample, one per actuator [A].
-
-        The arguments are the per-actuator values of
-        :meth:`CurrentCompensator.step`, as sequences of length ``n``.
-        """
-        ...
-
-    def reset(self) -> None:
-        """Back to the initial state."""
-        ...
-
-    def set_params(self, params: MnnParams, current_limit_a: float) -> None:
-        """Take changed compensator parameters at runtime."""
-        ...
-
     def norms(self) -> list[tuple[float, float]]:
         """``(||W||_2 [A], ||V||_F)`` per actuator; zeros when there is no learned state."""
         ...
 
 
-class NoCompensationBank:
-    """``n`` ``none`` compensators: ``i_c = 0`` for every actuator.
+class NoCompensation:
+    """The ``none`` compensator of ``n`` actuators: ``i_c = 0`` always.
 
     Parameters
     ----------
@@ -203,14 +129,14 @@ class NoCompensationBank:
         Number of actuators.
     """
 
-    def __init__(self, n: int) -> None:
+    def __init__(self, n: int = 1) -> None:
         self.n = n
         self._zeros = [0.0] * n
         self._norms = [(0.0, 0.0)] * n
 
-    def step(self, t: float, f_demand: list[float], f_measured: list[float],
-             i_demand: list[float]) -> list[float]:
-        """Return 0 A for every actuator (see :meth:`CompensatorBank.step`)."""
+    def step(self, t: float, f_demand: Sequence[float], f_measured: Sequence[float],
+             i_demand: Sequence[float]) -> list[float]:
+        """Return 0 A for every actuator (see :meth:`CurrentCompensator.step`)."""
         return list(self._zeros)
 
     def reset(self) -> None:
@@ -224,20 +150,21 @@ class NoCompensationBank:
         return list(self._norms)
 
 
-def make_compensator_bank(kind: str, n: int, params: MnnParams | None = None,
-                          current_limit_a: float = math.inf) -> CompensatorBank:
-    """Make ``n`` independent compensators of the named kind, stepped together.
+def make_compensator(kind: str, n: int = 1, params: MnnParams | None = None,
+                     current_limit_a: float = math.inf) -> CurrentCompensator:
+    """Make the compensators of ``n`` actuators of the named kind.
 
     Parameters
     ----------
     kind : str
         One of :data:`COMPENSATION_KINDS`.
-    n : int
-        Number of actuators, >= 1.
+    n : int, optional
+        Number of actuators, >= 1 (default 1).
     params : MnnParams, optional
         Parameters of the ``mnn`` compensators (default: their defaults).
     current_limit_a : float, optional
-        Largest total coil current of each actuator, ``g_hat u_max`` [A].
+        Largest total coil current the amplifier command allows, ``g_hat
+        u_max`` [A]; each compensator keeps ``i_d + i_c`` inside ``[0, limit]``.
 
     Raises
     ------
@@ -245,8 +172,8 @@ def make_compensator_bank(kind: str, n: int, params: MnnParams | None = None,
         For an unknown kind.
     """
     if kind == "none":
-        return NoCompensationBank(n)
+        return NoCompensation(n)
     if kind == "mnn":
-        return MnnBank(params if params is not None else MnnParams(), current_limit_a, n)
+        return MnnCompensator(params if params is not None else MnnParams(), current_limit_a, n)
     raise ValueError(f"unknown current compensator {kind!r}; "
                      f"known: {', '.join(COMPENSATION_KINDS)}")

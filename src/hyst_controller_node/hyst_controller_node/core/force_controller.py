@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import bisect
 
-import numpy as np
 
 from hyst_interfaces.params import ParameterError, group, param, parameter_set
 from hyst_interfaces.topics import AMP1_VOLTAGE, LOAD_CELL_FORCE
@@ -187,7 +186,7 @@ class ForceController:
         """
         i_max = params.model.transconductance_a_v * params.limits.voltage_v
         if self._comp is None or params.compensation != self.params.compensation:
-            self._comp = make_compensator(params.compensation, params.mnn, i_max)
+            self._comp = make_compensator(params.compensation, 1, params.mnn, i_max)
         else:
             self._comp.set_params(params.mnn, i_max)
         self.params = params
@@ -203,28 +202,8 @@ class ForceController:
         """Back to the initial state (the compensator)."""
         self._comp.reset()
 
-    def step(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def step(self, t: float, y) -> tuple[tuple[float], tuple[float, ...]]:
         """One controller sample.
-
-        Parameters
-        ----------
-        t : float
-            Sample time [s].
-        y : numpy.ndarray
-            Sensor values in :attr:`sensor_channels` order: load-cell force [N].
-
-        Returns
-        -------
-        u : numpy.ndarray
-            Amplifier 1 command voltage [V].
-        internals : numpy.ndarray
-            :attr:`internal_channels` values [SI].
-        """
-        u, internals = self.step_values(t, y)
-        return np.array(u), np.array(internals)
-
-    def step_values(self, t: float, y) -> tuple[tuple[float], tuple[float, ...]]:
-        """:meth:`step` in plain floats (the batch path): the same numbers, as tuples.
 
         Parameters
         ----------
@@ -232,13 +211,20 @@ class ForceController:
             Sample time [s].
         y : sequence of float
             Load-cell force [N].
+
+        Returns
+        -------
+        u : tuple of float
+            Amplifier 1 command voltage [V].
+        internals : tuple of float
+            :attr:`internal_channels` values [SI].
         """
         f_meas = float(y[0])
         f_ref = reference_force(t, self._times, self._forces)
         f_d = reference_force(t + self._lead, self._times, self._forces) \
             if self._lead > 0.0 else f_ref
         i_d = current_for_force(f_d, self._gap, self._k_hat)
-        i_c = self._comp.step(t, f_d, f_meas, i_d)
+        i_c, = self._comp.step(t, (f_d,), (f_meas,), (i_d,))
         u = voltage_for_current(i_d + i_c, self._g_hat, self._u_max)
-        w_norm, v_norm = self._comp.norms()
+        (w_norm, v_norm), = self._comp.norms()
         return (u,), (f_ref, f_meas, f_ref - f_meas, i_d, i_c, u, f_d, w_norm, v_norm)

@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 
 from hyst_interfaces.params import ParameterError, group, param, parameter_set
 from hyst_interfaces.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
@@ -224,28 +223,8 @@ class LatmPiController:
         if self.feedforward is not None:
             self.feedforward.reset()
 
-    def step(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def step(self, t: float, y) -> tuple[tuple[float], tuple[float, ...]]:
         """One control sample.
-
-        Parameters
-        ----------
-        t : float
-            Sample time, s.
-        y : numpy.ndarray
-            ``encoder_angle`` (rad), ``current_clamp`` (A).
-
-        Returns
-        -------
-        u : numpy.ndarray, shape (1,)
-            Amplifier command, V.
-        internals : numpy.ndarray
-            :data:`LATM_PI_INTERNAL_CHANNELS` values (rad, rad, A, A, A, A, V, 0/1).
-        """
-        u, internals = self.step_values(t, y)
-        return np.array(u), np.array(internals)
-
-    def step_values(self, t: float, y) -> tuple[tuple[float], tuple[float, ...]]:
-        """:meth:`step` in plain floats (the batch path): the same numbers, as tuples.
 
         Parameters
         ----------
@@ -253,6 +232,13 @@ class LatmPiController:
             Sample time, s.
         y : sequence of float
             ``encoder_angle`` (rad), ``current_clamp`` (A).
+
+        Returns
+        -------
+        u : tuple of float, length 1
+            Amplifier command, V.
+        internals : tuple of float
+            :data:`LATM_PI_INTERNAL_CHANNELS` values (rad, rad, A, A, A, A, V, 0/1).
         """
         ref = latm_reference(t, self.params.reference)
         e = ref - float(y[0])

@@ -61,14 +61,13 @@ ends of the stroke; these gains (``kp = 4.5e5 N/m``) would then be unstable ther
 from __future__ import annotations
 
 
-import numpy as np
 
 from hyst_interfaces.params import ParameterError, group, param, parameter_set
 from hyst_interfaces.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE,
                                     ENCODER_POSITION)
 
 from .allocation import split_force
-from .current import (COMPENSATION_KINDS, current_for_force, make_compensator_bank,
+from .current import (COMPENSATION_KINDS, current_for_force, make_compensator,
                       voltage_for_current)
 from .mnn import MnnParams
 from .pid import PID_ZERO_STATE, max_derivative_filter_hz, pid_step
@@ -213,7 +212,7 @@ class StageController:
         i_max = params.model.transconductance_a_v * params.limits.voltage_v
         if self._comp is None or params.compensation != self.params.compensation:
             # one compensator per actuator, stepped together
-            self._comp = make_compensator_bank(params.compensation, 2, params.mnn, i_max)
+            self._comp = make_compensator(params.compensation, 2, params.mnn, i_max)
         else:
             self._comp.set_params(params.mnn, i_max)
         self.params = params
@@ -234,29 +233,8 @@ class StageController:
         self._pid_state = PID_ZERO_STATE
         self._comp.reset()
 
-    def step(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def step(self, t: float, y) -> tuple[tuple[float, float], tuple[float, ...]]:
         """One controller sample.
-
-        Parameters
-        ----------
-        t : float
-            Sample time [s].
-        y : numpy.ndarray
-            Sensor values in :attr:`sensor_channels` order: position [m],
-            acceleration [m/s^2].
-
-        Returns
-        -------
-        u : numpy.ndarray
-            Amplifier command voltages [V], :attr:`command_channels` order.
-        internals : numpy.ndarray
-            :attr:`internal_channels` values [SI].
-        """
-        u, internals = self.step_values(t, y)
-        return np.array(u), np.array(internals)
-
-    def step_values(self, t: float, y) -> tuple[tuple[float, float], tuple[float, ...]]:
-        """:meth:`step` in plain floats (the batch path): the same numbers, as tuples.
 
         Parameters
         ----------
@@ -264,6 +242,13 @@ class StageController:
             Sample time [s].
         y : sequence of float
             Position [m], acceleration [m/s^2].
+
+        Returns
+        -------
+        u : tuple of float
+            Amplifier command voltages [V], :attr:`command_channels` order.
+        internals : tuple of float
+            :attr:`internal_channels` values [SI].
         """
         x = float(y[0])
         acc = float(y[1])

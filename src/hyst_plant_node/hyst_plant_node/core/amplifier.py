@@ -18,8 +18,9 @@ ignores the lag (``i = clamp(g*u)``), as the paper does ("high bandwidth").
 
 Bench defaults: 5 kHz bandwidth, 0.3 A/V, 3 A limit (10 V gives the full 3 A;
 200 N at the 0.4 mm gap needs about 2.05 A, so the force range of example 1 is
-reachable with margin). All functions work elementwise on numpy arrays (one
-entry per amplifier).
+reachable with margin). :func:`amplifier_step` works elementwise on numpy
+arrays (one entry per amplifier); :func:`substep_currents`, the plant's form,
+is a compiled kernel.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ import math
 
 import numpy as np
 
+from hyst_interfaces.jit import kernel
 from hyst_interfaces.params import param, parameter_set
 
 
@@ -105,36 +107,10 @@ def amplifier_step(i: np.ndarray | float, u: np.ndarray | float, p: AmplifierPar
                   p.current_limit_a)
 
 
-def amplifier_substep_currents(i: np.ndarray, u: np.ndarray, decay_powers: np.ndarray,
-                               p: AmplifierParams) -> np.ndarray:
+@kernel
+def substep_currents(i: float, u: float, decays: np.ndarray, gain: float, voltage_limit: float,
+                     current_limit: float, out: np.ndarray) -> None:
     """Currents at the ends of ``S`` equal substeps with ``u`` held (exact ZOH).
-
-    Parameters
-    ----------
-    i : numpy.ndarray, shape (n,)
-        Currents at the start, A.
-    u : numpy.ndarray, shape (n,)
-        Command voltages held over the whole block, V.
-    decay_powers : numpy.ndarray, shape (S, 1)
-        ``amplifier_decay(p, h)**s`` for ``s = 1..S`` (see :func:`decay_powers`).
-    p : AmplifierParams
-        Amplifier parameters.
-
-    Returns
-    -------
-    numpy.ndarray, shape (S, n)
-        Current after each substep, A; monotone in each column.
-    """
-    target = _target(u, p)
-    return _clamp(target + (i - target) * decay_powers, p.current_limit_a)
-
-
-def substep_currents(i: float, u: float, decays: tuple[float, ...], gain: float,
-                     voltage_limit: float, current_limit: float) -> list[float]:
-    """:func:`amplifier_substep_currents` for one amplifier on plain floats.
-
-    The same arithmetic, operation for operation (bit-identical results),
-    without numpy: the plant's per-sample form.
 
     Parameters
     ----------
@@ -142,32 +118,23 @@ def substep_currents(i: float, u: float, decays: tuple[float, ...], gain: float,
         Current at the start, A.
     u : float
         Command voltage held over the block, V (clamped to ``voltage_limit``).
-    decays : tuple of float
-        ``amplifier_decay(p, h)**s`` for ``s = 1..S`` (the column of
-        :func:`decay_powers` as floats).
+    decays : numpy.ndarray, shape (S,)
+        ``amplifier_decay(p, h)**s`` for ``s = 1..S`` (:func:`decay_powers`).
     gain : float
         Transconductance ``g``, A/V.
     voltage_limit, current_limit : float
         Command clamp (V) and current clamp (A).
-
-    Returns
-    -------
-    list of float
-        Current after each substep, A; monotone.
+    out : numpy.ndarray, shape (S,)
+        Filled with the current after each substep, A; monotone.
     """
     target = gain * min(max(u, -voltage_limit), voltage_limit)
-    lo = -current_limit
     diff = i - target
-    currents = [target + diff * dk for dk in decays]
-    # the entries are monotone (decays decrease), so the first and the last are the extremes
-    first, last = currents[0], currents[-1]
-    if not (lo <= first <= current_limit and lo <= last <= current_limit):  # rare: clamp
-        currents = [min(max(c, lo), current_limit) for c in currents]
-    return currents
+    for s in range(decays.shape[0]):
+        out[s] = min(max(target + diff * decays[s], -current_limit), current_limit)
 
 
 def decay_powers(p: AmplifierParams, h: float, substeps: int) -> np.ndarray:
-    """Column ``[decay**1, ..., decay**S]`` for :func:`amplifier_substep_currents`.
+    """``[decay**1, ..., decay**S]`` for :func:`substep_currents`, shape (S,).
 
     Computed as ``exp(-2*pi*f_c*h*s)`` (zeros if ideal), so the last entry is
     the exact decay over the whole sample.
@@ -181,7 +148,7 @@ def decay_powers(p: AmplifierParams, h: float, substeps: int) -> np.ndarray:
     substeps : int
         Number of substeps ``S``.
     """
-    s = np.arange(1, substeps + 1, dtype=float).reshape(-1, 1)
+    s = np.arange(1, substeps + 1, dtype=float)
     if p.ideal:
         return np.zeros_like(s)
     return np.exp(-2.0 * math.pi * p.bandwidth_hz * h * s)

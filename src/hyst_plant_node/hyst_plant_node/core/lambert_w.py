@@ -20,9 +20,9 @@ Both are one formula in the direction ``d`` (+1 rising, -1 falling)::
       y = r - d*l1 + d * omega(ln(l2*q) + l2*(q - d*(r - r0))) / l2
 
 with ``W(a*exp(b)) = omega(ln(a) + b)`` evaluated by the Wright omega function
-(``scipy.special.wrightomega``), which never overflows, so ``l2`` up to 1e4
-works. ``q <= 0`` means the reversal point is on (or beyond) the asymptote the
-branch approaches: the output is the asymptote itself.
+(:func:`hyst_interfaces.special.wright_omega`), which never overflows, so ``l2``
+up to 1e4 works. ``q <= 0`` means the reversal point is on (or beyond) the
+asymptote the branch approaches: the output is the asymptote itself.
 
 The paper prints the two formulas under the opposite directions. With that
 assignment a branch moves away from its asymptote, and after a long enough run
@@ -41,6 +41,11 @@ reversal point), :data:`DIRECTION` (+1, -1, or 0 before the first move),
 :data:`R_LAST`, :data:`Y_LAST` (last input and output). An input equal to the
 last input keeps the state. A change of direction makes the last sample the
 new reversal point.
+
+The operator is one compiled kernel, :func:`lambert_w_advance` (a block of
+successive inputs of every operator, the state advanced in place); the
+plant's substep loop and :func:`lambert_w_step` (one sample, a new state) call
+it.
 """
 
 from __future__ import annotations
@@ -48,9 +53,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.special import wrightomega
 
+from hyst_interfaces.jit import kernel
 from hyst_interfaces.params import param, parameter_set
+from hyst_interfaces.special import wright_omega
 
 #: Row indices of the operator state.
 R0, Y0, DIRECTION, R_LAST, Y_LAST = range(5)
@@ -97,6 +103,7 @@ def lambert_w_initial_state(r: float | np.ndarray = 0.0,
     return np.stack([r_arr, y_arr, zero, r_arr, y_arr]).astype(float)
 
 
+@kernel
 def branch_coefficients(r0: float, y0: float, direction: float, l1: float,
                         l2: float) -> tuple[float, float, float, float]:
     """Coefficients ``(a, b, c, e)`` of the branch ``y = r + a + b*omega(c + e*(r - r0))``.
@@ -127,76 +134,51 @@ def branch_coefficients(r0: float, y0: float, direction: float, l1: float,
     return -direction * l1, 0.0, 0.0, 0.0
 
 
-def _evaluate(r: np.ndarray, r0: np.ndarray | float, a: np.ndarray | float,
-              b: np.ndarray | float, c: np.ndarray | float, e: np.ndarray | float) -> np.ndarray:
-    """``r + a + b*omega(c + e*(r - r0))`` elementwise (see :func:`branch_coefficients`)."""
-    return r + a + b * wrightomega(c + e * (r - r0))
-
-
-def lambert_w_branch(r: np.ndarray | float, r0: float, y0: float, direction: float,
-                     p: LambertWParams) -> np.ndarray:
-    """Output on the branch leaving the reversal point ``(r0, y0)`` in ``direction``.
+@kernel
+def lambert_w_advance(x: np.ndarray, r: np.ndarray, l1: float, l2: float,
+                      y: np.ndarray) -> None:
+    """Advance independent operators over a block of successive inputs (in place).
 
     Parameters
     ----------
-    r : array_like
-        Inputs, A.
-    r0, y0 : float
-        Reversal point, A.
-    direction : float
-        +1 (rising branch) or -1 (falling branch).
-    p : LambertWParams
-        Operator parameters.
-
-    Returns
-    -------
-    numpy.ndarray
-        Outputs ``y``, A.
+    x : numpy.ndarray, shape (5, n)
+        Operator states (see the module docstring), advanced in place to the
+        state after the last row of ``r``.
+    r : numpy.ndarray, shape (S, n)
+        ``S`` successive inputs of each operator, A.
+    l1 : float
+        Loop half-width, A (shared by all operators).
+    l2 : float
+        Smoothness, 1/A.
+    y : numpy.ndarray, shape (S, n)
+        Filled with the outputs, A.
     """
-    coefficients = branch_coefficients(r0, y0, direction, p.l1, p.l2)
-    return _evaluate(np.asarray(r, dtype=float), r0, *coefficients)
-
-
-def _turn(r0: float, y0: float, d: float, r_last: float, y_last: float,
-          r: float) -> tuple[float, float, float]:
-    """Reversal point and direction for a move from ``r_last`` to ``r``."""
-    if r > r_last:
-        step = 1.0
-    elif r < r_last:
-        step = -1.0
-    else:
-        return r0, y0, d
-    if step != d:
-        return r_last, y_last, step
-    return r0, y0, d
-
-
-def _advance(x: np.ndarray, r: np.ndarray, r_end: list[float],
-             p: LambertWParams) -> tuple[np.ndarray, np.ndarray]:
-    """Shared body of the per-sample and block forms; ``x`` is (5, n), ``r`` (..., n)."""
-    r0s, y0s, ds, r_lasts, y_lasts = x.tolist()
-    l1, l2 = p.l1, p.l2
-    rows: list[list[float]] = [[], [], [], [], [], [], []]
-    for j, r_new in enumerate(r_end):
-        r0, y0, d = _turn(r0s[j], y0s[j], ds[j], r_lasts[j], y_lasts[j], r_new)
-        for row, value in zip(rows, (r0, y0, d, *branch_coefficients(r0, y0, d, l1, l2))):
-            row.append(value)
-    r0v, _, _, a, b, c, e = np.array(rows)
-    y = _evaluate(r, r0v, a, b, c, e)
-    first = r.reshape(-1, len(r_end))[0].tolist()
-    if any(f == last for f, last in zip(first, r_lasts)):
-        y = np.where(r == x[R_LAST], x[Y_LAST], y)  # inputs repeating the last keep the state
-    return np.array([rows[0], rows[1], rows[2], r_end, y.reshape(-1, len(r_end))[-1].tolist()]), y
+    for j in range(x.shape[1]):
+        r0, y0, d = x[R0, j], x[Y0, j], x[DIRECTION, j]
+        r_last, y_last = x[R_LAST, j], x[Y_LAST, j]
+        a, b, c, e = branch_coefficients(r0, y0, d, l1, l2)
+        for s in range(r.shape[0]):
+            ri = r[s, j]
+            if ri != r_last:  # an input equal to the last keeps the state
+                step = 1.0 if ri > r_last else -1.0
+                if step != d:  # a reversal: the last sample is the new reversal point
+                    r0, y0, d = r_last, y_last, step
+                    a, b, c, e = branch_coefficients(r0, y0, d, l1, l2)
+                y_last = ri + a + b * wright_omega(c + e * (ri - r0))
+                r_last = ri
+            y[s, j] = y_last
+        x[R0, j], x[Y0, j], x[DIRECTION, j] = r0, y0, d
+        x[R_LAST, j], x[Y_LAST, j] = r_last, y_last
 
 
 def lambert_w_step(x: np.ndarray, r: np.ndarray | float,
                    p: LambertWParams) -> tuple[np.ndarray, np.ndarray]:
-    """Advance independent operators by one input sample.
+    """Advance independent operators by one input sample (:func:`lambert_w_advance`).
 
     Parameters
     ----------
     x : numpy.ndarray, shape (5, n) or (5,)
-        Operator states (see module docstring).
+        Operator states (see module docstring); not changed.
     r : array_like, shape (n,) or scalar
         New inputs, A.
     p : LambertWParams
@@ -210,194 +192,13 @@ def lambert_w_step(x: np.ndarray, r: np.ndarray | float,
         Outputs, A, shape ``(n,)`` (or ``()`` for ``x`` of shape (5,)).
     """
     x = np.asarray(x, dtype=float)
-    x2 = x.reshape(5, -1)
-    r2 = np.broadcast_to(np.asarray(r, dtype=float), x2[0].shape)
-    x_new, y = _advance(x2, r2, r2.tolist(), p)
+    x_new = x.reshape(5, -1).copy()
+    r_row = np.broadcast_to(np.asarray(r, dtype=float), x_new[0].shape).reshape(1, -1)
+    y = np.empty_like(r_row)
+    lambert_w_advance(x_new, np.ascontiguousarray(r_row), p.l1, p.l2, y)
     return x_new.reshape(x.shape), y.reshape(x.shape[1:])
 
 
-def lambert_w_monotone_block(x: np.ndarray, r: np.ndarray,
-                             p: LambertWParams) -> tuple[np.ndarray, np.ndarray]:
-    """Advance independent operators over a block of inputs monotone per operator.
-
-    Equal (to rounding) to calling :func:`lambert_w_step` row by row, with one
-    vectorised Wright-omega call. Precondition: each column of ``r``, preceded
-    by the last input of the state, is monotone (non-strictly), as the substep
-    currents of a first-order amplifier within one sample are. Then the
-    direction of the whole column is that of its last entry, a reversal can
-    only happen at its first move, and entries equal to the last input are the
-    leading ones, which keep the state.
-
-    Parameters
-    ----------
-    x : numpy.ndarray, shape (5, n)
-        Operator states.
-    r : numpy.ndarray, shape (S, n)
-        ``S`` successive inputs of each operator, A.
-    p : LambertWParams
-        Operator parameters.
-
-    Returns
-    -------
-    x_new : numpy.ndarray, shape (5, n)
-        States after the last row.
-    y : numpy.ndarray, shape (S, n)
-        Outputs, A.
-    """
-    return _advance(x, r, r[-1].tolist(), p)
-
-
-def lambert_w_monotone_lists(x: tuple[tuple[float, ...], ...], r: list[list[float]],
-                             l1: float, l2: float
-                             ) -> tuple[tuple[tuple[float, ...], ...], list[list[float]]]:
-    """:func:`lambert_w_monotone_block` on plain floats: the plant's per-sample form.
-
-    The same arithmetic, operation for operation, as
-    :func:`lambert_w_monotone_block` (so the results are bit-identical), with
-    the state and inputs as Python floats and one Wright-omega call for every
-    operator's inputs together; no numpy arrays are made for the state. Same
-    precondition: each input column, preceded by the last input of the state,
-    is monotone (non-strictly).
-
-    Parameters
-    ----------
-    x : tuple of 5 tuples of float
-        Operator states, ``x[row][j]`` for the rows :data:`R0` ... :data:`Y_LAST`
-        (the layout of the ``(5, n)`` array state).
-    r : list of n lists of float
-        Successive inputs of each operator (one list per operator), A.
-    l1 : float
-        Loop half-width, A.
-    l2 : float
-        Smoothness, 1/A.
-
-    Returns
-    -------
-    x_new : tuple of 5 tuples of float
-        States after the last input.
-    y : list of n lists of float
-        Outputs, A, one list per operator.
-    """
-    if len(r) == 1:
-        return _monotone_list_one(x, r[0], l1, l2)
-    if len(r) == 2:
-        return _monotone_list_two(x, r[0], r[1], l1, l2)
-    # more operators than the plant's one or two: the general bookkeeping
-    r0s, y0s, ds, r_lasts, y_lasts = x
-    turns = [_turn(r0s[j], y0s[j], ds[j], r_lasts[j], y_lasts[j], column[-1])
-             for j, column in enumerate(r)]
-    coefficients = [branch_coefficients(r0, y0, d, l1, l2) for r0, y0, d in turns]
-    args: list[float] = []
-    for (r0, _, _), (_, _, c, e), column in zip(turns, coefficients, r):
-        args += [c + e * (ri - r0) for ri in column]
-    omega = wrightomega(args).tolist()  # one call for every operator
-    y: list[list[float]] = []
-    start = 0
-    for column, (a, b, _, _), r_last, y_last in zip(r, coefficients, r_lasts, y_lasts):
-        stop = start + len(column)
-        yj = [ri + a + b * w for ri, w in zip(column, omega[start:stop])]
-        if column[0] == r_last:
-            _hold_leading(column, yj, r_last, y_last)
-        y.append(yj)
-        start = stop
-    r0_new, y0_new, d_new = zip(*turns)
-    x_new = (r0_new, y0_new, d_new, tuple([c[-1] for c in r]), tuple([yj[-1] for yj in y]))
-    return x_new, y
-
-
-def _hold_leading(column: list[float], y: list[float], r_last: float, y_last: float) -> None:
-    """Leading inputs that repeat the state's last input keep its output (in place)."""
-    for s, ri in enumerate(column):
-        if ri != r_last:
-            break
-        y[s] = y_last
-
-
-def _monotone_list_one(x: tuple[tuple[float, ...], ...], column: list[float], l1: float,
-                       l2: float) -> tuple[tuple[tuple[float, ...], ...], list[list[float]]]:
-    """:func:`lambert_w_monotone_lists` of one operator (the same arithmetic, less bookkeeping)."""
-    (r0_old,), (y0_old,), (d_old,), (r_last,), (y_last,) = x
-    r0, y0, d = _turn(r0_old, y0_old, d_old, r_last, y_last, column[-1])
-    a, b, c, e = branch_coefficients(r0, y0, d, l1, l2)
-    omega = wrightomega([c + e * (ri - r0) for ri in column]).tolist()
-    y = [ri + a + b * w for ri, w in zip(column, omega)]
-    if column[0] == r_last:
-        _hold_leading(column, y, r_last, y_last)
-    return ((r0,), (y0,), (d,), (column[-1],), (y[-1],)), [y]
-
-
-def _monotone_list_two(x: tuple[tuple[float, ...], ...], col1: list[float], col2: list[float],
-                       l1: float, l2: float
-                       ) -> tuple[tuple[tuple[float, ...], ...], list[list[float]]]:
-    """:func:`lambert_w_monotone_lists` of two operators (the same arithmetic, unrolled)."""
-    (r0a, r0b), (y0a, y0b), (da, db), (r_lasta, r_lastb), (y_lasta, y_lastb) = x
-    r0a, y0a, da = _turn(r0a, y0a, da, r_lasta, y_lasta, col1[-1])
-    r0b, y0b, db = _turn(r0b, y0b, db, r_lastb, y_lastb, col2[-1])
-    aa, ba, ca, ea = branch_coefficients(r0a, y0a, da, l1, l2)
-    ab, bb, cb, eb = branch_coefficients(r0b, y0b, db, l1, l2)
-    args = [ca + ea * (ri - r0a) for ri in col1]
-    args += [cb + eb * (ri - r0b) for ri in col2]
-    omega = wrightomega(args).tolist()  # one call for both operators
-    n1 = len(col1)
-    y1 = [ri + aa + ba * w for ri, w in zip(col1, omega)]
-    y2 = [ri + ab + bb * w for ri, w in zip(col2, omega[n1:])]
-    if col1[0] == r_lasta:
-        _hold_leading(col1, y1, r_lasta, y_lasta)
-    if col2[0] == r_lastb:
-        _hold_leading(col2, y2, r_lastb, y_lastb)
-    return ((r0a, r0b), (y0a, y0b), (da, db), (col1[-1], col2[-1]), (y1[-1], y2[-1])), [y1, y2]
-
-
-def lambert_w_sequence(r: np.ndarray, p: LambertWParams,
-                       x0: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Output of one operator for a whole input sequence.
-
-    The input is split into monotone runs (samples that repeat the previous
-    value keep the state and are filled afterwards); each run is evaluated with
-    one vectorised Wright-omega call. Equal (to ~1e-12) to
-    :func:`lambert_w_step` sample by sample.
-
-    Parameters
-    ----------
-    r : array_like, shape (N,)
-        Input sequence, A.
-    p : LambertWParams
-        Operator parameters.
-    x0 : numpy.ndarray, shape (5,), optional
-        Initial state; default :func:`lambert_w_initial_state` at ``r = 0``.
-
-    Returns
-    -------
-    y : numpy.ndarray, shape (N,)
-        Output sequence, A.
-    x_end : numpy.ndarray, shape (5,)
-        State after the last sample.
-    """
-    r = np.asarray(r, dtype=float).ravel()
-    x = lambert_w_initial_state(0.0) if x0 is None else np.asarray(x0, dtype=float).reshape(5)
-    r0, y0, d, r_last, y_last = (float(v) for v in x)
-    if r.size == 0:
-        return np.empty(0), x.copy()
-    previous = np.concatenate(([r_last], r[:-1]))
-    step_dir = np.sign(r - previous)
-    moving_idx = np.flatnonzero(step_dir != 0.0)
-    if moving_idx.size == 0:
-        return np.full(r.shape, y_last), x.copy()
-    run_dir = step_dir[moving_idx]
-    cuts = np.flatnonzero(np.diff(run_dir) != 0.0) + 1
-    starts = np.concatenate(([0], cuts))
-    ends = np.concatenate((cuts, [moving_idx.size]))
-    r_moving = r[moving_idx]
-    y_moving = np.empty(moving_idx.size)
-    for first, stop in zip(starts.tolist(), ends.tolist()):
-        if run_dir[first] != d:
-            r0 = float(previous[moving_idx[first]])
-            y0 = float(y_moving[first - 1]) if first > 0 else y_last
-            d = float(run_dir[first])
-        y_moving[first:stop] = lambert_w_branch(r_moving[first:stop], r0, y0, d, p)
-    # samples that repeat the previous input keep the previous output
-    source = np.full(r.size, -1)
-    source[moving_idx] = np.arange(moving_idx.size)
-    source = np.maximum.accumulate(source)
-    y = np.where(source >= 0, y_moving[np.maximum(source, 0)], y_last)
-    return y, np.array([r0, y0, d, r[-1], y[-1]])
+__all__ = ["R0", "Y0", "DIRECTION", "R_LAST", "Y_LAST", "LambertWParams",
+           "lambert_w_initial_state", "branch_coefficients", "lambert_w_advance",
+           "lambert_w_step"]

@@ -99,7 +99,7 @@ from .amplifier import AmplifierParams, amplifier_decay
 from .backlash import BacklashParams
 from .jiles_atherton import JilesAthertonParams, ja_advance
 from .plant import check_run_timing
-from .sensors import sensor_readings
+from .sensors import sensor_reading
 from .simulator import SampledPlant
 
 LATM_SENSOR_CHANNELS = (ENCODER_ANGLE, CURRENT_CLAMP)
@@ -234,26 +234,16 @@ class DiscreteLatm:
     half-width, the JA output constants, and the rotor's transition matrix
     ``phi`` and input vectors ``gamma0``, ``gamma1`` of the first-order hold
     ``x+ = phi x + gamma0 theta_eq,k + gamma1 (theta_eq,k+1 - theta_eq,k)``
-    (:func:`rotor_discretisation`). ``sensor_std_f`` and
-    ``sensor_resolution_f`` are the sensors' noise (0 when off) and
+    (:func:`rotor_discretisation`). ``sensor_std`` and
+    ``sensor_resolution`` are the sensors' noise (0 when off) and
     quantisation steps in channel order.
     """
 
     params: LatmPlantParams
     ja: JilesAthertonParams
-    sensor_std_f: tuple[float, float]
-    sensor_resolution_f: tuple[float, float]
+    sensor_std: np.ndarray
+    sensor_resolution: np.ndarray
     step_constants: tuple[float, ...]
-
-    @property
-    def sensor_std(self) -> np.ndarray:
-        """``sensor_std_f`` as an array (the form of :func:`.sensors.sensor_reading`)."""
-        return np.array(self.sensor_std_f)
-
-    @property
-    def sensor_resolution(self) -> np.ndarray:
-        """``sensor_resolution_f`` as an array."""
-        return np.array(self.sensor_resolution_f)
 
 
 _new_state = tuple.__new__
@@ -304,8 +294,8 @@ def discretise_latm(params: LatmPlantParams) -> DiscreteLatm:
     constants = (amp.voltage_limit_v, amp.transconductance_a_per_v, amplifier_decay(amp, dt),
                  amp.current_limit_a, 0.5 * params.backlash.width_a, ja.ki, ja.mu0, ja.offset,
                  *phi, *gamma0, *gamma1)
-    return DiscreteLatm(params=params, ja=ja, sensor_std_f=tuple(float(v) for v in std),
-                        sensor_resolution_f=tuple(float(v) for v in resolution),
+    return DiscreteLatm(params=params, ja=ja, sensor_std=np.array(std, dtype=float),
+                        sensor_resolution=np.array(resolution, dtype=float),
                         step_constants=tuple(float(c) for c in constants))
 
 
@@ -371,29 +361,15 @@ def latm_step(t: float, x: LatmState, u: Sequence[float], p: DiscreteLatm) -> La
     return _new_state(LatmState, (current, motor, h, m, angle, velocity, v))
 
 
-def latm_readings(x: LatmState, w: Sequence[float], p: DiscreteLatm) -> list[float]:
-    """Sensor readings (encoder angle, clamp current) for standard normal draws ``w``, floats.
-
-    :func:`.sensors.sensor_readings` on the two channels, bit-identical to
-    :func:`.sensors.sensor_reading` on the arrays (a test compares them).
-    """
-    return sensor_readings((x.angle, x.current), w, p.sensor_std_f, p.sensor_resolution_f)
-
-
 def latm_output(x: LatmState, w: np.ndarray, p: DiscreteLatm) -> np.ndarray:
-    """:func:`latm_readings` as an array (``w``: an array of the draws)."""
-    return np.array(latm_readings(x, w.tolist(), p))
-
-
-def latm_truth_values(x: LatmState, p: DiscreteLatm) -> tuple[float, ...]:
-    """True quantities in :data:`LATM_TRUTH_CHANNELS` order, floats."""
-    return (x.angle, x.velocity, equilibrium_angle(x, p.ja), x.current, x.motor_current, x.h,
-            x.m, x.voltage)
+    """Sensor readings (encoder angle, clamp current) for standard normal draws ``w``."""
+    return sensor_reading(np.array((x.angle, x.current)), w, p.sensor_std, p.sensor_resolution)
 
 
 def latm_truth(x: LatmState, p: DiscreteLatm) -> np.ndarray:
     """True quantities in :data:`LATM_TRUTH_CHANNELS` order."""
-    return np.array(latm_truth_values(x, p))
+    return np.array((x.angle, x.velocity, equilibrium_angle(x, p.ja), x.current,
+                     x.motor_current, x.h, x.m, x.voltage))
 
 
 class LatmSimulator(SampledPlant):
@@ -412,19 +388,11 @@ class LatmSimulator(SampledPlant):
         State at sample ``k``.
     """
 
-    float_commands = True  # latm_step reads u[0] of any sequence
-
     def __init__(self, params: LatmPlantParams) -> None:
         self.model = discretise_latm(params)
         super().__init__(params, LATM_SENSOR_CHANNELS, LATM_COMMAND_CHANNELS,
                          LATM_TRUTH_CHANNELS, params.amplifier.voltage_limit_v)
         self.state = latm_initial_state(self.model)
-
-    def measure_values(self) -> list[float]:
-        return latm_readings(self.state, self._noise_values(self.k), self.model)
-
-    def truth_values(self) -> tuple[float, ...]:
-        return latm_truth_values(self.state, self.model)
 
     def _output(self, w: np.ndarray) -> np.ndarray:
         return latm_output(self.state, w, self.model)
@@ -440,6 +408,6 @@ __all__ = [
     "LATM_SENSOR_CHANNELS", "LATM_COMMAND_CHANNELS", "LATM_TRUTH_CHANNELS",
     "LatmAmplifierParams", "RotorParams", "LatmEncoderParams", "CurrentClampParams",
     "LatmSensorParams", "LatmPlantParams", "LatmState", "DiscreteLatm", "rotor_discretisation",
-    "discretise_latm", "latm_initial_state", "equilibrium_angle", "latm_step", "latm_readings",
-    "latm_output", "latm_truth_values", "latm_truth", "LatmSimulator",
+    "discretise_latm", "latm_initial_state", "equilibrium_angle", "latm_step",
+    "latm_output", "latm_truth", "LatmSimulator",
 ]

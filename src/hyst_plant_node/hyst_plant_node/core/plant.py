@@ -6,7 +6,8 @@ node's ROS parameters). :func:`discretise` turns it into a
 once); :func:`plant_step` advances a :class:`PlantState` by one sample with the
 amplifier voltages held over it; :func:`plant_output` gives the sensor
 readings for given standard normal draws ``w``; :func:`plant_truth` the true
-physical quantities.
+physical quantities. The three are compiled kernels over the state arrays
+(:mod:`hyst_interfaces.jit`), called by the node and the batch path alike.
 
 One sample of ``sample_time_s`` is integrated in ``substeps`` equal substeps
 ``h``. In each substep, in this order: the amplifier current (exact for the
@@ -15,9 +16,8 @@ forces, the mass (exact for the force held over the substep; see
 :mod:`.reluctance` for the method and its order), and the sensor low-pass
 filters (exact for their input held over the substep). The amplifier and the
 hysteresis do not depend on the position, so they are evaluated for all
-substeps of a sample at once (the substep currents are monotone, so the
-hysteresis sees one monotone run per sample); the mass loop then runs over the
-substeps in order.
+substeps of a sample at once; the mass loop then runs over the substeps in
+order.
 
 The core hysteresis is the Lambert-W operator (``hysteresis.model:
 lambert_w``, the default) or a Jiles-Atherton model (``hysteresis.model:
@@ -56,13 +56,14 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from hyst_interfaces.jit import kernel
 from hyst_interfaces.params import ParameterError, group, param, parameter_set
 from hyst_interfaces.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE, COIL1_CURRENT,
                                     COIL2_CURRENT, ENCODER_POSITION, LOAD_CELL_FORCE)
 
 from .amplifier import AmplifierParams, decay_powers, substep_currents
 from .jiles_atherton import JaCoreParams, ja_core_initial_state, ja_core_monotone_block
-from .lambert_w import Y_LAST, LambertWParams, lambert_w_initial_state, lambert_w_monotone_lists
+from .lambert_w import Y_LAST, LambertWParams, lambert_w_advance, lambert_w_initial_state
 from .reluctance import (ActuatorParams, StageParams, integrate_stage, reluctance_force,
                          stage_acceleration, stage_travel)
 from .sensors import SensorParams, lowpass_factor, sensor_readings
@@ -183,76 +184,59 @@ def check_run_timing(params: Any, sample_time_range: str) -> None:
             f"'sample_time_s' = {params.sample_time_s!r} s")
 
 
-class PlantState(NamedTuple):
-    """State of the bench at a sample instant (SI units).
+#: Entries of :attr:`PlantState.values` (then ``n`` coil currents, then ``n`` voltages).
+POSITION, VELOCITY, ACC_FILTERED, FORCE_FILTERED, CURRENT = range(5)
 
-    Plain floats and tuples of floats (one entry per coil): the state is
-    advanced with scalar arithmetic, so a sample allocates no numpy arrays
-    for it.
+#: Entries of :attr:`DiscretePlant.constants`, the floats the kernels read.
+(H, X_MIN, X_MAX, ACC_BETA, LOAD_BETA, GAIN, VOLTAGE_LIMIT, CURRENT_LIMIT, L1, L2, K,
+ FIXED_GAP, GAP1_0, GAP2_0, MASS, DAMPING, IS_STAGE) = range(17)
+
+
+class PlantState(NamedTuple):
+    """State of the bench at a sample instant (SI units): two float arrays.
+
+    :func:`plant_step` advances them in place.
 
     Attributes
     ----------
-    position, velocity : float
-        Stage position (m) and velocity (m/s); 0 for the fixed target.
-    current : tuple of float, length n
-        Coil currents, A.
-    hysteresis : tuple of 5 tuples of float, each of length n
-        Core hysteresis states, ``hysteresis[row][coil]``: the layout of the
-        ``(5, n)`` state arrays of :mod:`.lambert_w` and
-        :func:`.jiles_atherton.ja_core_monotone_block`; row ``Y_LAST`` is
-        the output ``y`` in both.
-    voltage : tuple of float, length n
-        Voltages held over the last interval, V.
-    acc_filtered : float
-        Accelerometer low-pass state, m/s^2.
-    force_filtered : float
-        Load cell low-pass state, N.
+    values : numpy.ndarray, shape (4 + 2 n,)
+        :data:`POSITION`, :data:`VELOCITY` (m, m/s; 0 for the fixed target),
+        :data:`ACC_FILTERED` (accelerometer low-pass state, m/s^2),
+        :data:`FORCE_FILTERED` (load cell low-pass state, N), then the ``n``
+        coil currents (A) from :data:`CURRENT`, then the ``n`` voltages held
+        over the last interval (V).
+    core : numpy.ndarray, shape (5, n)
+        Core hysteresis states, ``core[row, coil]``: the layout of
+        :mod:`.lambert_w` and :func:`.jiles_atherton.ja_core_monotone_block`;
+        row ``Y_LAST`` is the output ``y`` in both.
     """
 
-    position: float
-    velocity: float
-    current: np.ndarray
-    hysteresis: np.ndarray
-    voltage: np.ndarray
-    acc_filtered: float
-    force_filtered: float
+    values: np.ndarray
+    core: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
 class DiscretePlant:
     """Constants of the discretised plant, computed once by :func:`discretise`.
 
-    Besides the discretisation (``decays``, the low-pass factors) it
-    holds the parameters the per-sample functions read as plain floats, so a
-    sample does no nested parameter look-ups.
+    Besides the discretisation (``decays``, the low-pass factors) it holds
+    the parameters the kernels read, as one float array (``constants``,
+    indexed by :data:`H` ... :data:`IS_STAGE`), and the kernels' work arrays.
     """
 
     params: ReluctancePlantParams
     is_stage: bool
     ja_core: bool
     n_coils: int
-    h: float
-    x_min: float
-    x_max: float
-    acc_beta: float
-    load_beta: float
     sensor_channels: tuple[str, ...]
     command_channels: tuple[str, ...]
     truth_channels: tuple[str, ...]
-    decays: tuple[float, ...]
-    gain: float
-    voltage_limit: float
-    current_limit: float
-    l1: float
-    l2: float
-    k: float
-    fixed_gap: float
-    gap1_0: float
-    gap2_0: float
-    mass: float
-    damping: float
-    std: tuple[float, ...]
-    resolution: tuple[float, ...]
+    constants: np.ndarray
+    decays: np.ndarray
+    std: np.ndarray
+    resolution: np.ndarray
+    currents: np.ndarray
+    outputs: np.ndarray
 
 
 def discretise(params: ReluctancePlantParams) -> DiscretePlant:
@@ -279,138 +263,155 @@ def discretise(params: ReluctancePlantParams) -> DiscretePlant:
         channels = (FIXED_TARGET_SENSOR_CHANNELS, FIXED_TARGET_COMMAND_CHANNELS,
                     FIXED_TARGET_TRUTH_CHANNELS)
     x_min, x_max = stage_travel(params.actuator)
-    powers = decay_powers(params.amplifier, h, params.substeps)
-    sensor_std = on * np.array(std)
     amp, act = params.amplifier, params.actuator
+    n = 2 if is_stage else 1
+    constants = np.array([
+        h, x_min, x_max, lowpass_factor(s.accelerometer.bandwidth_hz, h),
+        lowpass_factor(s.load_cell.bandwidth_hz, h), amp.transconductance_a_per_v,
+        amp.voltage_limit_v, amp.current_limit_a, params.hysteresis.l1, params.hysteresis.l2,
+        act.k, act.fixed_gap_m, act.gap1_0_m, act.gap2_0_m, params.stage.mass_kg,
+        params.stage.damping_n_s_per_m, 1.0 if is_stage else 0.0])
     return DiscretePlant(
         params=params, is_stage=is_stage, ja_core=params.hysteresis.model == JILES_ATHERTON,
-        n_coils=2 if is_stage else 1, h=h,
-        x_min=x_min, x_max=x_max,
-        acc_beta=lowpass_factor(s.accelerometer.bandwidth_hz, h),
-        load_beta=lowpass_factor(s.load_cell.bandwidth_hz, h),
-        sensor_channels=channels[0], command_channels=channels[1], truth_channels=channels[2],
-        decays=tuple(powers[:, 0].tolist()), gain=amp.transconductance_a_per_v,
-        voltage_limit=amp.voltage_limit_v, current_limit=amp.current_limit_a,
-        l1=params.hysteresis.l1, l2=params.hysteresis.l2, k=act.k, fixed_gap=act.fixed_gap_m,
-        gap1_0=act.gap1_0_m, gap2_0=act.gap2_0_m, mass=params.stage.mass_kg,
-        damping=params.stage.damping_n_s_per_m, std=tuple(sensor_std.tolist()),
-        resolution=tuple(float(v) for v in res))
+        n_coils=n, sensor_channels=channels[0], command_channels=channels[1],
+        truth_channels=channels[2], constants=constants,
+        decays=decay_powers(params.amplifier, h, params.substeps),
+        std=on * np.array(std), resolution=np.array(res, dtype=float),
+        currents=np.zeros((params.substeps, n)), outputs=np.zeros((params.substeps, n)))
 
 
 def initial_state(p: DiscretePlant) -> PlantState:
     """Bench at rest: stage at x = 0, no current, demagnetised cores, filters at 0."""
     n = p.n_coils
     core = ja_core_initial_state(n) if p.ja_core else lambert_w_initial_state(np.zeros(n))
-    zeros = (0.0,) * n
-    return PlantState(0.0, 0.0, zeros, tuple(tuple(row) for row in core.tolist()), zeros,
-                      0.0, 0.0)
+    return PlantState(np.zeros(CURRENT + 2 * n), np.ascontiguousarray(core, dtype=float))
 
 
-def plant_step(t: float, x: PlantState, u: np.ndarray, p: DiscretePlant) -> PlantState:
-    """Advance the bench by one sample with the voltages ``u`` held (ZOH).
+@kernel
+def _amplifiers(values: np.ndarray, u: np.ndarray, decays: np.ndarray, c: np.ndarray,
+                currents: np.ndarray) -> None:
+    """The amplifiers over one sample: voltages held, substep currents into ``currents``."""
+    n = currents.shape[1]
+    limit = c[VOLTAGE_LIMIT]
+    for j in range(n):
+        v = min(max(u[j], -limit), limit)
+        values[CURRENT + n + j] = v
+        substep_currents(values[CURRENT + j], v, decays, c[GAIN], limit, c[CURRENT_LIMIT],
+                         currents[:, j])
+        values[CURRENT + j] = currents[currents.shape[0] - 1, j]
+
+
+@kernel
+def _mechanics(values: np.ndarray, y: np.ndarray, c: np.ndarray) -> None:
+    """The stage (or the load cell of the fixed target) over the substeps' forces."""
+    if c[IS_STAGE] != 0.0:
+        pos, vel, acc_f = integrate_stage(
+            values[POSITION], values[VELOCITY], values[ACC_FILTERED], y[:, 0], y[:, 1], c[H],
+            c[K], c[GAP1_0], c[GAP2_0], c[MASS], c[DAMPING], c[X_MIN], c[X_MAX], c[ACC_BETA])
+        values[POSITION], values[VELOCITY], values[ACC_FILTERED] = pos, vel, acc_f
+        return
+    force_f = values[FORCE_FILTERED]
+    beta, k, gap = c[LOAD_BETA], c[K], c[FIXED_GAP]
+    gap2 = gap * gap
+    for s in range(y.shape[0]):
+        ys = y[s, 0]
+        force_f += beta * (k * ys * ys / gap2 - force_f)
+    values[FORCE_FILTERED] = force_f
+
+
+@kernel
+def _lambert_w_sample(values: np.ndarray, core: np.ndarray, u: np.ndarray, decays: np.ndarray,
+                      c: np.ndarray, currents: np.ndarray, y: np.ndarray) -> None:
+    """One sample of the bench with Lambert-W cores: amplifiers, hysteresis, mechanics."""
+    _amplifiers(values, u, decays, c, currents)
+    lambert_w_advance(core, currents, c[L1], c[L2], y)
+    _mechanics(values, y, c)
+
+
+def plant_step(x: PlantState, u: np.ndarray, p: DiscretePlant) -> None:
+    """Advance the bench by one sample with the voltages ``u`` held (ZOH), in place.
 
     Parameters
     ----------
-    t : float
-        Time of the sample, s (the plant is time invariant; kept for the
-        ``f(t, x, u, params)`` form).
     x : PlantState
-        State at ``t``.
-    u : array_like, shape (n,)
+        State at ``t``; advanced to ``t + sample_time_s``.
+    u : numpy.ndarray, shape (n,)
         Amplifier voltages over ``[t, t + sample_time_s)``, V (clamped to the
         voltage limit by the amplifier).
     p : DiscretePlant
         Discretised plant.
-
-    Returns
-    -------
-    PlantState
-        State at ``t + sample_time_s``.
     """
-    limit = p.voltage_limit
-    lo = -limit
-    decays, gain, i_limit = p.decays, p.gain, p.current_limit
-    volts, currents, last = [], [], []
-    for i, v in zip(x.current, u.tolist() if isinstance(u, np.ndarray) else
-                    [float(v) for v in u]):
-        v = min(max(v, lo), limit)
-        volts.append(v)
-        c = substep_currents(i, v, decays, gain, limit, i_limit)
-        currents.append(c)
-        last.append(c[-1])
-    u = tuple(volts)
-    last = tuple(last)
-    if p.ja_core:
-        block, y_arr = ja_core_monotone_block(np.array(x.hysteresis), np.array(currents).T,
-                                              p.params.hysteresis.ja)
-        hyst = tuple(tuple(row) for row in block.tolist())
-        y = y_arr.T.tolist()
-    else:
-        hyst, y = lambert_w_monotone_lists(x.hysteresis, currents, p.l1, p.l2)
-    if p.is_stage:
-        pos, vel, acc_f = integrate_stage(
-            x.position, x.velocity, x.acc_filtered, y[0], y[1], p.h, p.k, p.gap1_0, p.gap2_0,
-            p.mass, p.damping, p.x_min, p.x_max, p.acc_beta)
-        return PlantState(pos, vel, last, hyst, u, acc_f, x.force_filtered)
-    force_f = x.force_filtered
-    beta = p.load_beta
-    k = p.k
-    gap2 = p.fixed_gap * p.fixed_gap
-    for ys in y[0]:
-        force_f += beta * (k * ys * ys / gap2 - force_f)
-    return PlantState(0.0, 0.0, last, hyst, u, x.acc_filtered, force_f)
+    if not p.ja_core:
+        _lambert_w_sample(x.values, x.core, u, p.decays, p.constants, p.currents, p.outputs)
+        return
+    _amplifiers(x.values, u, p.decays, p.constants, p.currents)
+    core, y = ja_core_monotone_block(x.core, p.currents, p.params.hysteresis.ja)
+    x.core[:] = core
+    _mechanics(x.values, y, p.constants)
 
 
-def sensed_values(x: PlantState, p: DiscretePlant) -> tuple[float, ...]:
+@kernel
+def _sensed(values: np.ndarray, c: np.ndarray, out: np.ndarray) -> None:
     """Noise-free, unquantised sensed quantities in sensor channel order."""
-    if p.is_stage:
-        return x.position, x.acc_filtered, x.current[0], x.current[1]
-    return x.force_filtered, x.current[0]
+    if c[IS_STAGE] != 0.0:
+        out[0], out[1] = values[POSITION], values[ACC_FILTERED]
+        out[2], out[3] = values[CURRENT], values[CURRENT + 1]
+    else:
+        out[0], out[1] = values[FORCE_FILTERED], values[CURRENT]
 
 
-def plant_output_values(x: PlantState, w: list[float], p: DiscretePlant) -> list[float]:
-    """Sensor readings ``h(x, w)`` in sensor channel order, as plain floats.
+@kernel
+def _output(values: np.ndarray, w: np.ndarray, c: np.ndarray, std: np.ndarray,
+            resolution: np.ndarray) -> np.ndarray:
+    out = np.empty(std.shape[0])
+    _sensed(values, c, out)
+    sensor_readings(out, w, std, resolution, out)
+    return out
+
+
+def plant_output(x: PlantState, w: np.ndarray, p: DiscretePlant) -> np.ndarray:
+    """Sensor readings ``h(x, w)`` in sensor channel order.
 
     Parameters
     ----------
     x : PlantState
         State at the sample.
-    w : list of float, length len(sensor_channels)
+    w : numpy.ndarray, shape (len(sensor_channels),)
         Standard normal draws, one per channel (ignored where noise is off).
     p : DiscretePlant
         Discretised plant.
     """
-    return sensor_readings(sensed_values(x, p), w, p.std, p.resolution)
+    return _output(x.values, w, p.constants, p.std, p.resolution)
 
 
-def plant_output(x: PlantState, w: np.ndarray, p: DiscretePlant) -> np.ndarray:
-    """:func:`plant_output_values` as an array (``w``: array or sequence of draws)."""
-    w_list = w.tolist() if isinstance(w, np.ndarray) else list(w)
-    return np.array(plant_output_values(x, w_list, p))
-
-
-def plant_truth_values(x: PlantState, p: DiscretePlant) -> tuple[float, ...]:
-    """True physical quantities in truth channel order (see module docstring), plain floats."""
-    y = x.hysteresis[Y_LAST]
-    k = p.k
-    if not p.is_stage:
-        gap = p.fixed_gap
-        return (x.current[0], y[0], reluctance_force(y[0], gap, k), gap, x.voltage[0])
-    pos, vel = x.position, x.velocity
-    gap1, gap2 = p.gap1_0 - pos, p.gap2_0 + pos
-    y1, y2 = y[0], y[1]
+@kernel
+def _truth(values: np.ndarray, core: np.ndarray, c: np.ndarray) -> np.ndarray:
+    k = c[K]
+    if c[IS_STAGE] == 0.0:
+        gap, y = c[FIXED_GAP], core[Y_LAST, 0]
+        out = np.empty(5)
+        out[0], out[1], out[2] = values[CURRENT], y, reluctance_force(y, gap, k)
+        out[3], out[4] = gap, values[CURRENT + 1]
+        return out
+    pos, vel = values[POSITION], values[VELOCITY]
+    gap1, gap2 = c[GAP1_0] - pos, c[GAP2_0] + pos
+    y1, y2 = core[Y_LAST, 0], core[Y_LAST, 1]
     f1 = reluctance_force(y1, gap1, k)
     f2 = reluctance_force(y2, gap2, k)
-    acc = stage_acceleration(pos, vel, f1, f2, p.mass, p.damping, p.x_min, p.x_max)
-    end_stop = 1.0 if pos >= p.x_max else (-1.0 if pos <= p.x_min else 0.0)
-    current, voltage = x.current, x.voltage
-    return (pos, vel, acc, current[0], current[1], y1, y2, f1, f2,
-            gap1, gap2, voltage[0], voltage[1], end_stop)
+    x_min, x_max = c[X_MIN], c[X_MAX]
+    acc = stage_acceleration(pos, vel, f1, f2, c[MASS], c[DAMPING], x_min, x_max)
+    end_stop = 1.0 if pos >= x_max else (-1.0 if pos <= x_min else 0.0)
+    out = np.empty(14)
+    out[0], out[1], out[2] = pos, vel, acc
+    out[3], out[4], out[5], out[6] = values[CURRENT], values[CURRENT + 1], y1, y2
+    out[7], out[8], out[9], out[10] = f1, f2, gap1, gap2
+    out[11], out[12], out[13] = values[CURRENT + 2], values[CURRENT + 3], end_stop
+    return out
 
 
 def plant_truth(x: PlantState, p: DiscretePlant) -> np.ndarray:
-    """:func:`plant_truth_values` as an array."""
-    return np.array(plant_truth_values(x, p))
+    """True physical quantities in truth channel order (see module docstring)."""
+    return _truth(x.values, x.core, p.constants)
 
 
 def samples_in_run(params: ReluctancePlantParams) -> int:
@@ -421,7 +422,7 @@ def samples_in_run(params: ReluctancePlantParams) -> int:
 __all__ = [
     "STAGE", "FIXED_TARGET", "LAMBERT_W", "JILES_ATHERTON", "CoreHysteresisParams",
     "ReluctancePlantParams", "PlantState", "DiscretePlant",
+    "POSITION", "VELOCITY", "ACC_FILTERED", "FORCE_FILTERED", "CURRENT",
     "discretise", "initial_state", "plant_step", "plant_output", "plant_truth",
-    "plant_output_values", "plant_truth_values",
-    "sensed_values", "samples_in_run", "check_run_timing",
+    "samples_in_run", "check_run_timing",
 ]

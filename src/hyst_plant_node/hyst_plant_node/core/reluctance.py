@@ -41,9 +41,9 @@ pole near 260 rad/s) ``h`` times the fastest mechanical rate is about 0.013.
 
 from __future__ import annotations
 
-
 import numpy as np
 
+from hyst_interfaces.jit import kernel
 from hyst_interfaces.params import ParameterError, param, parameter_set
 
 
@@ -97,6 +97,7 @@ class StageParams:
     damping_n_s_per_m: float = param(0.0, "viscous damping of the stage guide", "N s/m", 0.0, 1e5)
 
 
+@kernel
 def reluctance_force(y: np.ndarray | float, gap: np.ndarray | float,
                      k: float) -> np.ndarray | float:
     """Attractive force ``k * y**2 / gap**2`` of an EI actuator, N (>= 0).
@@ -123,6 +124,7 @@ def stage_travel(p: ActuatorParams) -> tuple[float, float]:
     return p.min_gap_m - p.gap2_0_m, p.gap1_0_m - p.min_gap_m
 
 
+@kernel
 def stage_acceleration(x: float, v: float, f1: float, f2: float, mass: float, damping: float,
                        x_min: float, x_max: float) -> float:
     """Stage acceleration, m/s^2, zero while the net force presses it into an end stop.
@@ -144,7 +146,8 @@ def stage_acceleration(x: float, v: float, f1: float, f2: float, mass: float, da
     return a
 
 
-def integrate_stage(x: float, v: float, acc_filtered: float, y1: list[float], y2: list[float],
+@kernel
+def integrate_stage(x: float, v: float, acc_filtered: float, y1: np.ndarray, y2: np.ndarray,
                     h: float, k: float, gap1_0: float, gap2_0: float, mass: float,
                     damping: float, x_min: float, x_max: float,
                     acc_beta: float) -> tuple[float, float, float]:
@@ -156,7 +159,7 @@ def integrate_stage(x: float, v: float, acc_filtered: float, y1: list[float], y2
         Position (m) and velocity (m/s) at the start.
     acc_filtered : float
         Accelerometer low-pass state, m/s^2, at the start.
-    y1, y2 : list of float
+    y1, y2 : numpy.ndarray, shape (S,)
         Hysteresis outputs of coils 1 and 2 at the end of each substep, A.
     h : float
         Substep, s.
@@ -175,13 +178,10 @@ def integrate_stage(x: float, v: float, acc_filtered: float, y1: list[float], y2
         ``(x, v, acc_filtered)`` at the end of the sample.
     """
     half_h2 = 0.5 * h * h
-    for y1s, y2s in zip(y1, y2):
-        g1 = gap1_0 - x
-        g2 = gap2_0 + x
-        # stage_acceleration inlined (the same arithmetic): this loop is the plant's hot path
-        a = (k * y1s * y1s / (g1 * g1) - k * y2s * y2s / (g2 * g2) - damping * v) / mass
-        if (x >= x_max and a > 0.0) or (x <= x_min and a < 0.0):
-            a = 0.0
+    for s in range(y1.shape[0]):
+        a = stage_acceleration(x, v, reluctance_force(y1[s], gap1_0 - x, k),
+                               reluctance_force(y2[s], gap2_0 + x, k), mass, damping,
+                               x_min, x_max)
         x += v * h + a * half_h2
         v += a * h
         if x > x_max:

@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from hyst_interfaces.jit import kernel
 from hyst_interfaces.params import group, param, parameter_set
 
 
@@ -96,8 +97,25 @@ def lowpass_factor(bandwidth_hz: float, h: float) -> float:
     return -math.expm1(-2.0 * math.pi * bandwidth_hz * h)
 
 
+@kernel
+def quantise_value(value: float, resolution: float) -> float:
+    """``value`` rounded to the nearest multiple of ``resolution`` (halves up; 0: unchanged).
+
+    Infinite and NaN values pass unchanged (``floor`` keeps them).
+    """
+    if resolution > 0.0:
+        return resolution * np.floor(value / resolution + 0.5)
+    return value
+
+
+@kernel
+def _quantise_all(value: np.ndarray, resolution: np.ndarray, out: np.ndarray) -> None:
+    for i in range(value.shape[0]):
+        out[i] = quantise_value(value[i], resolution[i])
+
+
 def quantise(value: np.ndarray | float, resolution: np.ndarray | float) -> np.ndarray:
-    """Round to the nearest multiple of ``resolution`` (halves up; 0: unchanged).
+    """:func:`quantise_value` elementwise (``resolution`` broadcast against ``value``).
 
     Parameters
     ----------
@@ -106,18 +124,21 @@ def quantise(value: np.ndarray | float, resolution: np.ndarray | float) -> np.nd
     resolution : array_like
         Quantisation steps (>= 0), broadcast against ``value``.
     """
-    res = np.asarray(resolution, dtype=float)
-    step = np.where(res > 0.0, res, 1.0)
-    return np.where(res > 0.0, step * np.floor(value / step + 0.5), value)
+    v, r = np.broadcast_arrays(np.asarray(value, dtype=float), np.asarray(resolution, dtype=float))
+    out = np.empty(v.shape)
+    _quantise_all(np.ascontiguousarray(v).reshape(-1), np.ascontiguousarray(r).reshape(-1),
+                  out.reshape(-1))
+    return out
 
 
-def sensor_reading(value: np.ndarray, w: np.ndarray, noise_std: np.ndarray,
-                   resolution: np.ndarray) -> np.ndarray:
-    """Readings ``quantise(value + noise_std * w, resolution)``, elementwise.
+@kernel
+def sensor_readings(values: np.ndarray, w: np.ndarray, noise_std: np.ndarray,
+                    resolution: np.ndarray, out: np.ndarray) -> None:
+    """Readings ``quantise(value + noise_std * w, resolution)``, elementwise, into ``out``.
 
     Parameters
     ----------
-    value : numpy.ndarray
+    values : numpy.ndarray
         Noise-free sensed quantities (SI).
     w : numpy.ndarray
         Standard normal draws, one per entry.
@@ -125,36 +146,17 @@ def sensor_reading(value: np.ndarray, w: np.ndarray, noise_std: np.ndarray,
         Noise standard deviations (0 where noise is off).
     resolution : numpy.ndarray
         Quantisation steps (0: none).
+    out : numpy.ndarray
+        Filled with the readings.
     """
-    return quantise(value + noise_std * w, resolution)
+    for i in range(values.shape[0]):
+        out[i] = quantise_value(values[i] + noise_std[i] * w[i], resolution[i])
 
 
-def sensor_readings(values: tuple[float, ...] | list[float], w: list[float],
-                    noise_std: tuple[float, ...], resolution: tuple[float, ...]) -> list[float]:
-    """:func:`sensor_reading` on plain floats (bit-identical, no numpy).
-
-    Parameters
-    ----------
-    values : sequence of float
-        Noise-free sensed quantities (SI).
-    w : sequence of float
-        Standard normal draws, one per entry.
-    noise_std : tuple of float
-        Noise standard deviations (0 where noise is off).
-    resolution : tuple of float
-        Quantisation steps (0: none).
-
-    Returns
-    -------
-    list of float
-        The readings.
-    """
-    out = []
-    for value, wk, std, res in zip(values, w, noise_std, resolution):
-        v = value + std * wk
-        if res > 0.0:
-            q = v / res + 0.5
-            # math.floor needs a finite value; inf and nan pass as numpy's floor does
-            v = res * (math.floor(q) if q - q == 0.0 else q)
-        out.append(v)
+def sensor_reading(value: np.ndarray, w: np.ndarray, noise_std: np.ndarray,
+                   resolution: np.ndarray) -> np.ndarray:
+    """:func:`sensor_readings` into a new array."""
+    out = np.empty(len(value))
+    sensor_readings(np.asarray(value, dtype=float), np.asarray(w, dtype=float),
+                    np.asarray(noise_std, dtype=float), np.asarray(resolution, dtype=float), out)
     return out

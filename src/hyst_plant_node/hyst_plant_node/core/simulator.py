@@ -11,17 +11,6 @@ Both paths call the same three methods in the same order per sample,
 ``measure()`` (and ``truth()``), then ``advance(u)``, so their results are
 bit-identical by construction.
 
-Plain-float forms: :meth:`SampledPlant.measure_values`,
-:meth:`SampledPlant.truth_values` and :meth:`SampledPlant.advance_values`
-do the same with lists and tuples of Python floats instead of arrays (the
-batch path's loop, where a small array per channel vector per sample costs
-more than the physics). A model that computes in floats (the LATM)
-implements its readings and truth once, as floats, and its array methods
-wrap them; its ``_integrate`` takes any sequence of floats (class attribute
-``float_commands``). The numbers are the same either way (float64 is a
-Python float); the checks are the same (a command that is not a sequence of
-finite floats within the limit goes through the array check).
-
 Timing and delay: at sample ``k`` (time ``t_k = k * dt``) the controller
 reads ``measure()`` and answers with a command ``u_k``. ``advance(u_k)`` holds
 the command that answered sample ``k - d`` (``d = delay_samples``; 0 V before
@@ -45,7 +34,6 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections import deque
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -53,8 +41,7 @@ import numpy as np
 from hyst_interfaces.stamps import ns_to_s, s_to_ns
 
 from .plant import (PlantState, ReluctancePlantParams, discretise, initial_state, plant_output,
-                    plant_output_values, plant_step, plant_truth, plant_truth_values,
-                    samples_in_run)
+                    plant_step, plant_truth, samples_in_run)
 
 #: Samples of sensor noise drawn at once.
 NOISE_BLOCK = 1024
@@ -89,13 +76,7 @@ class SampledPlant(ABC):
         Reason of the safe state.
     bad_commands : int
         Number of bad commands received.
-    float_commands : bool
-        Class attribute: the model's ``_integrate`` takes any sequence of
-        floats, so :meth:`advance_values` hands it the checked tuple
-        without building an array (default False: an array).
     """
-
-    float_commands: bool = False
 
     def __init__(self, params: Any, sensor_channels: tuple[str, ...],
                  command_channels: tuple[str, ...], truth_channels: tuple[str, ...],
@@ -111,15 +92,11 @@ class SampledPlant(ABC):
         self.fault: str | None = None
         self.bad_commands = 0
         self._zero = np.zeros(len(command_channels))
-        self._n_commands = len(command_channels)
-        # the float path's own check is the base one: a model with more checks takes _checked
-        self._float_path = self.float_commands and type(self)._checked is SampledPlant._checked
         self._pending: deque[np.ndarray] = deque(self._zero for _ in range(params.delay_samples))
         self._voltage_limit = voltage_limit
         self._n_sensors = len(sensor_channels)
         self._rng = np.random.Generator(np.random.PCG64(params.seed))
         self._noise = np.zeros((NOISE_BLOCK, self._n_sensors))
-        self._noise_rows: list[list[float]] | None = None  # the block as lists, on demand
         self._noise_block = -1
 
     # -- the model's part -----------------------------------------------------
@@ -154,47 +131,15 @@ class SampledPlant(ABC):
         """True quantities at sample ``k`` in :attr:`truth_channels` order."""
         return self._truth()
 
-    def measure_values(self) -> Sequence[float]:
-        """:meth:`measure` as plain floats (a model may compute them without arrays)."""
-        return self.measure().tolist()
-
-    def truth_values(self) -> Sequence[float]:
-        """:meth:`truth` as plain floats (a model may compute them without arrays)."""
-        return self.truth().tolist()
-
     def advance(self, u: np.ndarray) -> None:
         """Apply the delayed command and integrate from ``t_k`` to ``t_{k+1}``.
 
         Parameters
         ----------
-        u : numpy.ndarray
+        u : sequence of float
             The command answering sample ``k``, V, in :attr:`command_channels`
             order. A bad command latches the safe state (see module docstring).
         """
-        self._apply(*self._checked(u))
-
-    def advance_values(self, u: Sequence[float]) -> None:
-        """:meth:`advance` for a command of plain floats (the same checks and numbers).
-
-        With :attr:`float_commands` a command of ``len(command_channels)``
-        floats within the voltage limit goes to the delay line as a tuple;
-        anything else (a non-finite or out-of-range value, another length or
-        type, a model without :attr:`float_commands` or with checks of its
-        own in ``_checked``) goes through the array check of :meth:`advance`.
-
-        Parameters
-        ----------
-        u : sequence of float
-            The command answering sample ``k``, V, in :attr:`command_channels` order.
-        """
-        if self._float_path and type(u) in (tuple, list) and len(u) == self._n_commands:
-            limit = self._voltage_limit
-            for v in u:
-                if type(v) is not float or not -limit <= v <= limit:  # nan fails it too
-                    break
-            else:
-                self._apply(tuple(u), "")
-                return
         self._apply(*self._checked(u))
 
     def _apply(self, command: Any, reason: str) -> None:
@@ -252,25 +197,11 @@ class SampledPlant(ABC):
         self._draw_noise(k)
         return self._noise[k % NOISE_BLOCK]
 
-    def _noise_values(self, k: int) -> list[float]:
-        """:meth:`_noise_row` as a list of floats (the same values)."""
-        if self.params.noise_enabled:
-            block, row = divmod(k, NOISE_BLOCK)
-            if block > self._noise_block:
-                self._draw_noise(k)
-        else:
-            row = 0
-        rows = self._noise_rows
-        if rows is None:
-            rows = self._noise_rows = self._noise.tolist()
-        return rows[row]
-
     def _draw_noise(self, k: int) -> None:
         """Draw the noise blocks up to the one of sample ``k`` (``k`` never decreases)."""
         block = k // NOISE_BLOCK
         while self._noise_block < block:
             self._noise = self._rng.standard_normal((NOISE_BLOCK, self._n_sensors))
-            self._noise_rows = None
             self._noise_block += 1
 
 
@@ -296,13 +227,6 @@ class PlantSimulator(SampledPlant):
                          self.model.truth_channels, params.amplifier.voltage_limit_v)
         self.state: PlantState = initial_state(self.model)
 
-    def measure_values(self) -> list[float]:
-        # the readings in floats (no array per sample); its commands keep the array check
-        return plant_output_values(self.state, self._noise_values(self.k), self.model)
-
-    def truth_values(self) -> tuple[float, ...]:
-        return plant_truth_values(self.state, self.model)
-
     def _output(self, w: np.ndarray) -> np.ndarray:
         return plant_output(self.state, w, self.model)
 
@@ -310,4 +234,4 @@ class PlantSimulator(SampledPlant):
         return plant_truth(self.state, self.model)
 
     def _integrate(self, t: float, u: np.ndarray) -> None:
-        self.state = plant_step(t, self.state, u, self.model)
+        plant_step(self.state, u, self.model)
