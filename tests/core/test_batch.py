@@ -103,7 +103,8 @@ def test_commands_of_other_number_types_are_the_same_volts():
     sim.advance((3,))  # an int
     ref.advance(np.array([2.0]))
     ref.advance(np.array([3.0]))
-    assert sim.state == ref.state and sim.k == 2 and not sim.safe_state
+    np.testing.assert_array_equal(sim.state, ref.state)
+    assert sim.k == 2 and not sim.safe_state
 
 
 def test_a_model_with_checks_of_its_own_keeps_them():

@@ -139,7 +139,7 @@ def test_loop_is_rate_independent_below_10_hz():
     assert diff > math.radians(0.05)
 
 
-# -- the hot path is the reference arithmetic, bit for bit ----------------------
+# -- the compiled RK4 is the reference arithmetic, bit for bit ------------------
 def _reference_advance(h0, m0, h1, p):
     """RK4 through ja_slope, as the model is written in its docstring."""
     from hyst_plant_node.core.jiles_atherton import ja_slope
@@ -160,10 +160,8 @@ def _reference_advance(h0, m0, h1, p):
     return m
 
 
-def test_inline_ja_advance_and_scalar_sensors_are_bit_identical():
+def test_the_compiled_rk4_is_the_reference_arithmetic_bit_for_bit():
     from hyst_plant_node.core.jiles_atherton import JilesAthertonParams, ja_advance
-    from hyst_plant_node.core.latm import latm_output
-    from hyst_plant_node.core.sensors import sensor_reading
 
     p = JilesAthertonParams()
     rng = np.random.default_rng(5)
@@ -172,13 +170,3 @@ def test_inline_ja_advance_and_scalar_sensors_are_bit_identical():
         got = ja_advance(h, m, h1, p)
         assert got == _reference_advance(h, m, h1, p)
         h, m = h1, got
-    sim = make(noise_enabled=True)
-    for v in (0.0, 3.0, 9.5, -7.0):
-        for _ in range(50):
-            w = sim._noise_row(sim.k)
-            x = sim.state
-            expected = sensor_reading(np.array((x.angle, x.current)), w, sim.model.sensor_std,
-                                      sim.model.sensor_resolution)
-            np.testing.assert_array_equal(latm_output(x, w, sim.model).view(np.int64),
-                                          expected.view(np.int64))
-            sim.advance(np.array([v]))

@@ -25,9 +25,11 @@ max_angle_step)`` equal steps (``delta`` fixed over the move): like the
 direct model it is rate independent.
 
 The Langevin function and its derivative use their Taylor series below
-``|x| = 0.1`` (the closed forms cancel there). They repeat the plant's
-:mod:`hyst_plant_node.core.jiles_atherton` on purpose: the controller may not
-import the plant, and a real controller carries its own model code.
+``|x| = 0.1`` (the closed forms cancel there): :mod:`hyst_interfaces.special`,
+shared with the plant's model without importing it (the controller never
+imports plant code). The slope is one kernel (:func:`ja_inverse_slope_of`),
+called by the RK4 kernel (:func:`ja_inverse_advance_of`) that the
+feedforward and the PSO fit's sequences run.
 
 Model file (:func:`load_ja_model`): an ``.npz`` with ``format =
 "hyst_ja_inverse"``, ``format_version = 1`` and one float64 scalar per
@@ -42,6 +44,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hyst_interfaces.jit import kernel
+from hyst_interfaces.special import langevin, langevin_derivative
+
 from .model_files import ModelFileError, read_model_file
 
 #: Format name and version of a JA-inverse model file.
@@ -50,7 +55,8 @@ JA_MODEL_VERSION = 1
 #: The eight parameters in a model file (ja_nn paper, section 3.2), SI units.
 JA_MODEL_KEYS = ("ms", "a", "k", "c", "alpha", "ki", "mu0", "offset")
 
-_SERIES_LIMIT = 0.1
+#: Entries of the constants array the kernels read (:data:`JA_MODEL_KEYS` order).
+C_MS, C_A, C_K, C_C, C_ALPHA, C_KI, C_MU0, C_OFFSET = range(8)
 
 
 class JaInverseModel(NamedTuple):
@@ -101,25 +107,8 @@ def check_ja_model(p: JaInverseModel) -> str:
     return ""
 
 
-def _langevin(x: float) -> float:
-    if abs(x) < _SERIES_LIMIT:
-        x2 = x * x
-        return x * (1.0 / 3.0 - x2 * (1.0 / 45.0 - x2 * (2.0 / 945.0 - x2 / 4725.0)))
-    return 1.0 / math.tanh(x) - 1.0 / x
-
-
-def _langevin_derivative(x: float) -> float:
-    if abs(x) < _SERIES_LIMIT:
-        x2 = x * x
-        return 1.0 / 3.0 - x2 * (1.0 / 15.0 - x2 * (2.0 / 189.0 - x2 / 675.0))
-    inv = 1.0 / x
-    if abs(x) > 300.0:
-        return inv * inv
-    s = 1.0 / math.sinh(x)
-    return inv * inv - s * s
-
-
-def ja_inverse_slope(b: float, m: float, delta: float, p: JaInverseModel) -> float:
+@kernel
+def ja_inverse_slope_of(b: float, m: float, delta: float, c: np.ndarray) -> float:
     """``dM/dB`` at ``(B, M)`` moving in ``delta`` (eq. 3 with the irreversible clamp).
 
     Parameters
@@ -130,23 +119,25 @@ def ja_inverse_slope(b: float, m: float, delta: float, p: JaInverseModel) -> flo
         Magnetisation, A/m.
     delta : float
         +1 for a rising, -1 for a falling ``B``.
-    p : JaInverseModel
-        Model parameters.
+    c : numpy.ndarray
+        Model parameters in :data:`JA_MODEL_KEYS` order (``np.array(model)``).
 
     Returns
     -------
     float
         ``dM/dB``, A/m per rad.
     """
-    x = (b / p.mu0 + (p.alpha - 1.0) * m) / p.a
-    man = p.ms * _langevin(x)
-    rev = p.k * p.c * delta * p.ms / p.a * _langevin_derivative(x)
+    ms, a, k, alpha, mu0 = c[C_MS], c[C_A], c[C_K], c[C_ALPHA], c[C_MU0]
+    x = (b / mu0 + (alpha - 1.0) * m) / a
+    man = ms * langevin(x)
+    rev = k * c[C_C] * delta * ms / a * langevin_derivative(x)
     eta = man - m + rev if (man - m) * delta > 0.0 else rev
-    return eta / (p.mu0 * (p.k * delta + (1.0 - p.alpha) * eta))
+    return eta / (mu0 * (k * delta + (1.0 - alpha) * eta))
 
 
-def ja_inverse_advance(b0: float, m0: float, b1: float, p: JaInverseModel,
-                       max_step: float) -> float:
+@kernel
+def ja_inverse_advance_of(b0: float, m0: float, b1: float, c: np.ndarray,
+                          max_step: float) -> float:
     """Magnetisation after a monotone move of ``B`` from ``b0`` to ``b1`` (RK4 in ``B``).
 
     Parameters
@@ -155,8 +146,8 @@ def ja_inverse_advance(b0: float, m0: float, b1: float, p: JaInverseModel,
         Induction (rad) and magnetisation (A/m) at the start.
     b1 : float
         Induction at the end, rad.
-    p : JaInverseModel
-        Model parameters.
+    c : numpy.ndarray
+        Model parameters in :data:`JA_MODEL_KEYS` order.
     max_step : float
         Largest ``B`` increment of one RK4 step, rad.
 
@@ -173,95 +164,39 @@ def ja_inverse_advance(b0: float, m0: float, b1: float, p: JaInverseModel,
     step = db / n
     half = 0.5 * step
     sixth = step / 6.0
-    # ja_inverse_slope with the parameters read once per move and written out for the four
-    # slopes of a step (no call per slope): the same operations in the same order
-    # (bit-identical, tested)
-    mu0, am1, a, ms = p.mu0, p.alpha - 1.0, p.a, p.ms
-    rev_gain = p.k * p.c * delta * p.ms / p.a
-    kd, one_minus_alpha = p.k * delta, 1.0 - p.alpha
-    tanh, sinh, lim = math.tanh, math.sinh, _SERIES_LIMIT
     m = m0
     for j in range(n):
         b = b0 + j * step
-        b_half = b + half
-        # s1 = ja_inverse_slope(b, m)
-        x = (b / mu0 + am1 * m) / a
-        if -lim < x < lim:
-            x2 = x * x
-            man = ms * (x * (1.0 / 3.0 - x2 * (1.0 / 45.0 - x2 * (2.0 / 945.0 - x2 / 4725.0))))
-            rev = rev_gain * (1.0 / 3.0 - x2 * (1.0 / 15.0 - x2 * (2.0 / 189.0 - x2 / 675.0)))
-        else:
-            inv = 1.0 / x
-            man = ms * (1.0 / tanh(x) - inv)
-            if x > 300.0 or x < -300.0:
-                rev = rev_gain * (inv * inv)
-            else:
-                sh = 1.0 / sinh(x)
-                rev = rev_gain * (inv * inv - sh * sh)
-        d = man - m
-        eta = d + rev if d * delta > 0.0 else rev
-        s1 = eta / (mu0 * (kd + one_minus_alpha * eta))
-        m2 = m + half * s1
-        # s2 = ja_inverse_slope(b + step/2, m + step/2 s1)
-        x = (b_half / mu0 + am1 * m2) / a
-        if -lim < x < lim:
-            x2 = x * x
-            man = ms * (x * (1.0 / 3.0 - x2 * (1.0 / 45.0 - x2 * (2.0 / 945.0 - x2 / 4725.0))))
-            rev = rev_gain * (1.0 / 3.0 - x2 * (1.0 / 15.0 - x2 * (2.0 / 189.0 - x2 / 675.0)))
-        else:
-            inv = 1.0 / x
-            man = ms * (1.0 / tanh(x) - inv)
-            if x > 300.0 or x < -300.0:
-                rev = rev_gain * (inv * inv)
-            else:
-                sh = 1.0 / sinh(x)
-                rev = rev_gain * (inv * inv - sh * sh)
-        d = man - m2
-        eta = d + rev if d * delta > 0.0 else rev
-        s2 = eta / (mu0 * (kd + one_minus_alpha * eta))
-        m3 = m + half * s2
-        # s3 = ja_inverse_slope(b + step/2, m + step/2 s2)
-        x = (b_half / mu0 + am1 * m3) / a
-        if -lim < x < lim:
-            x2 = x * x
-            man = ms * (x * (1.0 / 3.0 - x2 * (1.0 / 45.0 - x2 * (2.0 / 945.0 - x2 / 4725.0))))
-            rev = rev_gain * (1.0 / 3.0 - x2 * (1.0 / 15.0 - x2 * (2.0 / 189.0 - x2 / 675.0)))
-        else:
-            inv = 1.0 / x
-            man = ms * (1.0 / tanh(x) - inv)
-            if x > 300.0 or x < -300.0:
-                rev = rev_gain * (inv * inv)
-            else:
-                sh = 1.0 / sinh(x)
-                rev = rev_gain * (inv * inv - sh * sh)
-        d = man - m3
-        eta = d + rev if d * delta > 0.0 else rev
-        s3 = eta / (mu0 * (kd + one_minus_alpha * eta))
-        b4, m4 = b + step, m + step * s3
-        # s4 = ja_inverse_slope(b + step, m + step s3)
-        x = (b4 / mu0 + am1 * m4) / a
-        if -lim < x < lim:
-            x2 = x * x
-            man = ms * (x * (1.0 / 3.0 - x2 * (1.0 / 45.0 - x2 * (2.0 / 945.0 - x2 / 4725.0))))
-            rev = rev_gain * (1.0 / 3.0 - x2 * (1.0 / 15.0 - x2 * (2.0 / 189.0 - x2 / 675.0)))
-        else:
-            inv = 1.0 / x
-            man = ms * (1.0 / tanh(x) - inv)
-            if x > 300.0 or x < -300.0:
-                rev = rev_gain * (inv * inv)
-            else:
-                sh = 1.0 / sinh(x)
-                rev = rev_gain * (inv * inv - sh * sh)
-        d = man - m4
-        eta = d + rev if d * delta > 0.0 else rev
-        s4 = eta / (mu0 * (kd + one_minus_alpha * eta))
+        s1 = ja_inverse_slope_of(b, m, delta, c)
+        s2 = ja_inverse_slope_of(b + half, m + half * s1, delta, c)
+        s3 = ja_inverse_slope_of(b + half, m + half * s2, delta, c)
+        s4 = ja_inverse_slope_of(b + step, m + step * s3, delta, c)
         m += sixth * (s1 + 2.0 * s2 + 2.0 * s3 + s4)
     return m
 
 
-def ja_inverse_current(b: float, m: float, p: JaInverseModel) -> float:
-    """Current ``i = (B / mu0 - M) / ki`` of the state ``(B, M)``, A."""
-    return (b / p.mu0 - m) / p.ki
+def ja_inverse_slope(b: float, m: float, delta: float, p: JaInverseModel) -> float:
+    """:func:`ja_inverse_slope_of` with the model ``p``."""
+    return ja_inverse_slope_of(b, m, delta, np.array(p, dtype=float))
+
+
+def ja_inverse_advance(b0: float, m0: float, b1: float, p: JaInverseModel,
+                       max_step: float) -> float:
+    """:func:`ja_inverse_advance_of` with the model ``p``."""
+    return ja_inverse_advance_of(b0, m0, b1, np.array(p, dtype=float), max_step)
+
+
+@kernel
+def _inverse_run(theta: np.ndarray, c: np.ndarray, max_step: float, state: np.ndarray,
+                 out: np.ndarray) -> None:
+    """The feedforward over ``theta`` from ``state = [B, M]`` (advanced in place)."""
+    b_prev, m = state[0], state[1]
+    for j in range(theta.shape[0]):
+        b = theta[j] - c[C_OFFSET]
+        m = ja_inverse_advance_of(b_prev, m, b, c, max_step)
+        b_prev = b
+        out[j] = (b / c[C_MU0] - m) / c[C_KI]  # the current i = H / ki
+    state[0], state[1] = b_prev, m
 
 
 class JaInverse:
@@ -280,20 +215,37 @@ class JaInverse:
     def __init__(self, model: JaInverseModel, max_step: float) -> None:
         self.model = model
         self.max_step = max_step
-        self.reset()
+        self._constants = np.array(model, dtype=float)
+        self._state = np.zeros(2)
+        self._theta = np.zeros(1)
+        self._out = np.zeros(1)
 
     def reset(self) -> None:
         """Back to the demagnetised state."""
-        self.b = 0.0
-        self.m = 0.0
+        self._state.fill(0.0)
+
+    @property
+    def b(self) -> float:
+        """Induction of the model's state, rad."""
+        return float(self._state[0])
+
+    @property
+    def m(self) -> float:
+        """Magnetisation of the model's state, A/m."""
+        return float(self._state[1])
 
     def step(self, theta: float) -> float:
         """Current that moves the model to the angle ``theta`` (rad), A."""
-        b = theta - self.model.offset
-        if b - self.b != 0.0:  # ja_inverse_advance keeps m when the move is zero
-            self.m = ja_inverse_advance(self.b, self.m, b, self.model, self.max_step)
-        self.b = b
-        return ja_inverse_current(b, self.m, self.model)
+        self._theta[0] = theta
+        _inverse_run(self._theta, self._constants, self.max_step, self._state, self._out)
+        return float(self._out[0])
+
+    def run(self, theta: np.ndarray) -> np.ndarray:
+        """Currents of :meth:`step` for a whole angle sequence, continuing from the state."""
+        theta = np.ascontiguousarray(theta, dtype=float).ravel()
+        out = np.empty(theta.shape)
+        _inverse_run(theta, self._constants, self.max_step, self._state, out)
+        return out
 
 
 def ja_inverse_sequence(theta: np.ndarray, model: JaInverseModel,
@@ -314,8 +266,7 @@ def ja_inverse_sequence(theta: np.ndarray, model: JaInverseModel,
     numpy.ndarray, shape (N,)
         Currents, A.
     """
-    inv = JaInverse(model, max_step)
-    return np.array([inv.step(v) for v in np.asarray(theta, dtype=float).tolist()])
+    return JaInverse(model, max_step).run(theta)
 
 
 def save_ja_model(path: Path, model: JaInverseModel, **extra: np.ndarray) -> Path:
@@ -346,5 +297,6 @@ def load_ja_model(path: str | Path) -> JaInverseModel:
 
 
 __all__ = ["JA_MODEL_FORMAT", "JA_MODEL_VERSION", "JA_MODEL_KEYS", "JaInverseModel",
-           "check_ja_model", "ja_inverse_slope", "ja_inverse_advance", "ja_inverse_current",
+           "check_ja_model", "ja_inverse_slope_of", "ja_inverse_advance_of", "ja_inverse_slope",
+           "ja_inverse_advance",
            "JaInverse", "ja_inverse_sequence", "save_ja_model", "load_ja_model"]

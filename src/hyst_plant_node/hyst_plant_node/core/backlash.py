@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hyst_interfaces.jit import kernel
 from hyst_interfaces.params import param, parameter_set
 
 
@@ -37,6 +38,7 @@ class BacklashParams:
                            0.0, 1.0)
 
 
+@kernel
 def play(y: float, x: float, half_width: float) -> float:
     """One step of the play operator.
 
@@ -80,13 +82,16 @@ def play_sequence(x: np.ndarray, width: float, y0: float = 0.0) -> np.ndarray:
     numpy.ndarray, shape (N,)
         Output samples.
     """
-    half = 0.5 * width
     out = np.empty(len(x))
-    y = y0
-    for j, v in enumerate(np.asarray(x, dtype=float).tolist()):
-        y = play(y, v, half)
-        out[j] = y
+    _play_all(np.asarray(x, dtype=float), 0.5 * width, float(y0), out)
     return out
+
+
+@kernel
+def _play_all(x: np.ndarray, half_width: float, y: float, out: np.ndarray) -> None:
+    for j in range(x.shape[0]):
+        y = play(y, x[j], half_width)
+        out[j] = y
 
 
 __all__ = ["BacklashParams", "play", "play_sequence"]

@@ -17,8 +17,8 @@ Numerics
 --------
 Langevin series
     ``L`` and ``L'`` cancel catastrophically near ``x = 0``; for ``|x| <``
-    :data:`SERIES_LIMIT` they use their Taylor series (error below 1e-16
-    relative), elsewhere the closed forms (``L' = 1/x^2 - 1/sinh^2 x``).
+    :data:`SERIES_LIMIT` they use their Taylor series, elsewhere the closed
+    forms (``L' = 1/x^2 - 1/sinh^2 x``): :mod:`hyst_interfaces.special`.
 Irreversible clamp
     Just after a reversal ``(Man - M) * delta < 0``: the irreversible term
     would then drive M away from Man and give a negative susceptibility. As
@@ -32,7 +32,9 @@ Input increments
     depend on how the input is sampled in time: a move split into pieces
     gives the same ``M`` to the integration error (the tests compare two
     sample times). The model is rate independent: only the path of ``H``
-    matters, never its speed.
+    matters, never its speed. The slope is one kernel (:func:`ja_slope_of`),
+    called by the RK4 kernel (:func:`ja_advance_of`), which the LATM plant's
+    and the reluctance plant's compiled steps call.
 
 Well-posedness (:meth:`JilesAthertonParams.validate`): ``alpha Ms / (3a) < 1``
 (a single-valued anhysteretic: ``dMan/dHe <= Ms/(3a)``) and ``k > alpha
@@ -48,11 +50,10 @@ import math
 
 import numpy as np
 
+from hyst_interfaces.jit import kernel
 from hyst_interfaces.params import ParameterError, param, parameter_set
-
-#: Below this ``|x|`` the Langevin function and its derivative use their series.
-SERIES_LIMIT = 0.1
-
+from hyst_interfaces.special import LANGEVIN_SERIES_LIMIT as SERIES_LIMIT
+from hyst_interfaces.special import langevin, langevin_derivative
 
 @parameter_set
 class JilesAthertonParams:
@@ -112,27 +113,17 @@ class JilesAthertonParams:
                 f"(otherwise the susceptibility can turn negative or infinite)")
 
 
-def langevin(x: float) -> float:
-    """Langevin function ``L(x) = coth(x) - 1/x`` (series near 0)."""
-    if abs(x) < SERIES_LIMIT:
-        x2 = x * x
-        return x * (1.0 / 3.0 - x2 * (1.0 / 45.0 - x2 * (2.0 / 945.0 - x2 / 4725.0)))
-    return 1.0 / math.tanh(x) - 1.0 / x
+#: Entries of :func:`ja_constants`, the parameters as the kernels read them.
+C_MS, C_A, C_K, C_C, C_ALPHA, C_KI, C_MU0, C_OFFSET, C_MAX_STEP = range(9)
 
 
-def langevin_derivative(x: float) -> float:
-    """``L'(x) = 1 - coth^2(x) + 1/x^2 = 1/x^2 - 1/sinh^2(x)`` (series near 0)."""
-    if abs(x) < SERIES_LIMIT:
-        x2 = x * x
-        return 1.0 / 3.0 - x2 * (1.0 / 15.0 - x2 * (2.0 / 189.0 - x2 / 675.0))
-    inv = 1.0 / x
-    if abs(x) > 300.0:  # 1/sinh^2 below 1e-260
-        return inv * inv
-    s = 1.0 / math.sinh(x)
-    return inv * inv - s * s
+def ja_constants(p: JilesAthertonParams) -> np.ndarray:
+    """The parameters as a float array (entries :data:`C_MS` ... :data:`C_MAX_STEP`)."""
+    return np.array([p.ms, p.a, p.k, p.c, p.alpha, p.ki, p.mu0, p.offset, p.max_field_step])
 
 
-def ja_slope(h: float, m: float, delta: float, p: JilesAthertonParams) -> float:
+@kernel
+def ja_slope_of(h: float, m: float, delta: float, c: np.ndarray) -> float:
     """Differential susceptibility ``dM/dH`` at ``(H, M)`` moving in ``delta``.
 
     Parameters
@@ -143,36 +134,32 @@ def ja_slope(h: float, m: float, delta: float, p: JilesAthertonParams) -> float:
         Magnetisation ``M``, A/m.
     delta : float
         +1 for a rising, -1 for a falling field.
-    p : JilesAthertonParams
-        Model parameters.
+    c : numpy.ndarray
+        Model parameters (:func:`ja_constants`).
 
     Returns
     -------
     float
         ``dM/dH`` (dimensionless), with the irreversible clamp applied.
     """
-    x = (h + p.alpha * m) / p.a
-    man = p.ms * langevin(x)
-    dman = p.ms / p.a * langevin_derivative(x)
-    rev = p.k * p.c * delta * dman
+    ms, a, k, alpha = c[C_MS], c[C_A], c[C_K], c[C_ALPHA]
+    x = (h + alpha * m) / a
+    man = ms * langevin(x)
+    dman = ms / a * langevin_derivative(x)
+    rev = k * c[C_C] * delta * dman
     if (man - m) * delta > 0.0:
         eta = man - m + rev
     else:  # clamp: no irreversible change away from the anhysteretic
         eta = rev
-    return eta / (p.k * delta - p.alpha * eta)
+    return eta / (k * delta - alpha * eta)
 
 
-def ja_advance(h0: float, m0: float, h1: float, p: JilesAthertonParams) -> float:
+@kernel
+def ja_advance_of(h0: float, m0: float, h1: float, c: np.ndarray) -> float:
     """Magnetisation after a monotone field move from ``h0`` to ``h1``.
 
     Classical RK4 in ``H`` over ``ceil(|h1 - h0| / max_field_step)`` equal
     steps, ``delta = sign(h1 - h0)``.
-
-    This is the per-sample hot path of the LATM plant: the parameters are
-    read once per move and the four slopes of a step are :func:`ja_slope`
-    written out in the loop body (no call per slope): the same
-    floating-point operations in the same order, so the result is
-    bit-identical to stepping with :func:`ja_slope` (a test compares them).
 
     Parameters
     ----------
@@ -180,8 +167,8 @@ def ja_advance(h0: float, m0: float, h1: float, p: JilesAthertonParams) -> float
         Field and magnetisation at the start, A/m.
     h1 : float
         Field at the end, A/m.
-    p : JilesAthertonParams
-        Model parameters.
+    c : numpy.ndarray
+        Model parameters (:func:`ja_constants`).
 
     Returns
     -------
@@ -192,96 +179,29 @@ def ja_advance(h0: float, m0: float, h1: float, p: JilesAthertonParams) -> float
     if dh == 0.0:
         return m0
     delta = 1.0 if dh > 0.0 else -1.0
-    n = max(1, math.ceil(abs(dh) / p.max_field_step))
+    n = max(1, math.ceil(abs(dh) / c[C_MAX_STEP]))
     step = dh / n
     half = 0.5 * step
     sixth = step / 6.0
-    alpha, a, ms = p.alpha, p.a, p.ms
-    ms_a = ms / a
-    kcd = p.k * p.c * delta
-    kd = p.k * delta
-    tanh, sinh, lim = math.tanh, math.sinh, SERIES_LIMIT
     m = m0
     for j in range(n):
         h = h0 + j * step
-        h_half = h + half
-        # s1 = ja_slope(h, m)
-        x = (h + alpha * m) / a
-        if -lim < x < lim:
-            x2 = x * x
-            man = ms * (x * (1.0 / 3.0 - x2 * (1.0 / 45.0 - x2 * (2.0 / 945.0 - x2 / 4725.0))))
-            rev = kcd * (ms_a * (1.0 / 3.0 - x2 * (1.0 / 15.0 - x2 * (2.0 / 189.0
-                                                                      - x2 / 675.0))))
-        else:
-            inv = 1.0 / x
-            man = ms * (1.0 / tanh(x) - inv)
-            if x > 300.0 or x < -300.0:
-                rev = kcd * (ms_a * (inv * inv))
-            else:
-                sh = 1.0 / sinh(x)
-                rev = kcd * (ms_a * (inv * inv - sh * sh))
-        d = man - m
-        eta = d + rev if d * delta > 0.0 else rev
-        s1 = eta / (kd - alpha * eta)
-        m2 = m + half * s1
-        # s2 = ja_slope(h + step/2, m + step/2 s1)
-        x = (h_half + alpha * m2) / a
-        if -lim < x < lim:
-            x2 = x * x
-            man = ms * (x * (1.0 / 3.0 - x2 * (1.0 / 45.0 - x2 * (2.0 / 945.0 - x2 / 4725.0))))
-            rev = kcd * (ms_a * (1.0 / 3.0 - x2 * (1.0 / 15.0 - x2 * (2.0 / 189.0
-                                                                      - x2 / 675.0))))
-        else:
-            inv = 1.0 / x
-            man = ms * (1.0 / tanh(x) - inv)
-            if x > 300.0 or x < -300.0:
-                rev = kcd * (ms_a * (inv * inv))
-            else:
-                sh = 1.0 / sinh(x)
-                rev = kcd * (ms_a * (inv * inv - sh * sh))
-        d = man - m2
-        eta = d + rev if d * delta > 0.0 else rev
-        s2 = eta / (kd - alpha * eta)
-        m3 = m + half * s2
-        # s3 = ja_slope(h + step/2, m + step/2 s2)
-        x = (h_half + alpha * m3) / a
-        if -lim < x < lim:
-            x2 = x * x
-            man = ms * (x * (1.0 / 3.0 - x2 * (1.0 / 45.0 - x2 * (2.0 / 945.0 - x2 / 4725.0))))
-            rev = kcd * (ms_a * (1.0 / 3.0 - x2 * (1.0 / 15.0 - x2 * (2.0 / 189.0
-                                                                      - x2 / 675.0))))
-        else:
-            inv = 1.0 / x
-            man = ms * (1.0 / tanh(x) - inv)
-            if x > 300.0 or x < -300.0:
-                rev = kcd * (ms_a * (inv * inv))
-            else:
-                sh = 1.0 / sinh(x)
-                rev = kcd * (ms_a * (inv * inv - sh * sh))
-        d = man - m3
-        eta = d + rev if d * delta > 0.0 else rev
-        s3 = eta / (kd - alpha * eta)
-        h4, m4 = h + step, m + step * s3
-        # s4 = ja_slope(h + step, m + step s3)
-        x = (h4 + alpha * m4) / a
-        if -lim < x < lim:
-            x2 = x * x
-            man = ms * (x * (1.0 / 3.0 - x2 * (1.0 / 45.0 - x2 * (2.0 / 945.0 - x2 / 4725.0))))
-            rev = kcd * (ms_a * (1.0 / 3.0 - x2 * (1.0 / 15.0 - x2 * (2.0 / 189.0
-                                                                      - x2 / 675.0))))
-        else:
-            inv = 1.0 / x
-            man = ms * (1.0 / tanh(x) - inv)
-            if x > 300.0 or x < -300.0:
-                rev = kcd * (ms_a * (inv * inv))
-            else:
-                sh = 1.0 / sinh(x)
-                rev = kcd * (ms_a * (inv * inv - sh * sh))
-        d = man - m4
-        eta = d + rev if d * delta > 0.0 else rev
-        s4 = eta / (kd - alpha * eta)
+        s1 = ja_slope_of(h, m, delta, c)
+        s2 = ja_slope_of(h + half, m + half * s1, delta, c)
+        s3 = ja_slope_of(h + half, m + half * s2, delta, c)
+        s4 = ja_slope_of(h + step, m + step * s3, delta, c)
         m += sixth * (s1 + 2.0 * s2 + 2.0 * s3 + s4)
     return m
+
+
+def ja_slope(h: float, m: float, delta: float, p: JilesAthertonParams) -> float:
+    """:func:`ja_slope_of` with the parameter set ``p``."""
+    return ja_slope_of(h, m, delta, ja_constants(p))
+
+
+def ja_advance(h0: float, m0: float, h1: float, p: JilesAthertonParams) -> float:
+    """:func:`ja_advance_of` with the parameter set ``p``."""
+    return ja_advance_of(h0, m0, h1, ja_constants(p))
 
 
 def ja_output(h: float, m: float, p: JilesAthertonParams) -> float:
@@ -320,46 +240,50 @@ def ja_core_initial_state(n: int) -> np.ndarray:
     return np.zeros((5, n))
 
 
-def ja_core_monotone_block(x: np.ndarray, r: np.ndarray,
-                           p: JilesAthertonParams) -> tuple[np.ndarray, np.ndarray]:
-    """Advance independent JA cores over a block of substep currents.
+@kernel
+def ja_core_advance(x: np.ndarray, r: np.ndarray, c: np.ndarray, y: np.ndarray) -> None:
+    """Advance independent JA cores over a block of substep currents (in place).
 
     Parameters
     ----------
     x : numpy.ndarray, shape (5, n)
-        Core states (rows ``H, M, direction, r_last, y_last``).
+        Core states (rows ``H, M, direction, r_last, y_last``), advanced to
+        the state after the last row of ``r``.
     r : numpy.ndarray, shape (S, n)
         ``S`` successive currents of each core, A.
-    p : JilesAthertonParams
-        Model parameters (shared by all cores).
-
-    Returns
-    -------
-    x_new : numpy.ndarray, shape (5, n)
-        States after the last row.
+    c : numpy.ndarray
+        Model parameters (:func:`ja_constants`, shared by all cores).
     y : numpy.ndarray, shape (S, n)
-        Outputs ``mu0 (H + M) + offset``.
+        Filled with the outputs ``mu0 (H + M) + offset``.
     """
-    hs, ms, ds, r_last, y_last = (list(row) for row in x.tolist())
-    y = np.empty(r.shape)
-    for j, column in enumerate(r.T.tolist()):
-        h, m = hs[j], ms[j]
-        for s, current in enumerate(column):
-            h_new = p.ki * current
+    ki, mu0, offset = c[C_KI], c[C_MU0], c[C_OFFSET]
+    for j in range(x.shape[1]):
+        h, m = x[JA_H, j], x[JA_M, j]
+        for s in range(r.shape[0]):
+            h_new = ki * r[s, j]
             if h_new != h:
-                ds[j] = 1.0 if h_new > h else -1.0
-                m = ja_advance(h, m, h_new, p)
+                x[JA_DIRECTION, j] = 1.0 if h_new > h else -1.0
+                m = ja_advance_of(h, m, h_new, c)
                 h = h_new
-            y[s, j] = p.mu0 * (h + m) + p.offset
-        hs[j], ms[j], r_last[j], y_last[j] = h, m, column[-1], float(y[-1, j])
-    return np.array([hs, ms, ds, r_last, y_last]), y
+            y[s, j] = mu0 * (h + m) + offset
+        x[JA_H, j], x[JA_M, j] = h, m
+        x[JA_R_LAST, j], x[JA_Y_LAST, j] = r[r.shape[0] - 1, j], y[r.shape[0] - 1, j]
+
+
+@kernel
+def _ja_fields(h_in: np.ndarray, c: np.ndarray, h0: float, m0: float, m_out: np.ndarray) -> None:
+    h, m = h0, m0
+    for j in range(h_in.shape[0]):
+        m = ja_advance_of(h, m, h_in[j], c)
+        h = h_in[j]
+        m_out[j] = m
 
 
 def ja_sequence(i: np.ndarray, p: JilesAthertonParams, h0: float = 0.0,
                 m0: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Response of the model to a current sequence, from the state ``(h0, m0)``.
 
-    Consecutive samples are joined by monotone moves (:func:`ja_advance`).
+    Consecutive samples are joined by monotone moves (:func:`ja_advance_of`).
 
     Parameters
     ----------
@@ -380,15 +304,11 @@ def ja_sequence(i: np.ndarray, p: JilesAthertonParams, h0: float = 0.0,
     currents = np.asarray(i, dtype=float).ravel()
     hs = p.ki * currents
     ms = np.empty_like(hs)
-    h, m = h0, m0
-    for j, h_new in enumerate(hs.tolist()):
-        m = ja_advance(h, m, h_new, p)
-        h = h_new
-        ms[j] = m
+    _ja_fields(hs, ja_constants(p), float(h0), float(m0), ms)
     return p.mu0 * (hs + ms) + p.offset, hs, ms
 
 
 __all__ = ["SERIES_LIMIT", "JilesAthertonParams", "JaCoreParams", "langevin",
-           "langevin_derivative", "ja_slope", "ja_advance", "ja_output", "ja_sequence",
-           "JA_H", "JA_M", "JA_DIRECTION", "JA_R_LAST", "JA_Y_LAST", "ja_core_initial_state",
-           "ja_core_monotone_block"]
+           "langevin_derivative", "ja_constants", "ja_slope_of", "ja_advance_of", "ja_slope",
+           "ja_advance", "ja_output", "ja_sequence", "JA_H", "JA_M", "JA_DIRECTION",
+           "JA_R_LAST", "JA_Y_LAST", "ja_core_initial_state", "ja_core_advance"]

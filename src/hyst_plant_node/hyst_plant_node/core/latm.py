@@ -85,21 +85,21 @@ Sensors: ``encoder_angle`` [rad], ``current_clamp`` [A]. Command:
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 from scipy.linalg import expm
 
+from hyst_interfaces.jit import kernel
 from hyst_interfaces.params import group, param, parameter_set
 from hyst_interfaces.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
 
 from .amplifier import AmplifierParams, amplifier_decay
-from .backlash import BacklashParams
-from .jiles_atherton import JilesAthertonParams, ja_advance
+from .backlash import BacklashParams, play
+from .jiles_atherton import (C_KI, C_MU0, C_OFFSET, JilesAthertonParams, ja_advance_of,
+                             ja_constants)
 from .plant import check_run_timing
-from .sensors import sensor_reading
+from .sensors import sensor_readings
 from .simulator import SampledPlant
 
 LATM_SENSOR_CHANNELS = (ENCODER_ANGLE, CURRENT_CLAMP)
@@ -196,42 +196,26 @@ class LatmPlantParams:
         check_run_timing(self, "[1e-06, 0.01] s")
 
 
-class LatmState(NamedTuple):
-    """State of the LATM bench at a sample instant (SI units).
+#: Entries of the LATM state array (SI units): amplifier output ``i_a`` (A), backlash
+#: output ``i_m`` (A), JA field and magnetisation (A/m), shaft angle (rad) and
+#: velocity (rad/s), the voltage held over the last interval (V).
+CURRENT, MOTOR_CURRENT, FIELD_H, MAGNETISATION_M, ANGLE, VELOCITY, VOLTAGE = range(7)
 
-    Attributes
-    ----------
-    current : float
-        Amplifier output ``i_a``, A.
-    motor_current : float
-        Backlash output ``i_m``, A.
-    h, m : float
-        JA field and magnetisation, A/m.
-    angle, velocity : float
-        Shaft angle (rad) and velocity (rad/s).
-    voltage : float
-        Voltage held over the last interval, V.
-    """
-
-    current: float
-    motor_current: float
-    h: float
-    m: float
-    angle: float
-    velocity: float
-    voltage: float
+#: Entries of :attr:`DiscreteLatm.step_constants`.
+(U_MAX, GAIN, DECAY, I_MAX, HALF_WIDTH, PHI00, PHI01, PHI10, PHI11, GAMMA0_0, GAMMA0_1,
+ GAMMA1_0, GAMMA1_1) = range(13)
 
 
 @dataclass(frozen=True, eq=False)
 class DiscreteLatm:
     """Constants of the discretised LATM bench, computed once by :func:`discretise_latm`.
 
-    ``step_constants`` holds the numbers :func:`latm_step` reads, flat (one
-    unpacking per sample instead of a dozen attribute reads):
-    ``(u_max, g, decay, i_max, w/2, ki, mu0, offset, phi00, phi01, phi10,
+    ``step_constants`` holds the numbers :func:`latm_step` reads, one float
+    array (entries :data:`U_MAX` ... :data:`GAMMA1_1`):
+    ``(u_max, g, decay, i_max, w/2, phi00, phi01, phi10,
     phi11, gamma0_0, gamma0_1, gamma1_0, gamma1_1)``: the amplifier's
     voltage limit, gain, per-sample decay and current clamp, the backlash
-    half-width, the JA output constants, and the rotor's transition matrix
+    half-width, and the rotor's transition matrix
     ``phi`` and input vectors ``gamma0``, ``gamma1`` of the first-order hold
     ``x+ = phi x + gamma0 theta_eq,k + gamma1 (theta_eq,k+1 - theta_eq,k)``
     (:func:`rotor_discretisation`). ``sensor_std`` and
@@ -243,10 +227,8 @@ class DiscreteLatm:
     ja: JilesAthertonParams
     sensor_std: np.ndarray
     sensor_resolution: np.ndarray
-    step_constants: tuple[float, ...]
-
-
-_new_state = tuple.__new__
+    step_constants: np.ndarray
+    ja_constants: np.ndarray
 
 
 def rotor_discretisation(p: RotorParams, dt: float) -> tuple[tuple, tuple, tuple]:
@@ -292,84 +274,88 @@ def discretise_latm(params: LatmPlantParams) -> DiscreteLatm:
     resolution = (2.0 * math.pi / s.encoder.counts_per_rev, s.current_clamp.resolution_a)
     amp, ja = params.amplifier, params.ja
     constants = (amp.voltage_limit_v, amp.transconductance_a_per_v, amplifier_decay(amp, dt),
-                 amp.current_limit_a, 0.5 * params.backlash.width_a, ja.ki, ja.mu0, ja.offset,
-                 *phi, *gamma0, *gamma1)
+                 amp.current_limit_a, 0.5 * params.backlash.width_a, *phi, *gamma0, *gamma1)
     return DiscreteLatm(params=params, ja=ja, sensor_std=np.array(std, dtype=float),
                         sensor_resolution=np.array(resolution, dtype=float),
-                        step_constants=tuple(float(c) for c in constants))
+                        step_constants=np.array(constants, dtype=float),
+                        ja_constants=ja_constants(ja))
 
 
-def latm_initial_state(p: DiscreteLatm) -> LatmState:
+def latm_initial_state(p: DiscreteLatm) -> np.ndarray:
     """Bench at rest: no current, demagnetised core, shaft at ``theta_eq(0) = offset``."""
-    return LatmState(0.0, 0.0, 0.0, 0.0, p.params.ja.offset, 0.0, 0.0)
+    x = np.zeros(7)
+    x[ANGLE] = p.params.ja.offset
+    return x
 
 
-def equilibrium_angle(x: LatmState, ja: JilesAthertonParams) -> float:
+@kernel
+def _equilibrium_angle(x: np.ndarray, ja: np.ndarray) -> float:
     """JA output ``theta_eq = mu0 (H + M) + offset`` of a state, rad."""
-    return ja.mu0 * (x.h + x.m) + ja.offset
+    return ja[C_MU0] * (x[FIELD_H] + x[MAGNETISATION_M]) + ja[C_OFFSET]
 
 
-def latm_step(t: float, x: LatmState, u: Sequence[float], p: DiscreteLatm) -> LatmState:
-    """Advance the LATM bench by one sample with the command ``u`` held (ZOH).
+@kernel
+def _latm_sample(x: np.ndarray, v: float, c: np.ndarray, ja: np.ndarray) -> None:
+    v = min(max(v, -c[U_MAX]), c[U_MAX])
+    target = c[GAIN] * v  # exact first-order lag (see .amplifier)
+    current = min(max(target + (x[CURRENT] - target) * c[DECAY], -c[I_MAX]), c[I_MAX])
+    motor = play(x[MOTOR_CURRENT], current, c[HALF_WIDTH])
+    h0, m0 = x[FIELD_H], x[MAGNETISATION_M]
+    h = ja[C_KI] * motor
+    m = ja_advance_of(h0, m0, h, ja)
+    eq0 = _equilibrium_angle(x, ja)
+    x[CURRENT], x[MOTOR_CURRENT], x[FIELD_H], x[MAGNETISATION_M], x[VOLTAGE] = \
+        current, motor, h, m, v
+    d_eq = _equilibrium_angle(x, ja) - eq0
+    angle0, velocity0 = x[ANGLE], x[VELOCITY]
+    x[ANGLE] = c[PHI00] * angle0 + c[PHI01] * velocity0 + c[GAMMA0_0] * eq0 + c[GAMMA1_0] * d_eq
+    x[VELOCITY] = (c[PHI10] * angle0 + c[PHI11] * velocity0 + c[GAMMA0_1] * eq0
+                   + c[GAMMA1_1] * d_eq)
+
+
+def latm_step(x: np.ndarray, u: np.ndarray, p: DiscreteLatm) -> None:
+    """Advance the LATM bench by one sample with the command ``u`` held (ZOH), in place.
 
     Parameters
     ----------
-    t : float
-        Time of the sample, s (time invariant; kept for the ``f(t, x, u)`` form).
-    x : LatmState
-        State at ``t``.
-    u : numpy.ndarray or sequence of float, shape (1,)
+    x : numpy.ndarray, shape (7,)
+        State at ``t`` (entries :data:`CURRENT` ... :data:`VOLTAGE`), advanced
+        to ``t + sample_time_s``.
+    u : numpy.ndarray, shape (1,)
         Amplifier command over ``[t, t + sample_time_s)``, V (clamped to the
         voltage limit).
     p : DiscreteLatm
         Discretised bench.
-
-    Returns
-    -------
-    LatmState
-        State at ``t + sample_time_s``.
     """
-    (limit, gain, decay, i_lim, half_width, ki, mu0, offset,
-     f0, f1, f2, f3, g00, g01, g10, g11) = p.step_constants
-    current0, motor, h0, m0, angle0, velocity0, _ = x
-    v = float(u[0])  # min(max(v, -limit), limit), as comparisons (nan passes as with min/max)
-    if v < -limit:
-        v = -limit
-    elif v > limit:
-        v = limit
-    target = gain * v  # exact first-order lag (see .amplifier)
-    current = target + (current0 - target) * decay
-    if current < -i_lim:
-        current = -i_lim
-    elif current > i_lim:
-        current = i_lim
-    # backlash (the play operator of .backlash, inline) on motor, the last output
-    lower = current - half_width
-    if motor < lower:
-        motor = lower
-    else:
-        upper = current + half_width
-        if motor > upper:
-            motor = upper
-    h = ki * motor
-    m = ja_advance(h0, m0, h, p.ja) if h != h0 else m0
-    eq0 = mu0 * (h0 + m0) + offset
-    d_eq = mu0 * (h + m) + offset - eq0
-    angle = f0 * angle0 + f1 * velocity0 + g00 * eq0 + g10 * d_eq
-    velocity = f2 * angle0 + f3 * velocity0 + g01 * eq0 + g11 * d_eq
-    # LatmState(...) without the keyword handling of its generated __new__ (same tuple)
-    return _new_state(LatmState, (current, motor, h, m, angle, velocity, v))
+    _latm_sample(x, u[0], p.step_constants, p.ja_constants)
 
 
-def latm_output(x: LatmState, w: np.ndarray, p: DiscreteLatm) -> np.ndarray:
+@kernel
+def _latm_output(x: np.ndarray, w: np.ndarray, std: np.ndarray,
+                 resolution: np.ndarray) -> np.ndarray:
+    out = np.empty(2)
+    out[0], out[1] = x[ANGLE], x[CURRENT]
+    sensor_readings(out, w, std, resolution, out)
+    return out
+
+
+def latm_output(x: np.ndarray, w: np.ndarray, p: DiscreteLatm) -> np.ndarray:
     """Sensor readings (encoder angle, clamp current) for standard normal draws ``w``."""
-    return sensor_reading(np.array((x.angle, x.current)), w, p.sensor_std, p.sensor_resolution)
+    return _latm_output(x, w, p.sensor_std, p.sensor_resolution)
 
 
-def latm_truth(x: LatmState, p: DiscreteLatm) -> np.ndarray:
+@kernel
+def _latm_truth(x: np.ndarray, ja: np.ndarray) -> np.ndarray:
+    out = np.empty(8)
+    out[0], out[1], out[2] = x[ANGLE], x[VELOCITY], _equilibrium_angle(x, ja)
+    out[3], out[4], out[5] = x[CURRENT], x[MOTOR_CURRENT], x[FIELD_H]
+    out[6], out[7] = x[MAGNETISATION_M], x[VOLTAGE]
+    return out
+
+
+def latm_truth(x: np.ndarray, p: DiscreteLatm) -> np.ndarray:
     """True quantities in :data:`LATM_TRUTH_CHANNELS` order."""
-    return np.array((x.angle, x.velocity, equilibrium_angle(x, p.ja), x.current,
-                     x.motor_current, x.h, x.m, x.voltage))
+    return _latm_truth(x, p.ja_constants)
 
 
 class LatmSimulator(SampledPlant):
@@ -384,8 +370,8 @@ class LatmSimulator(SampledPlant):
     ----------
     model : DiscreteLatm
         The discretised bench.
-    state : LatmState
-        State at sample ``k``.
+    state : numpy.ndarray, shape (7,)
+        State at sample ``k`` (entries :data:`CURRENT` ... :data:`VOLTAGE`).
     """
 
     def __init__(self, params: LatmPlantParams) -> None:
@@ -401,13 +387,14 @@ class LatmSimulator(SampledPlant):
         return latm_truth(self.state, self.model)
 
     def _integrate(self, t: float, u: np.ndarray) -> None:
-        self.state = latm_step(t, self.state, u, self.model)
+        latm_step(self.state, u, self.model)
 
 
 __all__ = [
     "LATM_SENSOR_CHANNELS", "LATM_COMMAND_CHANNELS", "LATM_TRUTH_CHANNELS",
     "LatmAmplifierParams", "RotorParams", "LatmEncoderParams", "CurrentClampParams",
-    "LatmSensorParams", "LatmPlantParams", "LatmState", "DiscreteLatm", "rotor_discretisation",
-    "discretise_latm", "latm_initial_state", "equilibrium_angle", "latm_step",
+    "LatmSensorParams", "LatmPlantParams", "DiscreteLatm", "rotor_discretisation",
+    "CURRENT", "MOTOR_CURRENT", "FIELD_H", "MAGNETISATION_M", "ANGLE", "VELOCITY", "VOLTAGE",
+    "discretise_latm", "latm_initial_state", "latm_step",
     "latm_output", "latm_truth", "LatmSimulator",
 ]

@@ -62,7 +62,7 @@ from hyst_interfaces.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE, C
                                     COIL2_CURRENT, ENCODER_POSITION, LOAD_CELL_FORCE)
 
 from .amplifier import AmplifierParams, decay_powers, substep_currents
-from .jiles_atherton import JaCoreParams, ja_core_initial_state, ja_core_monotone_block
+from .jiles_atherton import JaCoreParams, ja_constants, ja_core_advance, ja_core_initial_state
 from .lambert_w import Y_LAST, LambertWParams, lambert_w_advance, lambert_w_initial_state
 from .reluctance import (ActuatorParams, StageParams, integrate_stage, reluctance_force,
                          stage_acceleration, stage_travel)
@@ -207,7 +207,7 @@ class PlantState(NamedTuple):
         over the last interval (V).
     core : numpy.ndarray, shape (5, n)
         Core hysteresis states, ``core[row, coil]``: the layout of
-        :mod:`.lambert_w` and :func:`.jiles_atherton.ja_core_monotone_block`;
+        :mod:`.lambert_w` and :func:`.jiles_atherton.ja_core_advance`;
         row ``Y_LAST`` is the output ``y`` in both.
     """
 
@@ -235,6 +235,7 @@ class DiscretePlant:
     decays: np.ndarray
     std: np.ndarray
     resolution: np.ndarray
+    ja: np.ndarray
     currents: np.ndarray
     outputs: np.ndarray
 
@@ -277,6 +278,7 @@ def discretise(params: ReluctancePlantParams) -> DiscretePlant:
         truth_channels=channels[2], constants=constants,
         decays=decay_powers(params.amplifier, h, params.substeps),
         std=on * np.array(std), resolution=np.array(res, dtype=float),
+        ja=ja_constants(params.hysteresis.ja),
         currents=np.zeros((params.substeps, n)), outputs=np.zeros((params.substeps, n)))
 
 
@@ -320,11 +322,15 @@ def _mechanics(values: np.ndarray, y: np.ndarray, c: np.ndarray) -> None:
 
 
 @kernel
-def _lambert_w_sample(values: np.ndarray, core: np.ndarray, u: np.ndarray, decays: np.ndarray,
-                      c: np.ndarray, currents: np.ndarray, y: np.ndarray) -> None:
-    """One sample of the bench with Lambert-W cores: amplifiers, hysteresis, mechanics."""
+def _sample(values: np.ndarray, core: np.ndarray, u: np.ndarray, decays: np.ndarray,
+            c: np.ndarray, ja: np.ndarray, ja_core: bool, currents: np.ndarray,
+            y: np.ndarray) -> None:
+    """One sample of the bench: amplifiers, core hysteresis (Lambert-W or JA), mechanics."""
     _amplifiers(values, u, decays, c, currents)
-    lambert_w_advance(core, currents, c[L1], c[L2], y)
+    if ja_core:
+        ja_core_advance(core, currents, ja, y)
+    else:
+        lambert_w_advance(core, currents, c[L1], c[L2], y)
     _mechanics(values, y, c)
 
 
@@ -341,13 +347,7 @@ def plant_step(x: PlantState, u: np.ndarray, p: DiscretePlant) -> None:
     p : DiscretePlant
         Discretised plant.
     """
-    if not p.ja_core:
-        _lambert_w_sample(x.values, x.core, u, p.decays, p.constants, p.currents, p.outputs)
-        return
-    _amplifiers(x.values, u, p.decays, p.constants, p.currents)
-    core, y = ja_core_monotone_block(x.core, p.currents, p.params.hysteresis.ja)
-    x.core[:] = core
-    _mechanics(x.values, y, p.constants)
+    _sample(x.values, x.core, u, p.decays, p.constants, p.ja, p.ja_core, p.currents, p.outputs)
 
 
 @kernel
