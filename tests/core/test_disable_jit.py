@@ -3,7 +3,8 @@
 Short scenarios run on the batch path in two child processes, compiled and
 with the JIT disabled, and their records are compared (within 1e-12, relative
 to each channel's scale): the reluctance stage with the MNN, the fixed target
-with a Jiles-Atherton core, the LATM with the JA-inverse feedforward.
+with a Jiles-Atherton core, the LATM with the JA-inverse and the NN-inverse
+feedforwards.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ CASES = [
     ("reluctance_force_tracking", ["hyst_plant.hysteresis.model=ja",
                                    "hyst_controller.compensation=mnn"], 300),
     ("latm_sine", ["hyst_controller.feedforward=ja"], 600),
+    ("latm_steps", ["hyst_controller.feedforward=nn"], 600),
 ]
 
 _SCRIPT = """

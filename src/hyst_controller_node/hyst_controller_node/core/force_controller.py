@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import bisect
 
-
 from hyst_interfaces.params import ParameterError, group, param, parameter_set
 from hyst_interfaces.topics import AMP1_VOLTAGE, LOAD_CELL_FORCE
 

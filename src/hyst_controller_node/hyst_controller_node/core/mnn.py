@@ -91,7 +91,7 @@ N_INPUTS = 4
 #: Entries of the ``config`` array of :func:`mnn_step`.
 GAMMA_W, GAMMA_V, INV_SCALE, W_BOUND, V_BOUND, SENSITIVITY_FLOOR, I_MAX = range(7)
 
-#: Entries of the per-net ``history`` rows of :func:`mnn_step` (one row per ring slot).
+#: Columns of the ``previous`` array of :func:`mnn_step`: ``F_d(k-1)``, ``F(k-1)``.
 FD_PREV, F_PREV = range(2)
 
 

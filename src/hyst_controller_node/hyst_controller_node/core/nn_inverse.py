@@ -67,6 +67,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hyst_interfaces.jit import kernel
+
 from .model_files import ModelFileError, read_model_file
 
 NN_MODEL_FORMAT = "hyst_nn_inverse"
@@ -217,13 +219,41 @@ def nn_feature_sequence(theta: np.ndarray, direction: np.ndarray) -> np.ndarray:
     return np.column_stack((theta, prev, prev2, inv, d))
 
 
+@kernel
+def nn_forward(z: np.ndarray, w1: np.ndarray, b1: np.ndarray, w2: np.ndarray,
+               b: float) -> float:
+    """``w2 . tanh(w1 z + b1) + b``: the network on one feature vector (normalisation folded in).
+
+    Parameters
+    ----------
+    z : numpy.ndarray, shape (5,)
+        Features (:data:`NN_FEATURES`).
+    w1 : numpy.ndarray, shape (H, 5)
+        First layer, the input normalisation folded in.
+    b1 : numpy.ndarray, shape (H,)
+        Its bias.
+    w2 : numpy.ndarray, shape (H,)
+        Output layer, the output scale folded in.
+    b : float
+        Output bias, the output normalisation folded in.
+    """
+    out = 0.0
+    for j in range(w1.shape[0]):
+        a = 0.0
+        for r in range(w1.shape[1]):
+            a += w1[j, r] * z[r]
+        out += math.tanh(a + b1[j]) * w2[j]
+    return out + b
+
+
 class NnInverse:
-    """Stateful NN feedforward: desired angle in, current out (numpy, one sample).
+    """Stateful NN feedforward: desired angle in, current out (one sample).
 
     The normalisation is folded into the first layer (``W1 diag(1/s)``,
-    ``b1 - W1 (m/s)``) and the hidden layer is computed in preallocated
-    buffers: one sample costs a 128 x 5 matrix-vector product and a tanh,
-    with no allocation. The output is a function of the five features
+    ``b1 - W1 (m/s)``) and the network is evaluated by a compiled kernel
+    (:func:`nn_forward`) in a preallocated buffer: one sample costs a
+    128 x 5 matrix-vector product and a tanh, with no allocation. The
+    output is a function of the five features
     alone, so a sample whose features equal the last evaluated ones (a held
     reference: almost every sample of a step) returns that output again.
     """
@@ -237,7 +267,6 @@ class NnInverse:
         self._l1, self._l2 = (float(v) for v in model.lag_limit)
         self._res = float(model.input_resolution)
         self._z = np.zeros(len(NN_INPUTS))
-        self._h = np.zeros(self._b1.shape)
         self._last_key: tuple | None = None  # features and output of the last evaluation
         self._last_out = 0.0
         self.features = NnFeatures()
@@ -263,12 +292,9 @@ class NnInverse:
         key = (t0, t1, t2, inv, direction)
         if key == self._last_key:  # the output is a function of the features alone
             return self._last_out
-        z, h = self._z, self._h
+        z = self._z
         z[0], z[1], z[2], z[3], z[4] = key
-        np.dot(self._w1, z, out=h)
-        h += self._b1
-        np.tanh(h, out=h)
-        out = float(h.dot(self._w2)) + self._b
+        out = nn_forward(z, self._w1, self._b1, self._w2, self._b)
         self._last_key, self._last_out = key, out
         return out
 
@@ -317,4 +343,4 @@ def load_nn_model(path: str | Path) -> NnInverseModel:
 
 __all__ = ["NN_MODEL_FORMAT", "NN_MODEL_VERSION", "NN_INPUTS", "NN_FEATURES", "NnInverseModel",
            "nn_network_features", "lag_limits", "nn_predict",
-           "NnFeatures", "nn_feature_sequence", "NnInverse", "save_nn_model", "load_nn_model"]
+           "NnFeatures", "nn_feature_sequence", "nn_forward", "NnInverse", "save_nn_model", "load_nn_model"]

@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import math
 
-
 from hyst_interfaces.params import ParameterError, group, param, parameter_set
 from hyst_interfaces.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
 

@@ -60,8 +60,6 @@ ends of the stroke; these gains (``kp = 4.5e5 N/m``) would then be unstable ther
 
 from __future__ import annotations
 
-
-
 from hyst_interfaces.params import ParameterError, group, param, parameter_set
 from hyst_interfaces.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE,
                                     ENCODER_POSITION)
