@@ -52,9 +52,10 @@ def batch_cost_us(feedforward: str, samples: int, test: str = "sine",
     of each.
     """
     case = Case(test, feedforward, 25.0, frequency_hz if test == "sine" else 0.0)
-    scenario, sets = case_overrides(case, Timing())
-    sim, controller, _ = scenario_cores(load_scenario(
-        scenario, sets + [f"hyst_plant.duration_s={samples * 1e-4!r}"]))
+    scenario = load_scenario(*case_overrides(case, Timing(), [
+        f"hyst_plant.duration_s={samples * 1e-4!r}"]))
+    run_direct(*scenario_cores(scenario)[:2], 10, truth=False)  # untimed: loads the kernels
+    sim, controller, _ = scenario_cores(scenario)
     t0 = time.process_time()
     rec = run_direct(sim, controller, samples, truth=False)
     return 1e6 * (time.process_time() - t0) / len(rec.t_ns)
