@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
 import time
@@ -9,7 +11,8 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from hyst_interfaces.domains import BENCH_PROFILES, isolate_run, reserve_domain
+from hyst_interfaces.domains import (BENCH_PROFILES, DomainBusy, isolate_run,
+                                     reserve_domain, reserve_domain_id)
 
 
 def test_two_reservations_differ_and_a_released_id_is_free_again():
@@ -48,12 +51,7 @@ def test_an_id_held_by_another_process_is_skipped_until_it_exits():
             time.sleep(0.05)
 
 
-def test_isolate_run_respects_a_chosen_domain_and_fills_in_an_unset_one():
-    chosen = {"ROS_DOMAIN_ID": "7", "FASTDDS_BUILTIN_TRANSPORTS": "SHM",
-              "FASTRTPS_DEFAULT_PROFILES_FILE": "/etc/mine.xml"}
-    before = dict(chosen)
-    assert isolate_run(chosen) is None
-    assert chosen == before
+def test_isolate_run_fills_in_an_unset_domain():
     env: dict = {}
     held = isolate_run(env)
     try:
@@ -63,6 +61,87 @@ def test_isolate_run_respects_a_chosen_domain_and_fills_in_an_unset_one():
         assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(BENCH_PROFILES)
     finally:
         held.release()
+
+
+def _isolate_in_child(env: dict) -> subprocess.CompletedProcess:
+    code = ("import sys\n"
+            "from hyst_interfaces.domains import DomainBusy, isolate_run\n"
+            "try:\n"
+            "    r = isolate_run()\n"
+            "except DomainBusy as e:\n"
+            "    print(e); sys.exit(3)\n"
+            "print('joined' if r.joined else 'reserved', r.domain_id, r.holder)\n")
+    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, timeout=30)
+
+
+def test_a_preset_domain_id_is_reserved():
+    chosen = {"ROS_DOMAIN_ID": "123", "FASTDDS_BUILTIN_TRANSPORTS": "SHM",
+              "FASTRTPS_DEFAULT_PROFILES_FILE": "/etc/mine.xml"}
+    before = dict(chosen)
+    held = isolate_run(chosen)
+    try:
+        assert chosen == before  # the user's choices are kept
+        assert held.domain_id == 123 and not held.joined
+        with pytest.raises(RuntimeError):
+            reserve_domain(123, 123)  # the random pick skips it too
+    finally:
+        held.release()
+
+
+def test_a_child_joins_its_ancestors_reservation_and_a_later_stranger_is_refused():
+    env = {**os.environ, "ROS_DOMAIN_ID": "124"}
+    with reserve_domain_id(124):
+        child = _isolate_in_child(env)
+        assert child.returncode == 0 and child.stdout.split()[:2] == ["joined", "124"], \
+            child.stderr
+    # a holder that is not an ancestor: another process holds it, this one asks
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import time\n"
+         "from hyst_interfaces.domains import reserve_domain_id\n"
+         "r = reserve_domain_id(124); print(r.domain_id, flush=True); time.sleep(30)"],
+        stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "124"
+        with pytest.raises(DomainBusy, match=rf"ROS_DOMAIN_ID=124 is held by a live bench "
+                                             rf"run \(process {holder.pid}"):
+            isolate_run({"ROS_DOMAIN_ID": "124"})
+    finally:
+        holder.kill()
+        holder.wait()
+
+
+def test_a_preset_domain_id_that_is_not_an_id_is_refused():
+    for bad in ("abc", "-1", "233"):
+        with pytest.raises(DomainBusy, match="is not a domain id"):
+            isolate_run({"ROS_DOMAIN_ID": bad})
+
+
+def test_children_that_inherit_the_lock_keep_the_id_reserved_after_the_holder_died():
+    # the holder starts a child that inherits its lock descriptor, then dies by SIGKILL
+    code = ("import os, subprocess, sys, time\n"
+            "from hyst_interfaces.domains import reserve_domain_id\n"
+            "r = reserve_domain_id(125)\n"
+            "child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(30)'],\n"
+            "                         pass_fds=r.pass_fds(), env=r.child_env(os.environ))\n"
+            "print(child.pid, flush=True); time.sleep(30)\n")
+    holder = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    child_pid = int(holder.stdout.readline())
+    holder.kill()
+    holder.wait()
+    try:
+        with pytest.raises(DomainBusy):
+            reserve_domain_id(125)  # the child still holds it
+    finally:
+        os.kill(child_pid, signal.SIGKILL)
+    deadline = time.monotonic() + 5
+    while True:
+        try:
+            reserve_domain_id(125).release()
+            break
+        except DomainBusy:
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
 
 
 def test_the_bench_profile_sets_socket_sizes_and_heartbeat_for_every_participant_and_writer():

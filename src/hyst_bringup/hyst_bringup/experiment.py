@@ -19,18 +19,25 @@ messages of a bench run).
 
 Unless ``ROS_DOMAIN_ID`` is set, the run reserves a ROS domain id that no
 other bench run on this machine holds (:mod:`hyst_interfaces.domains`), with
-localhost-only discovery, so concurrent runs never see each other's topics.
-It waits for the plant to end the run and the recorder to finish the bag,
-stops the controller, and prints a summary read back from the bag
-(``--json`` for machines). Exit codes: 0 finished, 1 failure, 2 invalid
-scenario or parameter, 3 the plant ended in its safe state, 4 a command
-timed out, 130 or 143 stopped by SIGINT or SIGTERM (the bag is finished).
+localhost-only discovery, so concurrent runs never see each other's topics;
+a preset ``ROS_DOMAIN_ID`` is reserved the same way, and refused when a
+live run holds it. The node processes inherit the reservation (the id stays
+reserved until the last of them is gone) and die with the runner (SIGTERM
+when it dies, even by SIGKILL: ``PR_SET_PDEATHSIG``). It waits for the
+plant to end the run and the recorder to finish the bag, stops the
+controller, and prints a summary read back from the bag (``--json`` for
+machines). Exit codes: 0 finished, 1 failure (also a plant killed by a
+signal, named in a line), 2 invalid scenario or parameter, 3 the plant ended
+in its safe state, 4 a command timed out (also a controller killed by a
+signal: the plant's timeout ends the run), 7 a foreign publisher on the
+run's topics, 129, 130 or 143 stopped by SIGHUP, SIGINT or SIGTERM (the
+bag is finished).
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
+import ctypes
 import json
 import os
 import shutil
@@ -47,7 +54,7 @@ from hyst_bringup.scenarios import (CONTROLLER, PLANT, RECORDER,
                                     write_params_file)
 from hyst_bringup.summary import final_statuses, summarize
 from hyst_controller_node.core.current import COMPENSATION_KINDS
-from hyst_interfaces.domains import isolate_run
+from hyst_interfaces.domains import DomainBusy, DomainReservation, isolate_run
 from hyst_interfaces.params import ParameterError
 from hyst_interfaces.ros_edge import LocalTap, make_executor, ros_session, spin_some
 
@@ -184,8 +191,38 @@ def _executable(package: str, name: str) -> str:
     return str(path)
 
 
+#: Signals that stop a run (the bag is finished); SIGHUP: the terminal was closed.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+#: ``prctl`` option: the signal a process gets when its parent dies.
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent(parent_pid: int):
+    """``preexec_fn`` of a node process: it gets SIGTERM when the runner dies, even by SIGKILL.
+
+    ``PR_SET_PDEATHSIG`` fires when the thread that started the child ends, so
+    the runner starts its children from its main thread. A runner that died
+    before the call leaves a child with another parent: it exits at once.
+    """
+    libc = ctypes.CDLL(None, use_errno=True)
+
+    def preexec() -> None:
+        if libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0) != 0 \
+                or os.getppid() != parent_pid:
+            os._exit(EXIT_FAILURE)
+
+    return preexec
+
+
+def _signal_name(returncode: int) -> str:
+    try:
+        return signal.Signals(-returncode).name
+    except ValueError:
+        return f"signal {-returncode}"
+
+
 class _Stop:
-    """SIGINT/SIGTERM latch of the runner; remembers the first signal."""
+    """SIGINT/SIGTERM/SIGHUP latch of the runner; remembers the first signal."""
 
     def __init__(self) -> None:
         self.requested = False
@@ -202,10 +239,22 @@ class _Stop:
         return 128 + int(self.signum)
 
 
-def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
-    """Run the three nodes as processes; return the plant's exit code."""
+def run_processes(req: RunRequest, params_file: Path, stop: _Stop,
+                  domain: DomainReservation | None = None) -> int:
+    """Run the three nodes as processes; return the run's exit code.
+
+    The children inherit ``domain``'s lock (the id stays reserved while any of
+    them lives) and get SIGTERM when the runner dies. A controller killed by
+    a signal leaves the run to the plant, which ends it when the commands
+    stop (``command_timeout``, 4); a plant killed by a signal announces no
+    end, so the recorder is stopped at once and the run fails (1) with the
+    signal named.
+    """
     procs: dict[str, subprocess.Popen] = {}
     deadline = time.monotonic() + req.scenario.experiment.timeout_s
+    env = domain.child_env(os.environ) if domain else dict(os.environ)
+    pass_fds = domain.pass_fds() if domain else ()
+    reported: set[str] = set()
     try:
         for package, exe, node in PROCESSES:
             # the recorder keeps the SingleThreadedExecutor: under this rclpy's
@@ -214,20 +263,32 @@ def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
             cmd = [_executable(package, exe), "--executor", executor,
                    "--ros-args", "--params-file", str(params_file)]
             # own session: the runner decides the stop order; node output to stderr
-            procs[node] = subprocess.Popen(cmd, stdout=sys.stderr, start_new_session=True)
+            procs[node] = subprocess.Popen(cmd, stdout=sys.stderr, start_new_session=True,
+                                           env=env, pass_fds=pass_fds,
+                                           preexec_fn=_die_with_parent(os.getpid()))
         plant, recorder = procs[PLANT], procs[RECORDER]
         plant_ended = None
         while plant.poll() is None or recorder.poll() is None:
             if plant.poll() is not None and plant_ended is None:
                 plant_ended = time.monotonic()
+            if plant.returncode is not None and plant.returncode < 0:
+                break  # killed: no final status will come; the recorder finishes the bag
             if plant_ended is not None and time.monotonic() > plant_ended + RECORDER_GRACE_S:
                 # the recorder never saw the plant's final status (lost in flight):
                 # stop it, it finishes the bag and names what it lacks
                 print(f"hyst_experiment: the recorder did not finish within "
                       f"{RECORDER_GRACE_S:g} s of the plant's end; stopping it", file=sys.stderr)
                 break
+            controller = procs[CONTROLLER].poll()
+            if controller is not None and controller < 0 and CONTROLLER not in reported:
+                reported.add(CONTROLLER)
+                print(f"hyst_experiment: the controller was killed by "
+                      f"{_signal_name(controller)}; the plant ends the run when the "
+                      f"commands stop", file=sys.stderr)
+            # a killed controller is the plant's to handle (its command timeout)
             early = [n for n, p in procs.items() if p.poll() not in (None, 0)
-                     and not (n == PLANT and recorder.poll() is None)]
+                     and not (n == PLANT and recorder.poll() is None)
+                     and not (n == CONTROLLER and p.returncode < 0)]
             if stop.requested or time.monotonic() > deadline or early:
                 if early:
                     print(f"hyst_experiment: {', '.join(early)} exited with "
@@ -252,7 +313,15 @@ def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
         return stop.exit_code
     if code is None:
         return EXIT_FAILURE
+    if code < 0:
+        print(f"hyst_experiment: the plant was killed by {_signal_name(code)}; the run "
+              f"failed (the bag ends where the plant stopped)", file=sys.stderr)
+        return EXIT_FAILURE
     if code == 0 and procs[RECORDER].returncode not in (0, None):
+        return EXIT_FAILURE
+    from hyst_plant_node.plant_node import EXIT_CODES as PLANT_EXIT_CODES
+    if code != EXIT_INVALID and code not in PLANT_EXIT_CODES.values():
+        print(f"hyst_experiment: the plant exited with {code}", file=sys.stderr)
         return EXIT_FAILURE
     return code
 
@@ -351,19 +420,24 @@ def main(argv: list[str] | None = None) -> int:
                      clock_mode=args.clock or exp.clock_mode,
                      launch_mode=args.launch or exp.launch_mode,
                      executor=args.executor or exp.executor)
+    # a domain of its own (or the chosen ROS_DOMAIN_ID's reservation): runs never meet
+    try:
+        domain = isolate_run()
+    except DomainBusy as e:
+        print(f"hyst_experiment: {e}", file=sys.stderr)
+        return EXIT_FAILURE
     stop = _Stop()
-    old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    old = {s: signal.signal(s, stop) for s in STOP_SIGNALS}
     t0 = time.monotonic()
-    # a domain of its own unless ROS_DOMAIN_ID was chosen: concurrent runs never meet
-    domain = isolate_run()
-    with domain or contextlib.nullcontext(), \
-            tempfile.TemporaryDirectory(prefix=f"hyst_run_{run_name}_") as tmp:
+    with domain, tempfile.TemporaryDirectory(prefix=f"hyst_run_{run_name}_") as tmp:
         params_file = write_params_file(scenario, Path(tmp) / "params.yaml",
                                         runtime_values(req.clock_mode, req.launch_mode,
                                                        req.bags_dir, req.run_name))
         try:
-            run = run_processes if req.launch_mode == "process" else run_composed
-            code = run(req, params_file, stop)
+            if req.launch_mode == "process":
+                code = run_processes(req, params_file, stop, domain)
+            else:
+                code = run_composed(req, params_file, stop)
         except Exception as e:  # a node or the middleware failed: report, keep the bag
             print(f"hyst_experiment: run failed: {type(e).__name__}: {e}", file=sys.stderr)
             code = EXIT_FAILURE

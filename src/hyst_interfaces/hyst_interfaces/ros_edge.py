@@ -409,7 +409,7 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
 
     Initialises rclpy (``with ros_session(args)``), builds the node, and
     spins it until it reports ``done`` (when it has that attribute) or the
-    context shuts down (SIGINT, SIGTERM). A :class:`ParameterError` while
+    context shuts down (SIGINT, SIGTERM, SIGHUP). A :class:`ParameterError` while
     building the node prints the parameter, its value and range and returns
     2. The node's ``on_shutdown()``, when present, runs before it is
     destroyed (a recorder finishes its bag there), and its ``exit_code``
@@ -438,9 +438,11 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
     code = 0
     node = None
     stopped_by: list[int] = []
-    # rclpy handles SIGINT (context shutdown); SIGTERM ends the loop below
+    # rclpy handles SIGINT (context shutdown); SIGTERM and SIGHUP (the terminal closed)
+    # end the loop below
     with ros_session(args, signal_handler_options=rclpy.signals.SignalHandlerOptions.SIGINT):
-        previous = signal.signal(signal.SIGTERM, lambda signum, frame: stopped_by.append(signum))
+        previous = {s: signal.signal(s, lambda signum, frame: stopped_by.append(signum))
+                    for s in (signal.SIGTERM, signal.SIGHUP)}
         try:
             try:
                 node = make_node()
@@ -460,11 +462,16 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
         except (KeyboardInterrupt, ExternalShutdownException):
             code = 128 + signal.SIGINT
         finally:
-            signal.signal(signal.SIGTERM, previous)
-            if node is not None:
-                if hasattr(node, "on_shutdown"):
-                    node.on_shutdown()
-                node.destroy_node()
+            try:
+                if node is not None:
+                    if hasattr(node, "on_shutdown"):
+                        node.on_shutdown()
+                    node.destroy_node()
+            finally:
+                # only now: a second SIGTERM (the runner's death sends two) must not
+                # kill a recorder that is finishing its bag
+                for s, handler in previous.items():
+                    signal.signal(s, handler)
     return code
 
 
