@@ -56,7 +56,9 @@ def run_fake_plant(tmp_path, monkeypatch, n: int, announced: int, end_timeout_s:
     try:
         recorder = RecorderNode(context=ctx, parameter_overrides=[
             Parameter("output_dir", value=str(tmp_path)), Parameter("run_name", value="run"),
-            Parameter("end_timeout_s", value=end_timeout_s)])
+            Parameter("end_timeout_s", value=end_timeout_s),
+            # one fake node publishes the plant's and the controller's topics
+            Parameter("publisher_check", value=False)])
         plant = Node("fake_plant", context=ctx)
         nodes += [recorder, plant]
         qos = qos_profile(QosSpec())

@@ -25,7 +25,7 @@ class ScriptedController(Node):
     """Answers each sensor sample with ``answer(k)`` volts; None means stay silent."""
 
     def __init__(self, context, answer):
-        super().__init__("scripted_controller", context=context)
+        super().__init__("hyst_controller", context=context)  # the role it plays
         qos = qos_profile(QosSpec())
         self._pub = self.create_publisher(JointState, topics.COMMAND, qos)
         self._pub_int = self.create_publisher(JointState, topics.INTERNALS, qos)

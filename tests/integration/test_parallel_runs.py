@@ -2,7 +2,9 @@
 
 Each ``hyst_experiment`` reserves a ROS domain of its own when
 ``ROS_DOMAIN_ID`` is unset. The control case forces both runs onto one
-domain and shows that the check below does see cross-talk there.
+domain (the test session's, which both join as its descendants) and shows
+that the check below does see cross-talk there, and that each run's
+publisher check names the other as foreign.
 """
 
 from __future__ import annotations
@@ -49,8 +51,13 @@ def test_parallel_runs_reserve_different_domains_and_stay_apart(tmp_path):
     assert len({json.loads(out)["ros_domain_id"] for _, out, _ in results}) == 2
 
 
-def test_control_runs_forced_onto_one_domain_do_cross_talk(tmp_path):
+def test_control_runs_forced_onto_one_domain_see_each_other_as_foreign_publishers(tmp_path):
     env = dict(os.environ)  # the session's one reserved domain for both runs
     results = _two_runs(tmp_path, env)
     assert not all(code == 0 and _clean(out) for code, out, _ in results), \
         "two graphs on one domain should have seen each other"
+    # composed runs too: each sees the other's plant and controller (another participant
+    # under the same node names) and ends as foreign_publisher, exit code 7
+    for code, out, err in results:
+        assert code == 7, err
+        assert "foreign publisher(s) on the run's topics" in err

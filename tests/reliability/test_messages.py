@@ -66,7 +66,7 @@ class FakePlant(Node):
     """Publishes sensor vectors on demand; records commands and controller statuses."""
 
     def __init__(self, context):
-        super().__init__("fake_plant", context=context)
+        super().__init__("hyst_plant", context=context)  # the role it plays
         qos = qos_profile(QosSpec())
         self.pub = self.create_publisher(JointState, topics.SENSORS, qos)
         self.commands: list[tuple[int, list[float]]] = []
@@ -154,7 +154,7 @@ class FutureStamps(Node):
     """A controller that first answers with a future stamp, then correctly."""
 
     def __init__(self, context):
-        super().__init__("future_controller", context=context)
+        super().__init__("hyst_controller", context=context)  # the role it plays
         qos = qos_profile(QosSpec())
         self._pub = self.create_publisher(JointState, topics.COMMAND, qos)
         self._int = self.create_publisher(JointState, topics.INTERNALS, qos)

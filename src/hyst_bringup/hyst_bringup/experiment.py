@@ -59,6 +59,8 @@ from hyst_interfaces.params import ParameterError
 from hyst_interfaces.ros_edge import LocalTap, make_executor, ros_session, spin_some
 
 EXIT_FAILURE, EXIT_INVALID = 1, 2
+#: A publisher the run did not start sent on its topics (state ``foreign_publisher``).
+EXIT_FOREIGN = 7
 #: Wall time the recorder process gets after the plant process ended [s].
 RECORDER_GRACE_S = 30.0
 
@@ -367,6 +369,17 @@ def run_composed(req: RunRequest, params_file: Path, stop: _Stop) -> int:
                 n.destroy_node()
 
 
+def foreign_publishers(bag: Path) -> list[str]:
+    """The foreign publishers the recorder named in the bag (``hyst.foreign_publishers``)."""
+    from hyst_bringup.bag import read_metadata
+
+    try:
+        custom = read_metadata(bag).get("custom_data") or {}
+        return list(json.loads(custom.get("hyst.foreign_publishers") or "[]"))
+    except (OSError, ValueError, TypeError):
+        return []
+
+
 def _unique_run_name(bags_dir: Path, base: str) -> str:
     name, i = base, 1
     while (bags_dir / name).exists():
@@ -450,7 +463,20 @@ def main(argv: list[str] | None = None) -> int:
     if not (req.bag / "metadata.yaml").exists():
         print(f"hyst_experiment: no bag was written at {req.bag}", file=sys.stderr)
         return code or EXIT_FAILURE
-    summary = summarize(req.bag, exp.tracking_reference, exp.tracking_output, exp.tracking_unit)
+    strangers = foreign_publishers(req.bag)
+    if code == EXIT_FOREIGN and not strangers:  # the plant saw it before the recorder did
+        strangers = [final_statuses(req.bag).get("hyst_plant", {}).get("fault")
+                     or "named in the plant's log"]
+    if strangers and not stop.requested and code != EXIT_INVALID:
+        print(f"hyst_experiment: foreign publisher(s) on the run's topics (state "
+              f"foreign_publisher): {'; '.join(strangers)}", file=sys.stderr)
+        code = EXIT_FOREIGN
+    try:
+        summary = summarize(req.bag, exp.tracking_reference, exp.tracking_output,
+                            exp.tracking_unit)
+    except (KeyError, ValueError) as e:  # a bag ended before its channels came
+        print(f"hyst_experiment: no summary of {req.bag}: {e}", file=sys.stderr)
+        return code
     timing = run_timing(req.bag)
     if args.json:
         out = {"scenario": scenario.name, "launch_mode": req.launch_mode,

@@ -41,6 +41,16 @@ messages set its node clock; rclpy's time source subscription to
 ``/clock`` (a second delivery and a deserialising callback per sample) is
 removed.
 
+Strangers: the recorder watches who publishes on every bench topic
+(``publisher_check``, :class:`~hyst_interfaces.ros_edge.PublisherWatch`).
+It records every message (nothing is hidden) but acts on none of uncertain
+origin: a plant final status taken while ``/diagnostics`` has a foreign
+publisher, or more matched publishers than the plant and the controller, does
+not end the bag (one whose state is ``foreign_publisher`` does), and such a
+``/clock`` does not move the log time. Every foreign publisher seen is named
+in the bag's ``hyst.foreign_publishers`` (a JSON list) and makes the exit code
+7.
+
 In a composed graph (:func:`hyst_bringup.experiment.run_composed`) the
 recorder is given the nodes' :class:`~hyst_interfaces.ros_edge.LocalTap`:
 it subscribes to nothing through DDS and receives every message the nodes
@@ -74,7 +84,8 @@ from rclpy.time import Time
 from hyst_bringup.bag.writer import BagWriter, TopicInfo
 from hyst_interfaces import topics
 from hyst_interfaces.params import ParameterError, flatten, param, parameter_set
-from hyst_interfaces.ros_edge import LocalTap, declare_parameter_set, qos_profile, run_node
+from hyst_interfaces.ros_edge import (LocalTap, PublisherWatch, declare_parameter_set,
+                                      qos_profile, run_node)
 from hyst_interfaces.topics import QosSpec
 
 #: Name of the plant's status in ``/diagnostics``.
@@ -111,6 +122,9 @@ class RecorderParams:
                                     "publish time (needs MessageInfo callbacks, which this "
                                     "rclpy's EventsExecutor cannot deliver; false: publish "
                                     "time = log time)")
+    publisher_check: bool = param(True, "watch who publishes on the bench topics: name "
+                                  "foreign publishers in the bag (hyst.foreign_publishers) "
+                                  "and act on no status or clock of uncertain origin")
     drain_queues: bool = param(True, "after each message, take every message already queued "
                                "on the subscriptions (one executor wake-up per burst; for the "
                                "SingleThreadedExecutor, false under the EventsExecutor)")
@@ -196,6 +210,10 @@ class RecorderNode(Node):
             qos = qos_profile(QosSpec(self.params.qos_reliable, self.params.qos_depth))
             self._qos = qos
             self._topic_subs = []
+            self._local = tap is not None   # messages of this process only: no stranger's
+            self.ignored_statuses = 0       # final statuses of uncertain origin
+            self._watch = (PublisherWatch(self, topics.BENCH_TOPICS, self._on_foreign)
+                           if self.params.publisher_check else None)
             for topic, type_name in topics.BENCH_TOPICS.items():
                 self._writer.add_topic(TopicInfo(topic, type_name, qos))
                 if tap is not None:
@@ -240,6 +258,21 @@ class RecorderNode(Node):
     def end_state(self) -> str | None:
         """The plant's final state, None before it was seen."""
         return self._end_state
+
+    @property
+    def foreign(self) -> list[str]:
+        """The foreign publishers seen on the bench topics (one line each)."""
+        return [f.text() for f in self._watch.foreign] if self._watch is not None else []
+
+    def _on_foreign(self, foreign) -> None:
+        self.get_logger().error(f"foreign publisher: {foreign.text()}; the bag names it")
+
+    def _uncertain(self, topic: str) -> bool:
+        """True when a message just taken on ``topic`` may be a stranger's."""
+        if self._watch is None or self._local:
+            return False
+        sub = next((sub for t, sub in self._topic_subs if t == topic), None)
+        return self._watch.uncertain(topic, sub.get_publisher_count() if sub else 0)
 
     # -- subscribing ---------------------------------------------------------
     def _subscribe(self, topic: str) -> None:
@@ -294,7 +327,7 @@ class RecorderNode(Node):
 
     def _record(self, topic: str, data: bytes, info: dict) -> None:
         if self._sim_time:
-            if topic == topics.CLOCK and len(data) >= 12:
+            if topic == topics.CLOCK and len(data) >= 12 and not self._uncertain(topic):
                 sec, nanosec = _STAMP.unpack_from(data, 4)
                 t_ns = sec * 1_000_000_000 + nanosec
                 if t_ns > self._sim_ns:
@@ -342,6 +375,12 @@ class RecorderNode(Node):
             values = {kv.key: kv.value for kv in status.values}
             state = values.get("state")
             if state in FINAL_STATES:
+                if state != topics.STATE_FOREIGN and self._uncertain(topics.DIAGNOSTICS):
+                    self.ignored_statuses += 1
+                    self.get_logger().error(
+                        f"ignored a final plant status '{state}' of uncertain origin (a "
+                        f"foreign publisher on {topics.DIAGNOSTICS})")
+                    continue
                 self._start_end(state, values)
 
     def _start_end(self, state: str, values: dict[str, str]) -> None:
@@ -414,6 +453,10 @@ class RecorderNode(Node):
             w.set_custom_data("hyst.end_state", self._end_state or "interrupted")
             w.set_custom_data("hyst.expected_counts", json.dumps(self._expected, sort_keys=True))
             w.set_custom_data("hyst.missing_counts", json.dumps(self._missing, sort_keys=True))
+            if self._watch is not None:
+                self._watch.cancel()
+                w.set_custom_data("hyst.foreign_publishers", json.dumps(self.foreign))
+                w.set_custom_data("hyst.ignored_statuses", str(self.ignored_statuses))
             w.finish()
         got = ", ".join(f"{t} {counts[t]}" + (f"/{self._expected[t]}" if t in self._expected
                                               else "") for t in counts)
@@ -431,8 +474,9 @@ class RecorderNode(Node):
 
     @property
     def exit_code(self) -> int:
-        """0 when the bag holds every announced message, 1 when some are missing."""
-        return 1 if self._missing else 0
+        """0 when the bag holds every announced message, 1 when some are missing,
+        7 when a foreign publisher was seen."""
+        return 7 if self.foreign else 1 if self._missing else 0
 
     def destroy_node(self) -> None:
         """Finish the bag, then destroy the node."""
@@ -447,7 +491,7 @@ def main(args: list[str] | None = None) -> int:
     -------
     int
         0 when the bag holds every announced message, 1 when messages are
-        missing, 2 for an invalid parameter or an existing bag directory,
+        missing, 7 when a foreign publisher was seen (named in the bag), 2 for an invalid parameter or an existing bag directory,
         128 + the signal when stopped by SIGINT (130) or SIGTERM (143); the
         bag is finished then too.
     """

@@ -18,6 +18,10 @@ Guards at the edge:
   first one stops the output (state ``sensor_timeout``) until samples come
   again; once the plant has announced the end of the run on ``/diagnostics``
   (state ``plant_ended``) the silence that follows is expected and not an error;
+* a publisher the run did not start on ``/bench/sensors`` or ``/diagnostics``
+  (``publisher_check``: a graph poll, and per sample the matched publisher
+  count) latches state ``foreign_publisher``: every later sample is answered
+  with 0 V, and a plant status of uncertain origin is not acted on;
 * ``fault_injection.drop_probability`` drops computed commands on purpose
   (seeded), to test the plant's handling of lost messages.
 
@@ -61,15 +65,16 @@ from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_controller_node.node_params import ControllerNodeParams
 from hyst_interfaces import topics
 from hyst_interfaces.realtime import RealtimeSession
-from hyst_interfaces.ros_edge import (LocalTap, RealtimeInput, VectorCodec, declare_parameter_set,
-                                      qos_profile, run_node, tapped, vector_stamp_ns,
-                                      watch_parameter_set)
+from hyst_interfaces.ros_edge import (LocalTap, PublisherWatch, RealtimeInput, VectorCodec,
+                                      declare_parameter_set, qos_profile, run_node, tapped,
+                                      vector_stamp_ns, watch_parameter_set)
 from hyst_interfaces.stamps import ns_to_s, split_ns
 from hyst_interfaces.topics import QosSpec
 
 #: Controller states on /diagnostics (key ``state``).
 STATE_WAITING, STATE_RUNNING, STATE_SENSOR_TIMEOUT = "waiting", "running", "sensor_timeout"
 STATE_PLANT_ENDED = "plant_ended"
+STATE_FOREIGN = topics.STATE_FOREIGN
 
 
 class ControllerNode(Node):
@@ -88,7 +93,8 @@ class ControllerNode(Node):
     sensor_timeouts : int
         Times the sensor stream stopped for ``sensor_timeout_s``.
     state : str
-        ``waiting`` (no sample yet), ``running`` or ``sensor_timeout``.
+        ``waiting`` (no sample yet), ``running``, ``sensor_timeout``,
+        ``plant_ended`` or ``foreign_publisher``.
     """
 
     def __init__(self, tap: LocalTap | None = None, **kwargs) -> None:
@@ -157,6 +163,11 @@ class ControllerNode(Node):
         self._exec_sum = 0.0
         self._exec_n = 0
         self._interval_max = 0.0
+        self.foreign_samples = 0  # samples of uncertain origin, answered with 0 V
+        self.foreign: str | None = None  # the first foreign publisher seen
+        self._watch = (PublisherWatch(self, (topics.SENSORS, topics.DIAGNOSTICS),
+                                      self._on_foreign)
+                       if self.node_params.publisher_check else None)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         period = min(0.05, self.node_params.sensor_timeout_s / 4,
                      self.node_params.diagnostics_period_s)
@@ -221,7 +232,22 @@ class ControllerNode(Node):
             return None
         return y
 
+    def _on_foreign(self, foreign) -> None:
+        """A publisher the run did not start: latch ``foreign_publisher`` (0 V from now on)."""
+        self.get_logger().error(f"foreign publisher: {foreign.text()}")
+        self._latch_foreign(foreign.text())
+
+    def _latch_foreign(self, reason: str) -> None:
+        if self.foreign is None:
+            self.foreign = reason
+            self._set_state(STATE_FOREIGN, f"foreign publisher: {reason}; output 0 V")
+
     def _on_sensor_data(self, data: bytes) -> None:
+        if self._watch is not None and self._watch.uncertain(
+                topics.SENSORS, self._sub.get_publisher_count()):
+            self.foreign_samples += 1
+            self._latch_foreign(f"a sample came while {self._sub.get_publisher_count()} "
+                                f"publishers were matched on {topics.SENSORS}")
         decoded = self._sensor_codec.decode(data) if self._sensor_codec is not None else None
         if decoded is None:
             msg = deserialize_message(data, JointState)
@@ -260,15 +286,15 @@ class ControllerNode(Node):
             self._interval_max = max(self._interval_max, t0 - self._last_sample_wall)
         self._last_stamp = t_ns
         self._last_sample_wall = t0
-        if self.state not in (STATE_RUNNING, STATE_PLANT_ENDED):
+        if self.state not in (STATE_RUNNING, STATE_PLANT_ENDED, STATE_FOREIGN):
             if self.state == STATE_WAITING:
                 self._await_command_subscribers()
                 # the wait may take up to sensor_timeout_s: the watchdog counts from now
                 self._last_sample_wall = time.monotonic()
             self._set_state(STATE_RUNNING, "sensor stream running")
             t0 = time.monotonic()  # the step time leaves out the start-up wait and the status
-        if y is None:
-            self.bad_samples += 1
+        if y is None or self.foreign is not None:
+            self.bad_samples += y is None
             u, internals = self._zero, self._nan_internals  # safe output, nothing computed
         else:
             u, internals = self._core_step(ns_to_s(t_ns), y)
@@ -320,8 +346,11 @@ class ControllerNode(Node):
 
     # -- watchdog and status -------------------------------------------------
     def _on_diagnostics(self, arr: DiagnosticArray) -> None:
-        if self.state == STATE_PLANT_ENDED:
+        if self.state in (STATE_PLANT_ENDED, STATE_FOREIGN):
             return
+        if self._watch is not None and self._watch.uncertain(
+                topics.DIAGNOSTICS, self._sub_diag.get_publisher_count()):
+            return  # maybe a stranger's status: the run's end is not taken from it
         for status in arr.status:
             if status.name != topics.PLANT_STATUS:
                 continue
@@ -352,12 +381,13 @@ class ControllerNode(Node):
 
     def _publish_status(self, message: str) -> None:
         self._last_status_wall = time.monotonic()
-        timed_out = self.state == STATE_SENSOR_TIMEOUT
+        timed_out = self.state in (STATE_SENSOR_TIMEOUT, STATE_FOREIGN)
         level = DiagnosticStatus.ERROR if timed_out else DiagnosticStatus.OK
         counts = {"state": self.state, "steps": self.steps, "bad_samples": self.bad_samples,
                   "stale_samples": self.stale_samples,
                   "dropped_commands": self.dropped_commands,
                   "sensor_timeouts": self.sensor_timeouts,
+                  "foreign_samples": self.foreign_samples, "foreign": self.foreign or "",
                   "last_sample_stamp_ns": self._last_stamp}
         if self._exec_n:
             counts.update(exec_min_s=f"{self._exec_min:.9f}",

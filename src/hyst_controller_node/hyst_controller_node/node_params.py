@@ -45,4 +45,7 @@ class ControllerNodeParams:
                                        "unanswered sample, as a wall-clock run wants; "
                                        "false: with the bench QoS, as a lockstep run, which "
                                        "waits for every answer, needs)")
+    publisher_check: bool = param(True, "treat a publisher the run did not start on "
+                                  "/bench/sensors or /diagnostics as a fault: 0 V answers, "
+                                  "state foreign_publisher (hyst_interfaces.publishers)")
     realtime: RealtimeParams = group(RealtimeParams)

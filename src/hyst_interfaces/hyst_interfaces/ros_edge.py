@@ -568,3 +568,70 @@ class RealtimeInput:
     def destroy(self) -> None:
         """Destroy the input's node (after its thread has stopped)."""
         self.node.destroy_node()
+
+
+class PublisherWatch:
+    """A node's publisher check: polls the graph on a steady timer, off the message path.
+
+    Every ``period_s`` it lists the publishers of the watched topics
+    (``get_publishers_info_by_topic``) and hands them to its
+    :class:`~hyst_interfaces.publishers.PublisherCheck`; each foreign
+    publisher seen for the first time goes to ``on_foreign``. Messages carry
+    no publisher GID in this rclpy (its ``MessageInfo`` holds time stamps and
+    sequence numbers only), so a node asks :meth:`uncertain` before acting
+    on a message it cannot take back (a run's end, a clock, a command): it is
+    true while the topic has a foreign publisher or the subscription is
+    matched with more publishers than the topic has roles (a reader takes
+    samples only from matched writers, so a stranger's first message finds
+    the count raised even before the next poll).
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The checking node (its namespace is the bench's).
+    watched : iterable of str
+        The bench topics it depends on.
+    on_foreign : callable
+        Called with each new :class:`~hyst_interfaces.publishers.Foreign`.
+    period_s : float, optional
+        Poll period (steady time) [s].
+    """
+
+    def __init__(self, node: Node, watched, on_foreign: Callable[[Any], None],
+                 period_s: float = 0.1) -> None:
+        from rclpy.clock import Clock, ClockType
+
+        from hyst_interfaces.publishers import PublisherCheck
+
+        self.check = PublisherCheck(watched, node.get_namespace())
+        self._node = node
+        self._on_foreign = on_foreign
+        self._timer = node.create_timer(period_s, self.poll,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def poll(self) -> list:
+        """Look at the graph now; returns the foreign publishers new in this look."""
+        from hyst_interfaces.publishers import Endpoint
+
+        endpoints = [Endpoint(t, i.node_name, i.node_namespace, bytes(i.endpoint_gid))
+                     for t in self.check.watched
+                     for i in self._node.get_publishers_info_by_topic(t)]
+        new = self.check.check(endpoints)
+        for foreign in new:
+            self._on_foreign(foreign)
+        return new
+
+    def uncertain(self, topic: str, matched_publishers: int) -> bool:
+        """True when a message just taken on ``topic`` may be a stranger's."""
+        from hyst_interfaces.publishers import max_publishers
+
+        return matched_publishers > max_publishers(topic) or topic in self.check.present
+
+    @property
+    def foreign(self) -> list:
+        """Every foreign publisher seen so far."""
+        return self.check.foreign
+
+    def cancel(self) -> None:
+        """Stop polling."""
+        self._timer.cancel()

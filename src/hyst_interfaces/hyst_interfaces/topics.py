@@ -77,10 +77,13 @@ STATE_RUNNING = "running"
 STATE_FINISHED = "finished"
 STATE_SAFE_STOP = "safe_stop"
 STATE_TIMEOUT = "command_timeout"
+#: A publisher the run did not start sends on a topic the node depends on
+#: (:mod:`hyst_interfaces.publishers`).
+STATE_FOREIGN = "foreign_publisher"
 #: The name of the plant's status in /diagnostics.
 PLANT_STATUS = "hyst_plant"
 #: The plant's states that end a run.
-FINAL_STATES = frozenset({STATE_FINISHED, STATE_SAFE_STOP, STATE_TIMEOUT})
+FINAL_STATES = frozenset({STATE_FINISHED, STATE_SAFE_STOP, STATE_TIMEOUT, STATE_FOREIGN})
 #: The name of the controller's status in /diagnostics, and its state once the plant
 #: has ended the run (its last status of a run).
 CONTROLLER_STATUS = "hyst_controller"

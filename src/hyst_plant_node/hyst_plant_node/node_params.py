@@ -47,4 +47,7 @@ class BenchParams:
     spin_s: float = param(5e-5, "wallclock: the loop waits for commands until this long "
                           "before each tick, then busy-waits to it (a timer wake-up comes "
                           "tens of microseconds late)", "s", 0.0, 0.01)
+    publisher_check: bool = param(True, "treat a publisher the run did not start on a bench "
+                                  "topic as a fault: safe state, state foreign_publisher "
+                                  "(hyst_interfaces.publishers)")
     realtime: RealtimeParams = group(RealtimeParams)

@@ -49,7 +49,12 @@ per-message rclpy conversion); a command of another layout is deserialised.
 
 A command with a NaN, an infinity, a wrong channel list or a value beyond
 the amplifier's input range latches the plant's safe state (0 V on every
-amplifier) and ends the run with state ``safe_stop``. Every end publishes a
+amplifier) and ends the run with state ``safe_stop``. A publisher the run did
+not start on any bench topic (``bench.publisher_check``, a graph poll of
+:class:`~hyst_interfaces.ros_edge.PublisherWatch`), or a command taken while
+the command subscription is matched with more than one publisher (not
+applied), latches the safe state too and ends the run with state
+``foreign_publisher`` (exit code 7). Every end publishes a
 final ``/diagnostics`` status that the recorder uses to finish the bag, and
 waits (at most ``bench.final_ack_timeout_s``) until every reliable
 subscriber has acknowledged it and the last samples, so a process that exits
@@ -74,9 +79,9 @@ from sensor_msgs.msg import JointState
 
 from hyst_interfaces import topics
 from hyst_interfaces.realtime import RealtimeSession, spin_until
-from hyst_interfaces.ros_edge import (ClockCodec, LocalTap, RealtimeInput, VectorCodec,
-                                      declare_parameter_set, qos_profile, run_node, tapped,
-                                      vector_stamp_ns)
+from hyst_interfaces.ros_edge import (ClockCodec, LocalTap, PublisherWatch, RealtimeInput,
+                                      VectorCodec, declare_parameter_set, qos_profile, run_node,
+                                      tapped, vector_stamp_ns)
 from hyst_interfaces.stamps import split_ns
 from hyst_interfaces.topics import QosSpec
 from hyst_plant_node.core.registry import PLANT_MODELS
@@ -84,7 +89,7 @@ from hyst_plant_node.node_params import BenchParams, PlantSelection
 
 #: Exit codes of a run, shared by the nodes and the experiment runner.
 EXIT_CODES = {topics.STATE_FINISHED: 0, topics.STATE_SAFE_STOP: 3,
-              topics.STATE_TIMEOUT: 4}
+              topics.STATE_TIMEOUT: 4, topics.STATE_FOREIGN: 7}
 
 
 class RoundTripTimes:
@@ -203,8 +208,8 @@ class PlantNode(Node):
     done : bool
         True once the run has ended (any state).
     state : str
-        Run state: ``running``, ``finished``, ``safe_stop`` or
-        ``command_timeout``.
+        Run state: ``running``, ``finished``, ``safe_stop``,
+        ``command_timeout`` or ``foreign_publisher``.
     """
 
     def __init__(self, tap: LocalTap | None = None, **kwargs) -> None:
@@ -279,6 +284,10 @@ class PlantNode(Node):
         self._status_lock = threading.Lock()  # wall clock: the final status is the last one
         self.scheduling = ""  # wall clock: the loop thread's scheduling (RealtimeSession)
 
+        self.foreign_commands = 0       # commands of uncertain origin, not applied
+        self._foreign_fault: str | None = None  # wall clock: the loop thread ends the run
+        self._watch = (PublisherWatch(self, topics.BENCH_TOPICS, self._on_foreign)
+                       if self.bench.publisher_check else None)
         self._start_timer = self.create_timer(0.01, self._try_start, clock=self._steady)
         self._start_deadline = time.monotonic() + self.bench.start_timeout_s
         self._watchdog = None
@@ -344,6 +353,7 @@ class PlantNode(Node):
             "commands": self.commands_received, "stale_commands": self.stale_commands,
             "future_commands": self.future_commands,
             "missed_commands": self.missed_commands, "bad_commands": self.sim.bad_commands,
+            "foreign_commands": self.foreign_commands,
             "overruns": self.overruns, "max_tick_s": f"{self.max_tick_s:.9f}",
             "loop_wall_s": f"{self._loop_wall_s:.6f}", "sim_time_s": f"{self.sim.t_ns * 1e-9:.9f}",
             "clock_mode": self.bench.clock_mode, "fault": self.fault or "",
@@ -371,8 +381,33 @@ class PlantNode(Node):
             return None
         return np.asarray(msg.position, dtype=float)[self._command_index]
 
+    # -- foreign publishers ----------------------------------------------------
+    def _on_foreign(self, foreign) -> None:
+        """The graph poll found a publisher the run did not start (executor thread)."""
+        self.get_logger().error(f"foreign publisher: {foreign.text()}")
+        with self._lockstep_lock:
+            self._foreign(foreign.text())
+
+    def _foreign(self, reason: str) -> None:
+        """End the run in the safe state, ``foreign_publisher`` (the loop thread's, if any)."""
+        if self.done:
+            return
+        if not self._lockstep and self._thread is not None and self._thread.is_alive():
+            self._foreign_fault = self._foreign_fault or reason  # the loop ends at its tick
+            return
+        self._start_timer.cancel()
+        self.sim.enter_safe_state(f"foreign publisher: {reason}")
+        self._end(topics.STATE_FOREIGN, f"foreign publisher: {reason}")
+
     def _on_command_data(self, data: bytes) -> None:
         if self.done:
+            return
+        if self._watch is not None and self._watch.uncertain(
+                topics.COMMAND, self._sub_command.get_publisher_count()):
+            # a stranger's command may be this one: not applied
+            self.foreign_commands += 1
+            self._foreign(f"a command came while {self._sub_command.get_publisher_count()} "
+                          f"publishers were matched on {topics.COMMAND}")
             return
         decoded = self._command_codec.decode(data)
         if decoded is not None:
@@ -487,6 +522,10 @@ class PlantNode(Node):
                     missed_in_row += 1
                     if not hold:
                         held = zero
+                if self._foreign_fault is not None:
+                    self.sim.enter_safe_state(f"foreign publisher: {self._foreign_fault}")
+                    self._end(topics.STATE_FOREIGN, f"foreign publisher: {self._foreign_fault}")
+                    return
                 self.sim.advance(held)
                 if self.sim.safe_state:
                     self._end(topics.STATE_SAFE_STOP, self.sim.fault)
@@ -529,6 +568,8 @@ class PlantNode(Node):
         self._stop.set()
         if self._watchdog is not None:
             self._watchdog.cancel()
+        if self._watch is not None:
+            self._watch.cancel()
         level = DiagnosticStatus.OK if state == topics.STATE_FINISHED else DiagnosticStatus.ERROR
         with self._status_lock:  # after any running status the executor is publishing
             self._publish_status(level, fault or state)

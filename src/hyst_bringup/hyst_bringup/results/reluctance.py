@@ -19,8 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import queue
-import random
 import subprocess
 import sys
 import time
@@ -53,10 +51,11 @@ def run_name(key: str, comp: str, seed: int) -> str:
     return f"{key}_{comp}_seed{seed}"
 
 
-def _run(scenario: str, comp: str, seed: int, bags_dir: Path, name: str, domain: int) -> None:
+def _run(scenario: str, comp: str, seed: int, bags_dir: Path, name: str) -> None:
     # composed mode: the three nodes share one process, so discovery can be off
-    # and no other run on the machine (whatever its domain) can reach them
-    env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "OFF"}
+    # and no other run on the machine can reach them; each run reserves a domain
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
     cmd = ["hyst_experiment", scenario, "--compensation", comp, "--set",
            f"hyst_plant.seed={seed}", "--launch", "composed", "--executor", "events",
            "--bags-dir", str(bags_dir), "--run-name", name, "--json"]
@@ -85,19 +84,11 @@ def run_all(bags_dir: Path, seeds: list[int], jobs: int, reuse: bool) -> None:
                 if bag.exists():
                     raise FileExistsError(f"{bag} exists; remove it or pass --reuse")
                 todo.append((scenario, comp, seed, name))
-    base = random.SystemRandom().randint(1, 101 - jobs)
-    domains: queue.SimpleQueue[int] = queue.SimpleQueue()
-    for i in range(jobs):       # one ROS domain per concurrent run
-        domains.put(base + i)
 
     def work(item: tuple) -> None:
         scenario, comp, seed, name = item
         t0 = time.monotonic()
-        domain = domains.get()
-        try:
-            _run(scenario, comp, seed, bags_dir, name, domain)
-        finally:
-            domains.put(domain)
+        _run(scenario, comp, seed, bags_dir, name)
         print(f"  {name}: {time.monotonic() - t0:.1f} s", file=sys.stderr)
 
     with ThreadPoolExecutor(max_workers=jobs) as pool:

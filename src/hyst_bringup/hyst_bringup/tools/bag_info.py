@@ -6,8 +6,9 @@ too; ``metadata.yaml`` is checked against the rosbag2 Jazzy format and
 against those counts. ``--repair`` rewrites a bag cut short (its writer
 killed) into a complete one and keeps the original as ``<file>.orig`` (see
 :mod:`hyst_bringup.bag.repair`). Exit codes: 0 a complete bag with valid
-metadata (or repaired), 1 a bag cut short or with metadata problems, 2 no
-bag at the path.
+metadata (or repaired), 1 a bag cut short, with metadata problems or with
+foreign publishers named by its recorder (``hyst.foreign_publishers``), 2
+no bag at the path.
 """
 
 from __future__ import annotations
@@ -65,6 +66,13 @@ def consistency_problems(stats: BagStats) -> list[str]:
     if stats.message_count and (meta.get("starting_time") or {}).get(
             "nanoseconds_since_epoch") != stats.start_ns:
         problems.append("metadata.yaml starting_time is not the first message's time")
+    try:
+        strangers = json.loads((meta.get("custom_data") or {}).get("hyst.foreign_publishers")
+                               or "[]")
+    except (ValueError, TypeError, AttributeError):
+        strangers = ["hyst.foreign_publishers is not a JSON list"]
+    if strangers:  # the recorder saw publishers the run did not start
+        problems.append(f"foreign publishers on the run's topics: {'; '.join(map(str, strangers))}")
     return problems
 
 

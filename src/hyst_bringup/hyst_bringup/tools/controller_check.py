@@ -199,8 +199,9 @@ def check_controller(bag: Path | str, overrides: dict[str, str] | None = None, *
     names = {t: private + t for t in (topics.SENSORS, topics.COMMAND, topics.INTERNALS)}
     # the samples go through this process's executor, one at a time, as the loop below
     # spins it
+    # the feeder plays the plant (its node is this tool's): no publisher check
     cli = ["--ros-args", "--params-file", str(params), "-p", "use_sim_time:=false",
-           "-p", "realtime_thread:=false"]
+           "-p", "realtime_thread:=false", "-p", "publisher_check:=false"]
     for t, private_name in names.items():
         cli += ["-r", f"{t}:={private_name}"]
     for name, value in overrides.items():

@@ -243,6 +243,24 @@ def main(argv: list[str] | None = None) -> int:
     if not args.bag.exists():
         print(f"hyst_replay: no bag at {args.bag}", file=sys.stderr)
         return 2
+    from hyst_interfaces.domains import DomainBusy, isolate_run, join_domain
+    try:
+        # the controller check runs on a domain of its own; a replay goes where the user
+        # points it (ROS_DOMAIN_ID, reserved, never a live run's; unset: the ROS default)
+        domain = isolate_run() if args.controller_check else join_domain()
+    except DomainBusy as e:
+        print(f"hyst_replay: {e}", file=sys.stderr)
+        return 1
+    try:
+        return _run(args)
+    finally:
+        if domain is not None:
+            domain.release()
+
+
+def _run(args: argparse.Namespace) -> int:
+    import json
+
     if args.controller_check:
         from hyst_bringup.tools.controller_check import check_controller, parse_overrides
         try:
