@@ -129,6 +129,72 @@ Multicast is not routed, so the hosts discover each other by unicast
 """
 
 
+#: Who may publish on a run's topics: DDS Security is not available here; what the
+#: publisher check does instead.
+SECURITY = """## Strangers on the domain: DDS Security and the publisher check
+
+DDS Security (SROS2) cannot be used with this bench's ROS wheels: their Fast
+DDS (`ros2_ws/.venv/lib/libfastrtps.so.2.14.5`) is built without it. `strings
+ros2_ws/.venv/lib/libfastrtps.so.2.14.5 | grep -c PKI-DH` prints 0 (no
+`DDS:Auth:PKI-DH` authentication plugin), its messages about security tokens
+say "Received PID_IDENTITY_TOKEN but security is disabled", and the
+`sros2` package (`ros2 security`) is not installed. Any process that joins a
+run's domain can therefore publish on its topics.
+
+On a full ROS 2 Jazzy install (Fast DDS built with `-DSECURITY=ON`, as the
+binary packages are), SROS2 authenticates every participant and can encrypt
+and access-control every topic:
+
+1. Make a keystore and one enclave per process: `ros2 security
+   create_keystore ~/hyst_keystore`, then `ros2 security create_enclave
+   ~/hyst_keystore /hyst/plant` (and `/hyst/controller`, `/hyst/recorder`).
+   For access control, write a policy naming which enclave may publish and
+   subscribe to which topic (the plant publishes `/clock`, `/bench/sensors`,
+   `/bench/truth`, `/diagnostics`; the controller `/bench/command`,
+   `/controller/internals`, `/diagnostics`; the recorder only subscribes) and
+   generate the permissions with `ros2 security create_permission` (or
+   `generate_artifacts -p policy.xml`).
+2. In every shell that starts a node: `export ROS_SECURITY_KEYSTORE=~/hyst_keystore
+   ROS_SECURITY_ENABLE=true ROS_SECURITY_STRATEGY=Enforce`, and start each
+   node in its enclave: `plant_node --ros-args --enclave /hyst/plant
+   --params-file ...` (likewise the controller and the recorder). With
+   `Enforce`, a node without valid security files does not start, and a
+   participant without a certificate of the keystore's CA is not matched.
+3. Keep the keystore's private keys (`private/`) on the bench machines only.
+
+What the bench's publisher check does instead (`hyst_interfaces/publishers.py`,
+on by default: `bench.publisher_check`, `publisher_check`): every node lists
+the publishers of the topics it depends on (`get_publishers_info_by_topic`:
+node name, namespace, endpoint GID) every 0.1 s. A publisher whose node is not
+the topic's bench node (`hyst_plant`, its `hyst_plant_io` input node,
+`hyst_controller`), or that comes from a second DDS participant under a node
+name already pinned to a first (the GID's first 12 bytes name the participant,
+one per process or composed graph), is foreign. This rclpy gives no publisher
+GID per message, so before acting on a message it cannot take back (a
+command, a run's end, a `/clock`) a node also compares its subscription's
+matched publishers with the topic's roles (a DDS reader takes samples only
+from matched writers). A foreign publisher ends the run in the plant's safe
+state (`foreign_publisher`, exit code 7), the controller answers with 0 V, the
+recorder acts on no final status or clock of uncertain origin, records every
+message and names the strangers in the bag (`hyst.foreign_publishers`,
+reported by `hyst_bag_info`). The bench's tools also reserve a preset
+`ROS_DOMAIN_ID` on their machine and refuse one that a live run holds.
+
+It protects against careless and ordinary hostile publishers on the domain: a
+`hyst_replay` of an old bag, a second run forced onto the domain, a script
+that publishes a status, a clock or a command under any node name. It does
+not protect against a stranger that starts before the run under a bench node
+name (it is pinned first; the run's own node is then the second participant,
+so the run still ends as `foreign_publisher`), against a publisher that
+appears, publishes and leaves between two polls while it is the only
+publisher matched on its topic, against readers (anyone on the domain can
+subscribe and read every topic), or against anyone who writes RTPS packets
+directly (GUIDs and node names are not authenticated without DDS Security).
+Localhost-only discovery (`ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`, the
+runner's default) keeps other machines out; only SROS2 keeps local users out.
+"""
+
+
 #: How to split the bench over two real machines (the two-host trial emulates it).
 TWO_MACHINES = """## Plant and controller on two machines
 
@@ -138,9 +204,11 @@ one machine: own interfaces, addresses and routes). On two real machines:
 
 1. On both, `source ros2_ws/env.sh` (it also sets the bench's Fast DDS
    transport, `FASTDDS_BUILTIN_TRANSPORTS=UDPv4`: shared memory only works
-   within one machine anyway) and the same domain: `export ROS_DOMAIN_ID=42`
-   (any id 0-101 that no other ROS graph on the network uses; the bench
-   reserves ids only on one machine). Discovery: `export
+   within one machine anyway) and the same domain: `export ROS_DOMAIN_ID=215`
+   (an id that no other ROS graph on the network uses, outside 1-101, the ids
+   the bench reserves for its own runs on each machine, which nodes started
+   by hand do not reserve; 215-232 are also clear of Linux's ephemeral
+   ports). Discovery: `export
    ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET` (never `LOCALHOST`, which keeps
    discovery inside one machine). Where multicast does not reach the other
    machine (another subnet, a router, a switch that filters multicast), name
@@ -390,6 +458,8 @@ def render(faults: dict[str, Tally], suites: dict[str, Tally], repeat: int,
         NETWORK_EMULATION,
         "",
         TWO_MACHINES,
+        "",
+        SECURITY,
     ]
     return "\n".join(lines)
 
