@@ -28,12 +28,18 @@ def test_two_reservations_differ_and_a_released_id_is_free_again():
     b.release()
 
 
-def test_an_id_held_by_another_process_is_skipped_until_it_exits():
-    holder = subprocess.Popen(
-        [sys.executable, "-c", "import sys, time\n"
-         "from hyst_interfaces.domains import reserve_domain\n"
-         "r = reserve_domain(122, 122); print(r.domain_id, flush=True); time.sleep(30)"],
+def _holder(reservation: str) -> subprocess.Popen:
+    """Another process that makes ``reservation`` (a call of hyst_interfaces.domains),
+    prints the id and holds it for 30 s."""
+    return subprocess.Popen(
+        [sys.executable, "-c", "import time\n"
+         "from hyst_interfaces.domains import reserve_domain, reserve_domain_id\n"
+         f"r = {reservation}; print(r.domain_id, flush=True); time.sleep(30)"],
         stdout=subprocess.PIPE, text=True)
+
+
+def test_an_id_held_by_another_process_is_skipped_until_it_exits():
+    holder = _holder("reserve_domain(122, 122)")
     try:
         assert holder.stdout.readline().strip() == "122"
         with pytest.raises(RuntimeError):
@@ -96,11 +102,7 @@ def test_a_child_joins_its_ancestors_reservation_and_a_later_stranger_is_refused
         assert child.returncode == 0 and child.stdout.split()[:2] == ["joined", "124"], \
             child.stderr
     # a holder that is not an ancestor: another process holds it, this one asks
-    holder = subprocess.Popen(
-        [sys.executable, "-c", "import time\n"
-         "from hyst_interfaces.domains import reserve_domain_id\n"
-         "r = reserve_domain_id(124); print(r.domain_id, flush=True); time.sleep(30)"],
-        stdout=subprocess.PIPE, text=True)
+    holder = _holder("reserve_domain_id(124)")
     try:
         assert holder.stdout.readline().strip() == "124"
         with pytest.raises(DomainBusy, match=rf"ROS_DOMAIN_ID=124 is held by a live bench "

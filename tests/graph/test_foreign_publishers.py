@@ -12,6 +12,7 @@ import os
 
 import pytest
 import rclpy
+import rclpy.duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -41,14 +42,14 @@ def stranger_context():
     rclpy.try_shutdown(context=ctx)
 
 
-def _run_graph(graph, tmp_path, controller: bool = True):
+def _run_graph(graph, tmp_path, plant_check: bool = True):
     recorder = graph.add(RecorderNode(context=graph.context, parameter_overrides=[
         Parameter("output_dir", value=str(tmp_path)), Parameter("run_name", value="run"),
         Parameter("end_timeout_s", value=2.0), Parameter("use_sim_time", value=True)]))
-    if controller:
-        graph.add(ControllerNode(context=graph.context, parameter_overrides=[
-            Parameter("wait_for_recorder", value=True)]))
-    plant = graph.add(PlantNode(context=graph.context, parameter_overrides=DURATION))
+    graph.add(ControllerNode(context=graph.context, parameter_overrides=[
+        Parameter("wait_for_recorder", value=True)]))
+    plant = graph.add(PlantNode(context=graph.context, parameter_overrides=[
+        *DURATION, Parameter("bench.publisher_check", value=plant_check)]))
     assert graph.spin_until(lambda: plant.samples_published >= 50, 20.0), "the run did not start"
     return recorder, plant
 
@@ -88,8 +89,7 @@ def test_a_forged_final_status_and_clock_end_nothing_and_the_bag_names_the_forge
     named = json.loads(custom["hyst.foreign_publishers"])
     assert any("/diagnostics from /hyst_plant" in line for line in named), named
     assert any("/clock from /hyst_plant" in line for line in named), named
-    # every message is in the bag (nothing hidden), but the forged clock set no log time
-    assert recorder.counts[topics.CLOCK] == plant.samples_published + 1
+    # the forged clock (recorded when it came before the end) set no log time
     assert max(m.log_time_ns for m in iter_raw_messages(bag)) < 10**12
     # and hyst_bag_info does not call the bag ok
     assert bag_info.main([str(bag)]) == 1
@@ -116,3 +116,38 @@ def test_a_foreign_nan_command_is_not_applied(graph, tmp_path, stranger_context)
     assert plant.state == topics.STATE_FOREIGN and plant.exit_code == 7
     assert plant.sim.bad_commands == 0  # the NaN never reached the simulator
     assert "foreign publisher" in plant.fault
+
+
+def test_the_recorder_ignores_a_forged_status_and_clock_and_ends_on_the_plants_own(
+        graph, tmp_path, stranger_context):
+    # the plant does not check here: the run goes on, only the recorder judges
+    recorder, plant = _run_graph(graph, tmp_path, plant_check=False)
+    forger = Node("hyst_plant", context=stranger_context)
+    qos = qos_profile(QosSpec())
+    diag = forger.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos)
+    clock = forger.create_publisher(Clock, topics.CLOCK, qos)
+    _matched(graph, diag, 2)
+    _matched(graph, clock)
+    forged = Clock()
+    forged.clock.sec = 1_000_000
+    clock.publish(forged)
+    cut = plant.samples_published
+    diag.publish(DiagnosticArray(status=[DiagnosticStatus(name=topics.PLANT_STATUS, values=[
+        KeyValue(key="state", value=topics.STATE_FINISHED),
+        KeyValue(key="samples", value=str(cut)), KeyValue(key="commands", value=str(cut))])]))
+    assert diag.wait_for_all_acked(rclpy.duration.Duration(seconds=5))
+    assert clock.wait_for_all_acked(rclpy.duration.Duration(seconds=5))
+    graph.spin_until(lambda: recorder.done, 0.5)
+    forger.destroy_node()  # gone: the plant's own final status is certain again
+    assert graph.spin_until(lambda: recorder.done, 60.0), "the bag was not finished"
+    n = plant.samples_published
+    assert plant.state == topics.STATE_FINISHED and n > cut
+    assert recorder.ignored_statuses == 1
+    assert recorder.end_state == topics.STATE_FINISHED and recorder.missing == {}
+    assert recorder.counts[topics.SENSORS] == n  # not cut at the forged count
+    assert recorder.counts[topics.CLOCK] == n + 1  # recorded, not hidden
+    assert recorder.exit_code == 7
+    bag = tmp_path / "run"
+    assert max(m.log_time_ns for m in iter_raw_messages(bag)) <= 2_000_000_000
+    named = json.loads(read_metadata(bag)["custom_data"]["hyst.foreign_publishers"])
+    assert any("/clock from /hyst_plant" in line for line in named), named
