@@ -25,6 +25,7 @@ from sensor_msgs.msg import JointState
 
 from hyst_interfaces.domains import bench_dds_environment
 from hyst_interfaces.params import ParameterError, ParamInfo, build, describe
+from hyst_interfaces.publishers import Endpoint, PublisherCheck, max_publishers
 from hyst_interfaces.stamps import join_ns, split_ns
 from hyst_interfaces.topics import QosSpec
 
@@ -601,8 +602,6 @@ class PublisherWatch:
                  period_s: float = 0.1) -> None:
         from rclpy.clock import Clock, ClockType
 
-        from hyst_interfaces.publishers import PublisherCheck
-
         self.check = PublisherCheck(watched, node.get_namespace())
         self._node = node
         self._on_foreign = on_foreign
@@ -611,8 +610,6 @@ class PublisherWatch:
 
     def poll(self) -> list:
         """Look at the graph now; returns the foreign publishers new in this look."""
-        from hyst_interfaces.publishers import Endpoint
-
         endpoints = [Endpoint(t, i.node_name, i.node_namespace, bytes(i.endpoint_gid))
                      for t in self.check.watched
                      for i in self._node.get_publishers_info_by_topic(t)]
@@ -623,8 +620,6 @@ class PublisherWatch:
 
     def uncertain(self, topic: str, matched_publishers: int) -> bool:
         """True when a message just taken on ``topic`` may be a stranger's."""
-        from hyst_interfaces.publishers import max_publishers
-
         return matched_publishers > max_publishers(topic) or topic in self.check.present
 
     @property
