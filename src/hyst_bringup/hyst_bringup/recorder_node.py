@@ -491,9 +491,10 @@ def main(args: list[str] | None = None) -> int:
     -------
     int
         0 when the bag holds every announced message, 1 when messages are
-        missing, 7 when a foreign publisher was seen (named in the bag), 2 for an invalid parameter or an existing bag directory,
-        128 + the signal when stopped by SIGINT (130) or SIGTERM (143); the
-        bag is finished then too.
+        missing, 7 when a foreign publisher was seen (named in the bag), 2
+        for an invalid parameter or an existing bag directory, 128 + the
+        signal when stopped by SIGHUP (129), SIGINT (130) or SIGTERM (143);
+        the bag is finished then too.
     """
     return run_node(RecorderNode, args)
 
