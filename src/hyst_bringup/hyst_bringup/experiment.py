@@ -19,24 +19,31 @@ messages of a bench run).
 
 Unless ``ROS_DOMAIN_ID`` is set, the run reserves a ROS domain id that no
 other bench run on this machine holds (:mod:`hyst_interfaces.domains`), with
-localhost-only discovery, so concurrent runs never see each other's topics.
-It waits for the plant to end the run and the recorder to finish the bag,
-stops the controller, and prints a summary read back from the bag
-(``--json`` for machines). A recorder that did not finish its bag (stopped
-or killed) is continued and stopped, and its bag repaired
-(:mod:`hyst_bringup.bag.repair`); a bag that lacks messages gives the state
-``incomplete``. Exit codes (:data:`hyst_interfaces.topics.STATE_EXIT_CODES`):
-0 finished, 1 failure, 2 invalid scenario or parameter, 3 the plant ended in
-its safe state, 4 a command timed out, 5 incomplete (the bag lacks messages;
-this overrides 0, 1, 3, 4 and 6), 6 wall clock: more missed commands than
-``bench.max_missed_fraction``, 130 or 143 stopped by SIGINT or SIGTERM (the
+localhost-only discovery, so concurrent runs never see each other's topics;
+a preset ``ROS_DOMAIN_ID`` is reserved the same way, and refused when a
+live run holds it. The node processes inherit the reservation (the id stays
+reserved until the last of them is gone) and die with the runner (SIGTERM
+when it dies, even by SIGKILL: ``PR_SET_PDEATHSIG``). It waits for the
+plant to end the run and the recorder to finish the bag, stops the
+controller, and prints a summary read back from the bag (``--json`` for
+machines). A recorder that did not finish its bag (stopped or killed) is
+continued and stopped, and its bag repaired (:mod:`hyst_bringup.bag.repair`);
+a bag that lacks messages gives the state ``incomplete``. Exit codes
+(:data:`hyst_interfaces.topics.STATE_EXIT_CODES`): 0 finished, 1 failure
+(also a plant killed by a signal, named in a line), 2 invalid scenario or
+parameter, 3 the plant ended in its safe state, 4 a command timed out (also
+a controller killed by a signal: the plant's timeout ends the run), 5
+incomplete (the bag lacks messages; this overrides 0, 3, 4 and 6), 6 wall
+clock: more missed commands than ``bench.max_missed_fraction``, 7 a foreign
+publisher on the run's topics, 129, 130 or 143 stopped by SIGHUP, SIGINT or
+SIGTERM (the
 bag is finished).
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
+import ctypes
 import json
 import os
 import shutil
@@ -58,12 +65,12 @@ from hyst_bringup.summary import final_statuses, summarize
 from hyst_controller_node.core.current import COMPENSATION_KINDS
 from hyst_interfaces import topics
 from hyst_interfaces.console import console_main
-from hyst_interfaces.domains import isolate_run
+from hyst_interfaces.domains import DomainBusy, DomainReservation, isolate_run
 from hyst_interfaces.params import ParameterError, shown
 from hyst_interfaces.ros_edge import LocalTap, make_executor, ros_session, spin_some
 
-EXIT_FAILURE, EXIT_INVALID, EXIT_INCOMPLETE = (topics.EXIT_FAILURE, topics.EXIT_INVALID,
-                                               topics.EXIT_INCOMPLETE)
+EXIT_FAILURE, EXIT_INVALID, EXIT_INCOMPLETE, EXIT_FOREIGN = (
+    topics.EXIT_FAILURE, topics.EXIT_INVALID, topics.EXIT_INCOMPLETE, topics.EXIT_FOREIGN)
 #: Wall time the recorder process gets after the plant process ended [s].
 RECORDER_GRACE_S = 30.0
 #: ... when it had been stopped (SIGSTOP) and the runner continued it: it has missed the
@@ -204,8 +211,38 @@ def _executable(package: str, name: str) -> str:
     return str(path)
 
 
+#: Signals that stop a run (the bag is finished); SIGHUP: the terminal was closed.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+#: ``prctl`` option: the signal a process gets when its parent dies.
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent(parent_pid: int):
+    """``preexec_fn`` of a node process: it gets SIGTERM when the runner dies, even by SIGKILL.
+
+    ``PR_SET_PDEATHSIG`` fires when the thread that started the child ends, so
+    the runner starts its children from its main thread. A runner that died
+    before the call leaves a child with another parent: it exits at once.
+    """
+    libc = ctypes.CDLL(None, use_errno=True)
+
+    def preexec() -> None:
+        if libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0) != 0 \
+                or os.getppid() != parent_pid:
+            os._exit(EXIT_FAILURE)
+
+    return preexec
+
+
+def _signal_name(returncode: int) -> str:
+    try:
+        return signal.Signals(-returncode).name
+    except ValueError:
+        return f"signal {-returncode}"
+
+
 class _Stop:
-    """SIGINT/SIGTERM latch of the runner; remembers the first signal."""
+    """SIGINT/SIGTERM/SIGHUP latch of the runner; remembers the first signal."""
 
     def __init__(self) -> None:
         self.requested = False
@@ -231,10 +268,22 @@ def _stopped(proc: subprocess.Popen) -> bool:
     return proc.poll() is None and stat.rsplit(")", 1)[-1].split()[0] in ("T", "t")
 
 
-def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
-    """Run the three nodes as processes; return the plant's exit code."""
+def run_processes(req: RunRequest, params_file: Path, stop: _Stop,
+                  domain: DomainReservation | None = None) -> int:
+    """Run the three nodes as processes; return the run's exit code.
+
+    The children inherit ``domain``'s lock (the id stays reserved while any of
+    them lives) and get SIGTERM when the runner dies. A controller killed by
+    a signal leaves the run to the plant, which ends it when the commands
+    stop (``command_timeout``, 4); a plant killed by a signal announces no
+    end, so the recorder is stopped at once and the run fails (1) with the
+    signal named.
+    """
     procs: dict[str, subprocess.Popen] = {}
     deadline = time.monotonic() + req.scenario.experiment.timeout_s
+    env = domain.child_env(os.environ) if domain else dict(os.environ)
+    pass_fds = domain.pass_fds() if domain else ()
+    reported: set[str] = set()
     try:
         for package, exe, node in PROCESSES:
             # the recorder keeps the SingleThreadedExecutor: under this rclpy's
@@ -243,7 +292,9 @@ def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
             cmd = [_executable(package, exe), "--executor", executor,
                    "--ros-args", "--params-file", str(params_file)]
             # own session: the runner decides the stop order; node output to stderr
-            procs[node] = subprocess.Popen(cmd, stdout=sys.stderr, start_new_session=True)
+            procs[node] = subprocess.Popen(cmd, stdout=sys.stderr, start_new_session=True,
+                                           env=env, pass_fds=pass_fds,
+                                           preexec_fn=_die_with_parent(os.getpid()))
         plant, recorder = procs[PLANT], procs[RECORDER]
         plant_ended = None
         grace = RECORDER_GRACE_S
@@ -256,14 +307,24 @@ def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
                           "so it finishes the bag", file=sys.stderr)
                     recorder.send_signal(signal.SIGCONT)
                     grace = CONTINUED_GRACE_S
+            if plant.returncode is not None and plant.returncode < 0:
+                break  # killed: no final status will come; the recorder finishes the bag
             if plant_ended is not None and time.monotonic() > plant_ended + grace:
                 # the recorder never saw the plant's final status (lost in flight):
                 # stop it, it finishes the bag and names what it lacks
                 print(f"hyst_experiment: the recorder did not finish within "
                       f"{grace:g} s of the plant's end; stopping it", file=sys.stderr)
                 break
+            controller = procs[CONTROLLER].poll()
+            if controller is not None and controller < 0 and CONTROLLER not in reported:
+                reported.add(CONTROLLER)
+                print(f"hyst_experiment: the controller was killed by "
+                      f"{_signal_name(controller)}; the plant ends the run when the "
+                      f"commands stop", file=sys.stderr)
+            # a killed controller is the plant's to handle (its command timeout)
             early = [n for n, p in procs.items() if p.poll() not in (None, 0)
-                     and not (n == PLANT and recorder.poll() is None)]
+                     and not (n == PLANT and recorder.poll() is None)
+                     and not (n == CONTROLLER and p.returncode < 0)]
             if stop.requested or time.monotonic() > deadline or early:
                 if early:
                     print(f"hyst_experiment: {', '.join(early)} exited with "
@@ -290,8 +351,15 @@ def run_processes(req: RunRequest, params_file: Path, stop: _Stop) -> int:
         return stop.exit_code
     if code is None:
         return EXIT_FAILURE
-    if code == 0 and procs[RECORDER].returncode not in (0, EXIT_INCOMPLETE, None):
-        return EXIT_FAILURE  # (an incomplete bag is told by the summary)
+    if code < 0:
+        print(f"hyst_experiment: the plant was killed by {_signal_name(code)}; the run "
+              f"failed (the bag ends where the plant stopped)", file=sys.stderr)
+        return EXIT_FAILURE
+    if code == 0 and procs[RECORDER].returncode in (EXIT_FAILURE, EXIT_INVALID):
+        return EXIT_FAILURE  # (a recorder killed, stopped or incomplete: told by the summary)
+    if code != EXIT_INVALID and code not in topics.STATE_EXIT_CODES.values():
+        print(f"hyst_experiment: the plant exited with {code}", file=sys.stderr)
+        return EXIT_FAILURE
     return code
 
 
@@ -330,14 +398,26 @@ def run_composed(req: RunRequest, params_file: Path, stop: _Stop) -> int:
                 return stop.exit_code
             if not recorder.done:
                 return EXIT_FAILURE
-            # as in process mode: a bag that lacks messages or could not be written fails
-            return EXIT_FAILURE if plant.exit_code == 0 and recorder.exit_code else \
-                plant.exit_code
+            # as in process mode: a bag that could not be written fails the run; one
+            # that lacks messages or names a stranger is told by the summary (5, 7)
+            return EXIT_FAILURE if plant.exit_code == 0 and recorder.exit_code in (
+                EXIT_FAILURE, EXIT_INVALID) else plant.exit_code
         finally:
             for n in reversed(nodes):
                 if hasattr(n, "finish"):
                     n.finish()
                 n.destroy_node()
+
+
+def foreign_publishers(bag: Path) -> list[str]:
+    """The foreign publishers the recorder named in the bag (``hyst.foreign_publishers``)."""
+    from hyst_bringup.bag import read_metadata
+
+    try:
+        custom = read_metadata(bag).get("custom_data") or {}
+        return list(json.loads(custom.get("hyst.foreign_publishers") or "[]"))
+    except (OSError, ValueError, TypeError):
+        return []
 
 
 def _unique_run_name(bags_dir: Path, base: str) -> str:
@@ -405,19 +485,24 @@ def main(argv: list[str] | None = None) -> int:
                      clock_mode=args.clock or exp.clock_mode,
                      launch_mode=args.launch or exp.launch_mode,
                      executor=args.executor or exp.executor)
+    # a domain of its own (or the chosen ROS_DOMAIN_ID's reservation): runs never meet
+    try:
+        domain = isolate_run()
+    except DomainBusy as e:
+        print(f"hyst_experiment: {e}", file=sys.stderr)
+        return EXIT_FAILURE
     stop = _Stop()
-    old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    old = {s: signal.signal(s, stop) for s in STOP_SIGNALS}
     t0 = time.monotonic()
-    # a domain of its own unless ROS_DOMAIN_ID was chosen: concurrent runs never meet
-    domain = isolate_run()
-    with domain or contextlib.nullcontext(), \
-            tempfile.TemporaryDirectory(prefix=f"hyst_run_{run_name}_") as tmp:
+    with domain, tempfile.TemporaryDirectory(prefix=f"hyst_run_{run_name}_") as tmp:
         params_file = write_params_file(scenario, Path(tmp) / "params.yaml",
                                         runtime_values(req.clock_mode, req.launch_mode,
                                                        req.bags_dir, req.run_name))
         try:
-            run = run_processes if req.launch_mode == "process" else run_composed
-            code = run(req, params_file, stop)
+            if req.launch_mode == "process":
+                code = run_processes(req, params_file, stop, domain)
+            else:
+                code = run_composed(req, params_file, stop)
         except Exception as e:  # a node or the middleware failed: report, keep the bag
             print(f"hyst_experiment: run failed: {type(e).__name__}: {e}", file=sys.stderr)
             code = EXIT_FAILURE
@@ -448,6 +533,14 @@ def main(argv: list[str] | None = None) -> int:
               "hyst_bag_info --repair recovers its chunks)" if any(req.bag.glob("*.mcap"))
               else f"hyst_experiment: no bag was written at {req.bag}", file=sys.stderr)
         return code or EXIT_FAILURE
+    strangers = foreign_publishers(req.bag)
+    if code == EXIT_FOREIGN and not strangers:  # the plant saw it before the recorder did
+        strangers = [final_statuses(req.bag).get("hyst_plant", {}).get("fault")
+                     or "named in the plant's log"]
+    if strangers and not stop.requested and code != EXIT_INVALID:
+        print(f"hyst_experiment: foreign publisher(s) on the run's topics (state "
+              f"foreign_publisher): {'; '.join(strangers)}", file=sys.stderr)
+        code = EXIT_FOREIGN
     try:
         summary = summarize(req.bag, exp.tracking_reference, exp.tracking_output,
                             exp.tracking_unit)
@@ -459,8 +552,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hyst_experiment: the bag {req.bag} has no tracking samples to summarise "
               f"({e.args[0]})", file=sys.stderr)
         return code or EXIT_FAILURE
-    if summary.state == topics.STATE_INCOMPLETE and code not in (
-            EXIT_INVALID, stop.exit_code if stop.requested else None):
+    if summary.state == topics.STATE_INCOMPLETE and not stop.requested and code in (
+            0, topics.EXIT_SAFE_STOP, topics.EXIT_TIMEOUT, topics.EXIT_MISSED_COMMANDS):
         print(f"hyst_experiment: the bag is incomplete: {summary.incomplete_reason}"
               + (f" ({', '.join(f'{t} {n}' for t, n in summary.missing.items())})"
                  if summary.missing else ""), file=sys.stderr)

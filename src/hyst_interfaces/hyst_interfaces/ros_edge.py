@@ -28,6 +28,7 @@ from sensor_msgs.msg import JointState
 from hyst_interfaces.console import ROS_ARGS_HELP
 from hyst_interfaces.domains import bench_dds_environment
 from hyst_interfaces.params import ParameterError, ParamInfo, build, describe
+from hyst_interfaces.publishers import Endpoint, PublisherCheck, max_publishers
 from hyst_interfaces.stamps import join_ns, split_ns
 from hyst_interfaces.topics import QosSpec
 
@@ -439,7 +440,7 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
     ``--help`` exits 0 there, before ``rclpy.init``, and a bad argument
     exits 2), then initialises rclpy (``with ros_session(args)``), builds the node, and
     spins it until it reports ``done`` (when it has that attribute) or the
-    context shuts down (SIGINT, SIGTERM). A :class:`ParameterError` while
+    context shuts down (SIGINT, SIGTERM, SIGHUP). A :class:`ParameterError` while
     building the node prints the parameter, its value and range and returns
     2. The node's ``on_shutdown()``, when present, runs before it is
     destroyed (a recorder finishes its bag there), and its ``exit_code``
@@ -472,9 +473,11 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
     code = 0
     node = None
     stopped_by: list[int] = []
-    # rclpy handles SIGINT (context shutdown); SIGTERM ends the loop below
+    # rclpy handles SIGINT (context shutdown); SIGTERM and SIGHUP (the terminal closed)
+    # end the loop below
     with ros_session(args, signal_handler_options=rclpy.signals.SignalHandlerOptions.SIGINT):
-        previous = signal.signal(signal.SIGTERM, lambda signum, frame: stopped_by.append(signum))
+        previous = {s: signal.signal(s, lambda signum, frame: stopped_by.append(signum))
+                    for s in (signal.SIGTERM, signal.SIGHUP)}
         try:
             try:
                 node = make_node()
@@ -497,11 +500,16 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
         except (KeyboardInterrupt, ExternalShutdownException):
             code = 128 + signal.SIGINT
         finally:
-            signal.signal(signal.SIGTERM, previous)
-            if node is not None:
-                if hasattr(node, "on_shutdown"):
-                    node.on_shutdown()
-                node.destroy_node()
+            try:
+                if node is not None:
+                    if hasattr(node, "on_shutdown"):
+                        node.on_shutdown()
+                    node.destroy_node()
+            finally:
+                # only now: a second SIGTERM (the runner's death sends two) must not
+                # kill a recorder that is finishing its bag
+                for s, handler in previous.items():
+                    signal.signal(s, handler)
     return code
 
 
@@ -598,3 +606,64 @@ class RealtimeInput:
     def destroy(self) -> None:
         """Destroy the input's node (after its thread has stopped)."""
         self.node.destroy_node()
+
+
+class PublisherWatch:
+    """A node's publisher check: polls the graph on a steady timer, off the message path.
+
+    Every ``period_s`` it lists the publishers of the watched topics
+    (``get_publishers_info_by_topic``) and hands them to its
+    :class:`~hyst_interfaces.publishers.PublisherCheck`; each foreign
+    publisher seen for the first time goes to ``on_foreign``. Messages carry
+    no publisher GID in this rclpy (its ``MessageInfo`` holds time stamps and
+    sequence numbers only), so a node asks :meth:`uncertain` before acting
+    on a message it cannot take back (a run's end, a clock, a command): it is
+    true while the topic has a foreign publisher or the subscription is
+    matched with more publishers than the topic has roles (a reader takes
+    samples only from matched writers, so a stranger's first message finds
+    the count raised even before the next poll).
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The checking node (its namespace is the bench's).
+    watched : iterable of str
+        The bench topics it depends on.
+    on_foreign : callable
+        Called with each new :class:`~hyst_interfaces.publishers.Foreign`.
+    period_s : float, optional
+        Poll period (steady time) [s].
+    """
+
+    def __init__(self, node: Node, watched, on_foreign: Callable[[Any], None],
+                 period_s: float = 0.1) -> None:
+        from rclpy.clock import Clock, ClockType
+
+        self.check = PublisherCheck(watched, node.get_namespace())
+        self._node = node
+        self._on_foreign = on_foreign
+        self._timer = node.create_timer(period_s, self.poll,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def poll(self) -> list:
+        """Look at the graph now; returns the foreign publishers new in this look."""
+        endpoints = [Endpoint(t, i.node_name, i.node_namespace, bytes(i.endpoint_gid))
+                     for t in self.check.watched
+                     for i in self._node.get_publishers_info_by_topic(t)]
+        new = self.check.check(endpoints)
+        for foreign in new:
+            self._on_foreign(foreign)
+        return new
+
+    def uncertain(self, topic: str, matched_publishers: int) -> bool:
+        """True when a message just taken on ``topic`` may be a stranger's."""
+        return matched_publishers > max_publishers(topic) or topic in self.check.present
+
+    @property
+    def foreign(self) -> list:
+        """Every foreign publisher seen so far."""
+        return self.check.foreign
+
+    def cancel(self) -> None:
+        """Stop polling."""
+        self._timer.cancel()

@@ -88,25 +88,30 @@ STATE_MISSED_COMMANDS = "missed_commands"
 #: Lockstep: the recorder did not record the window behind the plant within
 #: ``bench.recorder_timeout_s``.
 STATE_RECORDER_TIMEOUT = "recorder_timeout"
+#: A publisher the run did not start sends on a topic the node depends on
+#: (:mod:`hyst_interfaces.publishers`).
+STATE_FOREIGN = "foreign_publisher"
 #: Not a plant state: a run (or bag) that lacks messages the plant announced.
 STATE_INCOMPLETE = "incomplete"
 #: The name of the plant's status in /diagnostics.
 PLANT_STATUS = "hyst_plant"
 #: The plant's states that end a run.
 FINAL_STATES = frozenset({STATE_FINISHED, STATE_SAFE_STOP, STATE_TIMEOUT,
-                          STATE_MISSED_COMMANDS, STATE_RECORDER_TIMEOUT})
+                          STATE_MISSED_COMMANDS, STATE_RECORDER_TIMEOUT, STATE_FOREIGN})
 
 #: Exit codes of a run (the nodes, the runner and the bag tools use them): 0 finished,
 #: 1 failure, 2 invalid scenario or parameter, 3 safe stop, 4 command timeout,
 #: 5 incomplete (the bag lacks messages; also a ``recorder_timeout`` run, which lacks
-#: the rest of its samples), 6 too many missed commands (wall clock); 7 is taken by the
-#: foreign-publisher check; 130/143 SIGINT/SIGTERM.
+#: the rest of its samples), 6 too many missed commands (wall clock), 7 a foreign
+#: publisher on the run's topics; 129/130/143 SIGHUP/SIGINT/SIGTERM.
 EXIT_FINISHED, EXIT_FAILURE, EXIT_INVALID = 0, 1, 2
 EXIT_SAFE_STOP, EXIT_TIMEOUT, EXIT_INCOMPLETE, EXIT_MISSED_COMMANDS = 3, 4, 5, 6
+EXIT_FOREIGN = 7
 #: The exit code of each final plant state (any other: :data:`EXIT_FAILURE`).
 STATE_EXIT_CODES = {STATE_FINISHED: EXIT_FINISHED, STATE_SAFE_STOP: EXIT_SAFE_STOP,
                     STATE_TIMEOUT: EXIT_TIMEOUT, STATE_MISSED_COMMANDS: EXIT_MISSED_COMMANDS,
-                    STATE_RECORDER_TIMEOUT: EXIT_INCOMPLETE, STATE_INCOMPLETE: EXIT_INCOMPLETE}
+                    STATE_RECORDER_TIMEOUT: EXIT_INCOMPLETE, STATE_INCOMPLETE: EXIT_INCOMPLETE,
+                    STATE_FOREIGN: EXIT_FOREIGN}
 
 #: The per-sample topics: one message per sample (``/clock`` in lockstep only) or per
 #: answered sample (the controller's).

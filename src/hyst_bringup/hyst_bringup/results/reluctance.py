@@ -22,8 +22,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import queue
-import random
 import subprocess
 import sys
 import time
@@ -58,10 +56,11 @@ def run_name(key: str, comp: str, seed: int) -> str:
     return f"{key}_{comp}_seed{seed}"
 
 
-def _run(scenario: str, comp: str, seed: int, bags_dir: Path, name: str, domain: int) -> None:
+def _run(scenario: str, comp: str, seed: int, bags_dir: Path, name: str) -> None:
     # composed mode: the three nodes share one process, so discovery can be off
-    # and no other run on the machine (whatever its domain) can reach them
-    env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "OFF"}
+    # and no other run on the machine can reach them; each run reserves a domain
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
     cmd = ["hyst_experiment", scenario, "--compensation", comp, "--set",
            f"hyst_plant.seed={seed}", "--launch", "composed", "--executor", "events",
            "--bags-dir", str(bags_dir), "--run-name", name, "--json"]
@@ -90,19 +89,11 @@ def run_all(bags_dir: Path, seeds: list[int], jobs: int, reuse: bool) -> None:
                 if bag.exists():
                     raise FileExistsError(f"{bag} exists; remove it or pass --reuse")
                 todo.append((scenario, comp, seed, name))
-    base = random.SystemRandom().randint(1, 101 - jobs)
-    domains: queue.SimpleQueue[int] = queue.SimpleQueue()
-    for i in range(jobs):       # one ROS domain per concurrent run
-        domains.put(base + i)
 
     def work(item: tuple) -> None:
         scenario, comp, seed, name = item
         t0 = time.monotonic()
-        domain = domains.get()
-        try:
-            _run(scenario, comp, seed, bags_dir, name, domain)
-        finally:
-            domains.put(domain)
+        _run(scenario, comp, seed, bags_dir, name)
         bar.advance(f"{name} {time.monotonic() - t0:.1f} s")
 
     with ProgressBar("hyst_results_reluctance", len(todo), unit="run") as bar, \

@@ -81,6 +81,13 @@ def consistency_problems(stats: BagStats) -> list[str]:
     if stats.message_count and (start.get("nanoseconds_since_epoch") if isinstance(
             start, dict) else None) != stats.start_ns:
         problems.append("metadata.yaml starting_time is not the first message's time")
+    try:
+        strangers = json.loads((meta.get("custom_data") or {}).get("hyst.foreign_publishers")
+                               or "[]")
+    except (ValueError, TypeError, AttributeError):
+        strangers = ["hyst.foreign_publishers is not a JSON list"]
+    if strangers:  # the recorder saw publishers the run did not start
+        problems.append(f"foreign publishers on the run's topics: {'; '.join(map(str, strangers))}")
     return problems
 
 
