@@ -71,7 +71,7 @@ def test_characterise_drops_the_stderr_of_a_clean_run(tmp_path, monkeypatch, cap
 @pytest.mark.ros
 def test_results_reluctance_keeps_the_stderr_of_a_failed_run(tmp_path):
     with pytest.raises(RuntimeError) as e:
-        reluctance._run("no_such_scenario", "none", 0, tmp_path, "case", 7)
+        reluctance._run("no_such_scenario", "none", 0, tmp_path, "case")
     log = tmp_path / "case.stderr.log"
     assert str(log) in str(e.value) and "exited with 2" in str(e.value)
     assert "no_such_scenario" in log.read_text()

@@ -40,8 +40,9 @@ DEFAULT_EXAMPLES = int(os.environ.get("HYST_BAG_FUZZ_EXAMPLES", "30"))
 SLOW_EXAMPLES = 300
 #: Wall time one tool run may take on a mutated bag [s].
 TOOL_TIMEOUT_S = 30.0
-#: Exit codes the bag tools document (0 ok, 1 cut short / problems, 2 unreadable).
-EXIT_CODES = {0, 1, 2}
+#: Exit codes the bag tools document (0 ok, 1 cut short / problems, 2 unreadable,
+#: 5 incomplete: it lacks messages).
+EXIT_CODES = {0, 1, 2, 5}
 #: Derandomised in the default suite, random when the reliability harness repeats it.
 DERANDOMIZE = os.environ.get("HYST_HYPOTHESIS_RANDOM") != "1"
 #: No shrinking: a failing case is reported as drawn (each case runs four tools).

@@ -39,6 +39,7 @@ from hyst_bringup.analysis import reluctance as stage_analysis
 from hyst_bringup.analysis.registry import bag_parameters
 from hyst_bringup.scenarios import bags_root
 from hyst_bringup.summary import summarize
+from hyst_interfaces.console import console_main
 
 #: The demo's scenario: example 2 of liu2014 (experiment type ``stage_move``).
 SCENARIO = "reluctance_stage_move"
@@ -271,6 +272,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+@console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_demo``; the exit codes are in the module docstring."""
     args = build_parser().parse_args(argv)

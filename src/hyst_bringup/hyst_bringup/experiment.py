@@ -349,14 +349,17 @@ def run_processes(req: RunRequest, params_file: Path, stop: _Stop,
                 p.wait()
     if stop.requested:
         return stop.exit_code
-    if code is None:
-        return EXIT_FAILURE
-    if code < 0:
+    if code is not None and code < 0:
         print(f"hyst_experiment: the plant was killed by {_signal_name(code)}; the run "
               f"failed (the bag ends where the plant stopped)", file=sys.stderr)
         return EXIT_FAILURE
-    if code == 0 and procs[RECORDER].returncode in (EXIT_FAILURE, EXIT_INVALID):
-        return EXIT_FAILURE  # (a recorder killed, stopped or incomplete: told by the summary)
+    recorder_code = procs[RECORDER].returncode
+    if recorder_code is not None and recorder_code < 0:
+        return EXIT_INCOMPLETE  # killed: its bag is repaired and lacks the rest of the run
+    if code is None:
+        return EXIT_FAILURE
+    if code == 0 and recorder_code in (EXIT_FAILURE, EXIT_INVALID):
+        return EXIT_FAILURE  # (a recorder stopped or incomplete: told by the summary)
     if code != EXIT_INVALID and code not in topics.STATE_EXIT_CODES.values():
         print(f"hyst_experiment: the plant exited with {code}", file=sys.stderr)
         return EXIT_FAILURE

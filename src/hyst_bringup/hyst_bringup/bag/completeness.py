@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from hyst_bringup.bag.reader import read_messages, read_metadata
+from hyst_bringup.bag.stream import BagError
 from hyst_interfaces import topics
 
 
@@ -82,10 +83,16 @@ def bag_completeness(bag: Path | str) -> Completeness:
     ------
     FileNotFoundError
         When the bag has no ``metadata.yaml`` (repair it first).
+    BagError
+        When its ``custom_data`` is not a mapping of strings.
     """
     bag = Path(bag)
     meta = read_metadata(bag)
     custom = meta.get("custom_data") or {}
+    if not isinstance(custom, dict) or not all(
+            isinstance(k, str) and isinstance(v, str) for k, v in custom.items()):
+        raise BagError(f"{Path(bag) / 'metadata.yaml'}: custom_data is not a mapping of "
+                       "strings (rosbag2's form)")
     if "hyst.missing_counts" in custom:
         try:
             missing = {str(k): int(v) for k, v in json.loads(custom["hyst.missing_counts"]).items()

@@ -293,6 +293,8 @@ def message_loss(workdir: Path, drop_probability: float = 0.05) -> FaultOutcome:
     out = FaultOutcome(f"message loss (best effort, {drop_probability:.0%} dropped)")
     sets = WALLCLOCK + [
         "hyst_plant.duration_s=0.5", "hyst_plant.bench.missed_command_policy=hold",
+        # the drops and a loaded machine's misses are counted, not limited, here
+        "hyst_plant.bench.max_missed_fraction=1.0",
         "hyst_plant.bench.qos_reliable=false", "hyst_controller.qos_reliable=false",
         "hyst_recorder.qos_reliable=false",
         f"hyst_controller.fault_injection.drop_probability={drop_probability}",

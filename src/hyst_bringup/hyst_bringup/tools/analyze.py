@@ -35,6 +35,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Any, Sequence
@@ -543,7 +544,9 @@ def incomplete_bags(bags: Sequence[Path]) -> dict[Path, str]:
     out = {}
     for b in bags:
         folder = b.parent if b.suffix == ".mcap" else b
-        c = bag_completeness(folder) if (folder / "metadata.yaml").is_file() else None
+        # a metadata.yaml that is there but no regular file is refused (BagError) below
+        present = os.path.lexists(folder / "metadata.yaml")
+        c = bag_completeness(folder) if present else None
         if c is None:
             out[b] = "no metadata.yaml (the recorder did not finish; hyst_bag_info --repair)"
         elif not c.complete:
