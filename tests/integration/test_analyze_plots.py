@@ -73,11 +73,17 @@ def test_stage_figures_are_in_engineering_units(runs):
     loop = figs["hysteresis_loop.png"].axes[0]
     assert (loop.get_xlabel(), loop.get_ylabel()) == (
         "true_coil1_current [mA]", "coil1_magnetising_current [mA]")
-    titles = {a.get_title() for a in figs["internals.png"].axes if a.get_visible()}
+    panels = [a for a in figs["internals.png"].axes if a.get_visible()]
+    titles = {a.get_title() for a in panels}
     assert {"ref_position [um]", "ref_velocity [mm/s]", "ref_acceleration [m/s^2]",
-            "position_error [um]", "force_demand [N]", "current1_demand [mA]",
-            "voltage1 [V]", "mnn1_v_norm [-]", "gap1 [um]"} <= titles
-    assert len(titles) == len(read_channel_vectors(none, topics.INTERNALS).names)
+            "position_error [um]", "force_demand [N]", "current{1,2}_demand [mA]",
+            "voltage{1,2} [V]", "mnn{1,2}_v_norm [-]", "gap{1,2} [um]"} <= titles
+    # every channel drawn once; the two coils' channels share a panel, a legend names them
+    names = read_channel_vectors(none, topics.INTERNALS).names
+    assert sorted(line.get_label() for a in panels for line in a.get_lines()) == sorted(names)
+    assert len(titles) == len(panels) == len(analyze.internals_panels(names)) == 15
+    gaps = next(a for a in panels if a.get_title() == "gap{1,2} [um]")
+    assert [t.get_text() for t in gaps.get_legend().get_texts()] == ["gap1", "gap2"]
     for fig in figs.values():
         _no_offsets(fig)
     # one run: the title names it, the legend only what is drawn
@@ -171,6 +177,17 @@ def test_run_labels_name_the_scenario_and_what_differs(tmp_path):
                                              "example-2 stage move [twin]"]
     other = _fake_bag(tmp_path / "other", description="example-1 force tracking")
     assert analyze.run_labels([a, other])[1] == "example-1 force tracking"
+
+
+def test_internals_panels_pair_the_coils_channels():
+    names = ["ref_position", "force_demand", "force1_demand", "gap1", "force2_demand",
+             "gap2", "mnn1_w_norm", "mnn2_w_norm", "voltage1", "coil12", "coil22", "x2"]
+    assert analyze.internals_panels(names) == [
+        ("ref_position",), ("force_demand",), ("force1_demand", "force2_demand"),
+        ("gap1", "gap2"), ("mnn1_w_norm", "mnn2_w_norm"), ("voltage1",), ("coil12",),
+        ("coil22",), ("x2",)]
+    assert [analyze.panel_title(p) for p in analyze.internals_panels(names)[2:6]] == [
+        "force{1,2}_demand", "gap{1,2}", "mnn{1,2}_w_norm", "voltage1"]
 
 
 def test_engineering_units():

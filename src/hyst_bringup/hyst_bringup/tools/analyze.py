@@ -35,6 +35,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 from pathlib import Path
 from typing import Any, Sequence
@@ -280,6 +281,42 @@ def _round_ticks(lo: float, hi: float, n: int) -> list[float]:
             if lo <= v <= hi]
 
 
+#: The coil digit of a channel name: a 1 or a 2 that is no part of a longer number.
+_COIL_DIGIT = re.compile(r"(?<!\d)([12])(?!\d)")
+#: Line styles of the two channels of a pair panel when colours name the runs.
+_PAIR_STYLES = ("-", "--")
+
+
+def internals_panels(names: Sequence[str]) -> list[tuple[str, ...]]:
+    """The internals channels grouped by panel, in the order of ``names``.
+
+    The two channels of a coil pair (``voltage1`` and ``voltage2``, ``mnn1_w_norm``
+    and ``mnn2_w_norm``: the names differ only in a lone digit 1 and 2) share a
+    panel, placed where the first of them is; every other channel has its own.
+    """
+    panels: list[tuple[str, ...]] = []
+    paired: set[str] = set()
+    for name in names:
+        if name in paired:
+            continue
+        m = _COIL_DIGIT.search(name)
+        twin = m and m.group(1) == "1" and f"{name[:m.start()]}2{name[m.end():]}"
+        if twin and twin in names:
+            panels.append((name, twin))
+            paired.add(twin)
+        else:
+            panels.append((name,))
+    return panels
+
+
+def panel_title(panel: Sequence[str]) -> str:
+    """A panel's channels as the README writes them: ``force{1,2}_demand`` for a pair."""
+    if len(panel) == 1:
+        return panel[0]
+    m = _COIL_DIGIT.search(panel[0])
+    return f"{panel[0][:m.start()]}{{1,2}}{panel[0][m.end():]}"
+
+
 #: The channel-vector topics the plots read, once per bag.
 PLOTTED_TOPICS = (topics.SENSORS, topics.COMMAND, topics.TRUTH, topics.INTERNALS)
 
@@ -419,32 +456,45 @@ def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
             span = [t for t in times if t.size]
             t_lim = (min(t[0] for t in span), max(t[-1] for t in span)) if span else (0, 1)
             x_ticks = _round_ticks(*t_lim, 5)
-            cols = min(3, len(names))
-            rows = math.ceil(len(names) / cols)
+            panels = internals_panels(names)
+            cols = min(3, len(panels))
+            rows = math.ceil(len(panels) / cols)
             with matplotlib.rc_context({"font.size": 8}):
                 # many small panels: what costs is each axis's ticks and text, so
                 # few ticks, titles at a fixed place (no search for the tick labels
                 # above), no shared axes (their labels would be placed as a group)
                 fig, axes = _figure(rows, cols, 3.4, 1.5, title,
                                     legend_rows=len(bags) if len(bags) > 1 else 0)
-                for k, (ax, name) in enumerate(zip(axes.flat, names)):
-                    cols_of = [(i, v) for i, v in enumerate(vecs) if name in v.names]
-                    scale, shown = engineering(channel_unit(name, plants[cols_of[0][0]]),
-                                               [v.column(name) for _, v in cols_of])
-                    for i, v in cols_of:
-                        ax.plot(times[i], v.column(name) * scale, color=f"C{i}",
-                                label=labels[i])
-                    ax.set_title(f"{name} {unit_label(shown)}", fontsize=8, y=1.0, pad=3)
+                for k, (ax, panel) in enumerate(zip(axes.flat, panels)):
+                    drawn = [(j, name, i, v) for j, name in enumerate(panel)
+                             for i, v in enumerate(vecs) if name in v.names]
+                    scale, shown = engineering(channel_unit(panel[0], plants[drawn[0][2]]),
+                                               [v.column(name) for _, name, _, v in drawn])
+                    for j, name, i, v in drawn:
+                        # one run: a colour per channel; several: a colour per run,
+                        # a line style per channel of the pair
+                        ax.plot(times[i], v.column(name) * scale,
+                                color=f"C{j if len(bags) == 1 else i}",
+                                linestyle=_PAIR_STYLES[j if len(bags) > 1 else 0],
+                                label=name)
+                    if len(panel) > 1:
+                        styles = [Line2D([], [], color=f"C{j}" if len(bags) == 1 else "k",
+                                         linestyle=_PAIR_STYLES[j if len(bags) > 1 else 0])
+                                  for j in range(len(panel))]
+                        ax.legend(styles, panel, loc="best", fontsize=6.5, framealpha=0.7,
+                                  handlelength=1.5, borderpad=0.3, labelspacing=0.2)
+                    ax.set_title(f"{panel_title(panel)} {unit_label(shown)}", fontsize=8,
+                                 y=1.0, pad=3)
                     ax.set_xlim(*t_lim)
                     # ticks fixed here, inside the limits: no locator pass and no tick
                     # objects beyond the axis at draw time
                     ax.xaxis.set_major_locator(FixedLocator(x_ticks))
                     ax.yaxis.set_major_locator(FixedLocator(_round_ticks(*ax.get_ylim(), 4)))
-                    last = k + cols >= len(names)  # the last panel of its column
+                    last = k + cols >= len(panels)  # the last panel of its column
                     ax.tick_params(labelbottom=last)
                     if last:
                         ax.set_xlabel("t [s]")
-                for ax in list(axes.flat)[len(names):]:
+                for ax in list(axes.flat)[len(panels):]:
                     ax.set_visible(False)
                 if len(bags) > 1:
                     # above the panel titles, in the room _figure left for it
