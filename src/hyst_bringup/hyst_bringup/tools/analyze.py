@@ -42,6 +42,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from hyst_bringup.analysis.figures import fix_ticks, round_ticks, save_png
 from hyst_bringup.analysis.registry import (analysis_module, bag_parameters,
                                             experiment_parameter, experiment_type)
 from hyst_bringup.analysis.units import channel_unit, engineering, unit_label
@@ -194,8 +195,6 @@ LEGEND_PARAMETERS = 3
 _MARGIN = {"left": 0.8, "right": 0.2, "top": 0.5, "bottom": 0.5}
 _GAP_W, _GAP_H = 0.75, 0.5
 _TITLE_H, _LEGEND_ROW_H = 0.3, 0.22
-#: Tick steps of the small panels (round numbers: 0.1, 0.2, 0.25, 0.5, ...).
-_TICK_STEPS = [1, 2, 2.5, 5, 10]
 _DPI = 100
 
 
@@ -274,13 +273,6 @@ def _figure(rows: int, cols: int, panel_w: float, panel_h: float, title: str = "
     return fig, axes
 
 
-def _round_ticks(lo: float, hi: float, n: int) -> list[float]:
-    """At most about ``n`` round tick values (steps 1, 2, 2.5, 5 x 10^k) inside ``[lo, hi]``."""
-    from matplotlib.ticker import MaxNLocator
-    return [float(v) for v in MaxNLocator(n, steps=_TICK_STEPS).tick_values(lo, hi)
-            if lo <= v <= hi]
-
-
 #: The coil digit of a channel name: a 1 or a 2 that is no part of a longer number.
 _COIL_DIGIT = re.compile(r"(?<!\d)([12])(?!\d)")
 #: Line styles of the two channels of a pair panel when colours name the runs.
@@ -353,13 +345,7 @@ def generic_plots(bags: Sequence[Path], out_dir: Path, loop_input: str | None = 
     """Write the figures of :func:`generic_figures` into ``out_dir``; returns the PNG files."""
     figures = generic_figures(bags, loop_input, loop_output, internals)
     out_dir.mkdir(parents=True, exist_ok=True)
-    written = []
-    for name, fig in figures:
-        path = out_dir / name
-        # zlib level 1: a few percent larger files, several times faster to write
-        fig.savefig(path, dpi=_DPI, pil_kwargs={"compress_level": 1})
-        written.append(path)
-    return written
+    return [save_png(fig, out_dir / name, _DPI) for name, fig in figures]
 
 
 def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
@@ -408,6 +394,7 @@ def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
                 ax.plot(t_y, y * scale, color=f"C{i}", label=_split(output)[1] + run)
             ax.set(xlabel="t [s]", ylabel=f"reference and output {unit_label(shown)}",
                    title="reference (dashed) and output")
+            fix_ticks(ax, x=8, y=6)
             ax.legend()
             save(fig, "reference_output.png")
             errors = []
@@ -422,6 +409,7 @@ def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
             _, _, _, reference, output = errors[0]
             ax.set(xlabel="t [s]", ylabel=f"error {unit_label(shown)}",
                    title=f"tracking error {_split(reference)[1]} - {_split(output)[1]}")
+            fix_ticks(ax, x=8, y=6)
             if len(bags) > 1:
                 ax.legend()
             save(fig, "tracking_error.png")
@@ -441,6 +429,7 @@ def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
                 ax.plot(u * sx, y * sy, color=f"C{i}", label=labels[i])
             ax.set(xlabel=f"{_split(specs[0])[1]} {unit_label(ux)}",
                    ylabel=f"{_split(specs[1])[1]} {unit_label(uy)}", title="hysteresis loop")
+            fix_ticks(ax, x=6, y=6)
             if len(bags) > 1:
                 ax.legend()
             save(fig, "hysteresis_loop.png")
@@ -455,7 +444,7 @@ def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
             times = [(v.t_ns - s) / 1e9 for v, s in zip(vecs, starts)]
             span = [t for t in times if t.size]
             t_lim = (min(t[0] for t in span), max(t[-1] for t in span)) if span else (0, 1)
-            x_ticks = _round_ticks(*t_lim, 5)
+            x_ticks = round_ticks(*t_lim, 5)
             panels = internals_panels(names)
             cols = min(3, len(panels))
             rows = math.ceil(len(panels) / cols)
@@ -489,7 +478,7 @@ def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
                     # ticks fixed here, inside the limits: no locator pass and no tick
                     # objects beyond the axis at draw time
                     ax.xaxis.set_major_locator(FixedLocator(x_ticks))
-                    ax.yaxis.set_major_locator(FixedLocator(_round_ticks(*ax.get_ylim(), 4)))
+                    fix_ticks(ax, y=4)
                     last = k + cols >= len(panels)  # the last panel of its column
                     ax.tick_params(labelbottom=last)
                     if last:
