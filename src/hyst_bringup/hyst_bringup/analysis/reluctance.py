@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hyst_bringup.analysis.figures import fix_ticks, save_png
 from hyst_bringup.analysis.registry import bag_parameters, experiment_type
 from hyst_bringup.bag.reader import read_channel_vectors
 from hyst_controller_node.core.setpoint import SetpointParams, plan_setpoint
@@ -243,7 +244,8 @@ def plot_stage_move(bags: dict[str, Path], out_dir: Path, stem: str, title: str 
     title : str, optional
         Title over the four panels.
     """
-    plt = _pyplot()
+    from matplotlib.figure import Figure
+
     out_dir.mkdir(parents=True, exist_ok=True)
     sig = {label: stage_signals(Path(b)) for label, b in bags.items()}
     first = next(iter(bags.values()))
@@ -251,7 +253,9 @@ def plot_stage_move(bags: dict[str, Path], out_dir: Path, stem: str, title: str 
     t_move = segs["acceleration"][0]
     t_end = segs["deceleration"][1]
     s0 = next(iter(sig.values()))
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7))
+    # not pyplot's figure: nothing to close, no figure manager; savefig renders with Agg
+    fig = Figure(figsize=(11, 7))
+    axes = fig.subplots(2, 2)
     ax = axes[0, 0]
     rel = s0["t"] - t_move
     ax.plot(rel, s0["ref"] * 1e6, "k", lw=0.8)
@@ -264,6 +268,8 @@ def plot_stage_move(bags: dict[str, Path], out_dir: Path, stem: str, title: str 
     ax.grid(True, alpha=0.3)
     ax2.set_ylabel("reference velocity [mm/s]", color="C2")
     ax2.tick_params(axis="y", colors="C2")
+    fix_ticks(ax, x=8, y=7)
+    fix_ticks(ax2, y=7)
     views = [(axes[0, 1], (-0.005, 0.35), "tracking error (fig. 11)"),
              (axes[1, 0], (segs["constant_velocity"][0] - t_move,
                            segs["constant_velocity"][1] - t_move),
@@ -276,6 +282,9 @@ def plot_stage_move(bags: dict[str, Path], out_dir: Path, stem: str, title: str 
             t_rel, e_um = s["t"] - t_move, s["error"] * 1e6
             ax.plot(t_rel, e_um, lw=0.8, label=label)
             shown.append(e_um[(t_rel >= xlim[0]) & (t_rel <= xlim[1])])
+        if ax is not axes[0, 1]:  # the zooms: the settling band
+            ax.axhspan(-SETTLE_TOL_M * 1e6, SETTLE_TOL_M * 1e6, color="0.85", zorder=0,
+                       label=f"±{SETTLE_TOL_M * 1e6:g} um band")
         ax.set(xlim=xlim, xlabel="t - t_move [s]", ylabel="tracking error r - x [um]")
         ax.set_title(panel, y=1.0)
         inside = np.concatenate(shown)
@@ -283,21 +292,15 @@ def plot_stage_move(bags: dict[str, Path], out_dir: Path, stem: str, title: str 
             lo, hi = min(inside.min(), -SETTLE_TOL_M * 1e6), max(inside.max(), SETTLE_TOL_M * 1e6)
             pad = 0.08 * (hi - lo)
             ax.set_ylim(lo - pad, hi + pad)
+        fix_ticks(ax, x=8, y=7)
         ax.grid(True, alpha=0.3)
-        ax.legend()
-    for ax in (axes[1, 0], axes[1, 1]):
-        ax.axhspan(-SETTLE_TOL_M * 1e6, SETTLE_TOL_M * 1e6, color="0.85", zorder=0,
-                   label=f"±{SETTLE_TOL_M * 1e6:g} um band")
         ax.legend()
     if title:
         fig.suptitle(title)
     # fixed margins (the twin axis's label between the columns): no layout pass
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.08, top=0.9 if title else 0.95,
                         wspace=0.32, hspace=0.36)
-    path = out_dir / f"{stem}.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return [path]
+    return [save_png(fig, out_dir / f"{stem}.png", 110)]
 
 
 def plots(bag: Path, out_dir: Path) -> list[Path]:
