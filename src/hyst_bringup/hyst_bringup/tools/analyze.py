@@ -14,7 +14,8 @@ as a table, or as JSON with ``--json``. ``--plots DIR`` writes PNG files in
 engineering units (um, mN, mrad, mA, ...): reference and output, tracking
 error, a hysteresis loop (``--loop-output`` against ``--loop-input``,
 ``topic:channel`` each; by default the hysteresis element of the bag's
-plant) and the controller internals over time, plus the experiment
+plant) and the controller internals over time (the two coils' channels of
+a pair, ``voltage1`` and ``voltage2``, in one panel), plus the experiment
 module's own plots.
 ``--compare A B`` overlays two runs in those plots (into ``--plots DIR``,
 by default ``./compare_<A>_vs_<B>``), legends naming each run by its
