@@ -268,8 +268,8 @@ def plot_stage_move(bags: dict[str, Path], out_dir: Path, stem: str, title: str 
     ax.grid(True, alpha=0.3)
     ax2.set_ylabel("reference velocity [mm/s]", color="C2")
     ax2.tick_params(axis="y", colors="C2")
-    fix_ticks(ax, x=8, y=7)
-    fix_ticks(ax2, y=7)
+    fix_ticks(ax, x=5, y=5)
+    fix_ticks(ax2, y=5)
     views = [(axes[0, 1], (-0.005, 0.35), "tracking error (fig. 11)"),
              (axes[1, 0], (segs["constant_velocity"][0] - t_move,
                            segs["constant_velocity"][1] - t_move),
@@ -292,7 +292,7 @@ def plot_stage_move(bags: dict[str, Path], out_dir: Path, stem: str, title: str 
             lo, hi = min(inside.min(), -SETTLE_TOL_M * 1e6), max(inside.max(), SETTLE_TOL_M * 1e6)
             pad = 0.08 * (hi - lo)
             ax.set_ylim(lo - pad, hi + pad)
-        fix_ticks(ax, x=8, y=7)
+        fix_ticks(ax, x=5, y=5)
         ax.grid(True, alpha=0.3)
         ax.legend()
     if title:
