@@ -14,7 +14,8 @@ as a table, or as JSON with ``--json``. ``--plots DIR`` writes PNG files in
 engineering units (um, mN, mrad, mA, ...): reference and output, tracking
 error, a hysteresis loop (``--loop-output`` against ``--loop-input``,
 ``topic:channel`` each; by default the hysteresis element of the bag's
-plant) and the controller internals over time, plus the experiment
+plant) and the controller internals over time (the two coils' channels of
+a pair, ``voltage1`` and ``voltage2``, in one panel), plus the experiment
 module's own plots.
 ``--compare A B`` overlays two runs in those plots (into ``--plots DIR``,
 by default ``./compare_<A>_vs_<B>``), legends naming each run by its
@@ -36,12 +37,14 @@ import argparse
 import json
 import math
 import os
+import re
 import sys
 from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 
+from hyst_bringup.analysis.figures import fix_ticks, round_ticks, save_png
 from hyst_bringup.analysis.registry import (analysis_module, bag_parameters,
                                             experiment_parameter, experiment_type)
 from hyst_bringup.analysis.units import channel_unit, engineering, unit_label
@@ -194,8 +197,6 @@ LEGEND_PARAMETERS = 3
 _MARGIN = {"left": 0.8, "right": 0.2, "top": 0.5, "bottom": 0.5}
 _GAP_W, _GAP_H = 0.75, 0.5
 _TITLE_H, _LEGEND_ROW_H = 0.3, 0.22
-#: Tick steps of the small panels (round numbers: 0.1, 0.2, 0.25, 0.5, ...).
-_TICK_STEPS = [1, 2, 2.5, 5, 10]
 _DPI = 100
 
 
@@ -274,11 +275,40 @@ def _figure(rows: int, cols: int, panel_w: float, panel_h: float, title: str = "
     return fig, axes
 
 
-def _round_ticks(lo: float, hi: float, n: int) -> list[float]:
-    """At most about ``n`` round tick values (steps 1, 2, 2.5, 5 x 10^k) inside ``[lo, hi]``."""
-    from matplotlib.ticker import MaxNLocator
-    return [float(v) for v in MaxNLocator(n, steps=_TICK_STEPS).tick_values(lo, hi)
-            if lo <= v <= hi]
+#: The coil digit of a channel name: a 1 or a 2 that is no part of a longer number.
+_COIL_DIGIT = re.compile(r"(?<!\d)([12])(?!\d)")
+#: Line styles of the two channels of a pair panel when colours name the runs.
+_PAIR_STYLES = ("-", "--")
+
+
+def internals_panels(names: Sequence[str]) -> list[tuple[str, ...]]:
+    """The internals channels grouped by panel, in the order of ``names``.
+
+    The two channels of a coil pair (``voltage1`` and ``voltage2``, ``mnn1_w_norm``
+    and ``mnn2_w_norm``: the names differ only in a lone digit 1 and 2) share a
+    panel, placed where the first of them is; every other channel has its own.
+    """
+    panels: list[tuple[str, ...]] = []
+    paired: set[str] = set()
+    for name in names:
+        if name in paired:
+            continue
+        m = _COIL_DIGIT.search(name)
+        twin = m and m.group(1) == "1" and f"{name[:m.start()]}2{name[m.end():]}"
+        if twin and twin in names:
+            panels.append((name, twin))
+            paired.add(twin)
+        else:
+            panels.append((name,))
+    return panels
+
+
+def panel_title(panel: Sequence[str]) -> str:
+    """A panel's channels as the README writes them: ``force{1,2}_demand`` for a pair."""
+    if len(panel) == 1:
+        return panel[0]
+    m = _COIL_DIGIT.search(panel[0])
+    return f"{panel[0][:m.start()]}{{1,2}}{panel[0][m.end():]}"
 
 
 #: The channel-vector topics the plots read, once per bag.
@@ -317,13 +347,7 @@ def generic_plots(bags: Sequence[Path], out_dir: Path, loop_input: str | None = 
     """Write the figures of :func:`generic_figures` into ``out_dir``; returns the PNG files."""
     figures = generic_figures(bags, loop_input, loop_output, internals)
     out_dir.mkdir(parents=True, exist_ok=True)
-    written = []
-    for name, fig in figures:
-        path = out_dir / name
-        # zlib level 1: a few percent larger files, several times faster to write
-        fig.savefig(path, dpi=_DPI, pil_kwargs={"compress_level": 1})
-        written.append(path)
-    return written
+    return [save_png(fig, out_dir / name, _DPI) for name, fig in figures]
 
 
 def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
@@ -372,6 +396,7 @@ def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
                 ax.plot(t_y, y * scale, color=f"C{i}", label=_split(output)[1] + run)
             ax.set(xlabel="t [s]", ylabel=f"reference and output {unit_label(shown)}",
                    title="reference (dashed) and output")
+            fix_ticks(ax, x=8, y=6)
             ax.legend()
             save(fig, "reference_output.png")
             errors = []
@@ -386,6 +411,7 @@ def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
             _, _, _, reference, output = errors[0]
             ax.set(xlabel="t [s]", ylabel=f"error {unit_label(shown)}",
                    title=f"tracking error {_split(reference)[1]} - {_split(output)[1]}")
+            fix_ticks(ax, x=8, y=6)
             if len(bags) > 1:
                 ax.legend()
             save(fig, "tracking_error.png")
@@ -405,6 +431,7 @@ def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
                 ax.plot(u * sx, y * sy, color=f"C{i}", label=labels[i])
             ax.set(xlabel=f"{_split(specs[0])[1]} {unit_label(ux)}",
                    ylabel=f"{_split(specs[1])[1]} {unit_label(uy)}", title="hysteresis loop")
+            fix_ticks(ax, x=6, y=6)
             if len(bags) > 1:
                 ax.legend()
             save(fig, "hysteresis_loop.png")
@@ -419,33 +446,46 @@ def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
             times = [(v.t_ns - s) / 1e9 for v, s in zip(vecs, starts)]
             span = [t for t in times if t.size]
             t_lim = (min(t[0] for t in span), max(t[-1] for t in span)) if span else (0, 1)
-            x_ticks = _round_ticks(*t_lim, 5)
-            cols = min(3, len(names))
-            rows = math.ceil(len(names) / cols)
+            x_ticks = round_ticks(*t_lim, 5)
+            panels = internals_panels(names)
+            cols = min(3, len(panels))
+            rows = math.ceil(len(panels) / cols)
             with matplotlib.rc_context({"font.size": 8}):
                 # many small panels: what costs is each axis's ticks and text, so
                 # few ticks, titles at a fixed place (no search for the tick labels
                 # above), no shared axes (their labels would be placed as a group)
                 fig, axes = _figure(rows, cols, 3.4, 1.5, title,
                                     legend_rows=len(bags) if len(bags) > 1 else 0)
-                for k, (ax, name) in enumerate(zip(axes.flat, names)):
-                    cols_of = [(i, v) for i, v in enumerate(vecs) if name in v.names]
-                    scale, shown = engineering(channel_unit(name, plants[cols_of[0][0]]),
-                                               [v.column(name) for _, v in cols_of])
-                    for i, v in cols_of:
-                        ax.plot(times[i], v.column(name) * scale, color=f"C{i}",
-                                label=labels[i])
-                    ax.set_title(f"{name} {unit_label(shown)}", fontsize=8, y=1.0, pad=3)
+                for k, (ax, panel) in enumerate(zip(axes.flat, panels)):
+                    drawn = [(j, name, i, v) for j, name in enumerate(panel)
+                             for i, v in enumerate(vecs) if name in v.names]
+                    scale, shown = engineering(channel_unit(panel[0], plants[drawn[0][2]]),
+                                               [v.column(name) for _, name, _, v in drawn])
+                    for j, name, i, v in drawn:
+                        # one run: a colour per channel; several: a colour per run,
+                        # a line style per channel of the pair
+                        ax.plot(times[i], v.column(name) * scale,
+                                color=f"C{j if len(bags) == 1 else i}",
+                                linestyle=_PAIR_STYLES[j if len(bags) > 1 else 0],
+                                label=name)
+                    if len(panel) > 1:
+                        styles = [Line2D([], [], color=f"C{j}" if len(bags) == 1 else "k",
+                                         linestyle=_PAIR_STYLES[j if len(bags) > 1 else 0])
+                                  for j in range(len(panel))]
+                        ax.legend(styles, panel, loc="best", fontsize=6.5, framealpha=0.7,
+                                  handlelength=1.5, borderpad=0.3, labelspacing=0.2)
+                    ax.set_title(f"{panel_title(panel)} {unit_label(shown)}", fontsize=8,
+                                 y=1.0, pad=3)
                     ax.set_xlim(*t_lim)
                     # ticks fixed here, inside the limits: no locator pass and no tick
                     # objects beyond the axis at draw time
                     ax.xaxis.set_major_locator(FixedLocator(x_ticks))
-                    ax.yaxis.set_major_locator(FixedLocator(_round_ticks(*ax.get_ylim(), 4)))
-                    last = k + cols >= len(names)  # the last panel of its column
+                    fix_ticks(ax, y=4)
+                    last = k + cols >= len(panels)  # the last panel of its column
                     ax.tick_params(labelbottom=last)
                     if last:
                         ax.set_xlabel("t [s]")
-                for ax in list(axes.flat)[len(names):]:
+                for ax in list(axes.flat)[len(panels):]:
                     ax.set_visible(False)
                 if len(bags) > 1:
                     # above the panel titles, in the room _figure left for it
