@@ -16,12 +16,12 @@ for _hyst_pkg in "$_hyst_ws"/install/*/; do
 done
 export PATH
 export HYST_BENCH_ROOT="$(dirname "$_hyst_ws")"
-# The bench's Fast DDS defaults (hyst_interfaces/domains.py says why): UDP only,
+# The bench's Fast DDS defaults (hyst_common/domains.py says why): UDP only,
 # and its XML profile (4 MiB sockets, 20 ms heartbeat); set either before
 # sourcing to override. The bench's nodes set the same defaults themselves.
 export FASTDDS_BUILTIN_TRANSPORTS="${FASTDDS_BUILTIN_TRANSPORTS:-UDPv4}"
-export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$HYST_BENCH_ROOT/src/hyst_interfaces/hyst_interfaces/fastdds_bench.xml}"
-# The compiled kernels' cache (hyst_interfaces/jit.py), inside the workspace
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$HYST_BENCH_ROOT/src/hyst_common/hyst_common/fastdds_bench.xml}"
+# The compiled kernels' cache (hyst_common/jit.py), inside the workspace
 # unless set before sourcing; ros2_ws/setup.sh fills it.
 export NUMBA_CACHE_DIR="${NUMBA_CACHE_DIR:-$_hyst_ws/.numba_cache}"
 unset _hyst_ws _hyst_pkg _hyst_name

@@ -65,7 +65,7 @@ if [ "$(cat "$ws/.stamp-kernels" 2>/dev/null || true)" != "$kernel_hash" ]; then
     set +u
     # shellcheck disable=SC1091
     source "$ws/env.sh"
-    python -m hyst_bringup.warm_kernels
+    python -m hyst_experiments.warm_kernels
   )
   echo "$kernel_hash" > "$ws/.stamp-kernels"
 fi

@@ -2,15 +2,15 @@
 
 Tests that start nodes (in-process or as child processes) inherit these
 variables. The domain id is reserved with a lock file
-(:mod:`hyst_interfaces.domains`) for the whole session, so parallel test
+(:mod:`hyst_common.domains`) for the whole session, so parallel test
 runs and bench runs on one machine never share a domain. The compiled kernels load from
-the workspace's cache (``NUMBA_CACHE_DIR``, :mod:`hyst_interfaces.jit`).
+the workspace's cache (``NUMBA_CACHE_DIR``, :mod:`hyst_common.jit`).
 """
 
 import os
 
-from hyst_interfaces.domains import bench_dds_environment, reserve_domain
-from hyst_interfaces.jit import numba_cache_environment
+from hyst_common.domains import bench_dds_environment, reserve_domain
+from hyst_common.jit import numba_cache_environment
 
 _RESERVATION = reserve_domain()
 os.environ["ROS_DOMAIN_ID"] = str(_RESERVATION.domain_id)

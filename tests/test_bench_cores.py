@@ -8,7 +8,7 @@ import pytest
 
 
 def test_core_bench_rows_have_the_documented_fields():
-    from hyst_bringup.bench.cores import TARGET_US, measure
+    from hyst_benchmarks.cores import TARGET_US, measure
 
     rows = measure(steps=30, repeats=1,
                    only=lambda plant, ctl: plant == "reluctance" and ctl == "force")
@@ -25,7 +25,7 @@ def test_core_bench_rows_have_the_documented_fields():
 
 
 def test_core_bench_before_after_helpers():
-    from hyst_bringup.bench.cores import _package_paths, median_rows, only_filter, ratio_table
+    from hyst_benchmarks.cores import _package_paths, median_rows, only_filter, ratio_table
 
     only = only_filter("reluctance:stage")
     assert only("reluctance", "stage") and not only("reluctance", "force")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from hyst_bringup.bench import latm
+from hyst_benchmarks import latm
 
 
 def test_measure_returns_rows_with_measured_costs_and_targets():

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hyst_bringup.characterise import amplitude_overrides, staggered_amplitudes
+from hyst_identification.characterise import amplitude_overrides, staggered_amplitudes
 
 
 def test_levels_ascend_span_the_range_and_end_at_the_maximum():

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from hyst_interfaces.console import BROKEN_PIPE_EXIT, console_main
+from hyst_common.console import BROKEN_PIPE_EXIT, console_main
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Wall time within which ``--help`` must have returned [s] (generous: a loaded
@@ -151,7 +151,7 @@ def test_console_main_keeps_other_broken_pipes_and_the_exit_code(monkeypatch):
 
 #: A console script that prints more than a pipe holds (64 KiB), so it writes after
 #: its reader has gone.
-_LONG_OUTPUT = ("import sys; from hyst_interfaces.console import console_main\n"
+_LONG_OUTPUT = ("import sys; from hyst_common.console import console_main\n"
                 "@console_main\n"
                 "def main():\n"
                 "    for _ in range(100000): print('line of output')\n"

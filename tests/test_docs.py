@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from hyst_bringup.param_docs import markdown
+from hyst_experiments.param_docs import markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 

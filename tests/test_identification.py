@@ -7,12 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from hyst_bringup.identification.identify import JA_FILE, NN_FILE, default_models_dir
-from hyst_bringup.identification.ja_fit import (SEARCH_SPACE, model_to_unit, rms_loss,
+from hyst_identification.identify import JA_FILE, NN_FILE, default_models_dir
+from hyst_identification.ja_fit import (SEARCH_SPACE, model_to_unit, rms_loss,
                                                 unit_to_model)
-from hyst_bringup.identification.nn_train import (split_indices, torch_predict,
+from hyst_identification.nn_train import (split_indices, torch_predict,
                                                   train_nn_inverse)
-from hyst_bringup.identification.pso import pso_minimise
+from hyst_identification.pso import pso_minimise
 from hyst_controller_node.core.ja_inverse import JaInverseModel, load_ja_model
 from hyst_controller_node.core.nn_inverse import (load_nn_model, nn_feature_sequence,
                                                   nn_network_features, nn_predict,
@@ -129,7 +129,7 @@ def test_committed_model_files_load_and_match_torch():
 
 def test_training_features_are_the_controllers_online_features():
     """The same rule in training (measured angle) and in the loop (reference)."""
-    from hyst_bringup.identification.nn_train import run_features
+    from hyst_identification.nn_train import run_features
     from hyst_controller_node.core.nn_inverse import NnFeatures
 
     angle, _, _ = _synthetic_run(0.03, 6000)

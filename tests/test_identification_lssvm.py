@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from hyst_bringup.identification import lssvm_fit as F
-from hyst_bringup.identification.pso import pso_minimise
+from hyst_identification import lssvm_fit as F
+from hyst_identification.pso import pso_minimise
 from hyst_controller_node.core.lssvm import load_lssvm_model
 from hyst_controller_node.core.lssvm_loop import LssvmLoop, LssvmLoopParams
 from hyst_controller_node.core.rst import LinearPlant, load_linear_plant

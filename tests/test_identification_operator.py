@@ -6,9 +6,9 @@ import json
 
 import numpy as np
 
-from hyst_bringup.identification import operator_nn
-from hyst_bringup.identification.open_loop import plant_command_range
-from hyst_bringup.scenarios import scenario_path
+from hyst_identification import operator_nn
+from hyst_identification.open_loop_runs import plant_command_range
+from hyst_experiments.scenarios import scenario_path
 
 
 def test_default_scenario_exists():

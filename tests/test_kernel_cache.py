@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numba
 
-from hyst_interfaces.jit import CACHE_SUBDIR, numba_cache_environment
+from hyst_common.jit import CACHE_SUBDIR, numba_cache_environment
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -7,9 +7,9 @@ import re
 
 import pytest
 
-from hyst_bringup.identification import identify, operator_nn, phaser_design, residual_nn
-from hyst_bringup.model_output import INSTALLED_MODELS, new_folder
-from hyst_bringup.results import compare
+from hyst_identification import identify, operator_nn, phaser_design, residual_nn
+from hyst_identification.model_output import INSTALLED_MODELS, new_folder
+from hyst_results import compare
 
 
 def _snapshot() -> dict[str, str]:

@@ -10,7 +10,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ["hyst_interfaces", "hyst_plant_node", "hyst_controller_node", "hyst_bringup"]
+PACKAGES = ["hyst_common", "hyst_plant_node", "hyst_controller_node", "hyst_recorder",
+            "hyst_experiments", "hyst_identification", "hyst_results", "hyst_benchmarks",
+            "hyst_reliability", "hyst_bringup"]
 
 
 def _console_scripts(pkg: str) -> set[str]:

@@ -9,10 +9,10 @@ import time
 
 import pytest
 
-from hyst_bringup import characterise
-from hyst_bringup.progress import REFRESH_S, ProgressBar
-from hyst_bringup.results import reluctance
-from hyst_bringup.scenarios import load_scenario
+from hyst_identification import characterise
+from hyst_experiments.progress import REFRESH_S, ProgressBar
+from hyst_results import reluctance
+from hyst_experiments.scenarios import load_scenario
 
 
 def test_bar_is_drawn_at_once_and_redrawn_before_the_first_unit(capsys):

@@ -4,8 +4,8 @@ import shutil
 
 import yaml
 
-from hyst_bringup.results import lssvm_rst as R
-from hyst_bringup.scenarios import load_scenario
+from hyst_results import lssvm_rst as R
+from hyst_experiments.scenarios import load_scenario
 
 
 def test_yaml_values_read_back_as_numbers():

@@ -3,13 +3,15 @@
 <package format="3">
   <name>hyst_bringup</name>
   <version>0.1.0</version>
-  <description>Bring-up of the hysteresis HIL bench: scenarios, launch files, experiment runner, recorder, replay and analysis.</description>
+  <description>Bring-up of the hysteresis HIL bench: launch files, scenario parameter files and the controllers' model files.</description>
   <maintainer email="bench@hyst-bench.org">hyst bench maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>hyst_interfaces</exec_depend>
+  <exec_depend>hyst_common</exec_depend>
   <exec_depend>hyst_plant_node</exec_depend>
   <exec_depend>hyst_controller_node</exec_depend>
+  <exec_depend>hyst_recorder</exec_depend>
+  <exec_depend>hyst_experiments</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

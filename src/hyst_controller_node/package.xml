@@ -7,7 +7,7 @@
   <maintainer email="bench@hyst-bench.org">hyst bench maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>hyst_interfaces</exec_depend>
+  <exec_depend>hyst_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>

@@ -22,12 +22,12 @@ from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from hyst_bringup.bag import (BagWriter, TopicInfo, message_definition, qos_dict,
+from hyst_recorder.bag import (BagWriter, TopicInfo, message_definition, qos_dict,
                               read_channel_vectors, read_messages, read_metadata, type_hash)
-from hyst_bringup.bag.schemas import SEPARATOR, DefinitionNotFoundError
-from hyst_interfaces import topics
-from hyst_interfaces.ros_edge import make_vector, qos_profile
-from hyst_interfaces.topics import QosSpec
+from hyst_recorder.bag.schemas import SEPARATOR, DefinitionNotFoundError
+from hyst_common import topics
+from hyst_common.ros_edge import make_vector, qos_profile
+from hyst_common.topics import QosSpec
 
 T0 = 1_700_000_000_000_000_000
 CHANNELS = ("encoder_position", "coil1_current", "load_cell_force")
@@ -181,7 +181,7 @@ def test_mcap_streaming_reader_on_unseekable_stream(tmp_path):
     assert message.log_time == T0 + 100 and list(decoded.position) == sensor_values(10)
     with _Unseekable(w.mcap_path) as raw:
         header = NonSeekingReader(io.BufferedReader(raw)).get_header()
-    assert header.profile == "ros2" and header.library.startswith("hyst_bringup")
+    assert header.profile == "ros2" and header.library.startswith("hyst_recorder")
 
 
 def test_schema_text_holds_the_dependencies():
@@ -292,7 +292,7 @@ def test_unfinished_writer_leaves_complete_chunks(tmp_path):
 KILLED_WRITER = """
 import os, signal, struct, sys
 from pathlib import Path
-from hyst_bringup.bag.writer import BagWriter, TopicInfo
+from hyst_recorder.bag.writer import BagWriter, TopicInfo
 w = BagWriter(Path(sys.argv[1]), chunk_size=4096)
 w.open()
 w.add_topic(TopicInfo("/clock", "rosgraph_msgs/msg/Clock", ()))
@@ -304,7 +304,7 @@ os.kill(os.getpid(), signal.SIGKILL)
 
 def test_sigkilled_writer_leaves_readable_chunks(tmp_path):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(SRC / "hyst_bringup"), str(SRC / "hyst_interfaces")]))
+        [str(SRC / "hyst_recorder"), str(SRC / "hyst_common")]))
     proc = subprocess.run([sys.executable, "-c", KILLED_WRITER, str(tmp_path / "k"), "3000"],
                           env=env, capture_output=True, timeout=30)
     assert proc.returncode == -9, proc.stderr.decode()

@@ -15,13 +15,13 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 
-from hyst_bringup.bag import BagWriter, TopicInfo, iter_raw_messages, read_channel_vectors
-from hyst_bringup.bag.info import metadata_problems, scan_bag
-from hyst_bringup.bag.reader import _decode_each, joint_state_layout, read_metadata
-from hyst_bringup.bag.repair import needs_repair, repair_bag
-from hyst_bringup.tools import bag_info
-from hyst_interfaces import topics
-from hyst_interfaces.ros_edge import make_vector
+from hyst_recorder.bag import BagWriter, TopicInfo, iter_raw_messages, read_channel_vectors
+from hyst_recorder.bag.info import metadata_problems, scan_bag
+from hyst_recorder.bag.reader import _decode_each, joint_state_layout, read_metadata
+from hyst_recorder.bag.repair import needs_repair, repair_bag
+from hyst_recorder.tools import bag_info
+from hyst_common import topics
+from hyst_common.ros_edge import make_vector
 
 from test_bag_roundtrip import BENCH_QOS, KILLED_WRITER, SRC, T0, write_sensor_bag
 
@@ -111,7 +111,7 @@ def test_metadata_follows_the_jazzy_format(tmp_path):
 
 def _killed_bag(tmp_path, n=3000):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(SRC / "hyst_bringup"), str(SRC / "hyst_interfaces")]))
+        [str(SRC / "hyst_recorder"), str(SRC / "hyst_common")]))
     proc = subprocess.run([sys.executable, "-c", KILLED_WRITER, str(tmp_path / "k"), str(n)],
                           env=env, capture_output=True, timeout=30)
     assert proc.returncode == -9, proc.stderr.decode()

@@ -7,7 +7,7 @@ import io
 import pytest
 from mcap.writer import CompressionType, Writer
 
-from hyst_bringup.bag.mcap_file import McapFileWriter
+from hyst_recorder.bag.mcap_file import McapFileWriter
 
 _MCAP_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                      "": CompressionType.NONE}

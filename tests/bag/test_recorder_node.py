@@ -18,12 +18,12 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from hyst_bringup.bag import read_channel_vectors, read_messages, read_metadata
-from hyst_bringup.recorder_node import RecorderNode, RecorderParams, default_run_name
-from hyst_interfaces import topics
-from hyst_interfaces.params import ParameterError
-from hyst_interfaces.ros_edge import make_vector, qos_profile
-from hyst_interfaces.topics import QosSpec
+from hyst_recorder.bag import read_channel_vectors, read_messages, read_metadata
+from hyst_recorder.recorder_node import RecorderNode, RecorderParams, default_run_name
+from hyst_common import topics
+from hyst_common.params import ParameterError
+from hyst_common.ros_edge import make_vector, qos_profile
+from hyst_common.topics import QosSpec
 
 CHANNELS = ("encoder_position", "load_cell_force")
 DT_NS = 1_000_000
@@ -167,7 +167,7 @@ def test_recorder_params_check_the_run_name():
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_main_finishes_the_bag_on_sigint_and_sigterm(tmp_path, signum):
     proc = subprocess.Popen(
-        [sys.executable, "-m", "hyst_bringup.recorder_node", "--ros-args",
+        [sys.executable, "-m", "hyst_recorder.recorder_node", "--ros-args",
          "-p", f"output_dir:={tmp_path}", "-p", "run_name:=sig"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     try:

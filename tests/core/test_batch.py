@@ -1,4 +1,4 @@
-"""The batch path (:func:`hyst_bringup.batch.run_direct`) and the plant's command check.
+"""The batch path (:func:`hyst_experiments.batch.run_batch`) and the plant's command check.
 
 Channel selection by name, the record without truth, the stop at the safe
 state, and commands of any sequence type (tuples and lists of floats or
@@ -12,10 +12,10 @@ import math
 import numpy as np
 import pytest
 
-from hyst_bringup.batch import run_direct, scenario_cores
-from hyst_bringup.results.latm import Case, Timing, case_overrides
-from hyst_bringup.scenarios import load_scenario
-from hyst_interfaces.params import build
+from hyst_experiments.batch import run_batch, scenario_cores
+from hyst_results.latm import Case, Timing, case_overrides
+from hyst_experiments.scenarios import load_scenario
+from hyst_common.params import build
 from hyst_plant_node.core.latm import LatmPlantParams, LatmSimulator
 
 
@@ -51,7 +51,7 @@ def test_run_direct_selects_the_controllers_channels_by_name(feedforward, test):
     records = []
     for wrap in (lambda c: c, Reversed):
         sim, controller, n = scenario_cores(scenario)
-        records.append(run_direct(sim, wrap(controller), n))
+        records.append(run_batch(sim, wrap(controller), n))
     plain, reordered = records
     for name in ("t_ns", "sensors", "truth", "commands", "internals"):
         a, b = getattr(plain, name), getattr(reordered, name)
@@ -59,7 +59,7 @@ def test_run_direct_selects_the_controllers_channels_by_name(feedforward, test):
         np.testing.assert_array_equal(a.view(np.int64), b.view(np.int64), err_msg=name)
     assert plain.truth.shape == (len(plain.t_ns), len(plain.truth_channels))
     sim, controller, n = scenario_cores(scenario)
-    untruthful = run_direct(sim, controller, n, truth=False)
+    untruthful = run_batch(sim, controller, n, truth=False)
     assert untruthful.truth.shape == (0, len(untruthful.truth_channels))
     np.testing.assert_array_equal(untruthful.internals, plain.internals)
 
@@ -73,7 +73,7 @@ def test_run_direct_stops_at_the_safe_state():
             u, w = self.inner.step(t, y)
             return ((math.nan,) if t >= 0.002 else u), w
 
-    rec = run_direct(sim, Bad(controller), 100)
+    rec = run_batch(sim, Bad(controller), 100)
     assert sim.safe_state and "not finite" in rec.fault
     assert len(rec.t_ns) == 21 and rec.commands.shape == (21, 1)
     assert math.isnan(rec.commands[-1, 0])

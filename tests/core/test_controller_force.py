@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from hyst_interfaces.params import ParameterError, build, describe
-from hyst_interfaces.topics import AMP1_VOLTAGE, LOAD_CELL_FORCE
+from hyst_common.params import ParameterError, build, describe
+from hyst_common.topics import AMP1_VOLTAGE, LOAD_CELL_FORCE
 from hyst_controller_node.core.force_controller import (ForceController,
                                                         ForceControllerParams,
                                                         ReferenceProfileParams,

@@ -108,7 +108,7 @@ def test_v_h_pair_is_one_to_one_on_a_loop():
 
 def test_network_numpy_equals_torch_and_model_file(tmp_path):
     torch = pytest.importorskip("torch")
-    from hyst_bringup.identification.operator_nn import (first_reversal,
+    from hyst_identification.operator_nn import (first_reversal,
                                                          torch_operator_nn_predict,
                                                          train_operator_nn)
     torch.set_num_threads(1)

@@ -10,7 +10,7 @@ from hyst_controller_node.core.incremental_pid import (INCREMENTAL_PID_ZERO_STAT
                                                        incremental_pid_state,
                                                        incremental_pid_step)
 from hyst_controller_node.core.siso import SisoIoParams, clamp_command
-from hyst_interfaces.params import ParameterError, build
+from hyst_common.params import ParameterError, build
 
 T = 0.002
 

@@ -18,7 +18,7 @@ from hyst_controller_node.core.pi_feedforward import (LATM_PI_INTERNAL_CHANNELS,
                                                       LatmPiController, LatmPiParams,
                                                       LatmReferenceParams, latm_reference)
 from hyst_controller_node.core.registry import CONTROLLERS
-from hyst_interfaces.params import build
+from hyst_common.params import build
 from hyst_plant_node.core.jiles_atherton import JilesAthertonParams, ja_sequence
 
 TRUTH = JilesAthertonParams()

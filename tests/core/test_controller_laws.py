@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hyst_controller_node.core.allocation import split_force
-from hyst_controller_node.core.current import (NoCompensation, current_for_force,
+from hyst_controller_node.core.current_compensation import (NoCompensation, current_for_force,
                                                make_compensator, voltage_for_current)
 from hyst_controller_node.core.pid import PID_ZERO_STATE, max_derivative_filter_hz, pid_step
 

@@ -11,7 +11,7 @@ from hyst_controller_node.core.references import ReferenceParams
 from hyst_controller_node.core.rst import (LinearPlant, RstDesignParams, load_linear_plant,
                                            save_linear_plant)
 from hyst_controller_node.core.siso import SisoIoParams
-from hyst_interfaces.params import ParameterError
+from hyst_common.params import ParameterError
 
 TS = 0.002
 GAIN = 0.25e-6  # m/V of the toy plant

@@ -11,7 +11,7 @@ from hyst_controller_node.core.rst import (LinearPlant, RstBounds, RstDesignPara
                                            check_design, closed_loop_poles, design_rst,
                                            desired_poles, rst_step, rst_zero_state,
                                            sensitivity_report, solve_diophantine)
-from hyst_interfaces.params import ParameterError
+from hyst_common.params import ParameterError
 
 # ---------------------------------------------------------------- stop memory
 

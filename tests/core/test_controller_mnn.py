@@ -11,11 +11,11 @@ import math
 import numpy as np
 import pytest
 
-from hyst_controller_node.core.current import make_compensator
+from hyst_controller_node.core.current_compensation import make_compensator
 from hyst_controller_node.core.force_controller import ForceController, ForceControllerParams
 from hyst_controller_node.core.mnn import MnnCompensator, MnnParams
 from hyst_controller_node.core.stage_controller import StageController, StageControllerParams
-from hyst_interfaces.params import build
+from hyst_common.params import build
 
 K, GAP, OFFSET = 7.73e-6, 400e-6, 0.02
 

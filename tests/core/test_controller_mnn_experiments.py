@@ -7,10 +7,10 @@ numbers bit for bit) with and without the MNN and check the project's goals.
 import numpy as np
 import pytest
 
-from hyst_bringup.analysis.reluctance import force_error_figures, settling_time
-from hyst_bringup.batch import run_direct, scenario_cores
-from hyst_bringup.scenarios import ExperimentParams, load_scenario
-from hyst_interfaces.params import ParameterError, build
+from hyst_experiments.analysis.reluctance import force_error_figures, settling_time
+from hyst_experiments.batch import run_batch, scenario_cores
+from hyst_experiments.scenarios import ExperimentParams, load_scenario
+from hyst_common.params import ParameterError, build
 
 
 def test_experiment_type_must_have_an_analysis():
@@ -43,7 +43,7 @@ def test_force_error_figures():
 def _stage(comp, seed=0):
     sc = load_scenario("reluctance_stage_move", [f"hyst_controller.compensation={comp}",
                                                  f"hyst_plant.seed={seed}"])
-    rec = run_direct(*scenario_cores(sc))
+    rec = run_batch(*scenario_cores(sc))
     t = rec.t_ns * 1e-9
     e = rec.internals[:, rec.internal_channels.index("ref_position")] \
         - rec.truth[:, rec.truth_channels.index("true_position")]
@@ -55,7 +55,7 @@ def test_force_tracking_goal_with_the_mnn():
     out = {}
     for comp in ("none", "mnn"):
         sc = load_scenario("reluctance_force_tracking", [f"hyst_controller.compensation={comp}"])
-        rec = run_direct(*scenario_cores(sc))
+        rec = run_batch(*scenario_cores(sc))
         ref = rec.internals[:, rec.internal_channels.index("ref_force")]
         force = rec.truth[:, rec.truth_channels.index("actuator1_force")]
         out[comp] = force_error_figures(rec.t_ns * 1e-9, ref, force)

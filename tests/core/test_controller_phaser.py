@@ -12,7 +12,7 @@ from hyst_controller_node.core.phaser import (PhaserFilter, design_phaser, lead_
                                               load_phaser_model, make_phaser_model,
                                               save_phaser_model)
 from hyst_controller_node.core.phaser_loop import PhaserLoop, PhaserLoopParams
-from hyst_interfaces.params import build
+from hyst_common.params import build
 
 BAND = (2 * math.pi * 0.1, 2 * math.pi * 20.0)
 AMPS = np.array([5.0, 15.0, 30.0, 45.0, 60.0, 70.0])

@@ -15,7 +15,7 @@ import numpy as np
 
 from hyst_controller_node.core.pseudo_control import (PSEUDO_CONTROL_INTERNAL_CHANNELS,
                                                       PseudoControlParams, PseudoController)
-from hyst_interfaces.params import build
+from hyst_common.params import build
 
 WN = 2 * math.pi * 2.0
 B_HAT = WN * WN

@@ -12,7 +12,7 @@ from hyst_controller_node.core.open_loop_signal import OpenLoopSignal, OpenLoopS
 from hyst_controller_node.core.references import (REFERENCE_KINDS, ReferenceParams,
                                                   count_reversals, reference,
                                                   reference_duration_s, reference_sequence)
-from hyst_interfaces.params import ParameterError, build
+from hyst_common.params import ParameterError, build
 
 T = np.arange(0.0, 8.0, 1e-3)
 

@@ -13,8 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from hyst_interfaces.params import ParameterError, build, describe
-from hyst_interfaces.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE,
+from hyst_common.params import ParameterError, build, describe
+from hyst_common.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE,
                                     ENCODER_POSITION)
 from hyst_controller_node.core.stage_controller import (StageController,
                                                         StageControllerParams)

@@ -29,12 +29,12 @@ CASES = [
 _SCRIPT = """
 import sys
 import numpy as np
-from hyst_bringup.batch import run_direct, scenario_cores
-from hyst_bringup.scenarios import load_scenario
+from hyst_experiments.batch import run_batch, scenario_cores
+from hyst_experiments.scenarios import load_scenario
 import numba
 out, scenario, samples, *overrides = sys.argv[1:]
 sim, ctl, n = scenario_cores(load_scenario(scenario, overrides))
-rec = run_direct(sim, ctl, min(int(samples), n))
+rec = run_batch(sim, ctl, min(int(samples), n))
 np.savez(out, sensors=rec.sensors, truth=rec.truth, commands=rec.commands,
          internals=rec.internals, jit=not numba.config.DISABLE_JIT)
 """

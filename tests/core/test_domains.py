@@ -11,7 +11,7 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from hyst_interfaces.domains import (BENCH_PROFILES, DomainBusy, isolate_run,
+from hyst_common.domains import (BENCH_PROFILES, DomainBusy, isolate_run,
                                      reserve_domain, reserve_domain_id)
 
 
@@ -29,11 +29,11 @@ def test_two_reservations_differ_and_a_released_id_is_free_again():
 
 
 def _holder(reservation: str) -> subprocess.Popen:
-    """Another process that makes ``reservation`` (a call of hyst_interfaces.domains),
+    """Another process that makes ``reservation`` (a call of hyst_common.domains),
     prints the id and holds it for 30 s."""
     return subprocess.Popen(
         [sys.executable, "-c", "import time\n"
-         "from hyst_interfaces.domains import reserve_domain, reserve_domain_id\n"
+         "from hyst_common.domains import reserve_domain, reserve_domain_id\n"
          f"r = {reservation}; print(r.domain_id, flush=True); time.sleep(30)"],
         stdout=subprocess.PIPE, text=True)
 
@@ -71,7 +71,7 @@ def test_isolate_run_fills_in_an_unset_domain():
 
 def _isolate_in_child(env: dict) -> subprocess.CompletedProcess:
     code = ("import sys\n"
-            "from hyst_interfaces.domains import DomainBusy, isolate_run\n"
+            "from hyst_common.domains import DomainBusy, isolate_run\n"
             "try:\n"
             "    r = isolate_run()\n"
             "except DomainBusy as e:\n"
@@ -122,7 +122,7 @@ def test_a_preset_domain_id_that_is_not_an_id_is_refused():
 def test_children_that_inherit_the_lock_keep_the_id_reserved_after_the_holder_died():
     # the holder starts a child that inherits its lock descriptor, then dies by SIGKILL
     code = ("import os, subprocess, sys, time\n"
-            "from hyst_interfaces.domains import reserve_domain_id\n"
+            "from hyst_common.domains import reserve_domain_id\n"
             "r = reserve_domain_id(125)\n"
             "child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(30)'],\n"
             "                         pass_fds=r.pass_fds(), env=r.child_env(os.environ))\n"

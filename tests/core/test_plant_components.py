@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from hyst_interfaces.params import ParameterError
+from hyst_common.params import ParameterError
 from hyst_plant_node.core.amplifier import (AmplifierParams, amplifier_step, decay_powers,
                                             substep_currents)
 from hyst_plant_node.core.reluctance import (ActuatorParams, integrate_stage, reluctance_force,

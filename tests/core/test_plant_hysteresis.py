@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hyst_interfaces.params import ParameterError
+from hyst_common.params import ParameterError
 from hyst_plant_node.core.backlash import play_sequence
 from hyst_plant_node.core.hysteresis import (BACKLASH_SUM, BOUC_WEN, HYSTERESIS_MODELS,
                                              PRANDTL_ISHLINSKII, HysteresisParams,

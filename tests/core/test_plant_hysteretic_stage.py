@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from hyst_interfaces.params import ParameterError, build
+from hyst_common.params import ParameterError, build
 from hyst_plant_node.core.hysteresis import HYSTERESIS_MODELS, HysteresisParams
 from hyst_plant_node.core.hysteretic_stage import (HystereticStageParams,
                                                    HystereticStageSimulator,

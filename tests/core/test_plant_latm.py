@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from hyst_interfaces.params import ParameterError, build
-from hyst_interfaces.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
+from hyst_common.params import ParameterError, build
+from hyst_common.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
 from hyst_plant_node.core.backlash import play, play_sequence
 from hyst_plant_node.core.jiles_atherton import ja_sequence
 from hyst_plant_node.core.latm import LatmPlantParams, LatmSimulator

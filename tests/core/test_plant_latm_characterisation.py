@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from hyst_bringup.batch import run_direct
-from hyst_controller_node.core.open_loop import OpenLoopSine, OpenLoopSineParams, stepped_sine
+from hyst_experiments.batch import run_batch
+from hyst_controller_node.core.latm_open_loop import OpenLoopSine, OpenLoopSineParams, stepped_sine
 from hyst_controller_node.core.registry import CONTROLLERS
-from hyst_interfaces.params import ParameterError, build
+from hyst_common.params import ParameterError, build
 from hyst_plant_node.core.latm import LatmPlantParams, LatmSimulator
 
 
@@ -37,7 +37,7 @@ def test_characterisation_loop_plays_whole_periods_per_amplitude():
     ctl = OpenLoopSineParams(amplitudes_a=(0.25, 0.5), periods_per_amplitude=1)
     plant = build(LatmPlantParams, {"duration_s": ctl.signal_duration_s,
                                     "backlash.width_a": 0.05})
-    rec = run_direct(LatmSimulator(plant), OpenLoopSine(ctl), LatmSimulator(plant).n_samples)
+    rec = run_batch(LatmSimulator(plant), OpenLoopSine(ctl), LatmSimulator(plant).n_samples)
     amplitude = rec.internals[:, rec.internal_channels.index("ref_amplitude")]
     assert len(rec.t_ns) == 20000
     assert np.count_nonzero(amplitude == 0.25) == np.count_nonzero(amplitude == 0.5) == 10000
@@ -51,8 +51,8 @@ def test_characterisation_loop_plays_whole_periods_per_amplitude():
 def test_batch_path_without_truth_records_the_same_samples():
     ctl = OpenLoopSineParams(amplitudes_a=(0.3,), periods_per_amplitude=1, frequency_hz=10.0)
     plant = build(LatmPlantParams, {"duration_s": 0.1, "backlash.width_a": 0.02})
-    full = run_direct(LatmSimulator(plant), OpenLoopSine(ctl), 1000)
-    lean = run_direct(LatmSimulator(plant), OpenLoopSine(ctl), 1000, truth=False)
+    full = run_batch(LatmSimulator(plant), OpenLoopSine(ctl), 1000)
+    lean = run_batch(LatmSimulator(plant), OpenLoopSine(ctl), 1000, truth=False)
     assert lean.truth.shape == (0, len(full.truth_channels))
     for a, b in ((full.sensors, lean.sensors), (full.commands, lean.commands),
                  (full.internals, lean.internals), (full.t_ns, lean.t_ns)):
@@ -61,8 +61,8 @@ def test_batch_path_without_truth_records_the_same_samples():
 
 def test_batch_characterisation_data_set(tmp_path):
     """hyst_characterise --batch: one run per (dispersion, frequency), the 1 Hz run as named."""
-    from hyst_bringup.characterise import main
-    from hyst_bringup.identification.dataset import load_dataset
+    from hyst_identification.characterise import main
+    from hyst_identification.dataset import load_dataset
 
     sets = ["--set", "hyst_controller.amplitudes_a=[0.3]", "--set",
             "hyst_controller.periods_per_amplitude=1"]

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from hyst_interfaces.params import ParameterError, build
-from hyst_interfaces.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE, COIL1_CURRENT,
+from hyst_common.params import ParameterError, build
+from hyst_common.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE, COIL1_CURRENT,
                                     COIL2_CURRENT, ENCODER_POSITION, LOAD_CELL_FORCE)
 from hyst_plant_node.core.plant import (ACC_FILTERED, ReluctancePlantParams, discretise,
                                         initial_state, plant_step, plant_truth)

@@ -19,14 +19,14 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from hyst_controller_node.core.allocation import split_force
-from hyst_controller_node.core.current import current_for_force, voltage_for_current
+from hyst_controller_node.core.current_compensation import current_for_force, voltage_for_current
 from hyst_controller_node.core.mnn import MnnCompensator, MnnParams
-from hyst_controller_node.core.open_loop import (AmplifierModelParams, OpenLoopSine,
+from hyst_controller_node.core.latm_open_loop import (AmplifierModelParams, OpenLoopSine,
                                                  OpenLoopSineParams, stepped_sine)
 from hyst_controller_node.core.pid import PID_ZERO_STATE, max_derivative_filter_hz, pid_step
 from hyst_controller_node.core.setpoint import (MIN_DISTANCE_M, SetpointParams, plan_setpoint,
                                                 setpoint_array)
-from hyst_interfaces.params import ParameterError, describe
+from hyst_common.params import ParameterError, describe
 
 #: Fixed examples in the test suite (reproducible); random ones when the reliability
 #: report (hyst_reliability) sets HYST_HYPOTHESIS_RANDOM=1 for its repetitions.

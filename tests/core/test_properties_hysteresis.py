@@ -20,7 +20,7 @@ import numpy as np
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from hyst_interfaces.params import ParameterError
+from hyst_common.params import ParameterError
 from hyst_plant_node.core.hysteresis import (HYSTERESIS_MODELS, BacklashSumParams,
                                              BoucWenParams, HysteresisParams,
                                              PrandtlIshlinskiiParams, hysteresis_sequence)

@@ -24,7 +24,7 @@ from hyst_plant_node.core.backlash import play, play_sequence
 from hyst_plant_node.core.jiles_atherton import JaCoreParams, ja_sequence
 from hyst_plant_node.core.lambert_w import (LambertWParams, R0, Y0, lambert_w_initial_state,
                                             lambert_w_step)
-from hyst_interfaces.params import ParameterError, describe
+from hyst_common.params import ParameterError, describe
 from hyst_plant_node.core.sensors import (AccelerometerParams, CurrentSenseParams, EncoderParams,
                                           LoadCellParams, lowpass_factor, quantise)
 

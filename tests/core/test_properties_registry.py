@@ -26,7 +26,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hyst_controller_node.core.registry import CONTROLLERS
-from hyst_interfaces.params import build, describe
+from hyst_common.params import build, describe
 from hyst_plant_node.core.registry import PLANT_MODELS
 
 #: Fixed examples in the test suite (reproducible); random ones when the reliability
@@ -84,15 +84,15 @@ def test_every_plant_variant_stays_finite_under_any_valid_command(name, values, 
 
 
 def _scenarios() -> list[str]:
-    from hyst_bringup.scenarios import config_dir
+    from hyst_experiments.scenarios import config_dir
     return sorted(p.stem for p in Path(config_dir()).glob("*.yaml"))
 
 
 @pytest.mark.parametrize("scenario", _scenarios())
 def test_every_scenario_loop_stays_finite_with_disturbed_sensors(scenario):
     """Sensor samples y (1 + relative n) + spikes of `spike` times the running |y| scale."""
-    from hyst_bringup.batch import scenario_cores
-    from hyst_bringup.scenarios import load_scenario
+    from hyst_experiments.batch import scenario_cores
+    from hyst_experiments.scenarios import load_scenario
     sc = load_scenario(scenario)
     scenario_cores(sc)  # a scenario that cannot be built fails here, once
 
@@ -147,7 +147,7 @@ def test_every_controller_answers_any_finite_sample_finitely(name, data, t0):
 
 def test_every_registered_core_is_exercised_by_a_scenario_or_its_defaults():
     """No registered controller escapes the tests above: a scenario runs it, or its defaults do."""
-    from hyst_bringup.scenarios import load_scenario
+    from hyst_experiments.scenarios import load_scenario
     used = {load_scenario(s).resolved["hyst_controller"]["controller"] for s in _scenarios()}
     assert used <= set(CONTROLLERS)
     for name in set(CONTROLLERS) - used:

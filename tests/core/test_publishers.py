@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from hyst_interfaces import topics
-from hyst_interfaces.publishers import (PENDING_LOOKS, UNKNOWN_NODE, Endpoint,
+from hyst_common import topics
+from hyst_common.publishers import (PENDING_LOOKS, UNKNOWN_NODE, Endpoint,
                                         PublisherCheck, max_publishers)
 
 RUN = bytes(range(12))          # the run's participant (one process or composed graph)

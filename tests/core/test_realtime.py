@@ -1,4 +1,4 @@
-"""Real-time scheduling of the wall-clock threads (hyst_interfaces.realtime; no ROS)."""
+"""Real-time scheduling of the wall-clock threads (hyst_common.realtime; no ROS)."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import time
 
 import pytest
 
-from hyst_interfaces import realtime
-from hyst_interfaces.params import ParameterError
-from hyst_interfaces.realtime import RealtimeParams, RealtimeSession, spin_until
+from hyst_common import realtime
+from hyst_common.params import ParameterError
+from hyst_common.realtime import RealtimeParams, RealtimeSession, spin_until
 
 
 def _fifo_permitted() -> bool:

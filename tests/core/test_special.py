@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy.special import wrightomega
 
-from hyst_interfaces.special import (LANGEVIN_SERIES_LIMIT, langevin, langevin_derivative,
+from hyst_common.special import (LANGEVIN_SERIES_LIMIT, langevin, langevin_derivative,
                                      wright_omega)
 
 

@@ -8,14 +8,14 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from hyst_bringup.bag import read_channel_vectors, read_messages, read_metadata
-from hyst_bringup.recorder_node import RecorderNode
+from hyst_recorder.bag import read_channel_vectors, read_messages, read_metadata
+from hyst_recorder.recorder_node import RecorderNode
 from hyst_controller_node.controller_node import ControllerNode
 from hyst_controller_node.core.registry import CONTROLLERS
-from hyst_interfaces import topics
-from hyst_interfaces.params import ParameterError
-from hyst_interfaces.ros_edge import make_vector, qos_profile, vector_stamp_ns
-from hyst_interfaces.topics import QosSpec
+from hyst_common import topics
+from hyst_common.params import ParameterError
+from hyst_common.ros_edge import make_vector, qos_profile, vector_stamp_ns
+from hyst_common.topics import QosSpec
 from hyst_plant_node.plant_node import PlantNode
 
 pytestmark = pytest.mark.ros
@@ -164,8 +164,8 @@ def test_parameters_read_at_start_reject_runtime_changes(graph, tmp_path, node_c
 def test_a_stray_command_of_other_channels_is_counted_not_fatal(graph, tmp_path, capsys):
     """A command of other channel names after the sample's answer: the plant ignores it
     (stale); the summary and hyst_analyze read the bag and count the stray command."""
-    from hyst_bringup.summary import summarize
-    from hyst_bringup.tools import analyze
+    from hyst_experiments.summary import summarize
+    from hyst_experiments.tools import analyze
 
     class WithStranger(ScriptedController):
         def _on_sensors(self, msg):

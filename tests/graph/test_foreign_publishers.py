@@ -19,14 +19,14 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from hyst_bringup.bag import read_metadata
-from hyst_bringup.bag.reader import iter_raw_messages
-from hyst_bringup.recorder_node import RecorderNode
-from hyst_bringup.tools import bag_info
+from hyst_recorder.bag import read_metadata
+from hyst_recorder.bag.reader import iter_raw_messages
+from hyst_recorder.recorder_node import RecorderNode
+from hyst_recorder.tools import bag_info
 from hyst_controller_node.controller_node import ControllerNode
-from hyst_interfaces import topics
-from hyst_interfaces.ros_edge import make_vector, qos_profile, vector_stamp_ns
-from hyst_interfaces.topics import QosSpec
+from hyst_common import topics
+from hyst_common.ros_edge import make_vector, qos_profile, vector_stamp_ns
+from hyst_common.topics import QosSpec
 from hyst_plant_node.plant_node import PlantNode
 
 pytestmark = pytest.mark.ros

@@ -11,14 +11,14 @@ from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from hyst_bringup import experiment
-from hyst_bringup.bag.reader import iter_raw_messages
-from hyst_bringup.recorder_node import RecorderNode
-from hyst_interfaces import topics
-from hyst_interfaces.ros_edge import (ClockCodec, LocalTap, TappedPublisher, VectorCodec,
+from hyst_experiments import runner as experiment
+from hyst_recorder.bag.reader import iter_raw_messages
+from hyst_recorder.recorder_node import RecorderNode
+from hyst_common import topics
+from hyst_common.ros_edge import (ClockCodec, LocalTap, TappedPublisher, VectorCodec,
                                       make_executor, make_vector, qos_profile, spin_some,
                                       tapped)
-from hyst_interfaces.topics import QosSpec
+from hyst_common.topics import QosSpec
 
 pytestmark = pytest.mark.ros
 

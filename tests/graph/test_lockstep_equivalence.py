@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from hyst_bringup import experiment
-from hyst_bringup.bag import read_channel_vectors
-from hyst_bringup.batch import run_direct, scenario_cores
-from hyst_bringup.scenarios import load_scenario
-from hyst_interfaces import topics
+from hyst_experiments import runner as experiment
+from hyst_recorder.bag import read_channel_vectors
+from hyst_experiments.batch import run_batch, scenario_cores
+from hyst_experiments.scenarios import load_scenario
+from hyst_common import topics
 
 pytestmark = pytest.mark.ros
 
@@ -39,7 +39,7 @@ def test_composed_graph_equals_direct_loop(tmp_path, capsys, scenario, executor,
     assert summary["state"] == "finished"
 
     sim, controller, n = scenario_cores(load_scenario(scenario, overrides))
-    direct = run_direct(sim, controller, n)
+    direct = run_batch(sim, controller, n)
     bag = tmp_path / "run"
     for topic, values, names in [
             (topics.SENSORS, direct.sensors, direct.sensor_channels),

@@ -8,7 +8,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from hyst_interfaces.ros_edge import ClockCodec, VectorCodec, make_vector, vector_stamp_ns
+from hyst_common.ros_edge import ClockCodec, VectorCodec, make_vector, vector_stamp_ns
 
 NAMES = [(), ("a",), ("ab", "abc"), ("encoder_position", "accelerometer", "coil1_current",
                                       "coil2_current"), tuple(f"ch{i}" * (i % 4 + 1)

@@ -7,16 +7,16 @@ import json
 
 import numpy as np
 
-from hyst_bringup import experiment
-from hyst_bringup.bag import read_channel_vectors
-from hyst_bringup.batch import run_direct, scenario_cores
-from hyst_bringup.scenarios import load_scenario
-from hyst_interfaces import topics
+from hyst_experiments import runner as experiment
+from hyst_recorder.bag import read_channel_vectors
+from hyst_experiments.batch import run_batch, scenario_cores
+from hyst_experiments.scenarios import load_scenario
+from hyst_common import topics
 
 
 def graph_equals_batch(tmp_path, capsys, scenario: str, overrides: list[str],
                        with_truth: bool = True):
-    """Run ``scenario`` through the graph into ``tmp_path/run`` and through ``run_direct``.
+    """Run ``scenario`` through the graph into ``tmp_path/run`` and through ``run_batch``.
 
     Every recorded channel vector of ``/bench/sensors``, ``/bench/command``,
     ``/controller/internals`` (and ``/bench/truth`` with ``with_truth``)
@@ -29,7 +29,7 @@ def graph_equals_batch(tmp_path, capsys, scenario: str, overrides: list[str],
     summary = json.loads(capsys.readouterr().out)
     assert summary["state"] == "finished"
     sim, controller, n = scenario_cores(load_scenario(scenario, overrides))
-    direct = run_direct(sim, controller, n)
+    direct = run_batch(sim, controller, n)
     assert len(direct.t_ns) == n == summary["steps"]
     checked = [(topics.SENSORS, direct.sensors, direct.sensor_channels),
                (topics.COMMAND, direct.commands, direct.command_channels),

@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 import yaml
 
-from hyst_bringup.analysis import units
-from hyst_bringup.bag import read_channel_vectors
-from hyst_bringup.tools import analyze
+from hyst_experiments.analysis import units
+from hyst_recorder.bag import read_channel_vectors
+from hyst_experiments.tools import analyze
 from hyst_controller_node.core import (force_controller, lssvm_loop, open_loop,
                                        open_loop_signal, phaser_loop, pi_feedforward,
                                        pseudo_control, stage_controller)
-from hyst_interfaces import topics
+from hyst_common import topics
 from hyst_plant_node.core import hysteretic_stage, latm, plant
 
 ros = pytest.mark.ros

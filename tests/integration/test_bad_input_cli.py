@@ -7,7 +7,7 @@ import subprocess
 
 import pytest
 
-from hyst_bringup import experiment
+from hyst_experiments import runner as experiment
 
 pytestmark = pytest.mark.ros
 

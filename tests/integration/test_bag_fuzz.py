@@ -32,7 +32,8 @@ import yaml
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from hyst_bringup.tools import analyze, bag_info, replay
+from hyst_experiments.tools import analyze
+from hyst_recorder.tools import bag_info, replay
 
 pytestmark = pytest.mark.ros
 

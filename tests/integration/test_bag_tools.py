@@ -17,12 +17,13 @@ import yaml
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from hyst_bringup.analysis import registry
-from hyst_bringup.bag import iter_raw_messages, read_channel_vectors
-from hyst_bringup.tools import analyze, bag_info, replay
-from hyst_bringup.tools.controller_check import check_controller
-from hyst_bringup.tools.replay import ReplayOptions, clock_stamp_ns, timed
-from hyst_interfaces import topics
+from hyst_experiments.analysis import registry
+from hyst_recorder.bag import iter_raw_messages, read_channel_vectors
+from hyst_experiments.tools import analyze
+from hyst_recorder.tools import bag_info, replay
+from hyst_recorder.tools.controller_check import check_controller
+from hyst_recorder.tools.replay import ReplayOptions, clock_stamp_ns, timed
+from hyst_common import topics
 
 pytestmark = pytest.mark.ros
 
@@ -179,8 +180,8 @@ def test_replay_publishes_selected_remapped_topics(runs):
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
 
-    from hyst_interfaces.ros_edge import qos_profile
-    from hyst_interfaces.topics import QosSpec
+    from hyst_common.ros_edge import qos_profile
+    from hyst_common.topics import QosSpec
 
     _, a, _ = runs
     got: dict[str, list[bytes]] = {"/replayed/sensors": [], topics.COMMAND: [],
@@ -363,7 +364,7 @@ def test_repair_keeps_every_original_and_swaps_in_only_complete_files(hostile, t
     # a second repair refuses to overwrite the originals; a failing one changes nothing
     (hostile / "a_0.mcap.orig").rename(hostile / "kept")
     with pytest.raises(FileExistsError, match="metadata.yaml.orig"):
-        from hyst_bringup.bag.repair import repair_bag
+        from hyst_recorder.bag.repair import repair_bag
         repair_bag(hostile, force=True)
     (hostile / "metadata.yaml.orig").unlink()
     _flip(hostile)

@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from hyst_bringup.results import compare
-from hyst_bringup.results.compare import cases, tune
+from hyst_results import compare
+from hyst_results.compare import cases, tune
 from hyst_controller_node.core.registry import CONTROLLERS
 
 PLANTS = {p.name: p for p in compare.PLANTS}
@@ -41,7 +41,7 @@ def test_tuning_reference_is_not_a_test_reference():
 
 def test_committed_tuned_scenarios_are_for_their_plant():
     """Every applicable (controller, plant) has a tuned file whose plant is that plant."""
-    from hyst_bringup.scenarios import PLANT, load_scenario
+    from hyst_experiments.scenarios import PLANT, load_scenario
     for p in compare.PLANTS:
         if p.tuning_reference is None:
             continue
@@ -58,9 +58,9 @@ def test_committed_tuned_scenarios_are_for_their_plant():
 
 
 def test_run_case_is_the_batch_path_of_its_scenario(tmp_path):
-    """The metrics of a case are those of its scenario file run by run_direct."""
-    from hyst_bringup.batch import run_direct, scenario_cores
-    from hyst_bringup.scenarios import load_scenario
+    """The metrics of a case are those of its scenario file run by run_batch."""
+    from hyst_experiments.batch import run_batch, scenario_cores
+    from hyst_experiments.scenarios import load_scenario
     from hyst_controller_node.core.references import ReferenceParams, reference
     plant = PLANTS["piezo_pi"]
     ref = plant.references[1]
@@ -70,7 +70,7 @@ def test_run_case_is_the_batch_path_of_its_scenario(tmp_path):
     row = compare.run_case(variant, plant, ref, tmp_path, 1.0, values, name)
     assert row["status"] == "ok", row["reason"]
     sc = load_scenario(str(compare.case_scenario(variant, plant, ref, tmp_path, 1.0, values)))
-    rec = run_direct(*scenario_cores(sc))
+    rec = run_batch(*scenario_cores(sc))
     t = rec.t_ns * 1e-9
     rp = ReferenceParams(**{k: (tuple(v) if isinstance(v, list) else v)
                             for k, v in ref.values.items()})
@@ -82,7 +82,7 @@ def test_run_case_is_the_batch_path_of_its_scenario(tmp_path):
 
 def test_grid_search_and_tuned_scenario(tmp_path):
     """A two-point PID grid on the example plant picks the lower RMSE; the file loads."""
-    from hyst_bringup.scenarios import CONTROLLER, load_scenario
+    from hyst_experiments.scenarios import CONTROLLER, load_scenario
     plant = PLANTS["backlash_sum_example"]
     short = cases.RefCase("short tuning", plant.tuning_reference.values, 3.0)
     plant3 = dataclasses.replace(plant, tuning_reference=short)

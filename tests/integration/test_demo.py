@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hyst_bringup import demo
-from hyst_bringup.analysis.reluctance import stage_signals
-from hyst_bringup.bag import read_channel_vectors
-from hyst_interfaces import topics
+from hyst_experiments import demo
+from hyst_experiments.analysis.reluctance import stage_signals
+from hyst_recorder.bag import read_channel_vectors
+from hyst_common import topics
 
 pytestmark = pytest.mark.ros
 

@@ -18,7 +18,7 @@ def held_domain():
     """Domain :data:`HELD` reserved by another process (not an ancestor of the tools)."""
     holder = subprocess.Popen(
         [sys.executable, "-c", "import time\n"
-         "from hyst_interfaces.domains import reserve_domain_id\n"
+         "from hyst_common.domains import reserve_domain_id\n"
          f"r = reserve_domain_id({HELD}); print(r.domain_id, flush=True); time.sleep(60)"],
         stdout=subprocess.PIPE, text=True)
     try:

@@ -13,12 +13,12 @@ import subprocess
 import numpy as np
 import pytest
 
-from hyst_bringup.analysis.latm import metrics
-from hyst_bringup.bag import read_channel_vectors
-from hyst_bringup.batch import run_direct, scenario_cores
-from hyst_bringup.identification.dataset import load_dataset
-from hyst_bringup.scenarios import load_scenario
-from hyst_interfaces import topics
+from hyst_experiments.analysis.latm import metrics
+from hyst_recorder.bag import read_channel_vectors
+from hyst_experiments.batch import run_batch, scenario_cores
+from hyst_identification.dataset import load_dataset
+from hyst_experiments.scenarios import load_scenario
+from hyst_common import topics
 
 pytestmark = pytest.mark.ros
 
@@ -55,7 +55,7 @@ def test_bags_hold_the_expected_samples_per_amplitude(characterised):
 def test_graph_samples_equal_the_batch_loop(characterised):
     overrides = SETS + ["hyst_plant.duration_s=2.0", "hyst_plant.backlash.width_a=0.05"]
     sim, controller, n = scenario_cores(load_scenario("latm_characterise", overrides))
-    direct = run_direct(sim, controller, n)
+    direct = run_batch(sim, controller, n)
     for topic, values in ((topics.SENSORS, direct.sensors), (topics.TRUTH, direct.truth),
                           (topics.COMMAND, direct.commands)):
         recorded = read_channel_vectors(characterised / "d50mA", topic)

@@ -7,13 +7,13 @@ import json
 import numpy as np
 import pytest
 
-from hyst_bringup import experiment
-from hyst_bringup.analysis.latm_control import metrics, plots
-from hyst_bringup.bag import read_channel_vectors
-from hyst_bringup.batch import run_direct, scenario_cores
-from hyst_bringup.results import latm as sweep
-from hyst_bringup.scenarios import load_scenario
-from hyst_interfaces import topics
+from hyst_experiments import runner as experiment
+from hyst_experiments.analysis.latm_control import metrics, plots
+from hyst_recorder.bag import read_channel_vectors
+from hyst_experiments.batch import run_batch, scenario_cores
+from hyst_results import latm as sweep
+from hyst_experiments.scenarios import load_scenario
+from hyst_common import topics
 
 pytestmark = pytest.mark.ros
 
@@ -26,7 +26,7 @@ def _graph_equals_batch(tmp_path, capsys, scenario: str, overrides: list[str]) -
     summary = json.loads(capsys.readouterr().out)
     assert summary["state"] == "finished"
     sim, controller, n = scenario_cores(load_scenario(scenario, overrides))
-    direct = run_direct(sim, controller, n)
+    direct = run_batch(sim, controller, n)
     for topic, values, names in [
             (topics.SENSORS, direct.sensors, direct.sensor_channels),
             (topics.TRUTH, direct.truth, direct.truth_channels),

@@ -23,9 +23,9 @@ from pathlib import Path
 
 import pytest
 
-from hyst_bringup.bag import read_metadata
-from hyst_bringup.bag.completeness import bag_completeness
-from hyst_interfaces import topics
+from hyst_recorder.bag import read_metadata
+from hyst_recorder.bag.completeness import bag_completeness
+from hyst_common import topics
 
 pytestmark = pytest.mark.ros
 

@@ -18,9 +18,9 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from hyst_bringup.batch import run_direct, scenario_cores
-from hyst_bringup.scenarios import load_scenario
-from hyst_interfaces import topics
+from hyst_experiments.batch import run_batch, scenario_cores
+from hyst_experiments.scenarios import load_scenario
+from hyst_common import topics
 
 pytestmark = pytest.mark.ros
 
@@ -43,7 +43,7 @@ def run(process_run):
     """The run's summary, bag, the batch path's record of the same samples, samples."""
     proc, bags = process_run
     sim, controller, n = scenario_cores(load_scenario(SCENARIO))
-    return json.loads(proc.stdout), bags / "run", run_direct(sim, controller, n), n
+    return json.loads(proc.stdout), bags / "run", run_batch(sim, controller, n), n
 
 
 def test_summary(run):
@@ -134,7 +134,7 @@ def test_mcap_stream_reader_sees_ros2_profile_and_schemas(run):
 
 
 def test_the_wait_set_ping_pong_baseline_runs_in_two_processes():
-    from hyst_bringup.bench.pingpong import WAIT_SET, measure
+    from hyst_benchmarks.pingpong import WAIT_SET, measure
 
     r = measure(2, WAIT_SET, True, n=200)
     assert r.error == "" and r.round_trips_per_s > 0

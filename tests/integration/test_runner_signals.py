@@ -15,7 +15,7 @@ import time
 import pytest
 from rosbags.rosbag2 import Reader
 
-from hyst_interfaces.domains import DomainBusy, reserve_domain_id
+from hyst_common.domains import DomainBusy, reserve_domain_id
 
 pytestmark = pytest.mark.ros
 

@@ -7,8 +7,8 @@ import subprocess
 
 import pytest
 
-from hyst_bringup.bag import read_channel_vectors, read_messages
-from hyst_interfaces import topics
+from hyst_recorder.bag import read_channel_vectors, read_messages
+from hyst_common import topics
 
 pytestmark = pytest.mark.ros
 

@@ -1,4 +1,4 @@
-"""Faults injected into the bench's separate processes (see hyst_bringup.reliability.faults).
+"""Faults injected into the bench's separate processes (see hyst_reliability.faults).
 
 Each scenario kills a node or drops messages and checks what the issue
 specifies: the plant's safe state and exit codes, the controller's sensor
@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import pytest
 
-from hyst_bringup.reliability.faults import FAULTS, STRESS_FAULTS
+from hyst_reliability.faults import FAULTS, STRESS_FAULTS
 
 pytestmark = pytest.mark.ros
 

@@ -22,10 +22,10 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from hyst_controller_node.controller_node import ControllerNode
-from hyst_interfaces import topics
-from hyst_interfaces.params import ParameterError
-from hyst_interfaces.ros_edge import make_vector, qos_profile, vector_stamp_ns
-from hyst_interfaces.topics import QosSpec
+from hyst_common import topics
+from hyst_common.params import ParameterError
+from hyst_common.ros_edge import make_vector, qos_profile, vector_stamp_ns
+from hyst_common.topics import QosSpec
 from hyst_plant_node.plant_node import PlantNode
 
 pytestmark = pytest.mark.ros

@@ -15,7 +15,7 @@ import subprocess
 
 import pytest
 
-from hyst_bringup.reliability.netns import (TwoHosts, netem_unavailable, netns_unavailable,
+from hyst_reliability.netns import (TwoHosts, netem_unavailable, netns_unavailable,
                                             relay_unavailable, split_run)
 
 pytestmark = pytest.mark.ros

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from hyst_bringup.reliability.faults import FAULTS, FaultOutcome
-from hyst_bringup.reliability.report import LOCKSTEP_FAULTS, SUITES, Tally, render
+from hyst_reliability.faults import FAULTS, FaultOutcome
+from hyst_reliability.report import LOCKSTEP_FAULTS, SUITES, Tally, render
 
 
 def test_tally_counts_survivals_losses_and_failed_checks():

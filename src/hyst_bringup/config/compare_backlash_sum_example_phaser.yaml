@@ -1,6 +1,6 @@
 # Tuned scenario of the comparison (docs/results/compare.md): controller
 # `phaser` on the plant `backlash_sum_example` (example plant of the hysteretic-operator paper: 50 backlash operators, normalised units (docs/models/backlash_sum.md)).
-# Written by `hyst_compare --identify` (src/hyst_bringup/hyst_bringup/results/compare/tune.py);
+# Written by `hyst_compare --identify` (src/hyst_results/hyst_results/compare/tune.py);
 # do not edit by hand. Model files identified on open-loop runs of this plant;
 # gains chosen on the tuning reference below ("tuning: reversals 0.3 Hz, 0.4"), which is none of the
 # comparison's test references. `hyst_compare` takes the controller values from

@@ -1,6 +1,6 @@
 # Tuned scenario of the comparison (docs/results/compare.md): controller
 # `phaser` on the plant `piezo_pi` (piezo stage of the LS-SVM paper, Prandtl-Ishlinskii hysteresis (docs/models/piezo.md)).
-# Written by `hyst_compare --identify` (src/hyst_bringup/hyst_bringup/results/compare/tune.py);
+# Written by `hyst_compare --identify` (src/hyst_results/hyst_results/compare/tune.py);
 # do not edit by hand. Model files identified on open-loop runs of this plant;
 # gains chosen on the tuning reference below ("tuning: reversals 2 Hz, 12 um"), which is none of the
 # comparison's test references. `hyst_compare` takes the controller values from

@@ -7,7 +7,7 @@ The equivalent of ``hyst_experiment <scenario> --launch process``::
         clock_mode:=wallclock
 
 Each node reads its own section of ``config/<scenario>.yaml``, with the
-values the runner sets over it (:func:`hyst_bringup.experiment.runtime_values`);
+values the runner sets over it (:func:`hyst_experiments.runner.runtime_values`);
 the recorder writes ``bags/<run_name>``. Unlike the runner, launch does not stop the
 controller when the run ends: stop it with Ctrl-C once the recorder exits.
 """
@@ -20,7 +20,7 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from hyst_bringup.experiment import runtime_values
+from hyst_experiments.runner import runtime_values
 
 
 def _nodes(context):
@@ -32,7 +32,7 @@ def _nodes(context):
         get_package_share_directory("hyst_bringup"), "config", scenario + ".yaml")
     values = runtime_values(clock_mode, "process", bags_dir, run_name)
     return [
-        Node(package="hyst_bringup", executable="recorder", name="hyst_recorder",
+        Node(package="hyst_recorder", executable="recorder", name="hyst_recorder",
              parameters=[params, values["hyst_recorder"]], output="screen"),
         Node(package="hyst_controller_node", executable="controller_node",
              name="hyst_controller", parameters=[params, values["hyst_controller"]],

@@ -37,14 +37,14 @@ wall time between two samples (``sample_interval_max_s``).
 With ``realtime_thread`` (the runner sets it for wall-clock runs and for
 process launches) the sensor samples are taken and answered by a thread of
 the node's own, the moment they come, from a subscription that no executor
-serves (:class:`~hyst_interfaces.ros_edge.RealtimeInput`; best effort unless
+serves (:class:`~hyst_common.ros_edge.RealtimeInput`; best effort unless
 ``realtime_best_effort`` is false, as the runner sets it for lockstep runs,
 where a lost sample would stall the loop), under ``SCHED_FIFO`` where
-permitted (:class:`~hyst_interfaces.realtime.RealtimeSession`,
+permitted (:class:`~hyst_common.realtime.RealtimeSession`,
 ``realtime.*``); a runtime parameter change waits for the step in progress.
 
 Messages of the fixed channel layout are parsed and serialised by
-:class:`~hyst_interfaces.ros_edge.VectorCodec` (no per-message rclpy
+:class:`~hyst_common.ros_edge.VectorCodec` (no per-message rclpy
 conversion); a sensor message of another layout is deserialised and looked
 up by channel name.
 """
@@ -67,14 +67,14 @@ from sensor_msgs.msg import JointState
 
 from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_controller_node.node_params import ControllerNodeParams
-from hyst_interfaces import topics
-from hyst_interfaces.console import console_main, node_description
-from hyst_interfaces.realtime import RealtimeSession
-from hyst_interfaces.ros_edge import (LocalTap, PublisherWatch, RealtimeInput, VectorCodec,
+from hyst_common import topics
+from hyst_common.console import console_main, node_description
+from hyst_common.realtime import RealtimeSession
+from hyst_common.ros_edge import (LocalTap, PublisherWatch, RealtimeInput, VectorCodec,
                                       declare_parameter_set, qos_profile, run_node, tapped,
                                       vector_stamp_ns, watch_parameter_set)
-from hyst_interfaces.stamps import ns_to_s, split_ns
-from hyst_interfaces.topics import QosSpec
+from hyst_common.stamps import ns_to_s, split_ns
+from hyst_common.topics import QosSpec
 
 #: Controller states on /diagnostics (key ``state``).
 STATE_WAITING, STATE_RUNNING, STATE_SENSOR_TIMEOUT = "waiting", "running", "sensor_timeout"
@@ -108,7 +108,7 @@ class ControllerNode(Node):
 
     def __init__(self, tap: LocalTap | None = None, **kwargs) -> None:
         """``tap``: also hand every published message to a recorder in this process
-        (:class:`~hyst_interfaces.ros_edge.LocalTap`, composed graphs); ``kwargs`` go to
+        (:class:`~hyst_common.ros_edge.LocalTap`, composed graphs); ``kwargs`` go to
         :class:`rclpy.node.Node`."""
         super().__init__("hyst_controller", **kwargs)
         self.node_params: ControllerNodeParams = declare_parameter_set(self, ControllerNodeParams)

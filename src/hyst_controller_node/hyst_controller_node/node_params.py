@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from hyst_controller_node.core.registry import CONTROLLERS
-from hyst_interfaces.params import group, param, parameter_set
-from hyst_interfaces.realtime import RealtimeParams
+from hyst_common.params import group, param, parameter_set
+from hyst_common.realtime import RealtimeParams
 
 
 @parameter_set(prefix="fault_injection")
@@ -47,5 +47,5 @@ class ControllerNodeParams:
                                        "waits for every answer, needs)")
     publisher_check: bool = param(True, "treat a publisher the run did not start on "
                                   "/bench/sensors or /diagnostics as a fault: 0 V answers, "
-                                  "state foreign_publisher (hyst_interfaces.publishers)")
+                                  "state foreign_publisher (hyst_common.publishers)")
     realtime: RealtimeParams = group(RealtimeParams)

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from hyst_interfaces.params import ParameterError, group, param, parameter_set
-from hyst_interfaces.realtime import RealtimeParams
+from hyst_common.params import ParameterError, group, param, parameter_set
+from hyst_common.realtime import RealtimeParams
 from hyst_plant_node.core.registry import PLANT_MODELS
 
 
@@ -61,7 +61,7 @@ class BenchParams:
                           "tens of microseconds late)", "s", 0.0, 0.01)
     publisher_check: bool = param(True, "treat a publisher the run did not start on a bench "
                                   "topic as a fault: safe state, state foreign_publisher "
-                                  "(hyst_interfaces.publishers)")
+                                  "(hyst_common.publishers)")
     realtime: RealtimeParams = group(RealtimeParams)
 
     def validate(self) -> None:

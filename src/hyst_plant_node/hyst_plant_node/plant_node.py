@@ -12,7 +12,7 @@ messages at the edge. Two clocks:
     time) ends the run with state ``command_timeout``. With
     ``bench.lockstep_thread`` (the runner sets it for process launches) a
     thread of the node's own takes the commands from a subscription that no
-    executor serves (:class:`~hyst_interfaces.ros_edge.RealtimeInput`,
+    executor serves (:class:`~hyst_common.ros_edge.RealtimeInput`,
     reliable) and answers each with the next sample; the executor serves the
     timers and the status.
 ``wallclock``
@@ -25,14 +25,14 @@ messages at the edge. Two clocks:
     ``bench.max_missed_commands`` consecutive misses end the run with state
     ``command_timeout``. The loop thread takes the commands itself, as they
     come, from a subscription that no executor serves
-    (:class:`~hyst_interfaces.ros_edge.RealtimeInput`), and runs under
+    (:class:`~hyst_common.ros_edge.RealtimeInput`), and runs under
     ``SCHED_FIFO`` where permitted
-    (:class:`~hyst_interfaces.realtime.RealtimeSession`, ``bench.realtime.*``);
+    (:class:`~hyst_common.realtime.RealtimeSession`, ``bench.realtime.*``);
     the running status is published by the executor, off the loop.
 
 Flow control (lockstep, ``bench.recorder_window`` W > 0): every recorder
 publishes how many samples it holds on every per-sample topic
-(:data:`~hyst_interfaces.topics.RECORDER_PROGRESS`). The plant starts only
+(:data:`~hyst_common.topics.RECORDER_PROGRESS`). The plant starts only
 when every recorder it has matched has said so (its readers are matched) and
 its own writers are matched, and it publishes sample *k* only once every one
 of them holds sample *k - W*; otherwise it holds the sample until the progress
@@ -58,14 +58,14 @@ timing (:class:`TickTimes`): achieved period (``period_mean_s``, ``_min_s``,
 (``exec_min_s``, ``exec_mean_s``, ``exec_max_s``, final: ``exec_p99_s``).
 
 The sensor, truth and clock messages are serialised, and the commands
-parsed, by the codecs of :mod:`hyst_interfaces.ros_edge` (fixed layout, no
+parsed, by the codecs of :mod:`hyst_common.ros_edge` (fixed layout, no
 per-message rclpy conversion); a command of another layout is deserialised.
 
 A command with a NaN, an infinity, a wrong channel list or a value beyond
 the amplifier's input range latches the plant's safe state (0 V on every
 amplifier) and ends the run with state ``safe_stop``. A publisher the run did
 not start on any bench topic (``bench.publisher_check``, a graph poll of
-:class:`~hyst_interfaces.ros_edge.PublisherWatch`), or a command taken while
+:class:`~hyst_common.ros_edge.PublisherWatch`), or a command taken while
 the command subscription is matched with more than one publisher (not
 applied), latches the safe state too and ends the run with state
 ``foreign_publisher`` (exit code 7). Every end publishes a
@@ -91,14 +91,14 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
-from hyst_interfaces import topics
-from hyst_interfaces.console import console_main, node_description
-from hyst_interfaces.realtime import RealtimeSession, spin_until
-from hyst_interfaces.ros_edge import (ClockCodec, LocalTap, PublisherWatch, RealtimeInput,
+from hyst_common import topics
+from hyst_common.console import console_main, node_description
+from hyst_common.realtime import RealtimeSession, spin_until
+from hyst_common.ros_edge import (ClockCodec, LocalTap, PublisherWatch, RealtimeInput,
                                       VectorCodec, declare_parameter_set, qos_profile, run_node,
                                       tapped, vector_stamp_ns)
-from hyst_interfaces.stamps import split_ns
-from hyst_interfaces.topics import QosSpec
+from hyst_common.stamps import split_ns
+from hyst_common.topics import QosSpec
 from hyst_plant_node.core.registry import PLANT_MODELS
 from hyst_plant_node.node_params import BenchParams, PlantSelection
 
@@ -228,7 +228,7 @@ class PlantNode(Node):
 
     def __init__(self, tap: LocalTap | None = None, **kwargs) -> None:
         """``tap``: also hand every published message to a recorder in this process
-        (:class:`~hyst_interfaces.ros_edge.LocalTap`, composed graphs); ``kwargs`` go to
+        (:class:`~hyst_common.ros_edge.LocalTap`, composed graphs); ``kwargs`` go to
         :class:`rclpy.node.Node`."""
         super().__init__("hyst_plant", **kwargs)
         self.bench: BenchParams = declare_parameter_set(self, BenchParams, "bench")
@@ -555,12 +555,12 @@ class PlantNode(Node):
         """The real-time loop: one tick per sample, paced by the monotonic clock.
 
         Between ticks the thread handles the commands as they come
-        (:class:`~hyst_interfaces.ros_edge.RealtimeInput`, no executor) until
+        (:class:`~hyst_common.ros_edge.RealtimeInput`, no executor) until
         ``bench.spin_s`` before the next tick, then busy-waits to it. A tick
         applies the answer to the previous sample (or counts a miss), integrates,
         publishes the sample and is timed; it overruns when it ends after the next
         tick's scheduled time, and the ticks already past are skipped. The thread
-        runs under :class:`~hyst_interfaces.realtime.RealtimeSession`
+        runs under :class:`~hyst_common.realtime.RealtimeSession`
         (``bench.realtime.*``); the periodic status is published by the executor.
         """
         period = self._dt_ns * 1e-9

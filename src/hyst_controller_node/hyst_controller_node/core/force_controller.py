@@ -26,10 +26,10 @@ from __future__ import annotations
 
 import bisect
 
-from hyst_interfaces.params import ParameterError, group, param, parameter_set
-from hyst_interfaces.topics import AMP1_VOLTAGE, LOAD_CELL_FORCE
+from hyst_common.params import ParameterError, group, param, parameter_set
+from hyst_common.topics import AMP1_VOLTAGE, LOAD_CELL_FORCE
 
-from .current import (COMPENSATION_KINDS, current_for_force, make_compensator,
+from .current_compensation import (COMPENSATION_KINDS, current_for_force, make_compensator,
                       voltage_for_current)
 from .mnn import MnnParams
 

@@ -44,7 +44,7 @@ sigmoid hidden units (the paper's 12), one linear output::
     z_n = (z - z_mean) / z_scale                  z = (x, h)
     y   = y_mean + y_scale (w2 . sigmoid(W1 z_n + b1) + b2)
 
-trained with torch in :mod:`hyst_bringup.identification.operator_nn`; the
+trained with torch in :mod:`hyst_identification.operator_nn`; the
 numpy inference here matches the torch network to 1e-6 (tested).
 
 Model file (:func:`load_operator_nn_model`): ``.npz`` with ``format =

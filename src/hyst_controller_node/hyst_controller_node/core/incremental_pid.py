@@ -42,7 +42,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from hyst_interfaces.params import param, parameter_set
+from hyst_common.params import param, parameter_set
 
 IncrementalPidState = tuple[float, float, float]
 """``(u(k-1), e(k-1), e(k-2))``: last (limited) output [V], last two errors [m]."""

@@ -25,7 +25,7 @@ max_angle_step)`` equal steps (``delta`` fixed over the move): like the
 direct model it is rate independent.
 
 The Langevin function and its derivative use their Taylor series below
-``|x| = 0.1`` (the closed forms cancel there): :mod:`hyst_interfaces.special`,
+``|x| = 0.1`` (the closed forms cancel there): :mod:`hyst_common.special`,
 shared with the plant's model without importing it (the controller never
 imports plant code). The slope is one kernel (:func:`ja_inverse_slope_of`),
 called by the RK4 kernel (:func:`ja_inverse_advance_of`) that the
@@ -44,8 +44,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hyst_interfaces.jit import kernel
-from hyst_interfaces.special import langevin, langevin_derivative
+from hyst_common.jit import kernel
+from hyst_common.special import langevin, langevin_derivative
 
 from .model_files import ModelFileError, read_model_file
 

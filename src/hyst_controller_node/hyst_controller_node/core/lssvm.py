@@ -32,7 +32,7 @@ support vector in an LS-SVM, so the count is set by subsampling)::
 
 ``gamma`` (regularisation) and ``sigma2`` (kernel width) are the
 hyper-parameters the identification finds by PSO
-(``hyst_bringup.identification.lssvm_fit``).
+(``hyst_identification.lssvm_fit``).
 
 Cost per sample in the loop: the ``n`` stop updates and one kernel row of
 ``N`` entries, ``O(N (n + 1))`` multiply-adds (``N = 600``, ``n = 55``: about

@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hyst_interfaces.params import ParameterError, group, param, parameter_set
+from hyst_common.params import ParameterError, group, param, parameter_set
 
 from .incremental_pid import (INCREMENTAL_PID_ZERO_STATE, IncrementalPidGains,
                               incremental_pid_step)

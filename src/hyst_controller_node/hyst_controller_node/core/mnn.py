@@ -70,10 +70,10 @@ paper's unnormalised update.
 Implementation
 --------------
 ``n`` independent nets (one per actuator) are stepped by one compiled kernel,
-:func:`mnn_step` (:mod:`hyst_interfaces.jit`): the update law above, then the
+:func:`mnn_step` (:mod:`hyst_common.jit`): the update law above, then the
 forward pass, each net on its own weights, history, output limit and
 learning gate. :class:`MnnCompensator` holds the arrays and is the
-controller's :class:`~hyst_controller_node.core.current.CurrentCompensator`.
+controller's :class:`~hyst_controller_node.core.current_compensation.CurrentCompensator`.
 """
 
 from __future__ import annotations
@@ -82,8 +82,8 @@ import math
 
 import numpy as np
 
-from hyst_interfaces.jit import kernel
-from hyst_interfaces.params import param, parameter_set
+from hyst_common.jit import kernel
+from hyst_common.params import param, parameter_set
 
 #: Inputs of the net before the constant: F_d(k), F_d(k-1), F(k), F(k-1).
 N_INPUTS = 4
@@ -273,7 +273,7 @@ def mnn_step(k: int, f_demand: np.ndarray, f_measured: np.ndarray, i_demand: np.
 class MnnCompensator:
     """``n`` independent adaptive MNN compensators, one per actuator (module docstring).
 
-    Implements :class:`~hyst_controller_node.core.current.CurrentCompensator`;
+    Implements :class:`~hyst_controller_node.core.current_compensation.CurrentCompensator`;
     :meth:`step` calls the kernel :func:`mnn_step`.
 
     Parameters

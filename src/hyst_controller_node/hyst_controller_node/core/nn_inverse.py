@@ -40,7 +40,7 @@ Then::
     z_n = (z - x_mean) / x_scale
     i   = y_mean + y_scale * (w2 . tanh(W1 z_n + b1) + b2)
 
-The network is trained with torch in ``hyst_bringup.identification.nn_train``;
+The network is trained with torch in ``hyst_identification.nn_train``;
 the control loop runs this dependency-light path (float64), which matches
 the torch network to 1e-6 relative (a test checks it on the test set).
 
@@ -67,7 +67,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hyst_interfaces.jit import kernel
+from hyst_common.jit import kernel
 
 from .model_files import ModelFileError, read_model_file
 

@@ -10,7 +10,7 @@ command. Defaults: the hysteretic stage (``drive_voltage``,
 ``displacement``, -20 .. 120 V), a 1 Hz sine of 70 V around 50 V (the piezo
 stage's whole drive range).
 
-Unlike :mod:`.open_loop` (the LATM's current signal on fixed channels),
+Unlike :mod:`.latm_open_loop` (the LATM's current signal on fixed channels),
 this driver names its channels by parameter, so it serves every SISO
 plant.
 """
@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hyst_interfaces.params import group, param, parameter_set
+from hyst_common.params import group, param, parameter_set
 
 from .references import REFERENCE_KINDS, SINE, ReferenceParams, reference, reference_duration_s
 from .siso import SisoIoParams, clamp_command

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hyst_interfaces.params import group, param, parameter_set
+from hyst_common.params import group, param, parameter_set
 
 from .incremental_pid import IncrementalPidGains, incremental_pid_state, incremental_pid_step
 from .phaser import PhaserFilter, load_phaser_model

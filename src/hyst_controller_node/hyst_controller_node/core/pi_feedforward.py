@@ -40,12 +40,12 @@ from __future__ import annotations
 
 import math
 
-from hyst_interfaces.params import ParameterError, group, param, parameter_set
-from hyst_interfaces.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
+from hyst_common.params import ParameterError, group, param, parameter_set
+from hyst_common.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
 
 from .ja_inverse import JaInverse, load_ja_model
 from .nn_inverse import NnInverse, load_nn_model
-from .open_loop import AmplifierModelParams, segment_index
+from .latm_open_loop import AmplifierModelParams, segment_index
 
 #: The paper's gains read as mV per degree, in SI (see the module docstring).
 PAPER_KP_A_PER_RAD = 20e-3 * 0.05 * 180.0 / math.pi

@@ -65,7 +65,7 @@ import math
 
 import numpy as np
 
-from hyst_interfaces.params import group, param, parameter_set
+from hyst_common.params import group, param, parameter_set
 
 from .hysteretic_operator import HystereticOperator, sigmoid
 from .model_files import ModelFileError, read_model_file

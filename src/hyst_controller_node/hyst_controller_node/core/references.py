@@ -56,9 +56,9 @@ import math
 
 import numpy as np
 
-from hyst_interfaces.params import ParameterError, param, parameter_set
+from hyst_common.params import ParameterError, param, parameter_set
 
-from .open_loop import segment_index
+from .latm_open_loop import segment_index
 
 CONSTANT, SINE, STEPPED_SINE, STEPS = "constant", "sine", "stepped_sine", "steps"
 REVERSALS, DECAYING_SINE, SIN_MINUS_COS = "reversals", "decaying_sine", "sin_minus_cos"

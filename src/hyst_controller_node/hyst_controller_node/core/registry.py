@@ -13,7 +13,7 @@ from typing import Any, Callable
 
 from .force_controller import ForceController, ForceControllerParams
 from .lssvm_loop import LssvmLoop, LssvmLoopParams
-from .open_loop import OpenLoopSine, OpenLoopSineParams
+from .latm_open_loop import OpenLoopSine, OpenLoopSineParams
 from .open_loop_signal import OpenLoopSignal, OpenLoopSignalParams
 from .phaser_loop import PhaserLoop, PhaserLoopParams
 from .pi_feedforward import LatmPiController, LatmPiParams

@@ -52,7 +52,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hyst_interfaces.params import ParameterError, param, parameter_set
+from hyst_common.params import ParameterError, param, parameter_set
 
 
 @parameter_set

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hyst_interfaces.params import ParameterError, param, parameter_set
+from hyst_common.params import ParameterError, param, parameter_set
 
 #: Shortest move the planner accepts besides none [m]: below it the peak
 #: velocity and acceleration of the plan underflow (a 5e-324 m move divided

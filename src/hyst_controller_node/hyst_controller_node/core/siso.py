@@ -27,8 +27,8 @@ hysteretic_stage``): sensor ``displacement`` [m], command ``drive_voltage``
 
 from __future__ import annotations
 
-from hyst_interfaces.params import ParameterError, param, parameter_set
-from hyst_interfaces.topics import DISPLACEMENT, DRIVE_VOLTAGE
+from hyst_common.params import ParameterError, param, parameter_set
+from hyst_common.topics import DISPLACEMENT, DRIVE_VOLTAGE
 
 #: Piezo amplifier input range of the LS-SVM paper's stage, V.
 PIEZO_COMMAND_MIN_V = -20.0

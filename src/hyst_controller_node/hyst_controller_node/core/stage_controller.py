@@ -10,7 +10,7 @@ Per sample ``t`` with the measured position ``x`` and acceleration ``a_m``:
 4. gaps at the predicted position ``x_p = x + r(t + t_lead) - r(t)``:
    ``gap1 = gap1_0 - x_p``, ``gap2 = gap2_0 + x_p`` (floored at
    ``limits.min_gap_m``); nonlinear current compensation
-   ``i_d = gap sqrt(F / k_hat)`` per actuator (:mod:`.current`). Without the
+   ``i_d = gap sqrt(F / k_hat)`` per actuator (:mod:`.current_compensation`). Without the
    prediction the gap is 1.5 samples old: at 10 mm/s that is 7.5 um, a
    force error of ``2 F0 * 7.5 um / 50 um = 4.5 N`` on actuator 2;
 5. current compensator ``i_c`` per actuator (``none``: 0; ``mnn``: one
@@ -60,12 +60,12 @@ ends of the stroke; these gains (``kp = 4.5e5 N/m``) would then be unstable ther
 
 from __future__ import annotations
 
-from hyst_interfaces.params import ParameterError, group, param, parameter_set
-from hyst_interfaces.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE,
+from hyst_common.params import ParameterError, group, param, parameter_set
+from hyst_common.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE,
                                     ENCODER_POSITION)
 
 from .allocation import split_force
-from .current import (COMPENSATION_KINDS, current_for_force, make_compensator,
+from .current_compensation import (COMPENSATION_KINDS, current_for_force, make_compensator,
                       voltage_for_current)
 from .mnn import MnnParams
 from .pid import PID_ZERO_STATE, max_derivative_filter_hz, pid_step

@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hyst_interfaces.jit import kernel
-from hyst_interfaces.params import param, parameter_set
+from hyst_common.jit import kernel
+from hyst_common.params import param, parameter_set
 
 
 @parameter_set

@@ -61,8 +61,8 @@ from typing import NamedTuple
 import numpy as np
 from scipy.linalg import expm
 
-from hyst_interfaces.params import ParameterError, group, param, parameter_set
-from hyst_interfaces.topics import DISPLACEMENT, DRIVE_VOLTAGE
+from hyst_common.params import ParameterError, group, param, parameter_set
+from hyst_common.topics import DISPLACEMENT, DRIVE_VOLTAGE
 
 from .hysteresis import (HysteresisParams, hysteresis_advance, hysteresis_initial_state,
                          hysteresis_output)

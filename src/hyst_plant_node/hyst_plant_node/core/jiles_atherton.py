@@ -18,7 +18,7 @@ Numerics
 Langevin series
     ``L`` and ``L'`` cancel catastrophically near ``x = 0``; for ``|x| <``
     :data:`SERIES_LIMIT` they use their Taylor series, elsewhere the closed
-    forms (``L' = 1/x^2 - 1/sinh^2 x``): :mod:`hyst_interfaces.special`.
+    forms (``L' = 1/x^2 - 1/sinh^2 x``): :mod:`hyst_common.special`.
 Irreversible clamp
     Just after a reversal ``(Man - M) * delta < 0``: the irreversible term
     would then drive M away from Man and give a negative susceptibility. As
@@ -50,10 +50,10 @@ import math
 
 import numpy as np
 
-from hyst_interfaces.jit import kernel
-from hyst_interfaces.params import ParameterError, param, parameter_set
-from hyst_interfaces.special import LANGEVIN_SERIES_LIMIT as SERIES_LIMIT
-from hyst_interfaces.special import langevin, langevin_derivative
+from hyst_common.jit import kernel
+from hyst_common.params import ParameterError, param, parameter_set
+from hyst_common.special import LANGEVIN_SERIES_LIMIT as SERIES_LIMIT
+from hyst_common.special import langevin, langevin_derivative
 
 @parameter_set
 class JilesAthertonParams:

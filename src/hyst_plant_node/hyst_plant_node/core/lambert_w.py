@@ -20,7 +20,7 @@ Both are one formula in the direction ``d`` (+1 rising, -1 falling)::
       y = r - d*l1 + d * omega(ln(l2*q) + l2*(q - d*(r - r0))) / l2
 
 with ``W(a*exp(b)) = omega(ln(a) + b)`` evaluated by the Wright omega function
-(:func:`hyst_interfaces.special.wright_omega`), which never overflows, so ``l2``
+(:func:`hyst_common.special.wright_omega`), which never overflows, so ``l2``
 up to 1e4 works. ``q <= 0`` means the reversal point is on (or beyond) the
 asymptote the branch approaches: the output is the asymptote itself.
 
@@ -54,9 +54,9 @@ import math
 
 import numpy as np
 
-from hyst_interfaces.jit import kernel
-from hyst_interfaces.params import param, parameter_set
-from hyst_interfaces.special import wright_omega
+from hyst_common.jit import kernel
+from hyst_common.params import param, parameter_set
+from hyst_common.special import wright_omega
 
 #: Row indices of the operator state.
 R0, Y0, DIRECTION, R_LAST, Y_LAST = range(5)

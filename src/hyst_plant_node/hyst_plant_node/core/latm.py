@@ -90,9 +90,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
-from hyst_interfaces.jit import kernel
-from hyst_interfaces.params import group, param, parameter_set
-from hyst_interfaces.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
+from hyst_common.jit import kernel
+from hyst_common.params import group, param, parameter_set
+from hyst_common.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
 
 from .amplifier import AmplifierParams, amplifier_decay
 from .backlash import BacklashParams, play

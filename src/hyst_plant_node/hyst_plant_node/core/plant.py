@@ -7,7 +7,7 @@ once); :func:`plant_step` advances a :class:`PlantState` by one sample with the
 amplifier voltages held over it; :func:`plant_output` gives the sensor
 readings for given standard normal draws ``w``; :func:`plant_truth` the true
 physical quantities. The three are compiled kernels over the state arrays
-(:mod:`hyst_interfaces.jit`), called by the node and the batch path alike.
+(:mod:`hyst_common.jit`), called by the node and the batch path alike.
 
 One sample of ``sample_time_s`` is integrated in ``substeps`` equal substeps
 ``h``. In each substep, in this order: the amplifier current (exact for the
@@ -26,7 +26,7 @@ law and see the same monotone substep currents.
 
 Channels
 --------
-Sensors and commands use the names of :mod:`hyst_interfaces.topics`. Truth
+Sensors and commands use the names of :mod:`hyst_common.topics`. Truth
 channels at sample ``k`` (SI units):
 
 ``true_position``, ``true_velocity``, ``true_acceleration``
@@ -56,9 +56,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from hyst_interfaces.jit import kernel
-from hyst_interfaces.params import ParameterError, group, param, parameter_set
-from hyst_interfaces.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE, COIL1_CURRENT,
+from hyst_common.jit import kernel
+from hyst_common.params import ParameterError, group, param, parameter_set
+from hyst_common.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE, COIL1_CURRENT,
                                     COIL2_CURRENT, ENCODER_POSITION, LOAD_CELL_FORCE)
 
 from .amplifier import AmplifierParams, decay_powers, substep_currents

@@ -26,7 +26,7 @@ class PlantModel:
     Attributes
     ----------
     params : type
-        Its parameter set (a :func:`~hyst_interfaces.params.parameter_set`).
+        Its parameter set (a :func:`~hyst_common.params.parameter_set`).
     simulator : callable
         Makes the simulator from a parameter set.
     description : str

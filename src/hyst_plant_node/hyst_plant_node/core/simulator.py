@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from hyst_interfaces.stamps import ns_to_s, s_to_ns
+from hyst_common.stamps import ns_to_s, s_to_ns
 
 from .plant import (PlantState, ReluctancePlantParams, discretise, initial_state, plant_output,
                     plant_step, plant_truth, samples_in_run)

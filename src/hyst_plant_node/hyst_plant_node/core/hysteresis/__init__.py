@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hyst_interfaces.params import group, param, parameter_set
+from hyst_common.params import group, param, parameter_set
 
 from .backlash_sum import (BacklashSumParams, backlash_half_widths, backlash_sum_advance,
                            backlash_sum_initial_state, backlash_sum_output)

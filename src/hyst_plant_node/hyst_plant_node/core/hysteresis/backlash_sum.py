@@ -25,7 +25,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from hyst_interfaces.params import ParameterError, param, parameter_set
+from hyst_common.params import ParameterError, param, parameter_set
 
 from ..backlash import play
 

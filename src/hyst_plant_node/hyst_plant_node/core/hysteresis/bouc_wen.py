@@ -40,7 +40,7 @@ import math
 
 import numpy as np
 
-from hyst_interfaces.params import ParameterError, param, parameter_set
+from hyst_common.params import ParameterError, param, parameter_set
 
 
 @parameter_set

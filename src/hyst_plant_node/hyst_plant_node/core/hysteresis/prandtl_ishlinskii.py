@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hyst_interfaces.params import ParameterError, param, parameter_set
+from hyst_common.params import ParameterError, param, parameter_set
 
 from ..backlash import play
 

@@ -1,0 +1,126 @@
+"""The batch path: the plant and controller cores in a plain loop, no ROS.
+
+:func:`run_batch` does exactly what the lockstep node graph does per sample
+(measure, convert the stamp, select the controller's channels by name, step
+the controller, advance the plant), so a bag recorded through the graph and
+the arrays returned here hold the same numbers, bit for bit. Sweeps and
+tests use it where the ROS transport is not under study. The rows go
+straight into the record's arrays, allocated once for the whole run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from hyst_experiments.scenarios import CONTROLLER, PLANT, Scenario
+from hyst_controller_node.core.registry import CONTROLLERS
+from hyst_common.params import build, describe
+from hyst_common.stamps import ns_to_s
+from hyst_plant_node.core.registry import PLANT_MODELS
+
+
+@dataclass(frozen=True)
+class LoopRecord:
+    """The samples of one closed-loop run, one row per sample.
+
+    Attributes
+    ----------
+    t_ns : ndarray of int64
+        Sample times [ns].
+    sensors, truth, commands, internals : ndarray
+        Channel vectors per sample, columns named by the ``*_channels``.
+    sensor_channels, truth_channels, command_channels, internal_channels : tuple of str
+        Column names.
+    fault : str or None
+        Why the plant entered its safe state, if it did.
+    """
+
+    t_ns: np.ndarray
+    sensors: np.ndarray
+    truth: np.ndarray
+    commands: np.ndarray
+    internals: np.ndarray
+    sensor_channels: tuple[str, ...]
+    truth_channels: tuple[str, ...]
+    command_channels: tuple[str, ...]
+    internal_channels: tuple[str, ...]
+    fault: str | None
+
+
+def run_batch(sim: Any, controller: Any, n_samples: int, *, truth: bool = True) -> LoopRecord:
+    """Run plant and controller cores in lockstep for ``n_samples`` samples.
+
+    Parameters
+    ----------
+    sim : object
+        A fresh plant simulator (see :mod:`hyst_plant_node.core.registry`).
+    controller : object
+        A controller driver (``step(t, y) -> (u, internals)``,
+        ``sensor_channels``, ``command_channels``, ``internal_channels``).
+    n_samples : int
+        Samples to run; the run stops earlier if the plant enters its safe
+        state.
+    truth : bool, optional
+        Record the plant's truth (default). ``False`` skips ``sim.truth()``
+        (a read-only view of the state: the other records do not change) and
+        leaves ``truth`` with no rows, for sweeps that only need the sensors
+        and the controller's internals.
+    """
+    index = [sim.sensor_channels.index(c) for c in controller.sensor_channels]
+    select = None if index == list(range(len(sim.sensor_channels))) else np.array(index)
+    t = np.empty(n_samples, dtype=np.int64)
+    ys = np.empty((n_samples, len(sim.sensor_channels)))
+    zs = np.empty((n_samples if truth else 0, len(sim.truth_channels)))
+    us = np.empty((n_samples, len(controller.command_channels)))
+    ws = np.empty((n_samples, len(controller.internal_channels)))
+    measure, advance, step = sim.measure, sim.advance, controller.step
+    read_truth = sim.truth if truth else None
+    n = 0
+    while n < n_samples:
+        t_ns = sim.t_ns
+        y = measure()
+        if read_truth is not None:
+            zs[n] = read_truth()
+        u, w = step(ns_to_s(t_ns), y if select is None else y[select])
+        t[n] = t_ns
+        ys[n] = y
+        us[n] = u
+        ws[n] = w
+        n += 1
+        advance(u)
+        if sim.safe_state:
+            break
+    return _record(sim, controller, t[:n], ys[:n], zs[:n], us[:n], ws[:n])
+
+
+def _record(sim: Any, controller: Any, t_ns: np.ndarray, sensors: np.ndarray,
+            truth: np.ndarray, commands: np.ndarray, internals: np.ndarray) -> LoopRecord:
+    return LoopRecord(
+        t_ns=t_ns, sensors=sensors, truth=truth, commands=commands, internals=internals,
+        sensor_channels=tuple(sim.sensor_channels), truth_channels=tuple(sim.truth_channels),
+        command_channels=tuple(controller.command_channels),
+        internal_channels=tuple(controller.internal_channels), fault=sim.fault)
+
+
+def _build(cls: type, values: dict[str, Any]) -> Any:
+    names = {i.name for i in describe(cls)}
+    return build(cls, {k: v for k, v in values.items() if k in names})
+
+
+def scenario_plant(scenario: Scenario) -> tuple[Any, Any]:
+    """A fresh plant simulator of a scenario and the parameter set it was built from."""
+    plant_values = scenario.resolved[PLANT]
+    plant = PLANT_MODELS[plant_values.get("plant", "reluctance")]
+    params = _build(plant.params, plant_values)
+    return plant.simulator(params), params
+
+
+def scenario_cores(scenario: Scenario) -> tuple[Any, Any, int]:
+    """A fresh plant simulator, controller driver and sample count for a scenario."""
+    sim, _ = scenario_plant(scenario)
+    ctl_values = scenario.resolved[CONTROLLER]
+    controller = CONTROLLERS[ctl_values["controller"]]
+    return sim, controller.driver(_build(controller.params, ctl_values)), sim.n_samples
