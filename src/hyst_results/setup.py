@@ -20,7 +20,7 @@ setup(
         'console_scripts': [
             'hyst_results_reluctance = hyst_results.reluctance:main',
             'hyst_results_pseudo_phaser = hyst_results.pseudo_phaser:main',
-            'hyst_sweep = hyst_results.latm:main',
+            'hyst_sweep = hyst_results.latm_sweep:main',
             'hyst_results_lssvm = hyst_results.lssvm_rst:main',
             'hyst_tune_latm = hyst_results.latm_tune:main',
             'hyst_compare = hyst_results.compare:main',

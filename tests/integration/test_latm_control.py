@@ -12,6 +12,7 @@ from hyst_experiments.analysis.latm_control import metrics, plots
 from hyst_recorder.bag import read_channel_vectors
 from hyst_experiments.batch import run_batch, scenario_cores
 from hyst_results import latm as sweep
+from hyst_results import latm_sweep
 from hyst_experiments.scenarios import load_scenario
 from hyst_common import topics
 
@@ -68,7 +69,7 @@ def test_steps_scenario_through_the_graph(tmp_path, capsys):
 
 def test_quick_sweep_and_its_report(tmp_path):
     out, docs = tmp_path / "sweep", tmp_path / "docs"
-    assert sweep.main(["--quick", "--out", str(out), "--report", str(docs)]) == 0
+    assert latm_sweep.main(["--quick", "--out", str(out), "--report", str(docs)]) == 0
     results = json.loads((out / "results.json").read_text())
     cases, _ = sweep.matrix(quick=True)
     assert len(results["cases"]) == len(cases) == 24
@@ -90,6 +91,6 @@ def test_quick_sweep_and_its_report(tmp_path):
 @pytest.mark.slow
 def test_full_sweep(tmp_path):
     out = tmp_path / "sweep"
-    assert sweep.main(["--out", str(out), "--report", str(tmp_path / "docs")]) == 0
+    assert latm_sweep.main(["--out", str(out), "--report", str(tmp_path / "docs")]) == 0
     results = json.loads((out / "results.json").read_text())
     assert len(results["cases"]) == len(sweep.matrix(quick=False)[0])

@@ -18,6 +18,7 @@ import numpy as np
 from hyst_identification.identify import JA_FILE, NN_FILE, default_models_dir
 from hyst_controller_node.core.ja_inverse import JA_MODEL_KEYS
 from hyst_controller_node.core.pi_feedforward import LatmPiParams
+from hyst_results.latm import Case, Timing, run_case
 
 #: The paper's figures (ja_nn section 4), quoted.
 PAPER = {
@@ -111,8 +112,6 @@ def plot_steps(idx: dict, kps, disps, out: Path) -> Path:
 
 def plot_linearisation(cases: list[tuple], timing, out: Path) -> Path:
     """Angle against reference for the nominal and a far case (fig. 7), rerun here."""
-    from hyst_results.latm import Case, run_case
-
     plt = _pyplot()
     fig, axes = plt.subplots(1, len(cases), figsize=(5 * len(cases), 4.4), squeeze=False)
     for ax, (d, f) in zip(axes[0], cases):
@@ -348,7 +347,6 @@ def write_report(results: dict, report_dir: Path, tune_file: Path,
               + (", ".join(f"{c['feedforward'].upper()} {c['dispersion_ma']:g} mA "
                            f"{c['frequency_hz']:g} Hz" for c in unstable) or "none")
               + " (the paper: the JA controller unstable at 10 Hz above 20 mA).", ""]
-    from hyst_results.latm import Timing
     timing = Timing(results["step_hold_s"], results["sine_periods_per_hz"])
     nominal = (25.0, 1.0) if 1.0 in freqs else (25.0, min(freqs))
     lin_png = plot_linearisation([nominal, (max(disps), max(freqs))], timing,
