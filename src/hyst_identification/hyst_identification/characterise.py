@@ -135,7 +135,7 @@ def run_overrides(dispersion_ma: float, frequency_hz: float, overrides: list[str
 
 def _batch_run(job: tuple[float, float, list[str]]):
     from hyst_experiments.batch import run_batch, scenario_cores
-    from hyst_identification.dataset import run_from_record
+    from hyst_experiments.analysis.latm_characterisation import run_from_record
 
     dispersion_ma, frequency_hz, overrides = job
     scenario = load_scenario(SCENARIO, run_overrides(dispersion_ma, frequency_hz, overrides))

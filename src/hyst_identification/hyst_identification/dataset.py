@@ -2,7 +2,8 @@
 
 :func:`export_dataset` reads the bags of ``hyst_characterise`` (one per
 dispersion and test frequency), or the runs of its batch path
-(:func:`run_from_record`: the same cores, the same samples bit for bit), and
+(:func:`~hyst_experiments.analysis.latm_characterisation.run_from_record`:
+the same cores, the same samples bit for bit), and
 writes one ``.npz`` file (``numpy.savez_compressed``) that identification
 reads with :func:`load_dataset`. Format version 2; every per-sample array has
 one entry per recorded sample, runs concatenated in order of increasing
@@ -34,119 +35,14 @@ command); the emulator's truth stays in the bags.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable
 
 import numpy as np
 
-from hyst_experiments.analysis.registry import bag_parameters
-from hyst_recorder.bag.reader import read_channel_vectors
-from hyst_common import topics
-from hyst_common.topics import CURRENT_CLAMP, ENCODER_ANGLE
+from hyst_experiments.analysis.latm_characterisation import CharacterisationRun, load_run
 
 FORMAT_VERSION = 2
-
-
-@dataclass(frozen=True)
-class CharacterisationRun:
-    """The samples of one characterisation bag.
-
-    Attributes
-    ----------
-    name : str
-        Bag folder name.
-    dispersion_a : float
-        Backlash width of the run, A.
-    frequency_hz : float
-        Frequency of the run's sine, Hz.
-    sample_time_s : float
-        Sample time, s.
-    t_s, current, angle, direction, amplitude_a : numpy.ndarray
-        Per-sample arrays as in the module table.
-    """
-
-    name: str
-    dispersion_a: float
-    frequency_hz: float
-    sample_time_s: float
-    t_s: np.ndarray
-    current: np.ndarray
-    angle: np.ndarray
-    direction: np.ndarray
-    amplitude_a: np.ndarray
-
-
-def command_direction(ref: np.ndarray) -> np.ndarray:
-    """+1 / -1 where ``ref`` rose / fell into a sample; no move keeps the last; +1 first.
-
-    Parameters
-    ----------
-    ref : numpy.ndarray, shape (N,)
-        Command samples.
-
-    Returns
-    -------
-    numpy.ndarray of int8, shape (N,)
-    """
-    step = np.sign(np.diff(np.asarray(ref, dtype=float), prepend=ref[:1]))
-    moving = np.flatnonzero(step != 0.0)
-    source = np.full(step.size, -1)
-    source[moving] = moving
-    source = np.maximum.accumulate(source)
-    return np.where(source >= 0, step[np.maximum(source, 0)], 1.0).astype(np.int8)
-
-
-def _plant_value(params: dict, dotted: str) -> float:
-    node = params.get("hyst_plant", {})
-    for key in dotted.split("."):
-        node = node[key]
-    return float(node)
-
-
-def load_run(bag: Path) -> CharacterisationRun:
-    """Read one characterisation bag.
-
-    Parameters
-    ----------
-    bag : Path
-        Bag folder (with the run's ``params.yaml``).
-
-    Raises
-    ------
-    ValueError
-        If the bag's sensor and internals samples do not line up.
-    """
-    bag = Path(bag)
-    params = bag_parameters(bag)
-    sensors = read_channel_vectors(bag, topics.SENSORS)
-    internals = read_channel_vectors(bag, topics.INTERNALS)
-    if not np.array_equal(sensors.t_ns, internals.t_ns):
-        raise ValueError(f"{bag}: /bench/sensors and /controller/internals stamps differ")
-    ref = internals.column("ref_current")
-    return CharacterisationRun(
-        name=bag.name, dispersion_a=_plant_value(params, "backlash.width_a"),
-        frequency_hz=float(params.get("hyst_controller", {}).get("frequency_hz", 1.0)),
-        sample_time_s=_plant_value(params, "sample_time_s"), t_s=sensors.t_s,
-        current=sensors.column(CURRENT_CLAMP), angle=sensors.column(ENCODER_ANGLE),
-        direction=command_direction(ref), amplitude_a=internals.column("ref_amplitude"))
-
-
-def run_from_record(name: str, dispersion_a: float, frequency_hz: float, sample_time_s: float,
-                    rec) -> CharacterisationRun:
-    """The run of a batch-path record (:class:`hyst_experiments.batch.LoopRecord`).
-
-    The batch path gives the node graph's samples bit for bit (tested), so
-    this is the run :func:`load_run` reads from the bag of the same scenario.
-    """
-    names = rec.internal_channels
-    return CharacterisationRun(
-        name=name, dispersion_a=float(dispersion_a), frequency_hz=float(frequency_hz),
-        sample_time_s=float(sample_time_s), t_s=rec.t_ns * 1e-9,
-        current=rec.sensors[:, rec.sensor_channels.index(CURRENT_CLAMP)].copy(),
-        angle=rec.sensors[:, rec.sensor_channels.index(ENCODER_ANGLE)].copy(),
-        direction=command_direction(rec.internals[:, names.index("ref_current")]),
-        amplitude_a=rec.internals[:, names.index("ref_amplitude")].copy())
 
 
 def export_dataset(bags: Iterable[Path], path: Path) -> Path:
@@ -211,5 +107,4 @@ def load_dataset(path: Path) -> dict[str, np.ndarray]:
     return data
 
 
-__all__ = ["FORMAT_VERSION", "CharacterisationRun", "command_direction", "load_run",
-           "run_from_record", "export_dataset", "export_runs", "load_dataset"]
+__all__ = ["FORMAT_VERSION", "export_dataset", "export_runs", "load_dataset"]

@@ -46,6 +46,7 @@ import numpy as np
 
 from hyst_controller_node.core.nn_inverse import (NN_INPUTS, NnInverseModel, lag_limits,
                                                   nn_feature_sequence, nn_network_features)
+from hyst_experiments.analysis.latm_characterisation import command_direction
 
 from hyst_experiments.progress import ProgressBar
 
@@ -54,7 +55,7 @@ def run_features(angle: np.ndarray) -> np.ndarray:
     """Inputs (N, 5) of one run's encoder angles, built as the controller builds them.
 
     The direction is the angle's own (the sign of its last non-zero change,
-    :func:`~hyst_identification.dataset.command_direction` of the
+    :func:`~hyst_experiments.analysis.latm_characterisation.command_direction` of the
     angle), exactly what :class:`~hyst_controller_node.core.nn_inverse.NnFeatures`
     computes online from the reference. Not the played command's direction:
     after a reversal the command first crosses the backlash while the angle
@@ -63,8 +64,6 @@ def run_features(angle: np.ndarray) -> np.ndarray:
     controller flips the direction only when the reference moves back, where
     the plant needs the dead band crossed.
     """
-    from hyst_identification.dataset import command_direction
-
     angle = np.asarray(angle, dtype=float)
     return nn_feature_sequence(angle, command_direction(angle).astype(float))
 

@@ -1,6 +1,7 @@
 """Analysis of the LATM characterisation (experiment type ``characterisation``).
 
-From a bag alone (through :func:`~hyst_identification.dataset.load_run`:
+From a bag alone (through
+:func:`~hyst_experiments.analysis.latm_characterisation.load_run`:
 the encoder angle, the clamp current, the played command), per amplitude of
 the stepped sine, using its last period (with the default five periods the
 loop has settled; with a single period, the first amplitude's loop starts on
@@ -27,7 +28,7 @@ from typing import Sequence
 import numpy as np
 
 from hyst_experiments.analysis.registry import bag_parameters
-from hyst_identification.dataset import CharacterisationRun, load_run
+from hyst_experiments.analysis.latm_characterisation import CharacterisationRun, load_run
 
 
 def _last_period(run: CharacterisationRun, amplitude: float, period_s: float) -> np.ndarray:
