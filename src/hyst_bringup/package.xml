@@ -7,22 +7,14 @@
   <maintainer email="bench@hyst-bench.org">hyst bench maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>hyst_common</exec_depend>
   <exec_depend>hyst_plant_node</exec_depend>
   <exec_depend>hyst_controller_node</exec_depend>
   <exec_depend>hyst_recorder</exec_depend>
   <exec_depend>hyst_experiments</exec_depend>
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>ros2launch</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

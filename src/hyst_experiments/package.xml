@@ -12,6 +12,7 @@
   <exec_depend>hyst_controller_node</exec_depend>
   <exec_depend>hyst_recorder</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

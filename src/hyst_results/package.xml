@@ -8,12 +8,12 @@
   <license>Apache-2.0</license>
 
   <exec_depend>hyst_common</exec_depend>
-  <exec_depend>hyst_plant_node</exec_depend>
   <exec_depend>hyst_controller_node</exec_depend>
   <exec_depend>hyst_experiments</exec_depend>
   <exec_depend>hyst_identification</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
