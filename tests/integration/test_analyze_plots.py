@@ -12,7 +12,7 @@ import yaml
 from hyst_experiments.analysis import units
 from hyst_recorder.bag import read_channel_vectors
 from hyst_experiments.tools import analyze
-from hyst_controller_node.core import (force_controller, lssvm_loop, open_loop,
+from hyst_controller_node.core import (force_controller, latm_open_loop, lssvm_loop,
                                        open_loop_signal, phaser_loop, pi_feedforward,
                                        pseudo_control, stage_controller)
 from hyst_common import topics
@@ -211,7 +211,7 @@ PUBLISHED_CHANNELS = (
     + latm.LATM_COMMAND_CHANNELS + latm.LATM_TRUTH_CHANNELS
     + hysteretic_stage.STAGE_SENSOR_CHANNELS + hysteretic_stage.STAGE_COMMAND_CHANNELS
     + hysteretic_stage.STAGE_TRUTH_CHANNELS + stage_controller.STAGE_INTERNAL_CHANNELS
-    + force_controller.FORCE_INTERNAL_CHANNELS + open_loop.OPEN_LOOP_INTERNAL_CHANNELS
+    + force_controller.FORCE_INTERNAL_CHANNELS + latm_open_loop.OPEN_LOOP_INTERNAL_CHANNELS
     + pi_feedforward.LATM_PI_INTERNAL_CHANNELS + lssvm_loop.LSSVM_LOOP_INTERNAL_CHANNELS
     + phaser_loop.PHASER_INTERNAL_CHANNELS + pseudo_control.PSEUDO_CONTROL_INTERNAL_CHANNELS
     + open_loop_signal.OPEN_LOOP_SIGNAL_INTERNAL_CHANNELS)

@@ -3,7 +3,7 @@
 Data. The plant of a scenario (default ``piezo_rst_lssvm``: the piezo
 preset of the hysteretic stage) is driven open loop through the batch path
 (:func:`hyst_experiments.batch.run_batch`, the same plant core the node runs)
-by :class:`~.open_loop.OpenLoopVoltage` playing one voltage record made of four
+by :class:`~.open_loop_runs.OpenLoopVoltage` playing one voltage record made of four
 segments (:func:`excitation`), each in ``[command_min, command_max]``:
 
 * ``train``: an exponentially decaying 1 Hz sine over the whole drive range,
