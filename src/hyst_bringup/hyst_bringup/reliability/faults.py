@@ -145,8 +145,9 @@ def controller_killed_wallclock(workdir: Path) -> FaultOutcome:
         recorder = b.wait(RECORDER, 15)
     out.checks["samples flowed before the kill"] = flowing
     out.checks["plant exit code 4 (command_timeout)"] = plant == 4
-    # exit 1 when the controller died between a command and its internals (see _lost)
-    out.checks["recorder finished the bag"] = recorder in (0, 1)
+    # exit 5 (incomplete) when the controller died between a command and its internals
+    # (see _lost); 1 would be a bag it could not write
+    out.checks["recorder finished the bag"] = recorder in (0, topics.EXIT_INCOMPLETE)
     out.checks["bag readable by rosbags"] = _readable(b.bag)
     if not out.checks["bag readable by rosbags"]:
         return out
@@ -190,7 +191,8 @@ def controller_killed_lockstep(workdir: Path) -> FaultOutcome:
         recorder = b.wait(RECORDER, 15)
     out.checks["samples flowed before the kill"] = flowing
     out.checks["plant exit code 4 (command_timeout)"] = plant == 4
-    out.checks["recorder finished the bag"] = recorder in (0, 1)  # see controller_killed_wallclock
+    # see controller_killed_wallclock
+    out.checks["recorder finished the bag"] = recorder in (0, topics.EXIT_INCOMPLETE)
     out.checks["bag readable by rosbags"] = _readable(b.bag)
     if not out.checks["bag readable by rosbags"]:
         return out
@@ -345,8 +347,8 @@ def nominal_lockstep(workdir: Path) -> FaultOutcome:
         plant = b.wait(PLANT, 60)
         recorder = b.wait(RECORDER, 15)
     out.checks["plant finished (exit 0)"] = plant == 0
-    # exit 1: finished with messages missing (counted by "no message lost")
-    out.checks["recorder finished the bag"] = recorder in (0, 1)
+    # exit 5: finished with messages missing (counted by "no message lost")
+    out.checks["recorder finished the bag"] = recorder in (0, topics.EXIT_INCOMPLETE)
     out.checks["bag readable by rosbags"] = _readable(b.bag)
     if out.checks["bag readable by rosbags"]:
         out.lost = _lost(b.bag, out=out)

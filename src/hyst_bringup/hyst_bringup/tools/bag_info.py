@@ -169,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
     if stats.metadata is not None:
         try:
             completeness = bag_completeness(args.bag)
-        except (OSError, ValueError) as e:
+        except (OSError, ValueError, BagError) as e:
             problems.append(f"completeness unknown: {e}")
     if args.json:
         print(json.dumps(dict(stats.as_dict(), problems=problems,
