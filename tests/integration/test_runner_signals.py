@@ -111,7 +111,12 @@ def test_a_killed_controller_ends_the_run_as_a_command_timeout(tmp_path):
         time.sleep(0.05)
     os.kill(_node_pid(run, "controller_node"), signal.SIGKILL)
     out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 4, err  # documented: a command timed out
+    # documented: a command timed out (4); or incomplete (5) when commands the plant
+    # received died with the controller before the recorder had them, named as such
+    assert proc.returncode in (4, 5), err
+    if proc.returncode == 5:
+        missing = err.split("the bag is incomplete: ")[1].splitlines()[0]
+        assert "/bench/command" in missing and "/bench/sensors" not in missing, err
     assert "the controller was killed by SIGKILL" in err
     assert "command_timeout" in out
 
