@@ -44,7 +44,7 @@ class Reversed(Wrapped):
 
 
 @pytest.mark.parametrize("feedforward, test", [("none", "steps"), ("ja", "sine")])
-def test_run_direct_selects_the_controllers_channels_by_name(feedforward, test):
+def test_run_batch_selects_the_controllers_channels_by_name(feedforward, test):
     case = Case(test, feedforward, 25.0, 10.0 if test == "sine" else 0.0, 1.5)
     scenario = load_scenario(*case_overrides(case, Timing(step_hold_s=0.02,
                                                           sine_periods_per_hz=0.2)))
@@ -64,7 +64,7 @@ def test_run_direct_selects_the_controllers_channels_by_name(feedforward, test):
     np.testing.assert_array_equal(untruthful.internals, plain.internals)
 
 
-def test_run_direct_stops_at_the_safe_state():
+def test_run_batch_stops_at_the_safe_state():
     sim, controller, _ = scenario_cores(load_scenario("latm_steps", [
         "hyst_controller.feedforward=none", "hyst_plant.duration_s=0.01"]))
 
