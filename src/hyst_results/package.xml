@@ -10,6 +10,7 @@
   <exec_depend>hyst_common</exec_depend>
   <exec_depend>hyst_controller_node</exec_depend>
   <exec_depend>hyst_experiments</exec_depend>
+  <exec_depend>hyst_recorder</exec_depend>
   <exec_depend>hyst_identification</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

@@ -7,7 +7,7 @@ import subprocess
 
 import pytest
 
-from hyst_experiments.summary import final_statuses
+from hyst_recorder.bag.reader import final_statuses
 
 pytestmark = pytest.mark.ros
 

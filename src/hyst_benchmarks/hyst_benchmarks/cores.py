@@ -59,7 +59,7 @@ import numpy as np
 
 from hyst_experiments.batch import run_batch, scenario_cores
 from hyst_experiments.scenarios import CONTROLLER, PLANT, config_dir, load_scenario
-from hyst_controller_node.core.registry import CONTROLLERS
+from hyst_controller_node.core.registry import CONTROLLERS, controller_variants
 from hyst_common.console import console_main
 from hyst_common.params import describe
 from hyst_common.stamps import ns_to_s
@@ -67,9 +67,6 @@ from hyst_plant_node.core.registry import PLANT_MODELS
 
 #: Issue 7's target for one step of plant plus controller, microseconds.
 TARGET_US = 20.0
-
-#: The controller parameter whose choices are measured as variants.
-VARIANT_PARAMETER = "compensation"
 
 
 #: Clocks a figure can be taken with: elapsed time, or the CPU time of this process
@@ -94,13 +91,6 @@ def _median_us(make: Callable[[], Any], run: Callable[[Any], int], repeats: int,
         costs.append((now() - t0) / n * 1e6)
     return statistics.median(costs)
 
-
-def controller_variants(controller: str) -> list[str]:
-    """``compensation=...`` overrides of a controller, or one empty variant."""
-    for info in describe(CONTROLLERS[controller].params):
-        if info.name == VARIANT_PARAMETER and info.choices:
-            return [f"{VARIANT_PARAMETER}={c}" for c in info.choices]
-    return [""]
 
 
 def scenario_pairs() -> dict[tuple[str, str], list[str]]:

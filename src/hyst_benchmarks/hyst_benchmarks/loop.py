@@ -176,7 +176,7 @@ def wallclock(scenario: str, sample_time_s: float, duration_s: float, launch: st
     """Timing figures of one wall-clock run of ``duration_s``."""
     import shutil
 
-    from hyst_experiments.summary import final_statuses
+    from hyst_recorder.bag.reader import final_statuses
 
     summary, bag, err = _run(scenario, ["--launch", launch, "--executor", executor,
                                         "--clock", "wallclock",

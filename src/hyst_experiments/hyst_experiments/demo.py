@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from hyst_experiments.analysis import reluctance as stage_analysis
-from hyst_experiments.analysis.registry import bag_parameters
+from hyst_recorder.bag.reader import bag_parameters
 from hyst_experiments.scenarios import bags_root
 from hyst_experiments.summary import summarize
 from hyst_common.console import console_main

@@ -61,7 +61,8 @@ from hyst_recorder.bag.writer import bag_name_problem
 from hyst_experiments.scenarios import (CONTROLLER, PLANT, RECORDER,
                                     Scenario, bags_root, load_scenario,
                                     write_params_file)
-from hyst_experiments.summary import final_statuses, summarize
+from hyst_experiments.summary import summarize
+from hyst_recorder.bag.reader import final_statuses
 from hyst_controller_node.core.current_compensation import COMPENSATION_KINDS
 from hyst_common import topics
 from hyst_common.console import console_main

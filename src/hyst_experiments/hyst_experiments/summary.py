@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from hyst_recorder.bag.completeness import Completeness, bag_completeness
-from hyst_recorder.bag.reader import read_channel_vectors, read_messages
+from hyst_recorder.bag.reader import final_statuses, read_channel_vectors
 from hyst_common import topics
 
 
@@ -101,14 +101,6 @@ class RunSummary:
                 f"{k} {v * 1e3:.3f} ms" for k, v in self.round_trip_s.items()))
         return "\n".join(lines)
 
-
-def final_statuses(bag: Path) -> dict[str, dict[str, str]]:
-    """The last ``/diagnostics`` key-values of every status name in ``bag``."""
-    last: dict[str, dict[str, str]] = {}
-    for rec in read_messages(bag, topics=[topics.DIAGNOSTICS]):
-        for st in rec.message.status:
-            last[st.name] = {kv.key: kv.value for kv in st.values}
-    return last
 
 
 def _channel(bag: Path, spec: str) -> tuple[np.ndarray, np.ndarray]:

@@ -16,9 +16,9 @@ import sys
 import time
 
 from hyst_experiments.batch import run_batch, scenario_cores
-from hyst_benchmarks.cores import controller_variants
 from hyst_experiments.scenarios import CONTROLLER, config_dir, load_scenario
 from hyst_common.jit import numba_cache_environment
+from hyst_controller_node.core.registry import controller_variants
 
 #: Samples each scenario runs: enough to reach every branch a run's first samples take.
 WARM_SAMPLES = 50

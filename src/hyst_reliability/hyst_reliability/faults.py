@@ -35,7 +35,8 @@ from hyst_recorder.bag import iter_raw_messages, read_channel_vectors, read_mess
 from hyst_recorder.bag.repair import needs_repair, repair_bag
 from hyst_reliability.processes import BenchProcesses
 from hyst_experiments.scenarios import CONTROLLER, PLANT, RECORDER
-from hyst_experiments.summary import final_statuses, summarize
+from hyst_experiments.summary import summarize
+from hyst_recorder.bag.reader import final_statuses
 from hyst_common import topics
 
 SCENARIO = "reluctance_force_tracking"

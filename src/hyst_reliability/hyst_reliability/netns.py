@@ -34,7 +34,7 @@ from hyst_reliability.processes import BenchProcesses
 from hyst_reliability.faults import SCENARIO, FaultOutcome, _lost, _readable
 from hyst_reliability.relay import tun_unavailable
 from hyst_experiments.scenarios import CONTROLLER, PLANT, RECORDER
-from hyst_experiments.summary import final_statuses
+from hyst_recorder.bag.reader import final_statuses
 
 
 #: Fast DDS profile for lossy links: reliable writers announce what they sent

@@ -34,6 +34,7 @@ from hyst_experiments.analysis import reluctance as ana
 from hyst_experiments.progress import ProgressBar
 from hyst_experiments.scenarios import bags_root
 from hyst_common.console import console_main
+from hyst_recorder.bag.reader import bag_parameters
 
 #: (key, scenario, title) of the experiments, in document order.
 EXPERIMENTS = (
@@ -267,7 +268,6 @@ def write_document(bags_dir: Path, out: Path, seeds: list[int]) -> Path:
 
 
 def _lead(bag: Path) -> float:
-    from hyst_experiments.analysis.registry import bag_parameters
     return bag_parameters(bag)["hyst_controller"]["reference"]["lead_s"]
 
 
@@ -301,7 +301,6 @@ def learning_rate_sweep(seed: int) -> list[tuple[str, dict]]:
 
 def _sensitivities(bags_dir: Path, seeds: list[int]) -> dict[str, tuple[float, float]]:
     """Range of the model's dF/di = 2 sqrt(k F)/gap [N/A] in both experiments."""
-    from hyst_experiments.analysis.registry import bag_parameters
     force = bag_parameters(bags_dir / run_name("force", "mnn", seeds[0]))["hyst_controller"]
     k, gap = force["model"]["force_constant"], force["model"]["gap_m"]
     stage = bag_parameters(bags_dir / run_name("stage", "mnn", seeds[0]))["hyst_controller"]

@@ -11,6 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable
 
+from hyst_common.params import describe
+
 from .force_controller import ForceController, ForceControllerParams
 from .lssvm_loop import LssvmLoop, LssvmLoopParams
 from .latm_open_loop import OpenLoopSine, OpenLoopSineParams
@@ -72,3 +74,14 @@ CONTROLLERS: dict[str, ControllerModel] = {
         "LATM angle loop: PI with anti-windup plus an inverse-hysteresis feedforward "
         "(none, Jiles-Atherton or neural network)"),
 }
+
+
+#: The parameter whose choices are a controller's variants (one compiled path each).
+VARIANT_PARAMETER = "compensation"
+
+def controller_variants(controller: str) -> list[str]:
+    """``compensation=...`` overrides of a controller, or one empty variant."""
+    for info in describe(CONTROLLERS[controller].params):
+        if info.name == VARIANT_PARAMETER and info.choices:
+            return [f"{VARIANT_PARAMETER}={c}" for c in info.choices]
+    return [""]

@@ -27,7 +27,7 @@ from typing import Sequence
 
 import numpy as np
 
-from hyst_experiments.analysis.registry import bag_parameters
+from hyst_recorder.bag.reader import bag_parameters
 from hyst_experiments.analysis.latm_characterisation import CharacterisationRun, load_run
 
 

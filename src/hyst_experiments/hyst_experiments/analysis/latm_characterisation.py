@@ -20,7 +20,7 @@ import numpy as np
 
 from hyst_common import topics
 from hyst_common.topics import CURRENT_CLAMP, ENCODER_ANGLE
-from hyst_experiments.analysis.registry import bag_parameters
+from hyst_recorder.bag.reader import bag_parameters
 from hyst_recorder.bag.reader import read_channel_vectors
 
 

@@ -21,7 +21,7 @@ import importlib
 from pathlib import Path
 from types import ModuleType
 
-from hyst_recorder.bag.reader import bag_file, read_yaml_file
+from hyst_recorder.bag.reader import bag_parameters
 from hyst_recorder.bag.stream import BagError
 from hyst_common.params import shown
 
@@ -43,26 +43,6 @@ def analysis_module(kind: str) -> ModuleType:
         raise KeyError(f"no analysis for experiment type {kind!r}; known: "
                        f"{', '.join(sorted(ANALYSES)) or 'none'}") from None
 
-
-def bag_parameters(bag: Path) -> dict:
-    """The parameters of the run recorded in ``bag`` (its ``params.yaml``), by node.
-
-    Raises
-    ------
-    BagError
-        When ``params.yaml`` is not a ROS params file (a mapping of node
-        sections, each with a ``ros__parameters`` mapping).
-    """
-    path = Path(bag) / "params.yaml"
-    if not path.exists() and not path.is_symlink():
-        return {}
-    path = bag_file(bag, "params.yaml")
-    doc = read_yaml_file(path) or {}
-    if not isinstance(doc, dict) or not all(
-            isinstance(body, dict) and isinstance(body.get("ros__parameters", {}), dict)
-            for body in doc.values()):
-        raise BagError(f"{path} is not a ROS params file (node: {{ros__parameters: {{...}}}})")
-    return {node: body.get("ros__parameters", {}) for node, body in doc.items()}
 
 
 def experiment_parameter(bag: Path, name: str) -> str:

@@ -34,7 +34,8 @@ from pathlib import Path
 import numpy as np
 
 from hyst_experiments.analysis.figures import fix_ticks, save_png
-from hyst_experiments.analysis.registry import bag_parameters, experiment_type
+from hyst_experiments.analysis.registry import experiment_type
+from hyst_recorder.bag.reader import bag_parameters
 from hyst_recorder.bag.reader import read_channel_vectors
 from hyst_controller_node.core.setpoint import SetpointParams, plan_setpoint
 from hyst_common import topics

@@ -45,11 +45,11 @@ from typing import Any, Sequence
 import numpy as np
 
 from hyst_experiments.analysis.figures import fix_ticks, round_ticks, save_png
-from hyst_experiments.analysis.registry import (analysis_module, bag_parameters,
-                                            experiment_parameter, experiment_type)
+from hyst_experiments.analysis.registry import (analysis_module, experiment_parameter,
+                                                experiment_type)
 from hyst_experiments.analysis.units import channel_unit, engineering, unit_label
 from hyst_recorder.bag.completeness import bag_completeness
-from hyst_recorder.bag.reader import (ChannelVectors, read_channel_vector_topics,
+from hyst_recorder.bag.reader import (ChannelVectors, bag_parameters, read_channel_vector_topics,
                                      read_channel_vectors)
 from hyst_recorder.bag.stream import BagError
 from hyst_experiments.summary import summarize, tracking_error

@@ -25,6 +25,7 @@ from mcap.exceptions import McapError
 from mcap_ros2.decoder import DecoderFactory
 
 from hyst_recorder.bag.stream import BagError, McapScan, regular_file
+from hyst_common import topics
 from hyst_common.params import shown
 
 _NS_PER_S = 1_000_000_000
@@ -509,3 +510,32 @@ def _decode_uniform_joint_states(payload: bytearray, lengths: list[int]
     nsec = np.ascontiguousarray(rows[:, 8:12]).view("<u4").ravel().astype(np.int64)
     values = np.ascontiguousarray(rows[:, offset:end]).view("<f8").astype(np.float64, copy=False)
     return sec * _NS_PER_S + nsec, names, values.reshape(n_msgs, n)
+
+def bag_parameters(bag: Path) -> dict:
+    """The parameters of the run recorded in ``bag`` (its ``params.yaml``), by node.
+
+    Raises
+    ------
+    BagError
+        When ``params.yaml`` is not a ROS params file (a mapping of node
+        sections, each with a ``ros__parameters`` mapping).
+    """
+    path = Path(bag) / "params.yaml"
+    if not path.exists() and not path.is_symlink():
+        return {}
+    path = bag_file(bag, "params.yaml")
+    doc = read_yaml_file(path) or {}
+    if not isinstance(doc, dict) or not all(
+            isinstance(body, dict) and isinstance(body.get("ros__parameters", {}), dict)
+            for body in doc.values()):
+        raise BagError(f"{path} is not a ROS params file (node: {{ros__parameters: {{...}}}})")
+    return {node: body.get("ros__parameters", {}) for node, body in doc.items()}
+
+
+def final_statuses(bag: Path) -> dict[str, dict[str, str]]:
+    """The last ``/diagnostics`` key-values of every status name in ``bag``."""
+    last: dict[str, dict[str, str]] = {}
+    for rec in read_messages(bag, topics=[topics.DIAGNOSTICS]):
+        for st in rec.message.status:
+            last[st.name] = {kv.key: kv.value for kv in st.values}
+    return last

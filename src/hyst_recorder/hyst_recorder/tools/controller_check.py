@@ -27,8 +27,7 @@ from typing import Iterable
 
 import numpy as np
 
-from hyst_experiments.analysis.registry import bag_parameters
-from hyst_recorder.bag.reader import iter_raw_messages
+from hyst_recorder.bag.reader import bag_parameters, final_statuses, iter_raw_messages
 from hyst_common import topics
 
 NODE = "hyst_controller"
@@ -55,8 +54,6 @@ def bag_clock_mode(bag: Path) -> str:
             return mode
     except (OSError, yaml.YAMLError, KeyError, TypeError):
         pass
-    from hyst_experiments.summary import final_statuses
-
     return final_statuses(bag).get(PLANT, {}).get("clock_mode", "")
 
 
