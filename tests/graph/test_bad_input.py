@@ -92,7 +92,7 @@ def test_silent_controller_ends_a_lockstep_run_with_a_timeout(graph, tmp_path):
         [Parameter("bench.command_timeout_s", value=0.3)])
     assert plant.state == topics.STATE_TIMEOUT and plant.exit_code == 4
     assert "bench.command_timeout_s" in plant.fault
-    assert plant.commands_received == 3
+    assert plant.commands.received == 3
     assert len(read_channel_vectors(bag, topics.SENSORS)) == 4
 
 

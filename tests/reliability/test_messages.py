@@ -177,7 +177,7 @@ def test_plant_counts_and_ignores_future_stamps(ctx):
         Parameter("bench.recorder_window", value=0)]))  # no recorder: no flow control
     assert spin_until(lambda: plant.done, 20.0)
     assert plant.state == topics.STATE_FINISHED
-    assert plant.future_commands == plant.commands_received == 10
+    assert plant.future_commands == plant.commands.received == 10
     assert plant.stale_commands == 0 and plant.rtt.n == 10
 
 

@@ -20,7 +20,8 @@ Guards at the edge:
   (state ``plant_ended``) the silence that follows is expected and not an error,
   and the node ends (:attr:`ControllerNode.done`; its process exits with 0) once
   its last status is acknowledged by every reader (at most
-  :data:`FINAL_ACK_TIMEOUT_S`);
+  :data:`FINAL_ACK_TIMEOUT_S`); the state machine is the ROS-free
+  :class:`~hyst_controller_node.watchdog.SensorWatchdog`;
 * a publisher the run did not start on ``/bench/sensors`` or ``/diagnostics``
   (``publisher_check``: a graph poll, and per sample the matched publisher
   count) latches state ``foreign_publisher``: every later sample is answered
@@ -67,6 +68,8 @@ from sensor_msgs.msg import JointState
 
 from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_controller_node.node_params import ControllerNodeParams
+from hyst_controller_node.watchdog import (FAULT_STATES, STATE_WAITING, SensorWatchdog,
+                                            StepTimes, Transition)
 from hyst_common import topics
 from hyst_common.console import console_main, node_description
 from hyst_common.realtime import RealtimeSession
@@ -76,12 +79,8 @@ from hyst_common.ros_edge import (LocalTap, PublisherWatch, RealtimeInput, Vecto
 from hyst_common.stamps import ns_to_s, split_ns
 from hyst_common.topics import QosSpec
 
-#: Controller states on /diagnostics (key ``state``).
-STATE_WAITING, STATE_RUNNING, STATE_SENSOR_TIMEOUT = "waiting", "running", "sensor_timeout"
-STATE_PLANT_ENDED = "plant_ended"
 #: Longest wait for the readers to acknowledge the last status before the node ends [s].
 FINAL_ACK_TIMEOUT_S = 2.0
-STATE_FOREIGN = topics.STATE_FOREIGN
 
 
 class ControllerNode(Node):
@@ -97,11 +96,11 @@ class ControllerNode(Node):
         Sensor messages stamped at or before the previous one (ignored).
     dropped_commands : int
         Commands dropped by fault injection.
-    sensor_timeouts : int
-        Times the sensor stream stopped for ``sensor_timeout_s``.
-    state : str
-        ``waiting`` (no sample yet), ``running``, ``sensor_timeout``,
-        ``plant_ended`` or ``foreign_publisher``.
+    watchdog : hyst_controller_node.watchdog.SensorWatchdog
+        The node's state (``waiting``, ``running``, ``sensor_timeout``,
+        ``plant_ended`` or ``foreign_publisher``), the sensor timeouts and the
+        foreign publisher seen; :attr:`state`, :attr:`sensor_timeouts` and
+        :attr:`foreign` read it.
     done : bool
         True once the plant has ended the run and the last status has left.
     """
@@ -159,20 +158,13 @@ class ControllerNode(Node):
         self.bad_samples = 0
         self.stale_samples = 0
         self.dropped_commands = 0
-        self.sensor_timeouts = 0
-        self.state = STATE_WAITING
+        self.watchdog = SensorWatchdog(self.node_params.sensor_timeout_s)
         self.done = False
         self._last_stamp = -1
-        self._last_sample_wall = 0.0
         self._last_status_wall = 0.0
         # execution time of a sample (control step and publishing), monotonic [s]
-        self._exec_min = math.inf
-        self._exec_max = 0.0
-        self._exec_sum = 0.0
-        self._exec_n = 0
-        self._interval_max = 0.0
+        self._step_times = StepTimes()
         self.foreign_samples = 0  # samples of uncertain origin, answered with 0 V
-        self.foreign: str | None = None  # the first foreign publisher seen
         self._watch = (PublisherWatch(self, (topics.SENSORS, topics.DIAGNOSTICS),
                                       self._on_foreign)
                        if self.node_params.publisher_check else None)
@@ -246,9 +238,7 @@ class ControllerNode(Node):
         self._latch_foreign(foreign.text())
 
     def _latch_foreign(self, reason: str) -> None:
-        if self.foreign is None:
-            self.foreign = reason
-            self._set_state(STATE_FOREIGN, f"foreign publisher: {reason}; output 0 V")
+        self._apply(self.watchdog.latch_foreign(reason))
 
     def _on_sensor_data(self, data: bytes) -> None:
         if self._watch is not None and self._watch.uncertain(
@@ -290,16 +280,13 @@ class ControllerNode(Node):
             self.stale_samples += 1
             return
         t0 = time.monotonic()
-        if self._last_stamp >= 0:
-            self._interval_max = max(self._interval_max, t0 - self._last_sample_wall)
         self._last_stamp = t_ns
-        self._last_sample_wall = t0
-        if self.state not in (STATE_RUNNING, STATE_PLANT_ENDED, STATE_FOREIGN):
-            if self.state == STATE_WAITING:
+        if self.watchdog.sample(t0):
+            if self.watchdog.state == STATE_WAITING:
                 self._await_command_subscribers()
                 # the wait may take up to sensor_timeout_s: the watchdog counts from now
-                self._last_sample_wall = time.monotonic()
-            self._set_state(STATE_RUNNING, "sensor stream running")
+                t0 = time.monotonic()
+            self._apply(self.watchdog.resume(t0))
             t0 = time.monotonic()  # the step time leaves out the start-up wait and the status
         if y is None or self.foreign is not None:
             self.bad_samples += y is None
@@ -312,13 +299,7 @@ class ControllerNode(Node):
         else:
             self._pub_command.publish(self._command_codec.encode(t_ns, u))
         self._pub_internals.publish(self._internals_codec.encode(t_ns, internals))
-        dt = time.monotonic() - t0
-        self._exec_n += 1
-        self._exec_sum += dt
-        if dt < self._exec_min:
-            self._exec_min = dt
-        if dt > self._exec_max:
-            self._exec_max = dt
+        self._step_times.add(time.monotonic() - t0)
 
     def _await_command_subscribers(self) -> None:
         """Before the first command: wait until every known command subscriber is matched.
@@ -354,7 +335,7 @@ class ControllerNode(Node):
 
     # -- watchdog and status -------------------------------------------------
     def _on_diagnostics(self, arr: DiagnosticArray) -> None:
-        if self.state in (STATE_PLANT_ENDED, STATE_FOREIGN):
+        if not self.watchdog.listens_to_plant:
             return
         if self._watch is not None and self._watch.uncertain(
                 topics.DIAGNOSTICS, self._sub_diag.get_publisher_count()):
@@ -363,9 +344,7 @@ class ControllerNode(Node):
             if status.name != topics.PLANT_STATUS:
                 continue
             state = next((kv.value for kv in status.values if kv.key == "state"), None)
-            if state in topics.FINAL_STATES:
-                self._set_state(STATE_PLANT_ENDED, f"the plant ended the run ({state}) after "
-                                f"{self.steps} steps; output stopped")
+            if self._apply(self.watchdog.plant_state(state, self.steps)):
                 # the run is over: end once the last status (and commands) have left
                 for pub in (self._pub_diag, self._pub_command, self._pub_internals):
                     pub.wait_for_all_acked(Duration(seconds=FINAL_ACK_TIMEOUT_S))
@@ -374,38 +353,50 @@ class ControllerNode(Node):
 
     def _check_sensors(self) -> None:
         now = time.monotonic()
-        silent = now - self._last_sample_wall
-        if self.state == STATE_RUNNING and silent > self.node_params.sensor_timeout_s:
-            self.sensor_timeouts += 1
-            self._set_state(STATE_SENSOR_TIMEOUT,
-                            f"no sensor sample for {silent:.3f} s (sensor_timeout_s="
-                            f"{self.node_params.sensor_timeout_s:g} s); output stopped")
-        elif now - self._last_status_wall >= self.node_params.diagnostics_period_s:
+        if self._apply(self.watchdog.check(now)):
+            return
+        if now - self._last_status_wall >= self.node_params.diagnostics_period_s:
             self._publish_status("")
 
-    def _set_state(self, state: str, message: str) -> None:
-        self.state = state
-        if state in (STATE_RUNNING, STATE_PLANT_ENDED):  # one severity per call site
-            self.get_logger().info(message)
+    def _apply(self, change: Transition | None) -> bool:
+        """Log and publish a change of the watchdog's state; False when there is none."""
+        if change is None:
+            return False
+        if change.error:  # one severity per call site (rclpy's logger insists)
+            self.get_logger().error(change.message)
         else:
-            self.get_logger().error(message)
-        self._publish_status(message)
+            self.get_logger().info(change.message)
+        self._publish_status(change.message)
+        return True
+
+    @property
+    def state(self) -> str:
+        """``waiting``, ``running``, ``sensor_timeout``, ``plant_ended`` or
+        ``foreign_publisher`` (:attr:`watchdog`)."""
+        return self.watchdog.state
+
+    @property
+    def sensor_timeouts(self) -> int:
+        """Times the sensor stream stopped for ``sensor_timeout_s``."""
+        return self.watchdog.sensor_timeouts
+
+    @property
+    def foreign(self) -> str | None:
+        """The first foreign publisher seen, or None."""
+        return self.watchdog.foreign
 
     def _publish_status(self, message: str) -> None:
         self._last_status_wall = time.monotonic()
-        timed_out = self.state in (STATE_SENSOR_TIMEOUT, STATE_FOREIGN)
-        level = DiagnosticStatus.ERROR if timed_out else DiagnosticStatus.OK
+        level = DiagnosticStatus.ERROR if self.state in FAULT_STATES else DiagnosticStatus.OK
         counts = {"state": self.state, "steps": self.steps, "bad_samples": self.bad_samples,
                   "stale_samples": self.stale_samples,
                   "dropped_commands": self.dropped_commands,
                   "sensor_timeouts": self.sensor_timeouts,
                   "foreign_samples": self.foreign_samples, "foreign": self.foreign or "",
                   "last_sample_stamp_ns": self._last_stamp}
-        if self._exec_n:
-            counts.update(exec_min_s=f"{self._exec_min:.9f}",
-                          exec_mean_s=f"{self._exec_sum / self._exec_n:.9f}",
-                          exec_max_s=f"{self._exec_max:.9f}",
-                          sample_interval_max_s=f"{self._interval_max:.9f}")
+        if self._step_times.n:
+            counts.update(self._step_times.stats(),
+                          sample_interval_max_s=f"{self.watchdog.interval_max_s:.9f}")
         if self.scheduling:
             counts["scheduling"] = self.scheduling
         st = DiagnosticStatus(level=level, name="hyst_controller", message=message or self.state,

@@ -28,7 +28,9 @@ messages at the edge. Two clocks:
     (:class:`~hyst_common.ros_edge.RealtimeInput`), and runs under
     ``SCHED_FIFO`` where permitted
     (:class:`~hyst_common.realtime.RealtimeSession`, ``bench.realtime.*``);
-    the running status is published by the executor, off the loop.
+    the running status is published by the executor, off the loop. The tick
+    schedule, its statistics and the missed-command policy are ROS-free
+    cores (:mod:`hyst_plant_node.wallclock`).
 
 Flow control (lockstep, ``bench.recorder_window`` W > 0): every recorder
 publishes how many samples it holds on every per-sample topic
@@ -77,7 +79,6 @@ right after the run loses nothing in flight.
 
 from __future__ import annotations
 
-import math
 import sys
 import threading
 import time
@@ -101,117 +102,10 @@ from hyst_common.stamps import split_ns
 from hyst_common.topics import QosSpec
 from hyst_plant_node.core.registry import PLANT_MODELS
 from hyst_plant_node.node_params import BenchParams, PlantSelection
+from hyst_plant_node.wallclock import MissedCommandPolicy, RoundTripTimes, TickSchedule
 
 #: Exit codes of a run, shared by the nodes and the experiment runner.
 EXIT_CODES = topics.STATE_EXIT_CODES
-
-
-class RoundTripTimes:
-    """Round-trip latencies of a run in a buffer allocated once.
-
-    Parameters
-    ----------
-    capacity : int
-        Most latencies kept (one per sample of the run).
-    """
-
-    def __init__(self, capacity: int) -> None:
-        self._values = np.empty(max(1, capacity))
-        self.n = 0
-
-    def add(self, latency_s: float) -> None:
-        """Record one round trip [s] (beyond the capacity it is dropped)."""
-        if self.n < len(self._values):
-            self._values[self.n] = latency_s
-            self.n += 1
-
-    def stats(self, percentile: bool = True) -> dict[str, str]:
-        """``rtt_samples`` and the mean, maximum and 99th percentile [s] as text.
-
-        ``percentile=False`` leaves out the percentile (it sorts the buffer).
-        """
-        if self.n == 0:
-            return {"rtt_samples": "0"}
-        v = self._values[:self.n]
-        out = {"rtt_samples": str(self.n), "rtt_mean_s": f"{float(v.mean()):.9f}",
-               "rtt_max_s": f"{float(v.max()):.9f}"}
-        if percentile:
-            out["rtt_p99_s"] = f"{float(np.percentile(v, 99)):.9f}"
-        return out
-
-
-class TickTimes:
-    """Wall-clock loop timing of a run in buffers allocated once.
-
-    Per tick: its start time, its lateness against the schedule (jitter) and
-    its execution time (apply the command, integrate, publish). Running
-    minima, maxima and sums are kept per tick, so a periodic status costs
-    nothing in the loop; the percentiles (sorting the buffers) are computed
-    for the final status only.
-
-    Parameters
-    ----------
-    capacity : int
-        Most ticks kept for the percentiles.
-    """
-
-    def __init__(self, capacity: int) -> None:
-        self._late = np.empty(max(1, capacity))
-        self._exec = np.empty(max(1, capacity))
-        self.n = 0
-        self._kept = 0
-        self._first = self._last = 0.0
-        self._p_min, self._p_max = math.inf, 0.0
-        self._l_sum, self._l_max = 0.0, -math.inf
-        self._e_sum, self._e_min, self._e_max = 0.0, math.inf, 0.0
-
-    def add(self, start_s: float, late_s: float, exec_s: float) -> None:
-        """One tick: monotonic start [s], lateness [s], execution time [s]."""
-        if self.n:
-            period = start_s - self._last
-            if period < self._p_min:
-                self._p_min = period
-            if period > self._p_max:
-                self._p_max = period
-        else:
-            self._first = start_s
-        self._last = start_s
-        self.n += 1
-        self._l_sum += late_s
-        if late_s > self._l_max:
-            self._l_max = late_s
-        self._e_sum += exec_s
-        if exec_s < self._e_min:
-            self._e_min = exec_s
-        if exec_s > self._e_max:
-            self._e_max = exec_s
-        if self._kept < len(self._late):
-            self._late[self._kept] = late_s
-            self._exec[self._kept] = exec_s
-            self._kept += 1
-
-    def stats(self, percentile: bool = True) -> dict[str, str]:
-        """Achieved period, jitter and execution time [s] as text (empty before 2 ticks).
-
-        Keys: ``ticks``, ``period_mean_s``, ``period_min_s``, ``period_max_s``,
-        ``jitter_mean_s``, ``jitter_max_s``, ``exec_min_s``, ``exec_mean_s``,
-        ``exec_max_s``, and with ``percentile`` (sorts the buffers, for the
-        final status) ``jitter_p50_s``, ``jitter_p99_s``, ``exec_p99_s``.
-        Jitter is the tick's start minus its scheduled time.
-        """
-        n = self.n
-        if n < 2:
-            return {}
-        out = {"period_mean_s": (self._last - self._first) / (n - 1),
-               "period_min_s": self._p_min, "period_max_s": self._p_max,
-               "jitter_mean_s": self._l_sum / n, "jitter_max_s": self._l_max,
-               "exec_min_s": self._e_min, "exec_mean_s": self._e_sum / n,
-               "exec_max_s": self._e_max}
-        if percentile:
-            late, ex = self._late[:self._kept], self._exec[:self._kept]
-            p50, p99 = np.percentile(late, [50, 99])
-            out.update(jitter_p50_s=p50, jitter_p99_s=p99, exec_p99_s=np.percentile(ex, 99))
-        return {"ticks": str(n), **{k: f"{float(v):.9f}" for k, v in out.items()}}
 
 
 class PlantNode(Node):
@@ -224,6 +118,10 @@ class PlantNode(Node):
     state : str
         Run state: ``running``, ``finished``, ``safe_stop``,
         ``command_timeout`` or ``foreign_publisher``.
+    commands : hyst_plant_node.wallclock.MissedCommandPolicy
+        Commands applied and missed, and the policy over a miss.
+    schedule : hyst_plant_node.wallclock.TickSchedule
+        Wall clock: the ticks, their timing and overruns.
     """
 
     def __init__(self, tap: LocalTap | None = None, **kwargs) -> None:
@@ -285,16 +183,18 @@ class PlantNode(Node):
 
         # counters
         self.samples_published = 0
-        self.commands_received = 0
         self.stale_commands = 0
         self.future_commands = 0
-        self.missed_commands = 0
+        period_s = self._dt_ns * 1e-9
+        self.commands = MissedCommandPolicy(
+            len(self.sim.command_channels), self.bench.missed_command_policy == "hold",
+            self.bench.max_missed_commands, self.bench.start_timeout_s,
+            self.bench.max_missed_fraction, period_s)
         self.rtt = RoundTripTimes(self._n_samples + 1)
-        self.ticks = TickTimes(1 if self.bench.clock_mode == "lockstep" else self._n_samples + 1)
+        self.schedule = TickSchedule(period_s, self.bench.spin_s,
+                                     1 if self._lockstep else self._n_samples + 1)
         self._published_t_ns = -1       # stamp of the newest published sample
         self._published_wall = 0.0      # monotonic time it was published
-        self.overruns = 0
-        self.max_tick_s = 0.0
         self.state = topics.STATE_RUNNING
         self.fault: str | None = None
         self.done = False
@@ -411,18 +311,20 @@ class PlantNode(Node):
         counts = {
             "state": self.state, "samples": self.samples_published,
             "clock_messages": self.samples_published if self._lockstep else 0,
-            "commands": self.commands_received, "stale_commands": self.stale_commands,
+            "commands": self.commands.received, "stale_commands": self.stale_commands,
             "future_commands": self.future_commands,
-            "missed_commands": self.missed_commands, "bad_commands": self.sim.bad_commands,
+            "missed_commands": self.commands.missed, "bad_commands": self.sim.bad_commands,
             "foreign_commands": self.foreign_commands,
-            "overruns": self.overruns, "max_tick_s": f"{self.max_tick_s:.9f}",
+            "overruns": self.schedule.overruns,
+            "max_tick_s": f"{self.schedule.max_tick_s:.9f}",
             "loop_wall_s": f"{self._loop_wall_s:.6f}", "sim_time_s": f"{self.sim.t_ns * 1e-9:.9f}",
             "clock_mode": self.bench.clock_mode, "fault": self.fault or "",
             "held_samples": self.held_samples,
             **self.rtt.stats(percentile=self.done or self.state != topics.STATE_RUNNING),
         }
         if not self._lockstep:
-            counts.update(self.ticks.stats(percentile=self.state != topics.STATE_RUNNING))
+            counts.update(self.schedule.times.stats(
+                percentile=self.state != topics.STATE_RUNNING))
             counts["scheduling"] = self.scheduling
         st.values = [KeyValue(key=k, value=str(v)) for k, v in counts.items()]
         arr = DiagnosticArray(status=[st])
@@ -508,8 +410,7 @@ class PlantNode(Node):
         if not self._lockstep:
             self._latest = (stamp, u)
             return
-        self.commands_received += 1
-        self.sim.advance(u)
+        self.sim.advance(self.commands.command(u))
         if self.sim.safe_state:
             self._end(topics.STATE_SAFE_STOP, self.sim.fault)
         elif self.sim.k >= self._n_samples:
@@ -558,86 +459,44 @@ class PlantNode(Node):
         (:class:`~hyst_common.ros_edge.RealtimeInput`, no executor) until
         ``bench.spin_s`` before the next tick, then busy-waits to it. A tick
         applies the answer to the previous sample (or counts a miss), integrates,
-        publishes the sample and is timed; it overruns when it ends after the next
-        tick's scheduled time, and the ticks already past are skipped. The thread
+        publishes the sample and is timed. The schedule, its statistics and the
+        missed-command policy are the ROS-free cores of
+        :mod:`hyst_plant_node.wallclock` (:attr:`schedule`, :attr:`commands`). The thread
         runs under :class:`~hyst_common.realtime.RealtimeSession`
         (``bench.realtime.*``); the periodic status is published by the executor.
         """
-        period = self._dt_ns * 1e-9
-        spin = min(self.bench.spin_s, period)
         io = self._io
-        missed_in_row = 0
-        zero = np.zeros(len(self.sim.command_channels))
-        hold = self.bench.missed_command_policy == "hold"
-        held = zero
+        schedule = self.schedule
         with RealtimeSession(self.bench.realtime) as rt:
             self.scheduling = rt.scheduling.text
             (self.get_logger().warning if rt.scheduling.note else self.get_logger().info)(
-                f"wall-clock loop at {1.0 / period:g} Hz: {self.scheduling}")
-            next_tick = time.monotonic()
+                f"wall-clock loop at {1.0 / schedule.period_s:g} Hz: {self.scheduling}")
+            schedule.start(time.monotonic())
             self._publish_sample()
             while not self._stop.is_set():
-                next_tick += period
-                io.wait_until(next_tick - spin)  # commands handled as they come
-                t0 = spin_until(next_tick)
-                late = t0 - next_tick
+                io.wait_until(schedule.next())  # commands handled as they come
+                schedule.begin(spin_until(schedule.due_s))
                 io.wait(0.0)  # a command that came during the spin
                 latest = self._latest
-                expected = self.sim.t_ns
-                if latest is not None and latest[0] == expected:
-                    held = latest[1]
-                    self.commands_received += 1
-                    missed_in_row = 0
-                else:
-                    self.missed_commands += 1
-                    missed_in_row += 1
-                    if not hold:
-                        held = zero
+                answered = latest is not None and latest[0] == self.sim.t_ns
+                command = self.commands.command(latest[1] if answered else None)
                 if self._foreign_fault is not None:
                     self.sim.enter_safe_state(f"foreign publisher: {self._foreign_fault}")
                     self._end(topics.STATE_FOREIGN, f"foreign publisher: {self._foreign_fault}")
                     return
-                self.sim.advance(held)
+                self.sim.advance(command)
                 if self.sim.safe_state:
                     self._end(topics.STATE_SAFE_STOP, self.sim.fault)
                     return
-                if self.commands_received == 0:
-                    # a controller still starting up (matching, first sample) gets the
-                    # start timeout; the miss limit is for one that stopped answering
-                    if missed_in_row * period >= self.bench.start_timeout_s:
-                        self._end(topics.STATE_TIMEOUT,
-                                  f"no command since the start within "
-                                  f"bench.start_timeout_s={self.bench.start_timeout_s:g} s")
-                        return
-                elif missed_in_row >= self.bench.max_missed_commands:
-                    self._end(topics.STATE_TIMEOUT,
-                              f"{missed_in_row} consecutive missed commands "
-                              f"(bench.max_missed_commands={self.bench.max_missed_commands})")
+                timeout = self.commands.timeout()
+                if timeout is not None:
+                    self._end(topics.STATE_TIMEOUT, timeout)
                     return
                 if self.sim.k >= self._n_samples:
-                    self._end_wallclock()
+                    self._end(*self.commands.end_state(self.sim.k))
                     return
                 self._publish_sample()
-                t1 = time.monotonic()
-                tick = t1 - t0
-                self.ticks.add(t0, late, tick)
-                if tick > self.max_tick_s:
-                    self.max_tick_s = tick
-                if t1 > next_tick + period:
-                    self.overruns += 1
-                    # resynchronise: skip the ticks that are already past
-                    next_tick += period * int((t1 - next_tick) // period)
-
-    def _end_wallclock(self) -> None:
-        """The last tick of a wall-clock run: finished, unless it missed too many commands."""
-        fraction = self.missed_commands / max(1, self.sim.k)
-        if fraction > self.bench.max_missed_fraction:
-            self._end(topics.STATE_MISSED_COMMANDS,
-                      f"missed {self.missed_commands} of {self.sim.k} commands "
-                      f"({fraction:.1%} > bench.max_missed_fraction="
-                      f"{self.bench.max_missed_fraction:g})")
-        else:
-            self._end(topics.STATE_FINISHED, None)
+                schedule.end(time.monotonic())
 
     # -- end -----------------------------------------------------------------
     def _end(self, state: str, fault: str | None) -> None:
@@ -664,9 +523,9 @@ class PlantNode(Node):
         ack_s = time.monotonic() - ack_start
         log = self.get_logger().info if state == topics.STATE_FINISHED else self.get_logger().error
         log(f"run ended: {state}{': ' + fault if fault else ''} after {self.samples_published} "
-            f"samples, {self.commands_received} commands, {self.missed_commands} missed, "
+            f"samples, {self.commands.received} commands, {self.commands.missed} missed, "
             f"{self.stale_commands} stale, {self.future_commands} future, "
-            f"{self.overruns} overruns, {self.held_samples} held for a recorder; "
+            f"{self.schedule.overruns} overruns, {self.held_samples} held for a recorder; "
             + (f"every subscriber acknowledged in {ack_s:.3f} s" if acked else
                f"not every subscriber acknowledged after {ack_s:.3f} s"))
         self.done = True
