@@ -12,7 +12,13 @@ three purposes:
 * :func:`describe` lists the leaves with their dotted ROS names, so a node can
   declare each with a descriptor and range;
 * :func:`build` makes an instance from a flat ``{dotted name: value}`` map,
-  as read from ROS parameters or a YAML file.
+  as read from ROS parameters or a YAML file (:func:`dotted`), and
+  :func:`flatten` gives an instance's map back.
+
+The flat map of dotted names is the one form a parameter set has outside its
+instance: rcl reads a params file into it, ``node.parameter=value``
+overrides use it, and a params file may hold it as it is (rcl reads
+``bench.clock_mode: wallclock`` as it reads the nested form).
 """
 
 from __future__ import annotations
@@ -309,4 +315,29 @@ def flatten(obj: Any, prefix: str = "") -> dict[str, Any]:
             out.update(flatten(value, name))
         elif _leaf_meta(f) is not None:
             out[name] = value
+    return out
+
+
+def dotted(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested mappings to a flat ``{dotted name: value}`` map, as rcl reads a params file."""
+    out: dict[str, Any] = {}
+    for k, v in tree.items():
+        name = f"{prefix}.{k}" if prefix else str(k)
+        if isinstance(v, Mapping):
+            out.update(dotted(v, name))
+        else:
+            out[name] = v
+    return out
+
+
+def nested(flat: Mapping[str, Any]) -> dict[str, Any]:
+    """A flat map of dotted names as nested mappings, tuples as lists (a scenario file
+    written for people to read; :func:`dotted` reads it back)."""
+    out: dict[str, Any] = {}
+    for name, value in flat.items():
+        *groups, leaf = name.split(".")
+        node = out
+        for g in groups:
+            node = node.setdefault(g, {})
+        node[leaf] = list(value) if isinstance(value, tuple) else value
     return out

@@ -17,7 +17,6 @@ import numpy as np
 
 from hyst_experiments.scenarios import CONTROLLER, PLANT, Scenario
 from hyst_controller_node.core.registry import CONTROLLERS
-from hyst_common.params import build, describe
 from hyst_common.stamps import ns_to_s
 from hyst_plant_node.core.registry import PLANT_MODELS
 
@@ -105,22 +104,16 @@ def _record(sim: Any, controller: Any, t_ns: np.ndarray, sensors: np.ndarray,
         internal_channels=tuple(controller.internal_channels), fault=sim.fault)
 
 
-def _build(cls: type, values: dict[str, Any]) -> Any:
-    names = {i.name for i in describe(cls)}
-    return build(cls, {k: v for k, v in values.items() if k in names})
-
-
 def scenario_plant(scenario: Scenario) -> tuple[Any, Any]:
     """A fresh plant simulator of a scenario and the parameter set it was built from."""
-    plant_values = scenario.resolved[PLANT]
-    plant = PLANT_MODELS[plant_values.get("plant", "reluctance")]
-    params = _build(plant.params, plant_values)
+    plant = PLANT_MODELS[scenario.resolved[PLANT].get("plant", "reluctance")]
+    params = scenario.parameter_set(PLANT, plant.params)
     return plant.simulator(params), params
 
 
 def scenario_cores(scenario: Scenario) -> tuple[Any, Any, int]:
     """A fresh plant simulator, controller driver and sample count for a scenario."""
     sim, _ = scenario_plant(scenario)
-    ctl_values = scenario.resolved[CONTROLLER]
-    controller = CONTROLLERS[ctl_values["controller"]]
-    return sim, controller.driver(_build(controller.params, ctl_values)), sim.n_samples
+    controller = CONTROLLERS[scenario.resolved[CONTROLLER]["controller"]]
+    return (sim, controller.driver(scenario.parameter_set(CONTROLLER, controller.params)),
+            sim.n_samples)

@@ -16,6 +16,7 @@ misspelt or out-of-range value fails at once with its name and range.
 
 from __future__ import annotations
 
+import functools
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,8 +28,8 @@ from hyst_experiments.analysis.registry import ANALYSES
 from hyst_recorder.bag.reader import yaml_error_text
 from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_controller_node.node_params import ControllerNodeParams
-from hyst_common.params import (ParameterError, build, describe, flatten, param,
-                                    parameter_set, shown)
+from hyst_common.params import (ParameterError, build, describe, dotted, flatten, param,
+                                parameter_set, shown)
 from hyst_plant_node.core.registry import PLANT_MODELS
 from hyst_plant_node.node_params import BenchParams, PlantSelection
 
@@ -80,16 +81,38 @@ class Scenario:
     experiment : ExperimentParams
         The runner's section.
     sections : mapping of str to dict
-        Each node's ``ros__parameters`` as written, after the overrides.
-    resolved : mapping of str to dict
-        Each node's complete, typed parameter values (defaults filled in).
+        Each node's ``ros__parameters`` as written, after the overrides, as
+        dotted names.
+    sets : mapping of str to tuple of (str, parameter set)
+        Each node's parameter sets, built once, with their name prefix
+        (e.g. ``("bench", BenchParams(...))``).
     """
 
     name: str
     path: Path
     experiment: ExperimentParams
     sections: Mapping[str, Mapping[str, Any]]
-    resolved: Mapping[str, Mapping[str, Any]]
+    sets: Mapping[str, tuple[tuple[str, Any], ...]]
+
+    @functools.cached_property
+    def resolved(self) -> dict[str, dict[str, Any]]:
+        """Each node's complete, typed values by dotted name (defaults filled in), read
+        from :attr:`sets`: what the params file holds."""
+        out: dict[str, dict[str, Any]] = {}
+        for section, sets in self.sets.items():
+            out[section] = {}
+            for prefix, built in sets:
+                out[section].update(flatten(built, prefix))
+            if "use_sim_time" in self.sections[section]:
+                out[section]["use_sim_time"] = bool(self.sections[section]["use_sim_time"])
+        return out
+
+    def parameter_set(self, section: str, cls: type) -> Any:
+        """The parameter set of class ``cls`` that section ``section`` was built into."""
+        for _, built in self.sets.get(section, ()):
+            if type(built) is cls:
+                return built
+        raise KeyError(f"section '{section}' has no {cls.__name__}")
 
 
 def config_dir() -> Path:
@@ -196,22 +219,18 @@ def load_scenario(name_or_path: str, overrides: list[str] = ()) -> Scenario:
                 or not isinstance(body["ros__parameters"], dict):
             raise ParameterError(f"{path}: section '{section}' must hold exactly one "
                                  f"'ros__parameters' mapping")
-        sections[section] = _flatten_yaml(body["ros__parameters"])
+        sections[section] = dotted(body["ros__parameters"])
     for text in overrides:
         section, name, value = parse_override(text)
         sections.setdefault(section, {})[name] = value
-    resolved: dict[str, dict[str, Any]] = {}
-    for section, values in sections.items():
-        resolved[section] = {}
-        for (_, prefix), built in zip(_node_classes(section, values),
-                                      check_section(section, values)):
-            resolved[section].update(flatten(built, prefix))
-        if "use_sim_time" in values:
-            resolved[section]["use_sim_time"] = bool(values["use_sim_time"])
-    check_across_nodes(resolved)
-    experiment = build(ExperimentParams, sections.get(EXPERIMENT, {}))
-    return Scenario(name=path.stem, path=path, experiment=experiment, sections=sections,
-                    resolved=resolved)
+    sets = {section: tuple((prefix, built) for (_, prefix), built in
+                           zip(_node_classes(section, values), check_section(section, values)))
+            for section, values in sections.items()}
+    ((_, experiment),) = sets.get(EXPERIMENT, (("", ExperimentParams()),))
+    scenario = Scenario(name=path.stem, path=path, experiment=experiment,
+                        sections=sections, sets=sets)
+    check_across_nodes(scenario.resolved)
+    return scenario
 
 
 #: Sensor subscribers a run starts: the controller and the recorder.
@@ -247,33 +266,13 @@ def check_across_nodes(resolved: Mapping[str, Mapping[str, Any]]) -> None:
             "the plant starts before they listen and the bag lacks the run's start")
 
 
-def _flatten_yaml(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Nested YAML mappings to dotted names, as rcl reads a params file."""
-    out: dict[str, Any] = {}
-    for k, v in tree.items():
-        name = f"{prefix}.{k}" if prefix else str(k)
-        if isinstance(v, dict):
-            out.update(_flatten_yaml(v, name))
-        else:
-            out[name] = v
-    return out
-
-
-def _nest(flat: Mapping[str, Any]) -> dict[str, Any]:
-    """Dotted names back to nested mappings; tuples to lists (YAML sequences)."""
-    out: dict[str, Any] = {}
-    for name, value in flat.items():
-        *groups, leaf = name.split(".")
-        node = out
-        for g in groups:
-            node = node.setdefault(g, {})
-        node[leaf] = list(value) if isinstance(value, tuple) else value
-    return out
-
-
 def write_params_file(scenario: Scenario, path: Path,
                       extra: Mapping[str, Mapping[str, Any]] = {}) -> Path:
     """Write every node's complete, typed parameters as a ROS params file.
+
+    The file holds :attr:`Scenario.resolved` as it is, by dotted name (rcl
+    reads ``bench.clock_mode: wallclock`` as it reads the nested form), so
+    the values each node declares are the ones :func:`load_scenario` built.
 
     Parameters
     ----------
@@ -282,14 +281,14 @@ def write_params_file(scenario: Scenario, path: Path,
     path : Path
         File to write.
     extra : mapping, optional
-        Per-section values added on top (e.g. ``use_sim_time``).
+        Per-section values by dotted name added on top (e.g. ``use_sim_time``).
     """
     doc = {}
-    for section, values in scenario.resolved.items():
-        merged = {**values, **extra.get(section, {})}
-        doc[section] = {"ros__parameters": _nest(merged)}
-    for section, values in extra.items():
-        doc.setdefault(section, {"ros__parameters": _nest(values)})
+    for section in {**scenario.resolved, **extra}:
+        values = {**scenario.resolved.get(section, {}), **extra.get(section, {})}
+        # tuples as lists: YAML sequences
+        doc[section] = {"ros__parameters": {k: list(v) if isinstance(v, tuple) else v
+                                            for k, v in values.items()}}
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
     return path
 

@@ -29,8 +29,8 @@ import yaml
 from hyst_identification.open_loop_runs import plant_from_scenario
 from hyst_identification.model_output import INSTALLED_MODELS
 from hyst_experiments.scenarios import CONTROLLER, PLANT
-from hyst_experiments.scenarios import _flatten_yaml as flat  # noqa: F401 - YAML tree -> dotted
-from hyst_experiments.scenarios import _nest as nest  # noqa: F401 - dotted -> YAML tree
+from hyst_common.params import dotted as flat  # noqa: F401 - YAML tree -> dotted
+from hyst_common.params import nested as nest  # noqa: F401 - dotted -> YAML tree
 from hyst_controller_node.core.references import ReferenceParams
 from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_controller_node.core.siso import SisoIoParams
