@@ -37,6 +37,7 @@ _SAMPLE_NS = 500_000
 
 def write_bench_bag(bag: Path, messages: int) -> dict:
     """Write the synthetic bench bag; returns its sample count and the write time."""
+    # inside the measured process: the import is part of what is measured
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from rclpy.serialization import serialize_message
     from rosgraph_msgs.msg import Clock
@@ -91,6 +92,7 @@ def _rss_now_kib() -> int:
 
 def measure(bag: Path, what: str) -> dict:
     """In this process: import, then time one reading task; wall time and peak RSS."""
+    # inside the measured process: the import is part of what is measured
     from hyst_recorder.bag.reader import read_channel_vectors
     from hyst_experiments.tools.analyze import analyze_bag
     from hyst_common import topics

@@ -37,6 +37,9 @@ from hyst_experiments.batch import run_batch, scenario_cores
 from hyst_results.latm import Case, Timing, case_overrides, matrix
 from hyst_experiments.scenarios import bags_root, load_scenario
 from hyst_common.console import console_main
+from hyst_identification.dataset import load_dataset
+from hyst_identification.identify import NN_FILE, default_dataset, default_models_dir
+from hyst_identification.nn_train import dataset_features, train_nn_inverse
 
 #: Issue 7's targets.
 SWEEP_TARGET_S = 600.0
@@ -135,7 +138,6 @@ def measure(samples: int = 20000, jobs: int = 2,
                          f"`{r['command']}`: {r['samples']:,} samples, {r['jobs']} processes, "
                          f"{r['us_per_sample_per_job']:.1f} us per sample per process"
                          + (f", load average {load[0]:.1f} -> {load[1]:.1f}" if load else "")))
-    from hyst_identification.identify import NN_FILE, default_models_dir
     nn_file = default_models_dir() / NN_FILE
     if nn_file.exists():
         with np.load(nn_file) as f:
@@ -174,9 +176,6 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{r['figure']}: {r['value']} {r['unit']}{target}"
                   + (f"; {r['note']}" if r["note"] else ""))
     if args.epoch:
-        from hyst_identification.dataset import load_dataset
-        from hyst_identification.identify import default_dataset
-        from hyst_identification.nn_train import dataset_features, train_nn_inverse
         x, y = dataset_features(load_dataset(default_dataset()))
         tr = train_nn_inverse(x, y, max_epochs=1, verbose=False)
         print(f"NN training, one epoch of {len(y):,} samples measured now: "

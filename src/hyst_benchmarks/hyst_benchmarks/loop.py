@@ -30,6 +30,9 @@ import sys
 import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+import os
+import shutil
+import statistics
 
 #: (scenario, sample time [s]) of the two benches.
 RELUCTANCE = ("reluctance_stage_move", 0.0005)
@@ -150,8 +153,6 @@ def lockstep(scenario: str, sample_time_s: float, launch: str, executor: str,
              steps: int = 4000, timeout_s: float = 120.0,
              sets: tuple[str, ...] = ()) -> LoopResult:
     """Steps per second of one lockstep run of ``steps`` samples (``sets``: more ``--set``)."""
-    import shutil
-
     duration = steps * sample_time_s
     summary, bag, err = _run(scenario, ["--launch", launch, "--executor", executor,
                                         "--clock", "lockstep",
@@ -174,8 +175,6 @@ def lockstep(scenario: str, sample_time_s: float, launch: str, executor: str,
 def wallclock(scenario: str, sample_time_s: float, duration_s: float, launch: str = "process",
               executor: str = "single_threaded") -> WallclockResult:
     """Timing figures of one wall-clock run of ``duration_s``."""
-    import shutil
-
     from hyst_experiments.summary import final_statuses
 
     summary, bag, err = _run(scenario, ["--launch", launch, "--executor", executor,
@@ -229,8 +228,6 @@ def flow_control_cost(scenario: str, sample_time_s: float, steps: int = 4000,
         ``with_median_steps_per_s``, ``without_median_steps_per_s`` and
         ``ratio`` (with over without, medians).
     """
-    import statistics
-
     runs: dict[str, list[dict]] = {"with": [], "without": []}
     for i in range(rounds):
         for key, sets in (("with", ()), ("without", NO_FLOW_CONTROL)):
@@ -288,6 +285,7 @@ def baseline_key(launch: str, executor: str) -> tuple[int, str, bool]:
     the rest), so their baseline is the two-process ``wait_set`` ping-pong;
     composed, the nodes run on the executor, as the one-process ping-pong.
     """
+    # heavy import: rclpy and the ROS messages, only when used (imports without them)
     from hyst_benchmarks.pingpong import WAIT_SET
 
     return (2, WAIT_SET, True) if launch == "process" else (1, executor, True)
@@ -311,6 +309,7 @@ def side_by_side(scenarios, launches=("process", "composed"),
         One row per lockstep run: the :class:`LoopResult` fields plus
         ``pingpong_rt_per_s`` and ``ratio`` (steps/s over round trips/s).
     """
+    # heavy import: rclpy and the ROS messages, only when used (imports without them)
     from hyst_benchmarks import pingpong
 
     rows = []
@@ -347,8 +346,6 @@ def side_by_side_table(rows: list[dict]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Print lockstep rates beside the ping-pong, and wall-clock timing, of the benches."""
-    import os
-
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=4000, help="samples per lockstep run")
     ap.add_argument("--wallclock-s", type=float, default=10.0,

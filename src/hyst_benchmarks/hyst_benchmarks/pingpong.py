@@ -216,6 +216,7 @@ def measure(processes: int, executor: str, reliable: bool, n: int = 5000,
 
 
 def _serve_pong(executor_name: str, qos: QosSpec) -> None:
+    # heavy import: rclpy and the ROS messages, only when used (imports without them)
     import rclpy
 
     with ros_session():

@@ -34,6 +34,7 @@ from hyst_common import topics
 from hyst_common.domains import isolate_run
 from hyst_common.ros_edge import VectorCodec, make_executor, qos_profile, ros_session
 from hyst_common.topics import QosSpec
+from hyst_recorder.bag.reader import read_messages
 
 CHANNELS = (topics.ENCODER_POSITION, topics.ACCELEROMETER, topics.COIL1_CURRENT,
             topics.COIL2_CURRENT)
@@ -89,7 +90,6 @@ class _Source(Node):
 
 
 def _count_in_bag(bag: Path) -> tuple[int, float]:
-    from hyst_recorder.bag.reader import read_messages
     n = sum(1 for _ in read_messages(bag, topics=[topics.SENSORS]))
     total = sum(1 for _ in read_messages(bag))
     size = sum(f.stat().st_size for f in bag.glob("*.mcap"))

@@ -35,10 +35,14 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
+import numpy as np
+import timeit
 
 from hyst_benchmarks.latm import SWEEP_TARGET_S, TRAINING_TARGET_S
 from hyst_benchmarks.loop import baseline_key
 from hyst_common.console import console_main
+from hyst_experiments.scenarios import bags_root
+from hyst_identification.identify import NN_FILE, default_models_dir
 
 #: Issue 7's targets.
 TARGET_PROCESS_RATIO = 0.90
@@ -88,9 +92,7 @@ def edge_costs(n: int = 20000) -> dict[str, float]:
     does before the middleware); ``decode`` and ``rclpy_deserialize``: the
     way back.
     """
-    import timeit
-
-    import numpy as np
+    # heavy import: rclpy and the ROS messages, only when used (imports without them)
     from rclpy.serialization import deserialize_message, serialize_message
     from sensor_msgs.msg import JointState
 
@@ -115,6 +117,7 @@ def edge_costs(n: int = 20000) -> dict[str, float]:
 
 def run_all(quick: bool, log=print) -> dict[str, Any]:
     """Run every benchmark; returns the raw figures (plain JSON types)."""
+    # heavy import: rclpy and the ROS messages, only when used (imports without them)
     from hyst_benchmarks import loop, pingpong, recorder_rate
 
     out: dict[str, Any] = {}
@@ -134,6 +137,7 @@ def run_all(quick: bool, log=print) -> dict[str, Any]:
     out["flow_control"] = loop.flow_control_cost(*loop.RELUCTANCE, steps=steps,
                                                  rounds=1 if quick else 3, log=log)
     log("core step costs ...")
+    # heavy import: rclpy and the ROS messages, only when used (imports without them)
     from hyst_benchmarks import cores
     out["cores"] = cores.measure(steps=500 if quick else 2000, repeats=1 if quick else 3,
                                  clock="wall")
@@ -152,10 +156,6 @@ def run_all(quick: bool, log=print) -> dict[str, Any]:
 
 def latest_results() -> dict[str, Any]:
     """The last LATM sweep's and the NN training's figures, with where they come from."""
-    import numpy as np
-
-    from hyst_experiments.scenarios import bags_root
-
     res: dict[str, Any] = {}
     sweep = bags_root() / "latm_sweep" / "results.json"
     if sweep.exists():
@@ -164,7 +164,6 @@ def latest_results() -> dict[str, Any]:
             "command", "wall_s", "samples", "jobs", "us_per_sample_per_job")}}
     else:
         res["sweep"] = {"file": str(sweep), "error": "no sweep results (run hyst_sweep)"}
-    from hyst_identification.identify import NN_FILE, default_models_dir
 
     nn = default_models_dir() / NN_FILE
     if nn.exists():

@@ -14,6 +14,7 @@ import sys
 import time
 from pathlib import Path
 from typing import Any, Callable, Iterator, Sequence
+import signal
 
 import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange,
@@ -24,6 +25,14 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
                        ReliabilityPolicy)
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.task import Future
+from rclpy.utilities import remove_ros_args
+from rosgraph_msgs.msg import Clock as ClockMsg
+import rclpy
 
 from hyst_common.console import ROS_ARGS_HELP
 from hyst_common.domains import bench_dds_environment
@@ -243,9 +252,6 @@ class ClockCodec:
     """Serialised ``rosgraph_msgs/Clock`` messages without rclpy's conversion."""
 
     def __init__(self) -> None:
-        from rclpy.serialization import serialize_message
-        from rosgraph_msgs.msg import Clock as ClockMsg
-
         self._buf = bytearray(serialize_message(ClockMsg()))
 
     def encode(self, t_ns: int) -> bytes:
@@ -332,13 +338,10 @@ def make_executor(name: str = "single_threaded", context=None):
     which needs a real file behind ``sys.stderr``; under a captured stderr
     (pytest, a notebook) it is given the process's original stderr.
     """
-    from rclpy.executors import SingleThreadedExecutor
-
     if name == "single_threaded":
         return SingleThreadedExecutor(context=context)
     if name != "events":
         raise ValueError(f"unknown executor {name!r}; known: single_threaded, events")
-    from rclpy.experimental import EventsExecutor
     captured = sys.stderr
     try:
         captured.fileno()
@@ -364,12 +367,9 @@ def spin_some(executor, timeout_sec: float) -> None:
     timeout, never delivers a message from another process; with a timeout it
     does.)
     """
-    from rclpy.executors import Executor
-
     if isinstance(executor, Executor):
         executor.spin_once(timeout_sec=timeout_sec)
         return
-    from rclpy.task import Future
 
     executor.spin_until_future_complete(Future(), timeout_sec=timeout_sec)  # never completed
 
@@ -385,8 +385,6 @@ def ros_session(args: list[str] | None = None, **init_kwargs) -> Iterator[None]:
     (:func:`hyst_common.domains.bench_dds_environment`) are set first
     where the environment does not set them.
     """
-    import rclpy
-
     bench_dds_environment()
     rclpy.init(args=args, **init_kwargs)
     try:
@@ -420,8 +418,6 @@ def parse_node_arguments(prog: str, description: str,
     argparse.Namespace
         ``executor``: the ``--executor`` name, None when not given.
     """
-    from rclpy.utilities import remove_ros_args
-
     argv = list(sys.argv[1:] if args is None else args)
     parser = argparse.ArgumentParser(prog=prog, description=description, epilog=ROS_ARGS_HELP,
                                      usage="%(prog)s [-h] [--executor NAME] [--ros-args ...]",
@@ -462,11 +458,6 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
     prog, description : str, optional
         Executable name and ``--help`` text (:func:`node_description`).
     """
-    import signal
-
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-
     own = parse_node_arguments(prog or Path(sys.argv[0]).name, description, args)
     if executor_name is None:
         executor_name = own.executor or "single_threaded"
@@ -551,8 +542,6 @@ class RealtimeInput:
 
     def __init__(self, node: Node, msg_type: type, topic: str, qos: QoSProfile,
                  handler: Callable[[Any], None], raw: bool = True) -> None:
-        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-
         self.node = Node(f"{node.get_name()}_io", namespace=node.get_namespace(),
                          context=node.context, start_parameter_services=False,
                          enable_rosout=False)
@@ -637,8 +626,6 @@ class PublisherWatch:
 
     def __init__(self, node: Node, watched, on_foreign: Callable[[Any], None],
                  period_s: float = 0.1) -> None:
-        from rclpy.clock import Clock, ClockType
-
         self.check = PublisherCheck(watched, node.get_namespace())
         self._node = node
         self._on_foreign = on_foreign

@@ -55,6 +55,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from ament_index_python.packages import get_package_prefix
+import rclpy
+
 from hyst_recorder.bag.repair import needs_repair, repair_bag
 from hyst_recorder.bag.stream import BagError
 from hyst_recorder.bag.writer import bag_name_problem
@@ -68,6 +71,10 @@ from hyst_common.console import console_main
 from hyst_common.domains import DomainBusy, DomainReservation, isolate_run
 from hyst_common.params import ParameterError, shown
 from hyst_common.ros_edge import LocalTap, make_executor, ros_session, spin_some
+from hyst_controller_node.controller_node import ControllerNode
+from hyst_plant_node.plant_node import PlantNode
+from hyst_recorder.bag import read_metadata
+from hyst_recorder.recorder_node import RecorderNode
 
 EXIT_FAILURE, EXIT_INVALID, EXIT_INCOMPLETE, EXIT_FOREIGN = (
     topics.EXIT_FAILURE, topics.EXIT_INVALID, topics.EXIT_INCOMPLETE, topics.EXIT_FOREIGN)
@@ -204,7 +211,6 @@ def runtime_values(clock_mode: str, launch_mode: str, bags_dir: Path | str,
 
 
 def _executable(package: str, name: str) -> str:
-    from ament_index_python.packages import get_package_prefix
     path = Path(get_package_prefix(package)) / "lib" / package / name
     if not path.exists():
         raise FileNotFoundError(f"{path} is missing; rebuild with ros2_ws/setup.sh")
@@ -373,12 +379,6 @@ def run_composed(req: RunRequest, params_file: Path, stop: _Stop) -> int:
     :class:`~hyst_common.ros_edge.LocalTap`, not through DDS; the executor
     is spun with :func:`~hyst_common.ros_edge.spin_some`.
     """
-    import rclpy
-
-    from hyst_recorder.recorder_node import RecorderNode
-    from hyst_controller_node.controller_node import ControllerNode
-    from hyst_plant_node.plant_node import PlantNode
-
     deadline = time.monotonic() + req.scenario.experiment.timeout_s
     nodes = []
     # the recorder takes the messages of the nodes of this process from the tap
@@ -414,8 +414,6 @@ def run_composed(req: RunRequest, params_file: Path, stop: _Stop) -> int:
 
 def foreign_publishers(bag: Path) -> list[str]:
     """The foreign publishers the recorder named in the bag (``hyst.foreign_publishers``)."""
-    from hyst_recorder.bag import read_metadata
-
     try:
         custom = read_metadata(bag).get("custom_data") or {}
         return list(json.loads(custom.get("hyst.foreign_publishers") or "[]"))

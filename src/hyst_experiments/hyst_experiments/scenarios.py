@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
+from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
 from hyst_experiments.analysis.registry import ANALYSES
 from hyst_recorder.bag.reader import yaml_error_text
@@ -117,8 +118,6 @@ class Scenario:
 
 def config_dir() -> Path:
     """The installed ``share/hyst_bringup/config`` folder (needs the colcon install)."""
-    from ament_index_python.packages import (PackageNotFoundError,
-                                             get_package_share_directory)
     try:
         return Path(get_package_share_directory("hyst_bringup")) / "config"
     except (PackageNotFoundError, OSError) as e:
@@ -159,6 +158,7 @@ def _node_classes(section: str, values: Mapping[str, Any]) -> list[tuple[type, s
                        section)
         return [(ControllerNodeParams, ""), (CONTROLLERS[kind].params, "")]
     if section == RECORDER:
+        # heavy import: rclpy and the ROS messages, only when used (imports without them)
         from hyst_recorder.recorder_node import RecorderParams
         return [(RecorderParams, "")]
     if section == EXPERIMENT:

@@ -46,11 +46,18 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+import multiprocessing
 
 from hyst_experiments.scenarios import CONTROLLER, bags_root, load_scenario
 from hyst_controller_node.core.latm_open_loop import OpenLoopSineParams
 from hyst_common.console import console_main
 from hyst_common.params import ParameterError, build, describe
+from hyst_experiments.analysis.latm import metrics, plot_loops
+from hyst_experiments.analysis.latm_characterisation import run_from_record
+from hyst_experiments.batch import run_batch as run_cores
+from hyst_experiments.batch import scenario_cores
+from hyst_experiments.progress import ProgressBar
+from hyst_identification.dataset import export_dataset, export_runs
 
 SCENARIO = "latm_characterise"
 #: The paper's dispersions: 0 to 50 mA in 5 mA steps.
@@ -134,13 +141,10 @@ def run_overrides(dispersion_ma: float, frequency_hz: float, overrides: list[str
 
 
 def _batch_run(job: tuple[float, float, list[str]]):
-    from hyst_experiments.batch import run_batch, scenario_cores
-    from hyst_experiments.analysis.latm_characterisation import run_from_record
-
     dispersion_ma, frequency_hz, overrides = job
     scenario = load_scenario(SCENARIO, run_overrides(dispersion_ma, frequency_hz, overrides))
     sim, controller, n = scenario_cores(scenario)
-    rec = run_batch(sim, controller, n)
+    rec = run_cores(sim, controller, n)
     if rec.fault or len(rec.t_ns) != n:
         raise RuntimeError(f"{run_name(dispersion_ma, frequency_hz)}: {len(rec.t_ns)} of {n} "
                            f"samples, fault {rec.fault}")
@@ -155,11 +159,6 @@ def run_batch(folder: Path, dispersions_ma: list[float], frequencies_hz: list[fl
 
     ``per_run`` adds overrides to each dispersion's runs (the staggered amplitudes).
     """
-    import multiprocessing
-
-    from hyst_identification.dataset import export_runs
-    from hyst_experiments.progress import ProgressBar
-
     per_run = per_run or {}
     work = [(d, f, list(overrides) + per_run.get(d, [])) for d in dispersions_ma
             for f in frequencies_hz]
@@ -219,8 +218,6 @@ def run_all(bags: Path, dispersions_ma: list[float], overrides: list[str],
     with its last lines, when the run did not finish cleanly
     (:func:`check_run`), and removed otherwise.
     """
-    from hyst_experiments.progress import ProgressBar
-
     per_run = per_run or {}
     # no ROS_DOMAIN_ID for the runs: each hyst_experiment reserves a domain of its own
     # (hyst_common.domains), so parallel runs and other graphs never see each other
@@ -265,8 +262,6 @@ def run_all(bags: Path, dispersions_ma: list[float], overrides: list[str],
 
 def write_report(folder: Path, report_dir: Path, name: str, command: str) -> Path:
     """Write ``report_dir/<name>.md`` and the loop figure from every bag in ``folder``."""
-    from hyst_experiments.analysis.latm import metrics, plot_loops
-
     found = [p for p in folder.iterdir() if (p / "metadata.yaml").exists()]
     rows = sorted(((metrics(p), p) for p in found), key=lambda r: r[0]["dispersion_a"])
     by_ma = {round(1e3 * m["dispersion_a"]): p for m, p in rows}
@@ -401,7 +396,6 @@ def main(argv: list[str] | None = None) -> int:
                   f"{stderr_log(folder, d)})", file=sys.stderr)
         if bad:
             return 1
-    from hyst_identification.dataset import export_dataset
     dataset = export_dataset(bags, folder / "dataset.npz")
     print(f"hyst_characterise: data set {dataset}", file=sys.stderr)
     if args.report:

@@ -27,6 +27,7 @@ import argparse
 import sys
 import time
 from pathlib import Path
+import resource
 
 import numpy as np
 
@@ -39,6 +40,8 @@ from hyst_controller_node.core.nn_inverse import load_nn_model, nn_predict, save
 from hyst_common.console import console_main
 
 from hyst_identification.dataset import load_dataset
+from hyst_identification.ja_fit import SEARCH_SPACE, fit_ja_inverse, run_samples
+from hyst_identification.nn_train import dataset_features, run_features, train_nn_inverse
 
 JA_FILE = "latm_ja_inverse.npz"
 NN_FILE = "latm_nn_inverse.npz"
@@ -56,8 +59,6 @@ def default_dataset() -> Path:
 
 def identify_ja(data: dict, out: Path, args: argparse.Namespace) -> Path:
     """PSO fit of the JA inverse; writes its model file."""
-    from hyst_identification.ja_fit import SEARCH_SPACE, fit_ja_inverse
-
     t0 = time.monotonic()
     fit = fit_ja_inverse(data, dispersion_a=args.ja_dispersion_ma * 1e-3, seed=args.seed,
                          particles=args.particles, iterations=args.iterations, jobs=args.jobs)
@@ -74,10 +75,6 @@ def identify_ja(data: dict, out: Path, args: argparse.Namespace) -> Path:
 
 def identify_nn(data: dict, out: Path, args: argparse.Namespace) -> Path:
     """Training of the NN inverse; writes its model file."""
-    from hyst_identification.nn_train import dataset_features, train_nn_inverse
-
-    import resource
-
     x, y = dataset_features(data)  # features of every sample, at the full rate
     d = max(1, args.nn_decimate)
     x, y = x[::d], y[::d]  # then every d-th row (the lags stay one and two samples)
@@ -100,17 +97,15 @@ def identify_nn(data: dict, out: Path, args: argparse.Namespace) -> Path:
 def plot_fit(data: dict, ja_file: Path, nn_file: Path, out: Path,
              dispersion_a: float = 0.025) -> Path:
     """Both inverses against one run (the paper's figure 5): current against angle."""
+    # heavy import: matplotlib, only to draw
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from hyst_identification.ja_fit import run_samples
 
     part = run_samples(data, dispersion_a)
     angle, current = data["angle"][part], data["current"][part]
     ja = load_ja_model(ja_file)
     i_ja = ja_inverse_sequence(angle, ja, 1e-3)
-    from hyst_identification.nn_train import run_features
 
     i_nn = nn_predict(load_nn_model(nn_file), run_features(angle))
     last = slice(-10000, None)  # the last 1 Hz period at the largest amplitude
@@ -138,6 +133,7 @@ def plot_fit(data: dict, ja_file: Path, nn_file: Path, out: Path,
 
 def plot_losses(nn_file: Path, out: Path) -> Path:
     """Training and validation loss per epoch of the NN inverse."""
+    # heavy import: matplotlib, only to draw
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -36,6 +36,7 @@ from hyst_controller_node.core.ja_inverse import (JA_MODEL_KEYS, JaInverseModel,
                                                   check_ja_model, ja_inverse_sequence)
 
 from hyst_identification.pso import PsoResult, pso_minimise
+from hyst_experiments.progress import ProgressBar
 
 #: Parameter -> (low, high, log scale).
 SEARCH_SPACE: dict[str, tuple[float, float, bool]] = {
@@ -156,8 +157,6 @@ def fit_ja_inverse(data: dict, *, dispersion_a: float = 0.025, decimate: int = 2
     verbose : bool
         Progress bar on stderr.
     """
-    from hyst_experiments.progress import ProgressBar
-
     part = run_samples(data, dispersion_a)
     angle = data["angle"][part][::decimate]
     current = data["current"][part][::decimate]

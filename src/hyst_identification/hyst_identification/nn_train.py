@@ -142,6 +142,7 @@ def export_model(net, x_mean: np.ndarray, x_scale: np.ndarray, y_mean: float,
 
 def torch_predict(net, model: NnInverseModel, x: np.ndarray) -> np.ndarray:
     """Currents of the torch network for input rows ``x`` (evaluated in float64), A."""
+    # heavy import: torch, only to train or run a network
     import torch
 
     net64 = copy.deepcopy(net).double()
@@ -180,6 +181,7 @@ def train_nn_inverse(x: np.ndarray, y: np.ndarray, *, hidden: int = 128, seed: i
     verbose : bool
         Progress bar on stderr.
     """
+    # heavy import: torch, only to train or run a network
     import torch
 
     torch.manual_seed(seed)

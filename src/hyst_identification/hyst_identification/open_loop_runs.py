@@ -35,6 +35,7 @@ def plant_from_scenario(scenario: str, overrides: list[str] = (),
     params
         Its parameter set.
     """
+    # heavy import: the cores (numba kernels, scipy), only for a run
     from hyst_experiments.batch import scenario_plant
     from hyst_experiments.scenarios import PLANT, load_scenario
 
@@ -92,12 +93,14 @@ def plant_open_loop(scenario: str, v: np.ndarray, overrides: list[str] = (),
 
 def plant_sample_time(scenario: str, overrides: list[str] = ()) -> float:
     """The plant's sample time of a scenario, s."""
+    # heavy import: the cores (numba kernels, scipy), only for a run
     from hyst_experiments.scenarios import PLANT, load_scenario
     return float(load_scenario(scenario, list(overrides)).resolved[PLANT]["sample_time_s"])
 
 
 def plant_command_range(scenario: str, overrides: list[str] = ()) -> tuple[float, float]:
     """The plant amplifier's accepted command range of a scenario, V."""
+    # heavy import: the cores (numba kernels, scipy), only for a run
     from hyst_experiments.scenarios import PLANT, load_scenario
     values = load_scenario(scenario, list(overrides)).resolved[PLANT]
     return float(values["amplifier.command_min_v"]), float(values["amplifier.command_max_v"])

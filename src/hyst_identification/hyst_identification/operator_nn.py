@@ -60,6 +60,7 @@ from hyst_identification.model_output import add_model_output_arguments, model_o
 from hyst_experiments.analysis.metrics import error_metrics
 from hyst_identification.open_loop_runs import plant_command_range, plant_open_loop, plant_sample_time
 from hyst_identification.sigmoid_net import fit_sigmoid_network
+from hyst_common.topics import DISPLACEMENT
 
 #: Figures of the paper (example 1), normalised units.
 PAPER_NN_MAX_ERROR = 0.026735
@@ -141,6 +142,7 @@ def train_operator_nn(v: np.ndarray, y: np.ndarray, *, hidden: int = 12, epochs:
 
 def torch_operator_nn_predict(net, model: OperatorNnModel, z: np.ndarray) -> np.ndarray:
     """The torch network's outputs for rows ``z = (x, h)`` (for the numpy-equality check)."""
+    # heavy import: torch, only to train or run a network
     import torch
     with torch.no_grad():
         out = net(torch.from_numpy((np.asarray(z, float) - model.z_mean) / model.z_scale))
@@ -164,8 +166,6 @@ def identify(scenario: str, overrides: list[str] = (), n: int = 1200, frequency_
         ``nn``, ``kp`` (models), ``training`` (torch result), ``report``
         (JSON-ready errors and set-up).
     """
-    from hyst_common.topics import DISPLACEMENT
-
     dt = plant_sample_time(scenario, overrides)
     sets = list(overrides) + [f"hyst_plant.duration_s={(n + 10) * dt!r}"]
     lo, hi = plant_command_range(scenario, overrides)

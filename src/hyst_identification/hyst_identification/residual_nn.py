@@ -59,6 +59,7 @@ TRAINING_REFERENCES: tuple[tuple[str, ...], ...] = (
 def collect(scenario: str, overrides: list[str], pid: tuple[float, float, float],
             duration_s: float) -> list[dict[str, np.ndarray]]:
     """Records (y, velocity, h, v, and the controller's constants) of the training runs."""
+    # heavy import: the cores (numba kernels, scipy), only for a run
     from hyst_experiments.batch import run_batch, scenario_cores
     from hyst_experiments.scenarios import load_scenario
     runs = []

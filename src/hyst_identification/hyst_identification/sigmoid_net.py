@@ -36,6 +36,7 @@ def fit_sigmoid_network(x: np.ndarray, t: np.ndarray, hidden: int, iterations: i
     losses : numpy.ndarray
         Mean squared error after each step.
     """
+    # heavy import: torch, only to train or run a network
     import torch
 
     torch.manual_seed(seed)

@@ -92,6 +92,7 @@ class FaultOutcome:
 
 def _readable(bag: Path) -> bool:
     """The independent ``rosbags`` reader opens the bag and reads every message."""
+    # heavy import: rosbags, only for the cross-check
     from rosbags.rosbag2 import Reader
     try:
         with Reader(bag) as reader:

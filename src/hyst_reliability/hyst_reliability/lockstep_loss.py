@@ -83,6 +83,7 @@ def udp_rcvbuf_errors() -> int:
 
 def run_once(workdir: Path, env: dict[str, str]) -> LossRun:
     """One nominal lockstep run in ``workdir`` with ``env`` for the three processes."""
+    # heavy import: rclpy and the ROS messages, only when used (imports without them)
     from hyst_reliability.processes import BenchProcesses
     from hyst_reliability.faults import PLANT, RECORDER, SCENARIO, _lost
 

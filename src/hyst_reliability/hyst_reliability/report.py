@@ -35,12 +35,16 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from rclpy.utilities import get_rmw_implementation_identifier
+
 from hyst_experiments.progress import ProgressBar
 from hyst_reliability.faults import FAULTS, STRESS_FAULTS, FaultOutcome
 from hyst_experiments.scenarios import bags_root
 from hyst_common import topics
 from hyst_common.console import console_main
 from hyst_common.domains import bench_dds_environment, reserve_domain
+from hyst_reliability.netns import (netem_unavailable, netns_unavailable, relay_unavailable,
+                                    split_run)
 
 #: The bad-input suites: pytest arguments (node ids relative to the repository, maybe a
 #: ``-k`` selection) and what they try.
@@ -317,9 +321,6 @@ def fault_scenarios(only: frozenset[str] | None = None
     ``only``: just these fault scenarios (by name). Returns ``({name:
     run(workdir)}, {name: (what, why skipped)})``.
     """
-    from hyst_reliability.netns import (netem_unavailable, netns_unavailable,
-                                                relay_unavailable, split_run)
-
     scenarios = dict(FAULTS)
     skipped: dict[str, str] = {}
     if netns_unavailable() is None:
@@ -490,10 +491,6 @@ def render(faults: dict[str, Tally], suites: dict[str, Tally], repeat: int,
            wall_s: float, fault_repeat: int | None = None,
            stress_repeat: int | None = None, only: frozenset[str] | None = None) -> str:
     """The markdown report."""
-    from rclpy.utilities import get_rmw_implementation_identifier
-
-    from hyst_reliability.netns import split_run
-
     fault_repeat = repeat if fault_repeat is None else fault_repeat
     transports = os.environ.get("FASTDDS_BUILTIN_TRANSPORTS", "Fast DDS default")
     profiles = os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE") or "none"

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+import inspect
 
 import numpy as np
 
@@ -19,6 +20,7 @@ from hyst_identification.identify import JA_FILE, NN_FILE, default_models_dir
 from hyst_controller_node.core.ja_inverse import JA_MODEL_KEYS
 from hyst_controller_node.core.pi_feedforward import LatmPiParams
 from hyst_results.latm import Case, Timing, run_case
+from hyst_identification.nn_train import train_nn_inverse
 
 #: The paper's figures (ja_nn section 4), quoted.
 PAPER = {
@@ -50,6 +52,7 @@ def _pct(v: float) -> str:
 
 
 def _pyplot():
+    # heavy import: matplotlib, only to draw
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -135,9 +138,6 @@ def plot_linearisation(cases: list[tuple], timing, out: Path) -> Path:
 
 def _default(name: str):
     """Default of a :func:`train_nn_inverse` argument (what ``hyst_identify`` uses)."""
-    import inspect
-
-    from hyst_identification.nn_train import train_nn_inverse
     return inspect.signature(train_nn_inverse).parameters[name].default
 
 

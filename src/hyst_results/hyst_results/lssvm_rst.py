@@ -49,6 +49,7 @@ from hyst_controller_node.core.lssvm import load_lssvm_model
 from hyst_controller_node.core.rst import (RstBounds, RstDesignParams, check_design,
                                            design_rst, load_linear_plant, sensitivity_report)
 from hyst_common.console import console_main
+from hyst_controller_node.core.model_files import resolve_model_path
 
 SCENARIO = "piezo_rst_lssvm"
 C = "hyst_controller"
@@ -319,7 +320,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _resolve(path: str) -> Path:
-    from hyst_controller_node.core.model_files import resolve_model_path
     return resolve_model_path(path)
 
 

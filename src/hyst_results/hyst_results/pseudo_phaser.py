@@ -41,6 +41,7 @@ from hyst_experiments.progress import ProgressBar
 from hyst_experiments.analysis.metrics import error_metrics
 from hyst_experiments.scenarios import load_scenario
 from hyst_common.console import console_main
+from hyst_identification.operator_nn import identify
 
 TUNING_GRID = {"kp": (1.0, 3.0, 10.0), "ki": (10.0, 30.0, 100.0), "kd": (0.1, 0.3, 1.0)}
 RESIDUAL_MODEL = "package://hyst_bringup/models/residual_nn_example.npz"
@@ -200,7 +201,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--report", type=Path, default=Path("docs/results/pseudo_control_phaser.md"))
     ap.add_argument("--json", type=Path, default=None, help="also write the raw results")
     a = ap.parse_args(argv)
-    from hyst_identification.operator_nn import identify
     with ProgressBar("hyst_results_pseudo_phaser", 1 + PSEUDO_CONTROL_RUNS + 2 * PHASER_RUNS,
                      unit="run") as bar:
         ident = identify("piezo_stage_characterise")["report"]

@@ -34,6 +34,8 @@ from hyst_experiments.analysis import reluctance as ana
 from hyst_experiments.progress import ProgressBar
 from hyst_experiments.scenarios import bags_root
 from hyst_common.console import console_main
+from hyst_experiments.batch import run_batch, scenario_cores
+from hyst_experiments.scenarios import load_scenario
 
 #: (key, scenario, title) of the experiments, in document order.
 EXPERIMENTS = (
@@ -284,8 +286,6 @@ def learning_rate_sweep(seed: int) -> list[tuple[str, dict]]:
     The batch loop gives the graph's numbers bit for bit (tested in
     ``tests/graph``), so the sweep does not need bags.
     """
-    from hyst_experiments.batch import run_batch, scenario_cores
-    from hyst_experiments.scenarios import load_scenario
     out = []
     for label, over in SWEEP:
         sc = load_scenario("reluctance_force_tracking",

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Mapping
 
 import numpy as np
+from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
 
 class ModelFileError(ValueError):
@@ -27,8 +28,6 @@ def resolve_model_path(path: str | Path) -> Path:
     text = str(path)
     if text.startswith("package://"):
         package, _, rel = text[len("package://"):].partition("/")
-        from ament_index_python.packages import (PackageNotFoundError,
-                                                 get_package_share_directory)
         try:
             return Path(get_package_share_directory(package)) / rel
         except PackageNotFoundError:

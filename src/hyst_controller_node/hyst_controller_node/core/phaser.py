@@ -100,6 +100,7 @@ def design_phaser(angle_rad: float, band_rad_s: tuple[float, float], order: int 
     gain : float
         ``k`` for magnitude 1 at ``sqrt(w1 w2)``.
     """
+    # heavy import: scipy.optimize, only for the fit
     from scipy.optimize import least_squares
 
     w1, w2 = band_rad_s

@@ -62,6 +62,7 @@ pseudo-control without the estimator (the ablation).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -329,7 +330,6 @@ RESIDUAL_MODEL_VERSION = 1
 def save_residual_model(path, v: np.ndarray, w: np.ndarray, y_scale: float, v_scale: float,
                         **extra: np.ndarray):
     """Write estimator weights (``v`` (5, H), ``w`` (H + 1,)) and their input scales."""
-    from pathlib import Path
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez(path, format=np.array(RESIDUAL_MODEL_FORMAT),

@@ -49,10 +49,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from hyst_common.params import ParameterError, param, parameter_set
+
+from .model_files import ModelFileError, read_model_file
 
 
 @parameter_set
@@ -432,7 +435,6 @@ LINEAR_PLANT_VERSION = 1
 
 def save_linear_plant(path, plant: LinearPlant, **extra: np.ndarray):
     """Write ``plant`` as a model file (``a``, ``b``, ``delay``, ``sample_time_s``)."""
-    from pathlib import Path
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez(path, format=np.array(LINEAR_PLANT_FORMAT),
@@ -452,7 +454,6 @@ def load_linear_plant(path) -> LinearPlant:
         or its polynomials are not of the form ``A = (1, ...)``, ``B = (0, b_1,
         ...)``, or its delay is negative or its sample time not positive.
     """
-    from .model_files import ModelFileError, read_model_file
     data = read_model_file(path, LINEAR_PLANT_FORMAT, LINEAR_PLANT_VERSION, {
         "a": (None,), "b": (None,), "delay": (1,), "sample_time_s": (1,)})
     try:

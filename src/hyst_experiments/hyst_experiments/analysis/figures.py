@@ -18,6 +18,7 @@ TICK_STEPS = [1, 2, 2.5, 5, 10]
 
 def round_ticks(lo: float, hi: float, n: int) -> list[float]:
     """At most about ``n`` round tick values (steps 1, 2, 2.5, 5 x 10^k) inside ``[lo, hi]``."""
+    # heavy import: matplotlib, only to draw
     from matplotlib.ticker import MaxNLocator
     eps = 1e-9 * (hi - lo)  # a limit that is a tick (0.35) within rounding (0.35000000000000003)
     return [float(v) for v in MaxNLocator(n, steps=TICK_STEPS).tick_values(lo, hi)
@@ -30,6 +31,7 @@ def fix_ticks(ax: Any, x: int | None = None, y: int | None = None) -> None:
     Call it once the data and the limits are set (the limits are read here);
     None leaves that axis's locator as it is.
     """
+    # heavy import: matplotlib, only to draw
     from matplotlib.ticker import FixedLocator
     for n, axis, lim in ((x, ax.xaxis, ax.get_xlim), (y, ax.yaxis, ax.get_ylim)):
         if n:

@@ -86,6 +86,7 @@ def plot_loops(bags: Sequence[Path], out_path: Path, title: str = "") -> Path:
     title : str, optional
         Figure title.
     """
+    # heavy import: matplotlib, only to draw
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

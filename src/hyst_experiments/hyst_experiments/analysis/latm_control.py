@@ -37,6 +37,7 @@ import numpy as np
 from hyst_recorder.bag.reader import read_channel_vectors
 from hyst_common import topics
 from hyst_common.topics import ENCODER_ANGLE
+from hyst_experiments.analysis.registry import experiment_type
 
 #: Share of saturated samples above which a run counts as unstable.
 UNSTABLE_SATURATION = 0.05
@@ -114,8 +115,6 @@ def bag_signals(bag: Path) -> dict[str, np.ndarray]:
 
 def metrics(bag: Path) -> dict:
     """The figures of a ``latm_sine`` or ``latm_steps`` bag."""
-    from hyst_experiments.analysis.registry import experiment_type
-
     s = bag_signals(Path(bag))
     if experiment_type(Path(bag)) == "latm_steps":
         return step_metrics(s["t"], s["ref"], s["angle"], s["saturated"], s["voltage"])
@@ -124,6 +123,7 @@ def metrics(bag: Path) -> dict:
 
 def plots(bag: Path, out_dir: Path) -> list[Path]:
     """Reference and encoder angle, and the error, against time (``<bag>_tracking.png``)."""
+    # heavy import: matplotlib, only to draw
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -180,6 +180,7 @@ def metrics(bag: Path) -> dict:
 # ----------------------------------------------------------------------------- plots
 
 def _pyplot():
+    # heavy import: matplotlib, only to draw
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -244,6 +245,7 @@ def plot_stage_move(bags: dict[str, Path], out_dir: Path, stem: str, title: str 
     title : str, optional
         Title over the four panels.
     """
+    # heavy import: matplotlib, only to draw
     from matplotlib.figure import Figure
 
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -258,6 +258,7 @@ def _figure(rows: int, cols: int, panel_w: float, panel_h: float, title: str = "
     ``title`` goes on top, then ``legend_rows`` lines of room for a figure legend.
     The figure is not pyplot's (nothing to close); ``savefig`` renders it with Agg.
     """
+    # heavy import: matplotlib, only to draw
     from matplotlib.figure import Figure
 
     top = _MARGIN["top"] + (_TITLE_H if title else 0.0) + legend_rows * _LEGEND_ROW_H
@@ -361,6 +362,7 @@ def generic_figures(bags: Sequence[Path], loop_input: str | None = None,
     input and output of the hysteresis element of the bags' plant,
     :data:`LOOP_CHANNELS`). Returns ``(file name, matplotlib figure)`` pairs.
     """
+    # heavy import: matplotlib, only to draw
     import matplotlib
     from matplotlib.lines import Line2D
     from matplotlib.ticker import FixedLocator

@@ -40,9 +40,11 @@ _FOOTER_HEAD = struct.Struct("<BQQQ")
 
 def _compressor(compression: str):
     if compression == "zstd":
+        # optional codec: imported only for a chunk compressed with it
         import zstandard
         return zstandard.compress
     if compression == "lz4":
+        # optional codec: imported only for a chunk compressed with it
         import lz4.frame
         return lz4.frame.compress
     if compression == "":

@@ -91,12 +91,14 @@ def _decompress(compression: str, data: bytes, size: int) -> bytes:
     if compression == "":
         return data
     if compression == "zstd":
+        # optional codec: imported only for a chunk compressed with it
         import zstandard
         try:
             out = zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
         except zstandard.ZstdError as e:
             raise BagError(f"zstd: {e}") from None
     elif compression == "lz4":
+        # optional codec: imported only for a chunk compressed with it
         import lz4.frame
         try:
             out = lz4.frame.decompress(data)

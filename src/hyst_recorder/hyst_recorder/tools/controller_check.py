@@ -26,10 +26,13 @@ from pathlib import Path
 from typing import Iterable
 
 import numpy as np
+import yaml
 
 from hyst_experiments.analysis.registry import bag_parameters
 from hyst_recorder.bag.reader import iter_raw_messages
 from hyst_common import topics
+from hyst_common.params import ParameterError
+from hyst_common.topics import QosSpec
 
 NODE = "hyst_controller"
 PLANT = "hyst_plant"
@@ -46,8 +49,6 @@ def bag_clock_mode(bag: Path) -> str:
     Falls back to the ``clock_mode`` of the plant's last ``/diagnostics``
     status; "" when neither recorded it.
     """
-    import yaml
-
     try:
         doc = yaml.safe_load((bag / "params.yaml").read_text()) or {}
         mode = doc[PLANT]["ros__parameters"]["bench"]["clock_mode"]
@@ -156,6 +157,7 @@ def _stamp_ns(data: bytes) -> int:
 
 def _compare(topic: str, recorded: list[bytes], produced: dict[int, bytes],
              index_of: dict[int, int]) -> Mismatch | None:
+    # heavy import: rclpy and the ROS messages, only when used (imports without them)
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
     for data in recorded:
@@ -203,14 +205,13 @@ def check_controller(bag: Path | str, overrides: dict[str, str] | None = None, *
     ValueError
         When the bag holds no ``/bench/sensors``, or a parameter is invalid.
     """
+    # heavy import: rclpy and the ROS messages, only when used (imports without them)
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
     from hyst_controller_node.controller_node import ControllerNode
-    from hyst_common.params import ParameterError
     from hyst_common.ros_edge import qos_profile
-    from hyst_common.topics import QosSpec
 
     bag = Path(bag)
     params = bag / "params.yaml"
@@ -258,6 +259,7 @@ def check_controller(bag: Path | str, overrides: dict[str, str] | None = None, *
         nodes.append(feeder)
         qos = qos_profile(QosSpec(controller.node_params.qos_reliable,
                                   controller.node_params.qos_depth))
+        # heavy import: rclpy and the ROS messages, only when used (imports without them)
         from sensor_msgs.msg import JointState
         pub = feeder.create_publisher(JointState, names[topics.SENSORS], qos)
         for t in (topics.COMMAND, topics.INTERNALS):

@@ -30,11 +30,15 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Iterator
+import json
 
 from hyst_recorder.bag.reader import RawMessage, iter_raw_messages
 from hyst_recorder.bag.stream import BagError
 from hyst_common import topics as bench_topics
 from hyst_common.console import console_main
+from hyst_common.domains import DomainBusy, isolate_run, join_domain
+from hyst_recorder.bag.info import scan_bag
+from hyst_recorder.tools.controller_check import check_controller, parse_overrides
 
 TIMINGS = ("log", "clock", "asap")
 #: The exit codes, as ``--help`` prints them.
@@ -130,6 +134,7 @@ def timed(messages: Iterable[RawMessage], timing: str, rate: float
 
 def qos_from_offered(profiles: list[dict[str, Any]]) -> Any:
     """The rclpy QoS a replay offers: the first recorded offer (bench depth when none)."""
+    # heavy import: rclpy and the ROS messages, only when used (imports without them)
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     q = profiles[0] if profiles else {}
     reliable = q.get("reliability", "reliable") != "best_effort"
@@ -179,7 +184,6 @@ def replay(bag: Path, options: ReplayOptions, node: Any, wait_for_subscribers: i
     waits (up to ``wait_timeout_s``) until every selected topic has that many
     subscribers. Stops after ``options.loops`` passes (never for 0).
     """
-    from hyst_recorder.bag.info import scan_bag
     stats = scan_bag(bag)
     selected = [t for t in stats.topics.values()
                 if options.topics is None or t.name in options.topics]
@@ -211,6 +215,7 @@ def replay(bag: Path, options: ReplayOptions, node: Any, wait_for_subscribers: i
             pub.publish(m.data)
             report.published[options.target(m.topic)] += 1
         report.passes += 1
+    # heavy import: rclpy and the ROS messages, only when used (imports without them)
     from rclpy.duration import Duration
     for pub in pubs.values():  # reliable subscribers get the tail before the node goes
         pub.wait_for_all_acked(Duration(seconds=2.0))
@@ -255,13 +260,10 @@ def build_parser() -> argparse.ArgumentParser:
 @console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_replay``."""
-    import json
-
     args = build_parser().parse_args(argv)
     if not args.bag.exists():
         print(f"hyst_replay: no bag at {args.bag}", file=sys.stderr)
         return 2
-    from hyst_common.domains import DomainBusy, isolate_run, join_domain
     try:
         # the controller check runs on a domain of its own; a replay goes where the user
         # points it (ROS_DOMAIN_ID, reserved, never a live run's; unset: the ROS default)
@@ -277,10 +279,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import json
-
     if args.controller_check:
-        from hyst_recorder.tools.controller_check import check_controller, parse_overrides
         try:
             result = check_controller(args.bag, parse_overrides(args.set),
                                       compare_internals=args.internals)
@@ -295,6 +294,7 @@ def _run(args: argparse.Namespace) -> int:
     except ValueError as e:
         print(f"hyst_replay: {e}", file=sys.stderr)
         return 2
+    # heavy import: rclpy and the ROS messages, only when used (imports without them)
     import rclpy
     from hyst_common.ros_edge import ros_session
     with ros_session(None, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO):

@@ -54,6 +54,9 @@ from hyst_common.params import describe
 from hyst_results.compare.cases import (PLANTS, SOURCE_CONFIG, SOURCE_MODELS, PlantCase, Variant, applies,
                     tuned_scenario_path, variants)
 from hyst_results.compare.run import case_document, run_case
+from hyst_identification.lssvm_fit import identify_lssvm
+from hyst_identification.operator_nn import main as operator_main
+from hyst_identification.phaser_design import main as design_main
 
 #: Summary of the last ``--identify`` (read by the report).
 SUMMARY_FILE = "compare_identification.json"
@@ -108,7 +111,6 @@ def grid_search(controller: str, plant: PlantCase, base: dict[str, Any],
 def tune_lssvm_loop(plant: PlantCase, models: Path, folder: Path, quick: bool,
                     reuse: bool = False) -> dict:
     """Steps 1-2 of the module docstring."""
-    from hyst_identification.lssvm_fit import identify_lssvm
     pso = dict(particles=4, iterations=2, support_vectors=60) if quick else {}
     files = (models / f"{plant.model_stem}_lssvm_inverse.npz",
              models / f"{plant.model_stem}_linear_plant.npz")
@@ -155,7 +157,6 @@ def tune_lssvm_loop(plant: PlantCase, models: Path, folder: Path, quick: bool,
 def tune_phaser(plant: PlantCase, models: Path, docs: Path | None, folder: Path,
                 quick: bool, reuse: bool = False) -> dict:
     """Step 3 of the module docstring."""
-    from hyst_identification.phaser_design import main as design_main
     d = plant.phaser
     out = _shown(models / f"phaser_{plant.model_stem}.npz")
     argv = ["--scenario", plant.scenario]
@@ -213,7 +214,6 @@ def tune_pseudo_control(plant: PlantCase, folder: Path, quick: bool) -> dict:
 
 def identify_operator(plant: PlantCase, models: Path, quick: bool, reuse: bool = False) -> dict:
     """Step 5 of the module docstring."""
-    from hyst_identification.operator_nn import main as operator_main
     f, n = plant.operator_protocol
     argv = ["--scenario", plant.scenario, "--name", f"operator_{plant.model_stem}",
             "--out", str(models), "--frequency", f"{f:g}", "--samples", str(n)]
