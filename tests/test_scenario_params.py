@@ -4,21 +4,21 @@ from __future__ import annotations
 
 import yaml
 
-from hyst_common.params import build, describe, dotted, nested
+from hyst_common.params import as_tree, build, describe, dotted, flatten, nested
 from hyst_experiments.batch import scenario_cores
 from hyst_experiments.scenarios import CONTROLLER, PLANT, load_scenario, write_params_file
 
 
-def test_the_params_file_holds_the_sets_built_once_by_dotted_name(tmp_path):
+def test_the_params_file_holds_the_sets_built_once(tmp_path):
     sc = load_scenario("reluctance_stage_move", ["hyst_plant.bench.realtime.priority=7"])
     doc = yaml.safe_load(write_params_file(sc, tmp_path / "p.yaml",
                                            {PLANT: {"bench.clock_mode": "wallclock"}})
                          .read_text())
-    plant = doc[PLANT]["ros__parameters"]
-    assert plant["bench.realtime.priority"] == 7 and plant["bench.clock_mode"] == "wallclock"
-    assert all(not isinstance(v, dict) for v in plant.values())  # no nesting: dotted names
+    plant = doc[PLANT]["ros__parameters"]  # nested, as the scenario file (and the bag)
+    assert plant["bench"]["realtime"]["priority"] == 7
+    assert plant["bench"]["clock_mode"] == "wallclock"
     for section, sets in sc.sets.items():
-        values = doc[section]["ros__parameters"]
+        values = dotted(doc[section]["ros__parameters"])  # as rcl reads the file
         for prefix, built in sets:
             names = {i.name for i in describe(type(built), prefix)}
             if section == PLANT and prefix == "bench":
@@ -40,3 +40,11 @@ def test_dotted_and_nested_are_inverse():
     tree = {"a": 1, "b": {"c": [1.0, 2.0], "d": {"e": "x"}}}
     assert dotted(tree) == {"a": 1, "b.c": [1.0, 2.0], "b.d.e": "x"}
     assert nested(dotted(tree)) == tree
+
+
+def test_as_tree_is_the_nested_flatten():
+    sc = load_scenario("reluctance_stage_move")
+    for prefix, built in sc.sets[PLANT]:
+        flat = {k: list(v) if isinstance(v, tuple) else v
+                for k, v in flatten(built, prefix).items()}
+        assert dotted(as_tree(built, prefix)) == flat

@@ -15,10 +15,10 @@ three purposes:
   as read from ROS parameters or a YAML file (:func:`dotted`), and
   :func:`flatten` gives an instance's map back.
 
-The flat map of dotted names is the one form a parameter set has outside its
-instance: rcl reads a params file into it, ``node.parameter=value``
-overrides use it, and a params file may hold it as it is (rcl reads
-``bench.clock_mode: wallclock`` as it reads the nested form).
+Outside its instance a parameter set has two forms: the flat map of dotted
+names (what rcl makes of a params file, what ``node.parameter=value``
+overrides and :func:`build` take) and the nested mappings of a params file
+(:func:`as_tree`; :func:`dotted` reads them back).
 """
 
 from __future__ import annotations
@@ -330,10 +330,27 @@ def dotted(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def nested(flat: Mapping[str, Any]) -> dict[str, Any]:
-    """A flat map of dotted names as nested mappings, tuples as lists (a scenario file
-    written for people to read; :func:`dotted` reads it back)."""
+def as_tree(obj: Any, prefix: str = "") -> dict[str, Any]:
+    """A parameter set instance as the nested mappings of a params file, tuples as lists.
+
+    ``prefix`` (dotted) nests the whole set under it, e.g. ``bench``.
+    """
     out: dict[str, Any] = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if _is_group(f):
+            out[f.name] = as_tree(value)
+        elif _leaf_meta(f) is not None:
+            out[f.name] = list(value) if isinstance(value, tuple) else value
+    for group in reversed(prefix.split(".") if prefix else []):
+        out = {group: out}
+    return out
+
+
+def nested(flat: Mapping[str, Any], into: dict[str, Any] | None = None) -> dict[str, Any]:
+    """A flat map of dotted names as nested mappings, tuples as lists, merged into
+    ``into`` when given (:func:`dotted` reads it back)."""
+    out: dict[str, Any] = {} if into is None else into
     for name, value in flat.items():
         *groups, leaf = name.split(".")
         node = out

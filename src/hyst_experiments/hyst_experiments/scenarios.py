@@ -29,8 +29,8 @@ from hyst_experiments.analysis.registry import ANALYSES
 from hyst_recorder.bag.reader import yaml_error_text
 from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_controller_node.node_params import ControllerNodeParams
-from hyst_common.params import (ParameterError, build, describe, dotted, flatten, param,
-                                parameter_set, shown)
+from hyst_common.params import (ParameterError, as_tree, build, describe, dotted, flatten,
+                                nested, param, parameter_set, shown)
 from hyst_plant_node.core.registry import PLANT_MODELS
 from hyst_plant_node.node_params import BenchParams, PlantSelection
 
@@ -270,9 +270,9 @@ def write_params_file(scenario: Scenario, path: Path,
                       extra: Mapping[str, Mapping[str, Any]] = {}) -> Path:
     """Write every node's complete, typed parameters as a ROS params file.
 
-    The file holds :attr:`Scenario.resolved` as it is, by dotted name (rcl
-    reads ``bench.clock_mode: wallclock`` as it reads the nested form), so
-    the values each node declares are the ones :func:`load_scenario` built.
+    The file holds :attr:`Scenario.sets` (:func:`hyst_common.params.as_tree`,
+    nested as a scenario file; the bag keeps it as ``params.yaml``), so the
+    values each node declares are the ones :func:`load_scenario` built.
 
     Parameters
     ----------
@@ -284,11 +284,13 @@ def write_params_file(scenario: Scenario, path: Path,
         Per-section values by dotted name added on top (e.g. ``use_sim_time``).
     """
     doc = {}
-    for section in {**scenario.resolved, **extra}:
-        values = {**scenario.resolved.get(section, {}), **extra.get(section, {})}
-        # tuples as lists: YAML sequences
-        doc[section] = {"ros__parameters": {k: list(v) if isinstance(v, tuple) else v
-                                            for k, v in values.items()}}
+    for section in {**scenario.sets, **extra}:
+        tree: dict[str, Any] = {}
+        for prefix, built in scenario.sets.get(section, ()):
+            tree.update(as_tree(built, prefix))
+        if "use_sim_time" in scenario.resolved.get(section, {}):
+            tree["use_sim_time"] = scenario.resolved[section]["use_sim_time"]
+        doc[section] = {"ros__parameters": nested(extra.get(section, {}), into=tree)}
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
     return path
 
