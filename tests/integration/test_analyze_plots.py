@@ -27,22 +27,14 @@ SHORT_LATM = ["--set", "hyst_plant.duration_s=0.2", "--set", "hyst_controller.fr
               "--set", "hyst_controller.amplitudes_a=[0.5]"]
 
 
-def _experiment(bags, scenario, name, *extra):
-    proc = subprocess.run(["hyst_experiment", scenario, "--bags-dir", str(bags),
-                           "--run-name", name, "--json", *extra],
-                          capture_output=True, text=True, timeout=180)
-    assert proc.returncode == 0, proc.stderr
-    return bags / name
-
-
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
+def runs(tmp_path_factory, run_experiment):
     """Short stage moves without and with the MNN, and a short LATM characterisation."""
     bags = tmp_path_factory.mktemp("bags")
-    return (_experiment(bags, "reluctance_stage_move", "none", *SHORT_STAGE),
-            _experiment(bags, "reluctance_stage_move", "mnn", *SHORT_STAGE,
-                        "--compensation", "mnn"),
-            _experiment(bags, "latm_characterise", "latm", *SHORT_LATM))
+    return (run_experiment(bags, "reluctance_stage_move", "none", *SHORT_STAGE),
+            run_experiment(bags, "reluctance_stage_move", "mnn", *SHORT_STAGE,
+                           "--compensation", "mnn"),
+            run_experiment(bags, "latm_characterise", "latm", *SHORT_LATM))
 
 
 def _drawn(bags, **kw):

@@ -30,20 +30,13 @@ pytestmark = pytest.mark.ros
 SHORT = ["--set", "hyst_plant.duration_s=0.1"]
 
 
-def _experiment(bags, name, *extra):
-    proc = subprocess.run(["hyst_experiment", "reluctance_stage_move", "--bags-dir", str(bags),
-                           "--run-name", name, "--json", *SHORT, *extra],
-                          capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 0, proc.stderr
-    return bags / name
-
-
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
+def runs(tmp_path_factory, run_experiment):
     """Two short lockstep runs (process mode) that differ in the controller's kp."""
     bags = tmp_path_factory.mktemp("bags")
-    a = _experiment(bags, "a")
-    b = _experiment(bags, "b", "--set", "hyst_controller.pid.kp=400000.0")
+    a = run_experiment(bags, "reluctance_stage_move", "a", *SHORT, timeout=120)
+    b = run_experiment(bags, "reluctance_stage_move", "b", *SHORT,
+                       "--set", "hyst_controller.pid.kp=400000.0", timeout=120)
     return bags, a, b
 
 

@@ -112,6 +112,18 @@ STATE_EXIT_CODES = {STATE_FINISHED: EXIT_FINISHED, STATE_SAFE_STOP: EXIT_SAFE_ST
                     STATE_TIMEOUT: EXIT_TIMEOUT, STATE_MISSED_COMMANDS: EXIT_MISSED_COMMANDS,
                     STATE_RECORDER_TIMEOUT: EXIT_INCOMPLETE, STATE_INCOMPLETE: EXIT_INCOMPLETE,
                     STATE_FOREIGN: EXIT_FOREIGN}
+#: The codes an incomplete bag overrides (the run ended so, but its record lacks data);
+#: 1 (failure), 2 (invalid parameter) and 7 (foreign publisher) say more and stay.
+INCOMPLETE_OVERRIDES = (EXIT_FINISHED, EXIT_SAFE_STOP, EXIT_TIMEOUT, EXIT_MISSED_COMMANDS)
+
+
+def run_exit_code(code: int, incomplete: bool) -> int:
+    """The exit code of a run, a recorder or a bag tool, given whether its bag is incomplete.
+
+    ``incomplete`` (5) overrides ``code`` when ``code`` is one of
+    :data:`INCOMPLETE_OVERRIDES` (0, 3, 4, 6), and leaves 1, 2 and 7 as they are.
+    """
+    return EXIT_INCOMPLETE if incomplete and code in INCOMPLETE_OVERRIDES else code
 
 #: The per-sample topics: one message per sample (``/clock`` in lockstep only) or per
 #: answered sample (the controller's).

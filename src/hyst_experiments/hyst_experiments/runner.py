@@ -33,7 +33,8 @@ a bag that lacks messages gives the state ``incomplete``. Exit codes
 (also a plant killed by a signal, named in a line), 2 invalid scenario or
 parameter, 3 the plant ended in its safe state, 4 a command timed out (also
 a controller killed by a signal: the plant's timeout ends the run), 5
-incomplete (the bag lacks messages; this overrides 0, 3, 4 and 6), 6 wall
+incomplete (the bag lacks messages; this overrides 0, 3, 4 and 6:
+:func:`hyst_common.topics.run_exit_code`), 6 wall
 clock: more missed commands than ``bench.max_missed_fraction``, 7 a foreign
 publisher on the run's topics, 129, 130 or 143 stopped by SIGHUP, SIGINT or
 SIGTERM (the
@@ -553,12 +554,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hyst_experiment: the bag {req.bag} has no tracking samples to summarise "
               f"({e.args[0]})", file=sys.stderr)
         return code or EXIT_FAILURE
-    if summary.state == topics.STATE_INCOMPLETE and not stop.requested and code in (
-            0, topics.EXIT_SAFE_STOP, topics.EXIT_TIMEOUT, topics.EXIT_MISSED_COMMANDS):
+    if summary.state == topics.STATE_INCOMPLETE and not stop.requested \
+            and topics.run_exit_code(code, incomplete=True) != code:
         print(f"hyst_experiment: the bag is incomplete: {summary.incomplete_reason}"
               + (f" ({', '.join(f'{t} {n}' for t, n in summary.missing.items())})"
                  if summary.missing else ""), file=sys.stderr)
-        code = EXIT_INCOMPLETE
+        code = topics.run_exit_code(code, incomplete=True)
     if args.json:
         out = {"scenario": scenario.name, "launch_mode": req.launch_mode,
                "ros_domain_id": int(os.environ["ROS_DOMAIN_ID"]),

@@ -548,11 +548,9 @@ class RecorderNode(Node):
         """0 when the bag holds every announced message, 7 when a foreign publisher was
         seen, 5 (incomplete) when messages are missing, 1 when the bag could not be
         written."""
-        if self._write_error:
-            return topics.EXIT_FAILURE
-        if self.foreign:
-            return topics.EXIT_FOREIGN
-        return topics.EXIT_INCOMPLETE if self._missing else 0
+        code = (topics.EXIT_FAILURE if self._write_error
+                else topics.EXIT_FOREIGN if self.foreign else topics.EXIT_FINISHED)
+        return topics.run_exit_code(code, incomplete=bool(self._missing))
 
     def destroy_node(self) -> None:
         """Finish the bag, then destroy the node."""

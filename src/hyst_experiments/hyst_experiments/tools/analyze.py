@@ -622,7 +622,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"hyst_analyze: {b} is incomplete: {why}; no metrics from it "
                       "(--allow-incomplete to compute them anyway)", file=sys.stderr)
         if incomplete and not (args.export or args.allow_incomplete):
-            return topics.EXIT_INCOMPLETE
+            return topics.run_exit_code(topics.EXIT_FINISHED, incomplete=True)
         if args.export:
             for b in bags:
                 for path in export(b, args.export, args.topics, args.fields, args.out):

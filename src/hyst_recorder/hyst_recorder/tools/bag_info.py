@@ -21,6 +21,7 @@ from hyst_recorder.bag.completeness import Completeness, bag_completeness
 from hyst_recorder.bag.info import BagStats, metadata_problems, scan_bag
 from hyst_recorder.bag.repair import repair_bag
 from hyst_recorder.bag.stream import BagError
+from hyst_common import topics
 from hyst_common.console import console_main
 from hyst_common.params import shown
 
@@ -183,7 +184,8 @@ def main(argv: list[str] | None = None) -> int:
         print(table(stats, problems, completeness))
     if not stats.complete or problems:
         return 1
-    return 5 if completeness is not None and not completeness.complete else 0
+    return topics.run_exit_code(topics.EXIT_FINISHED, incomplete=completeness is not None
+                                and not completeness.complete)
 
 
 if __name__ == "__main__":
