@@ -510,7 +510,8 @@ class RealtimeInput:
     An executor takes the messages of every subscription of the nodes added
     to it (rclpy's ``EventsExecutor`` ignores callback groups), each through
     its own machinery: the ``SingleThreadedExecutor`` rebuilds its wait set in
-    Python for every callback, about 100 us of interpreter time, and both run
+    Python for every callback (docs/PERFORMANCE.md, section 1, measures the
+    executors against a wait set of one subscription), and both run
     in the executor's thread, which the real-time thread then waits for (the
     GIL). So this subscription lives on a node of its own, ``<node>_io`` (no
     parameter services, no rosout), that no executor spins: the real-time

@@ -1,10 +1,10 @@
 """A chunked MCAP writer whose message path costs one ``struct.pack``.
 
 The ``mcap`` package's :class:`mcap.writer.Writer` builds a ``Message``
-record object per message and writes its six fields one call at a time
-(4.5 us per message here, with compression); the recorder writes five
-messages per bench step, so in a composed graph that was a fifth of the
-loop. :class:`McapFileWriter` writes the same file (the records, chunk
+record object per message and writes its six fields one call at a time;
+the recorder writes five messages per bench step, so in a composed graph
+that cost a large share of the loop (``make bench`` measures the recorder's
+rate: docs/PERFORMANCE.md). :class:`McapFileWriter` writes the same file (the records, chunk
 layout, indexes, summary and CRCs of ``mcap.writer.Writer`` with its
 defaults: schemas and channels in the chunk that is open when they are
 registered, every index type, statistics and summary offsets, chunk CRCs

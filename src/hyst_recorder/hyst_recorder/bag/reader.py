@@ -84,7 +84,7 @@ def read_yaml_file(path: Path | str) -> Any:
         raise BagError(f"{path} is larger than {MAX_YAML_BYTES} bytes")
     try:
         with open(path, encoding="utf-8") as f:
-            # libyaml's safe loader when the wheel has it: a tenth of the pure-Python parse
+            # libyaml's safe loader when the wheel has it: much faster than the pure-Python parse
             return yaml.load(f, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except UnicodeDecodeError as e:
         raise BagError(f"{path} is not UTF-8 text: {e.reason} at byte {e.start}") from None
