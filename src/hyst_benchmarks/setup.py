@@ -14,16 +14,16 @@ setup(
     zip_safe=True,
     maintainer='hyst bench maintainers',
     maintainer_email='bench@hyst-bench.org',
-    description='Benchmarks of the bench (make bench): ping-pong, lockstep loop, core step costs, recorder rate, wall-clock timing; writes docs/PERFORMANCE.md.',
+    description='Benchmarks of the bench (make benchmark): ping-pong, lockstep loop, core step costs, recorder rate, wall-clock timing; writes docs/PERFORMANCE.md.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'hyst_bench_mnn = hyst_benchmarks.mnn:main',
-            'hyst_bench_lssvm = hyst_benchmarks.lssvm:main',
-            'hyst_bench_cores = hyst_benchmarks.cores:main',
-            'hyst_bench = hyst_benchmarks.report:main',
-            'hyst_bench_latm = hyst_benchmarks.latm:main',
-            'hyst_bench_bag = hyst_benchmarks.bag_read:main',
+            'hyst_benchmark_mnn = hyst_benchmarks.mnn:main',
+            'hyst_benchmark_lssvm = hyst_benchmarks.lssvm:main',
+            'hyst_benchmark_cores = hyst_benchmarks.cores:main',
+            'hyst_benchmark = hyst_benchmarks.report:main',
+            'hyst_benchmark_latm = hyst_benchmarks.latm:main',
+            'hyst_benchmark_bag = hyst_benchmarks.bag_read:main',
         ],
     },
 )

@@ -1,4 +1,4 @@
-"""``hyst_bench_bag``: how long reading and analysing a large bench bag takes, and how much memory.
+"""``hyst_benchmark_bag``: how long reading and analysing a large bench bag takes, and how much memory.
 
 It writes a bench bag of ``--messages`` messages (default one million) with
 :class:`~hyst_recorder.bag.writer.BagWriter`: real ``JointState`` and
@@ -35,7 +35,7 @@ _PER_SAMPLE = 5  # /clock and the four channel-vector topics
 _SAMPLE_NS = 500_000
 
 
-def write_bench_bag(bag: Path, messages: int) -> dict:
+def write_benchmark_bag(bag: Path, messages: int) -> dict:
     """Write the synthetic bench bag; returns its sample count and the write time."""
     # inside the measured process: the import is part of what is measured
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -112,7 +112,7 @@ def measure(bag: Path, what: str) -> dict:
 
 def build_parser() -> argparse.ArgumentParser:
     """The command-line interface."""
-    p = argparse.ArgumentParser(prog="hyst_bench_bag", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="hyst_benchmark_bag", description=__doc__.split("\n\n")[0])
     p.add_argument("--messages", type=int, default=1_000_000, help="bag size (default 1e6)")
     p.add_argument("--bag", type=Path, help="use (or keep) the bag here instead of a temp folder")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
@@ -123,14 +123,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 @console_main
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``hyst_bench_bag``."""
+    """Entry point of ``hyst_benchmark_bag``."""
     args = build_parser().parse_args(argv)
     if args.measure:  # the child
         print(json.dumps(measure(args.measure, args.task)))
         return 0
     tmp = None
     if args.bag is None:
-        tmp = Path(tempfile.mkdtemp(prefix="hyst_bench_bag_"))
+        tmp = Path(tempfile.mkdtemp(prefix="hyst_benchmark_bag_"))
         bag = tmp / "bench_bag"
     else:
         bag = args.bag
@@ -138,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
         if bag.exists():
             written = {"messages": None, "write_s": None, "note": "existing bag"}
         else:
-            written = write_bench_bag(bag, args.messages)
+            written = write_benchmark_bag(bag, args.messages)
         results = {"bag": str(bag), "write": written, "read": []}
         for task in ("channel_vectors", "analyze"):
             proc = subprocess.run([sys.executable, "-m", "hyst_benchmarks.bag_read",

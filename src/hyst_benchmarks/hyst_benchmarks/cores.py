@@ -1,4 +1,4 @@
-"""``hyst_bench_cores``: core step cost without ROS, every plant model with every controller.
+"""``hyst_benchmark_cores``: core step cost without ROS, every plant model with every controller.
 
 For every plant model of :data:`hyst_plant_node.core.registry.PLANT_MODELS`
 and every controller of :data:`hyst_controller_node.core.registry.CONTROLLERS`
@@ -27,7 +27,7 @@ without figures.
 
 ``python -m hyst_benchmarks.cores [--json FILE] [--steps N] [--repeats R]
 [--clock wall|cpu] [--only PLANT[:CONTROLLER]]`` (console script
-``hyst_bench_cores``) prints the table; :func:`measure` returns the rows for
+``hyst_benchmark_cores``) prints the table; :func:`measure` returns the rows for
 the report generator.
 
 Before/after on a shared machine: ``--baseline SRC [--rounds N]`` measures
@@ -381,8 +381,8 @@ def ratio_table(base: list[dict[str, Any]], new: list[dict[str, Any]]) -> str:
 
 @console_main
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``hyst_bench_cores``."""
-    p = argparse.ArgumentParser(prog="hyst_bench_cores", description=__doc__.split("\n\n")[0])
+    """Entry point of ``hyst_benchmark_cores``."""
+    p = argparse.ArgumentParser(prog="hyst_benchmark_cores", description=__doc__.split("\n\n")[0])
     p.add_argument("--steps", type=int, default=2000,
                    help="samples per repeat (at most each scenario's; default 2000)")
     p.add_argument("--repeats", type=int, default=5, help="repeats; the median is printed")

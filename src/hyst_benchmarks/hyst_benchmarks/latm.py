@@ -1,4 +1,4 @@
-"""``hyst_bench_latm``: cost of the LATM test matrix and of the NN training.
+"""``hyst_benchmark_latm``: cost of the LATM test matrix and of the NN training.
 
 Prints (and :func:`measure` returns as rows for ``docs/PERFORMANCE.md``)
 
@@ -157,8 +157,8 @@ def measure(samples: int = 20000, jobs: int = 2,
 
 @console_main
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``hyst_bench_latm``."""
-    p = argparse.ArgumentParser(prog="hyst_bench_latm", description=__doc__.split("\n\n")[0])
+    """Entry point of ``hyst_benchmark_latm``."""
+    p = argparse.ArgumentParser(prog="hyst_benchmark_latm", description=__doc__.split("\n\n")[0])
     p.add_argument("--samples", type=int, default=20000, help="samples of each sine run")
     p.add_argument("--step-samples", type=int, default=100000,
                    help="samples of each steps run (default 100000: 10 s)")

@@ -127,7 +127,7 @@ class WallclockResult:
 
 
 def _run(scenario: str, args: list[str], timeout_s: float) -> tuple[dict, Path, str]:
-    tmp = Path(tempfile.mkdtemp(prefix="hyst_bench_loop_"))
+    tmp = Path(tempfile.mkdtemp(prefix="hyst_benchmark_loop_"))
     cmd = ["hyst_experiment", scenario, "--bags-dir", str(tmp), "--run-name", "run",
            "--json"] + args
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -1,4 +1,4 @@
-"""``hyst_bench_lssvm``: per-step cost of the ``lssvm_loop`` controller and of its parts.
+"""``hyst_benchmark_lssvm``: per-step cost of the ``lssvm_loop`` controller and of its parts.
 
 Steps, on a 1 Hz sine reference with a measurement that follows it, after a
 warm-up, and prints the median over repeats of the mean wall time per call
@@ -51,8 +51,8 @@ def _y(k: int) -> float:
 
 @console_main
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``hyst_bench_lssvm``."""
-    p = argparse.ArgumentParser(prog="hyst_bench_lssvm", description=__doc__.split("\n\n")[0])
+    """Entry point of ``hyst_benchmark_lssvm``."""
+    p = argparse.ArgumentParser(prog="hyst_benchmark_lssvm", description=__doc__.split("\n\n")[0])
     p.add_argument("--steps", type=int, default=5000, help="steps per repeat")
     p.add_argument("--repeats", type=int, default=5, help="repeats (the median is printed)")
     args = p.parse_args(argv)

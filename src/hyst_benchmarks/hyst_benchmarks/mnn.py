@@ -1,4 +1,4 @@
-"""``hyst_bench_mnn``: per-step cost of the MNN current compensator (forward plus update).
+"""``hyst_benchmark_mnn``: per-step cost of the MNN current compensator (forward plus update).
 
 Steps a :class:`~hyst_controller_node.core.mnn.MnnCompensator` of one net
 (the force loop's) and of two nets (the stage loop's, one per actuator)
@@ -52,8 +52,8 @@ def step_cost_us(hidden_units: int, steps: int, repeats: int, nets: int = 1) -> 
 
 @console_main
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``hyst_bench_mnn``."""
-    p = argparse.ArgumentParser(prog="hyst_bench_mnn", description=__doc__.split("\n\n")[0])
+    """Entry point of ``hyst_benchmark_mnn``."""
+    p = argparse.ArgumentParser(prog="hyst_benchmark_mnn", description=__doc__.split("\n\n")[0])
     p.add_argument("--steps", type=int, default=20000, help="steps per repeat")
     p.add_argument("--repeats", type=int, default=5, help="repeats (the median is printed)")
     p.add_argument("--hidden-units", type=int, nargs="+", default=[40, 10, 128])

@@ -10,7 +10,7 @@ from a wait set of its one subscription
 (:class:`hyst_common.ros_edge.RealtimeInput`), no executor, the hot path
 of the bench's nodes in process launches. ``python -m
 hyst_benchmarks.pingpong`` prints round trips per second for each;
-:func:`measure` returns them for ``make bench``.
+:func:`measure` returns them for ``make benchmark``.
 
 Both sides spin as the bench nodes do, with
 :func:`hyst_common.ros_edge.spin_some` (the SingleThreadedExecutor one
@@ -36,7 +36,7 @@ from hyst_common.ros_edge import (RealtimeInput, make_executor, make_vector, qos
                                       ros_session, spin_some)
 from hyst_common.topics import QosSpec
 
-PING, PONG = "/bench_pingpong/ping", "/bench_pingpong/pong"
+PING, PONG = "/benchmark_pingpong/ping", "/benchmark_pingpong/pong"
 SENSOR_NAMES = ("encoder_position", "accelerometer", "coil1_current", "coil2_current")
 COMMAND_NAMES = ("amp1_voltage", "amp2_voltage")
 #: The configuration without an executor (two processes only).
@@ -78,7 +78,7 @@ class Pong(Node):
     """Answers every ping with a command-shaped message carrying its stamp."""
 
     def __init__(self, qos: QosSpec, wait_set: bool = False) -> None:
-        super().__init__("bench_pong")
+        super().__init__("benchmark_pong")
         q = qos_profile(qos)
         self._pub = self.create_publisher(JointState, PONG, q)
         #: the input served by :meth:`RealtimeInput.wait` (``wait_set``), else None
@@ -96,7 +96,7 @@ class Ping(Node):
     """Sends a sensor-shaped message, and the next one when the answer comes."""
 
     def __init__(self, qos: QosSpec, n: int, wait_set: bool = False) -> None:
-        super().__init__("bench_ping")
+        super().__init__("benchmark_ping")
         q = qos_profile(qos)
         self._pub = self.create_publisher(JointState, PING, q)
         #: the input served by :meth:`RealtimeInput.wait` (``wait_set``), else None

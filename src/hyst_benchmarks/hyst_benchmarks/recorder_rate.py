@@ -10,7 +10,7 @@ for the announced count (``end_timeout_s``), finishes the bag and exits; the
 bag is read back and the messages in it counted. ``python -m
 hyst_benchmarks.recorder_rate`` prints, per rate, the achieved publish
 rate, the messages lost and the bag's bytes per message; :func:`measure`
-returns the figures for ``make bench``.
+returns the figures for ``make benchmark``.
 """
 
 from __future__ import annotations
@@ -76,7 +76,7 @@ class RecorderResult:
 
 class _Source(Node):
     def __init__(self) -> None:
-        super().__init__("bench_recorder_source")
+        super().__init__("benchmark_recorder_source")
         qos = qos_profile(QosSpec())
         self.pub = self.create_publisher(JointState, topics.SENSORS, qos)
         self.diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos)
@@ -111,7 +111,7 @@ def measure(rate_hz: float, duration_s: float = 3.0, end_timeout_s: float = 10.0
     codec = VectorCodec(CHANNELS)
     domain = isolate_run()
     with domain or contextlib.nullcontext(), \
-            tempfile.TemporaryDirectory(prefix="hyst_bench_rec_") as tmp:
+            tempfile.TemporaryDirectory(prefix="hyst_benchmark_rec_") as tmp:
         params = Path(tmp) / "params.yaml"
         params.write_text(
             "hyst_recorder:\n  ros__parameters:\n"

@@ -1,4 +1,4 @@
-"""``hyst_bench``: every benchmark of the bench side by side in one run -> docs/PERFORMANCE.md.
+"""``hyst_benchmark``: every benchmark of the bench side by side in one run -> docs/PERFORMANCE.md.
 
 One run measures, on this machine and in this order:
 
@@ -288,7 +288,7 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
     # -- cores
     w("## 3. Core step cost (no ROS)")
     w("")
-    w("`hyst_benchmarks.cores.measure()` (`hyst_bench_cores`): us per step, wall clock; "
+    w("`hyst_benchmarks.cores.measure()` (`hyst_benchmark_cores`): us per step, wall clock; "
       "pair = plant + controller, target 20 us.")
     w("")
     w("```")
@@ -409,20 +409,20 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
 
 @console_main
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``hyst_bench``."""
-    p = argparse.ArgumentParser(prog="hyst_bench", description=__doc__.split("\n\n")[0])
+    """Entry point of ``hyst_benchmark``."""
+    p = argparse.ArgumentParser(prog="hyst_benchmark", description=__doc__.split("\n\n")[0])
     p.add_argument("--quick", action="store_true", help="short measurements (a smoke run)")
     p.add_argument("--output", type=Path, default=Path("docs/PERFORMANCE.md"))
     p.add_argument("--json", type=Path, help="also write the raw figures as JSON")
     a = p.parse_args(argv)
-    command = "hyst_bench" + "".join(f" {shlex.quote(x)}" for x in (argv if argv is not None
+    command = "hyst_benchmark" + "".join(f" {shlex.quote(x)}" for x in (argv if argv is not None
                                                                       else sys.argv[1:]))
-    if os.environ.get("HYST_BENCH_COMMAND"):
-        command = os.environ["HYST_BENCH_COMMAND"].strip()
+    if os.environ.get("HYST_BENCHMARK_COMMAND"):
+        command = os.environ["HYST_BENCHMARK_COMMAND"].strip()
     started = time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())
     m0 = machine()
     t0 = time.monotonic()
-    out = run_all(a.quick, log=lambda s: print(f"hyst_bench: {s}", file=sys.stderr, flush=True))
+    out = run_all(a.quick, log=lambda s: print(f"hyst_benchmark: {s}", file=sys.stderr, flush=True))
     text = render(out, command, started, m0, os.getloadavg(), time.monotonic() - t0)
     a.output.parent.mkdir(parents=True, exist_ok=True)
     a.output.write_text(text)

@@ -21,7 +21,7 @@ scenario ``piezo_rst_lssvm`` (plant preset, model files) and overrides:
    hysteresis (model mismatch: the inverse and the design plant were
    identified on the Prandtl-Ishlinskii stage).
 4. The margins of the tuned RST. The per-step cost of the controller is a
-   benchmark (``hyst_bench_lssvm``, :mod:`hyst_benchmarks.lssvm`), not part
+   benchmark (``hyst_benchmark_lssvm``, :mod:`hyst_benchmarks.lssvm`), not part
    of this document: benchmarks sit above result documents.
 
 ``--write-scenarios`` puts the tuned gains into ``piezo_rst_lssvm.yaml`` and
@@ -310,7 +310,7 @@ def main(argv: list[str] | None = None) -> int:
              "are the five above. The emulated stage is a model (docs/models/piezo.md), so "
              "the absolute figures compare a bench with a real stage only loosely.\n")
     L.append("The per-step cost of the controller and of its parts is a benchmark: "
-             "`hyst_bench_lssvm` prints it on the machine that runs it.\n")
+             "`hyst_benchmark_lssvm` prints it on the machine that runs it.\n")
     args.report.mkdir(parents=True, exist_ok=True)
     (args.report / "lssvm_rst.md").write_text("\n".join(L))
     print("\n".join(L))

@@ -36,7 +36,7 @@ hyper-parameters the identification finds by PSO
 
 Cost per sample in the loop: the ``n`` stop updates and one kernel row of
 ``N`` entries, ``O(N (n + 1))`` multiply-adds (``N = 600``, ``n = 55``: about
-34,000, plus ``N`` exponentials); ``hyst_bench_lssvm`` prints the time.
+34,000, plus ``N`` exponentials); ``hyst_benchmark_lssvm`` prints the time.
 
 Model file (:func:`load_lssvm_model`): ``.npz``, ``format =
 "hyst_lssvm_inverse"``, ``format_version = 1``, ``thresholds`` (n,),

@@ -1,4 +1,4 @@
-"""hyst_bench_latm's rows (what docs/PERFORMANCE.md quotes): measured, typed, with targets."""
+"""hyst_benchmark_latm's rows (what docs/PERFORMANCE.md quotes): measured, typed, with targets."""
 
 from __future__ import annotations
 

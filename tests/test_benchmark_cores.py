@@ -1,4 +1,4 @@
-"""``hyst_bench_cores``: its rows and its before/after helpers."""
+"""``hyst_benchmark_cores``: its rows and its before/after helpers."""
 
 from __future__ import annotations
 
