@@ -175,6 +175,7 @@ def lockstep(scenario: str, sample_time_s: float, launch: str, executor: str,
 def wallclock(scenario: str, sample_time_s: float, duration_s: float, launch: str = "process",
               executor: str = "single_threaded") -> WallclockResult:
     """Timing figures of one wall-clock run of ``duration_s``."""
+
     from hyst_experiments.summary import final_statuses
 
     summary, bag, err = _run(scenario, ["--launch", launch, "--executor", executor,

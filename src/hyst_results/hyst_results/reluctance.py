@@ -31,11 +31,10 @@ from pathlib import Path
 import numpy as np
 
 from hyst_experiments.analysis import reluctance as ana
-from hyst_experiments.progress import ProgressBar
-from hyst_experiments.scenarios import bags_root
-from hyst_common.console import console_main
 from hyst_experiments.batch import run_batch, scenario_cores
-from hyst_experiments.scenarios import load_scenario
+from hyst_experiments.progress import ProgressBar
+from hyst_experiments.scenarios import bags_root, load_scenario
+from hyst_common.console import console_main
 
 #: (key, scenario, title) of the experiments, in document order.
 EXPERIMENTS = (
