@@ -323,7 +323,7 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
     w("## 5. Wall-clock mode")
     w("")
     w("`hyst_experiment <scenario> --clock wallclock` (three processes); the plant's and the "
-      "controller's final `/diagnostics` statuses in the bag (`TickTimes` of the plant node). "
+      "controller's final `/diagnostics` statuses in the bag (`hyst_plant_node.wallclock.TickTimes`). "
       "Jitter: tick start minus its scheduled time; execution: the plant's tick (apply, "
       "integrate, publish) and the controller's step (control law, publish). Overrun: a tick "
       f"that ends more than one period late. Target: < {TARGET_OVERRUN_FRACTION:.1%} overruns "
