@@ -1,4 +1,4 @@
-"""``hyst_bench``: every benchmark of the bench side by side in one run -> docs/PERFORMANCE.md.
+"""``hyst_benchmark``: every benchmark of the bench side by side in one run -> docs/PERFORMANCE.md.
 
 One run measures, on this machine and in this order:
 
@@ -35,10 +35,14 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
+import numpy as np
+import timeit
 
 from hyst_benchmarks.latm import SWEEP_TARGET_S, TRAINING_TARGET_S
 from hyst_benchmarks.loop import baseline_key
 from hyst_common.console import console_main
+from hyst_experiments.scenarios import bags_root
+from hyst_identification.identify import NN_FILE, default_models_dir
 
 #: Issue 7's targets.
 TARGET_PROCESS_RATIO = 0.90
@@ -88,9 +92,7 @@ def edge_costs(n: int = 20000) -> dict[str, float]:
     does before the middleware); ``decode`` and ``rclpy_deserialize``: the
     way back.
     """
-    import timeit
-
-    import numpy as np
+    # heavy import: rclpy and the ROS messages, only when used (imports without them)
     from rclpy.serialization import deserialize_message, serialize_message
     from sensor_msgs.msg import JointState
 
@@ -115,6 +117,7 @@ def edge_costs(n: int = 20000) -> dict[str, float]:
 
 def run_all(quick: bool, log=print) -> dict[str, Any]:
     """Run every benchmark; returns the raw figures (plain JSON types)."""
+    # heavy import: rclpy and the ROS messages, only when used (imports without them)
     from hyst_benchmarks import loop, pingpong, recorder_rate
 
     out: dict[str, Any] = {}
@@ -134,6 +137,7 @@ def run_all(quick: bool, log=print) -> dict[str, Any]:
     out["flow_control"] = loop.flow_control_cost(*loop.RELUCTANCE, steps=steps,
                                                  rounds=1 if quick else 3, log=log)
     log("core step costs ...")
+    # heavy import: rclpy and the ROS messages, only when used (imports without them)
     from hyst_benchmarks import cores
     out["cores"] = cores.measure(steps=500 if quick else 2000, repeats=1 if quick else 3,
                                  clock="wall")
@@ -152,10 +156,6 @@ def run_all(quick: bool, log=print) -> dict[str, Any]:
 
 def latest_results() -> dict[str, Any]:
     """The last LATM sweep's and the NN training's figures, with where they come from."""
-    import numpy as np
-
-    from hyst_experiments.scenarios import bags_root
-
     res: dict[str, Any] = {}
     sweep = bags_root() / "latm_sweep" / "results.json"
     if sweep.exists():
@@ -164,7 +164,6 @@ def latest_results() -> dict[str, Any]:
             "command", "wall_s", "samples", "jobs", "us_per_sample_per_job")}}
     else:
         res["sweep"] = {"file": str(sweep), "error": "no sweep results (run hyst_sweep)"}
-    from hyst_identification.identify import NN_FILE, default_models_dir
 
     nn = default_models_dir() / NN_FILE
     if nn.exists():
@@ -289,7 +288,7 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
     # -- cores
     w("## 3. Core step cost (no ROS)")
     w("")
-    w("`hyst_benchmarks.cores.measure()` (`hyst_bench_cores`): us per step, wall clock; "
+    w("`hyst_benchmarks.cores.measure()` (`hyst_benchmark_cores`): us per step, wall clock; "
       "pair = plant + controller, target 20 us.")
     w("")
     w("```")
@@ -324,7 +323,7 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
     w("## 5. Wall-clock mode")
     w("")
     w("`hyst_experiment <scenario> --clock wallclock` (three processes); the plant's and the "
-      "controller's final `/diagnostics` statuses in the bag (`TickTimes` of the plant node). "
+      "controller's final `/diagnostics` statuses in the bag (`hyst_plant_node.wallclock.TickTimes`). "
       "Jitter: tick start minus its scheduled time; execution: the plant's tick (apply, "
       "integrate, publish) and the controller's step (control law, publish). Overrun: a tick "
       f"that ends more than one period late. Target: < {TARGET_OVERRUN_FRACTION:.1%} overruns "
@@ -410,20 +409,20 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
 
 @console_main
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``hyst_bench``."""
-    p = argparse.ArgumentParser(prog="hyst_bench", description=__doc__.split("\n\n")[0])
+    """Entry point of ``hyst_benchmark``."""
+    p = argparse.ArgumentParser(prog="hyst_benchmark", description=__doc__.split("\n\n")[0])
     p.add_argument("--quick", action="store_true", help="short measurements (a smoke run)")
     p.add_argument("--output", type=Path, default=Path("docs/PERFORMANCE.md"))
     p.add_argument("--json", type=Path, help="also write the raw figures as JSON")
     a = p.parse_args(argv)
-    command = "hyst_bench" + "".join(f" {shlex.quote(x)}" for x in (argv if argv is not None
+    command = "hyst_benchmark" + "".join(f" {shlex.quote(x)}" for x in (argv if argv is not None
                                                                       else sys.argv[1:]))
-    if os.environ.get("HYST_BENCH_COMMAND"):
-        command = os.environ["HYST_BENCH_COMMAND"].strip()
+    if os.environ.get("HYST_BENCHMARK_COMMAND"):
+        command = os.environ["HYST_BENCHMARK_COMMAND"].strip()
     started = time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())
     m0 = machine()
     t0 = time.monotonic()
-    out = run_all(a.quick, log=lambda s: print(f"hyst_bench: {s}", file=sys.stderr, flush=True))
+    out = run_all(a.quick, log=lambda s: print(f"hyst_benchmark: {s}", file=sys.stderr, flush=True))
     text = render(out, command, started, m0, os.getloadavg(), time.monotonic() - t0)
     a.output.parent.mkdir(parents=True, exist_ok=True)
     a.output.write_text(text)

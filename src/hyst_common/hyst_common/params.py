@@ -12,7 +12,13 @@ three purposes:
 * :func:`describe` lists the leaves with their dotted ROS names, so a node can
   declare each with a descriptor and range;
 * :func:`build` makes an instance from a flat ``{dotted name: value}`` map,
-  as read from ROS parameters or a YAML file.
+  as read from ROS parameters or a YAML file (:func:`dotted`), and
+  :func:`flatten` gives an instance's map back.
+
+Outside its instance a parameter set has two forms: the flat map of dotted
+names (what rcl makes of a params file, what ``node.parameter=value``
+overrides and :func:`build` take) and the nested mappings of a params file
+(:func:`as_tree`; :func:`dotted` reads them back).
 """
 
 from __future__ import annotations
@@ -309,4 +315,46 @@ def flatten(obj: Any, prefix: str = "") -> dict[str, Any]:
             out.update(flatten(value, name))
         elif _leaf_meta(f) is not None:
             out[name] = value
+    return out
+
+
+def dotted(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested mappings to a flat ``{dotted name: value}`` map, as rcl reads a params file."""
+    out: dict[str, Any] = {}
+    for k, v in tree.items():
+        name = f"{prefix}.{k}" if prefix else str(k)
+        if isinstance(v, Mapping):
+            out.update(dotted(v, name))
+        else:
+            out[name] = v
+    return out
+
+
+def as_tree(obj: Any, prefix: str = "") -> dict[str, Any]:
+    """A parameter set instance as the nested mappings of a params file, tuples as lists.
+
+    ``prefix`` (dotted) nests the whole set under it, e.g. ``bench``.
+    """
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if _is_group(f):
+            out[f.name] = as_tree(value)
+        elif _leaf_meta(f) is not None:
+            out[f.name] = list(value) if isinstance(value, tuple) else value
+    for group in reversed(prefix.split(".") if prefix else []):
+        out = {group: out}
+    return out
+
+
+def nested(flat: Mapping[str, Any], into: dict[str, Any] | None = None) -> dict[str, Any]:
+    """A flat map of dotted names as nested mappings, tuples as lists, merged into
+    ``into`` when given (:func:`dotted` reads it back)."""
+    out: dict[str, Any] = {} if into is None else into
+    for name, value in flat.items():
+        *groups, leaf = name.split(".")
+        node = out
+        for g in groups:
+            node = node.setdefault(g, {})
+        node[leaf] = list(value) if isinstance(value, tuple) else value
     return out

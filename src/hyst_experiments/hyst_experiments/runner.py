@@ -33,7 +33,8 @@ a bag that lacks messages gives the state ``incomplete``. Exit codes
 (also a plant killed by a signal, named in a line), 2 invalid scenario or
 parameter, 3 the plant ended in its safe state, 4 a command timed out (also
 a controller killed by a signal: the plant's timeout ends the run), 5
-incomplete (the bag lacks messages; this overrides 0, 3, 4 and 6), 6 wall
+incomplete (the bag lacks messages; this overrides 0, 3, 4 and 6:
+:func:`hyst_common.topics.run_exit_code`), 6 wall
 clock: more missed commands than ``bench.max_missed_fraction``, 7 a foreign
 publisher on the run's topics, 129, 130 or 143 stopped by SIGHUP, SIGINT or
 SIGTERM (the
@@ -55,6 +56,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from ament_index_python.packages import get_package_prefix
+import rclpy
+
 from hyst_recorder.bag.repair import needs_repair, repair_bag
 from hyst_recorder.bag.stream import BagError
 from hyst_recorder.bag.writer import bag_name_problem
@@ -69,6 +73,10 @@ from hyst_common.console import console_main
 from hyst_common.domains import DomainBusy, DomainReservation, isolate_run
 from hyst_common.params import ParameterError, shown
 from hyst_common.ros_edge import LocalTap, make_executor, ros_session, spin_some
+from hyst_controller_node.controller_node import ControllerNode
+from hyst_plant_node.plant_node import PlantNode
+from hyst_recorder.bag import read_metadata
+from hyst_recorder.recorder_node import RecorderNode
 
 EXIT_FAILURE, EXIT_INVALID, EXIT_INCOMPLETE, EXIT_FOREIGN = (
     topics.EXIT_FAILURE, topics.EXIT_INVALID, topics.EXIT_INCOMPLETE, topics.EXIT_FOREIGN)
@@ -205,7 +213,6 @@ def runtime_values(clock_mode: str, launch_mode: str, bags_dir: Path | str,
 
 
 def _executable(package: str, name: str) -> str:
-    from ament_index_python.packages import get_package_prefix
     path = Path(get_package_prefix(package)) / "lib" / package / name
     if not path.exists():
         raise FileNotFoundError(f"{path} is missing; rebuild with ros2_ws/setup.sh")
@@ -374,12 +381,6 @@ def run_composed(req: RunRequest, params_file: Path, stop: _Stop) -> int:
     :class:`~hyst_common.ros_edge.LocalTap`, not through DDS; the executor
     is spun with :func:`~hyst_common.ros_edge.spin_some`.
     """
-    import rclpy
-
-    from hyst_recorder.recorder_node import RecorderNode
-    from hyst_controller_node.controller_node import ControllerNode
-    from hyst_plant_node.plant_node import PlantNode
-
     deadline = time.monotonic() + req.scenario.experiment.timeout_s
     nodes = []
     # the recorder takes the messages of the nodes of this process from the tap
@@ -415,8 +416,6 @@ def run_composed(req: RunRequest, params_file: Path, stop: _Stop) -> int:
 
 def foreign_publishers(bag: Path) -> list[str]:
     """The foreign publishers the recorder named in the bag (``hyst.foreign_publishers``)."""
-    from hyst_recorder.bag import read_metadata
-
     try:
         custom = read_metadata(bag).get("custom_data") or {}
         return list(json.loads(custom.get("hyst.foreign_publishers") or "[]"))
@@ -556,12 +555,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hyst_experiment: the bag {req.bag} has no tracking samples to summarise "
               f"({e.args[0]})", file=sys.stderr)
         return code or EXIT_FAILURE
-    if summary.state == topics.STATE_INCOMPLETE and not stop.requested and code in (
-            0, topics.EXIT_SAFE_STOP, topics.EXIT_TIMEOUT, topics.EXIT_MISSED_COMMANDS):
+    if summary.state == topics.STATE_INCOMPLETE and not stop.requested \
+            and topics.run_exit_code(code, incomplete=True) != code:
         print(f"hyst_experiment: the bag is incomplete: {summary.incomplete_reason}"
               + (f" ({', '.join(f'{t} {n}' for t, n in summary.missing.items())})"
                  if summary.missing else ""), file=sys.stderr)
-        code = EXIT_INCOMPLETE
+        code = topics.run_exit_code(code, incomplete=True)
     if args.json:
         out = {"scenario": scenario.name, "launch_mode": req.launch_mode,
                "ros_domain_id": int(os.environ["ROS_DOMAIN_ID"]),

@@ -31,8 +31,9 @@ from pathlib import Path
 import numpy as np
 
 from hyst_experiments.analysis import reluctance as ana
+from hyst_experiments.batch import run_batch, scenario_cores
 from hyst_experiments.progress import ProgressBar
-from hyst_experiments.scenarios import bags_root
+from hyst_experiments.scenarios import bags_root, load_scenario
 from hyst_common.console import console_main
 from hyst_recorder.bag.reader import bag_parameters
 
@@ -284,8 +285,6 @@ def learning_rate_sweep(seed: int) -> list[tuple[str, dict]]:
     The batch loop gives the graph's numbers bit for bit (tested in
     ``tests/graph``), so the sweep does not need bags.
     """
-    from hyst_experiments.batch import run_batch, scenario_cores
-    from hyst_experiments.scenarios import load_scenario
     out = []
     for label, over in SWEEP:
         sc = load_scenario("reluctance_force_tracking",
