@@ -3,7 +3,7 @@ SHELL := /bin/bash
 ENV := source ros2_ws/env.sh &&
 PYTEST_ARGS ?=
 
-.PHONY: setup demo test test-all benchmark bench compare clean-bags clean
+.PHONY: setup demo test test-all bench compare clean-bags clean
 
 setup:
 	@bash ros2_ws/setup.sh
@@ -24,14 +24,11 @@ test-all: setup
 	@$(ENV) python -m pytest tests $(PYTEST_ARGS)
 
 # Every benchmark side by side in one run; writes docs/PERFORMANCE.md (about
-# 5 min on 2 cores; BENCHMARK_ARGS=--quick for a short smoke run).
-BENCHMARK_ARGS ?=
-benchmark: setup
-	@$(ENV) HYST_BENCHMARK_COMMAND="make benchmark $(BENCHMARK_ARGS)" hyst_benchmark $(BENCHMARK_ARGS)
+# 5 min on 2 cores; BENCH_ARGS=--quick for a short smoke run).
+BENCH_ARGS ?=
+bench: setup
+	@$(ENV) HYST_BENCHMARK_COMMAND="make bench $(BENCH_ARGS)" hyst_benchmark $(BENCH_ARGS)
 
-# The old name ("bench" is the whole HIL system; a performance run is a benchmark).
-bench:
-	@echo "make bench is now make benchmark (BENCH_ARGS is now BENCHMARK_ARGS)" >&2; exit 2
 
 # The comparison of the hysteresis compensators (docs/results/compare.md):
 # identify and tune every compensator for every plant, writing the model files

@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer='hyst bench maintainers',
     maintainer_email='bench@hyst-bench.org',
-    description='Benchmarks of the bench (make benchmark): ping-pong, lockstep loop, core step costs, recorder rate, wall-clock timing; writes docs/PERFORMANCE.md.',
+    description='Benchmarks of the bench (make bench): ping-pong, lockstep loop, core step costs, recorder rate, wall-clock timing; writes docs/PERFORMANCE.md.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

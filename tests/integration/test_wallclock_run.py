@@ -15,7 +15,7 @@ pytestmark = pytest.mark.ros
 
 def test_wallclock_run_paces_to_real_time_and_reports_its_counters(tmp_path):
     # 2 ms sampling: a rate this machine sustains with margin, so the test is
-    # about the mode's behaviour, not about speed (that is `make benchmark`)
+    # about the mode's behaviour, not about speed (that is `make bench`)
     sets = ["hyst_plant.sample_time_s=0.002", "hyst_controller.sample_time_s=0.002",
             "hyst_plant.duration_s=0.6",
             # the mode's behaviour, not the missed-command limit (test_lossless has that):

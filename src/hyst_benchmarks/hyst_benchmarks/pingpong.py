@@ -10,7 +10,7 @@ from a wait set of its one subscription
 (:class:`hyst_common.ros_edge.RealtimeInput`), no executor, the hot path
 of the bench's nodes in process launches. ``python -m
 hyst_benchmarks.pingpong`` prints round trips per second for each;
-:func:`measure` returns them for ``make benchmark``.
+:func:`measure` returns them for ``make bench``.
 
 Both sides spin as the bench nodes do, with
 :func:`hyst_common.ros_edge.spin_some` (the SingleThreadedExecutor one

@@ -10,7 +10,7 @@ for the announced count (``end_timeout_s``), finishes the bag and exits; the
 bag is read back and the messages in it counted. ``python -m
 hyst_benchmarks.recorder_rate`` prints, per rate, the achieved publish
 rate, the messages lost and the bag's bytes per message; :func:`measure`
-returns the figures for ``make benchmark``.
+returns the figures for ``make bench``.
 """
 
 from __future__ import annotations

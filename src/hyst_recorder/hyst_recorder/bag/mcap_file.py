@@ -3,7 +3,7 @@
 The ``mcap`` package's :class:`mcap.writer.Writer` builds a ``Message``
 record object per message and writes its six fields one call at a time;
 the recorder writes five messages per bench step, so in a composed graph
-that cost a large share of the loop (``make benchmark`` measures the recorder's
+that cost a large share of the loop (``make bench`` measures the recorder's
 rate: docs/PERFORMANCE.md). :class:`McapFileWriter` writes the same file (the records, chunk
 layout, indexes, summary and CRCs of ``mcap.writer.Writer`` with its
 defaults: schemas and channels in the chunk that is open when they are
