@@ -12,6 +12,7 @@ yields every message of its complete chunks (a warning names the file).
 
 from __future__ import annotations
 
+import copy
 import struct
 import warnings
 from collections import OrderedDict
@@ -81,16 +82,32 @@ def read_yaml_file(path: Path | str) -> Any:
         :data:`MAX_YAML_BYTES`, is not UTF-8 or not valid YAML.
     """
     path = Path(path)
-    if regular_file(path).st_size > MAX_YAML_BYTES:
+    st = regular_file(path)
+    if st.st_size > MAX_YAML_BYTES:
         raise BagError(f"{path} is larger than {MAX_YAML_BYTES} bytes")
+    key = (str(path.resolve()), st.st_ino, st.st_size, st.st_mtime_ns)
+    if key in _YAML_CACHE:
+        _YAML_CACHE.move_to_end(key)
+        return copy.deepcopy(_YAML_CACHE[key])
     try:
         with open(path, encoding="utf-8") as f:
             # libyaml's safe loader when the wheel has it: much faster than the pure-Python parse
-            return yaml.load(f, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+            doc = yaml.load(f, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except UnicodeDecodeError as e:
         raise BagError(f"{path} is not UTF-8 text: {e.reason} at byte {e.start}") from None
     except (yaml.YAMLError, ValueError) as e:  # ValueError: an integer beyond Python's limit
         raise BagError(f"{path} is not valid YAML: {yaml_error_text(e)}") from None
+    _YAML_CACHE[key] = doc
+    if len(_YAML_CACHE) > _YAML_CACHE_ENTRIES:
+        _YAML_CACHE.popitem(last=False)
+    return copy.deepcopy(doc)
+
+
+#: Recently parsed YAML files: (path, inode, size, mtime) -> document. A bag's
+#: ``metadata.yaml`` and ``params.yaml`` are parsed once per analysis however
+#: many readers ask; callers get copies, so they may change them.
+_YAML_CACHE: OrderedDict[tuple, Any] = OrderedDict()
+_YAML_CACHE_ENTRIES = 32
 
 
 def bag_file(bag: Path | str, name: str) -> Path:
