@@ -79,7 +79,8 @@ DEPENDENCY_KEYS = {
     "matplotlib": "python3-matplotlib", "torch": "python3-torch",
     "rosbags": "python3-rosbags-pip", "mcap": "mcap-ros2-support",
     "mcap_ros2": "mcap-ros2-support", "lz4": "mcap-ros2-support",
-    "zstandard": "mcap-ros2-support",
+    "zstandard": "mcap-ros2-support", "distributed": "python3-distributed",
+    "pyarrow": "python3-pyarrow", "tqdm": "python3-tqdm",
 }
 #: Run-time dependencies no import shows: ``ros2 launch`` runs hyst_bringup's launch file.
 EXTRA_DEPENDS = {"hyst_bringup": {"ros2launch"}}

@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer='hyst bench maintainers',
     maintainer_email='bench@hyst-bench.org',
-    description='Experiments on the bench: scenarios, the experiment runner, the batch path, run summaries and the analysis of bags (hyst_experiment, hyst_analyze).',
+    description='Experiments on the bench: scenarios, the experiment runner, the batch path, run summaries and the analysis of bags, studies on Dask (hyst_experiment, hyst_analyze, hyst_study).',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
@@ -22,6 +22,7 @@ setup(
             'hyst_demo = hyst_experiments.demo:main',
             'hyst_params = hyst_experiments.param_docs:main',
             'hyst_analyze = hyst_experiments.tools.analyze:main',
+            'hyst_study = hyst_experiments.study.cli:main',
         ],
     },
 )

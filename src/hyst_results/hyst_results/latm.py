@@ -3,8 +3,11 @@
 Runs every case through the batch path (:func:`hyst_experiments.batch.run_batch`
 on :func:`~hyst_experiments.batch.scenario_cores` of the scenarios
 ``latm_sine`` / ``latm_steps``: the plant and controller cores the node
-graph runs, bit for bit), in a pool of ``--jobs`` processes, and analyses
-them with :mod:`hyst_experiments.analysis.latm_control`.
+graph runs, bit for bit) as a study on the Dask engine
+(:mod:`hyst_experiments.study`: the shipped study files ``latm_matrix`` and
+``latm_matrix_quick`` in ``hyst_bringup/studies`` hold the matrix), and
+analyses them with :mod:`hyst_experiments.analysis.latm_control` (the
+study's metric set ``latm_tracking``).
 
 Matrix (the paper's section 4):
 
@@ -25,13 +28,15 @@ each; 1 Kp; held out 37.5 mA; steps of 0.2 s) is for tests. ``hyst_sweep``
 
 from __future__ import annotations
 
-import multiprocessing
 from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Sequence
 
-from hyst_experiments.analysis.latm_control import sine_metrics, step_metrics
 from hyst_experiments.batch import run_batch, scenario_cores
-from hyst_experiments.progress import ProgressBar
-from hyst_experiments.scenarios import load_scenario
+from hyst_experiments.scenarios import load_scenario, parse_override
+from hyst_experiments.study import spec
+from hyst_experiments.study.metrics import CaseSignals, latm_tracking
+from hyst_experiments.study.run import StudyOutcome, run_study
 
 FREQUENCIES_HZ = (0.5, 1.0, 2.5, 5.0, 7.5, 10.0)
 DISPERSIONS_MA = tuple(float(d) for d in range(0, 55, 5))
@@ -45,6 +50,11 @@ QUICK = {"dispersions": (0.0, 25.0, 50.0), "frequencies": (2.5, 10.0), "kp_facto
          "held_out": (37.5,), "step_hold_s": 0.2, "sine_periods_per_hz": 0.4}
 #: Zero reference before the first step (so that the first step is one too), s.
 STEP_START_S = 0.01
+#: The shipped study files of the full and the quick matrix.
+STUDY, QUICK_STUDY = "latm_matrix", "latm_matrix_quick"
+#: Metrics of the other test, left out of a case's results.
+_SINE_ONLY = ("tracking_error_rad", "max_error_rad")
+_STEPS_ONLY = ("steps", "rise_time_s", "overshoot_pct", "steps_not_risen")
 
 
 @dataclass(frozen=True)
@@ -117,56 +127,91 @@ def run_case(case: Case, timing: Timing = Timing(), extra: list[str] = (), *,
     return run_batch(sim, controller, n, truth=truth)
 
 
+def results_entry(case: Case, metrics: dict[str, Any]) -> dict:
+    """A case's entry of ``results.json``: the case, its test's metrics, samples and fault."""
+    drop = _STEPS_ONLY if case.test == "sine" else _SINE_ONLY
+    m = {k: v for k, v in metrics.items() if k not in drop and k != "dispersion_ma"}
+    if case.test == "steps":
+        m = {k: (None if isinstance(v, float) and v != v else v) for k, v in m.items()}
+    return {**asdict(case), **m, "fault": metrics.get("fault") or None}
+
+
 def case_metrics(case: Case, timing: Timing = Timing(), extra: list[str] = ()) -> dict:
-    """Run one case and return its metrics (plus the case and the sample count)."""
-    rec = run_case(case, timing, extra, truth=False)
-    names = rec.internal_channels
-    ref = rec.internals[:, names.index("ref_angle")]
-    sat = rec.internals[:, names.index("saturated")]
-    volts = rec.internals[:, names.index("voltage")]
-    angle = rec.sensors[:, rec.sensor_channels.index("encoder_angle")]
-    if case.test == "sine":
-        m = sine_metrics(ref, angle, sat, volts)
-    else:
-        m = step_metrics(rec.t_ns * 1e-9, ref, angle, sat, volts)
-    return {**asdict(case), **m, "samples": int(len(rec.t_ns)), "fault": rec.fault}
+    """Run one case and return its metrics (plus the case and the sample count).
+
+    The figures are the study's (:func:`hyst_experiments.study.metrics.latm_tracking`).
+    """
+    scenario, sets = case_overrides(case, timing, extra)
+    loaded = load_scenario(scenario, sets)
+    sim, controller, n = scenario_cores(loaded)
+    rec = run_batch(sim, controller, n, truth=False)
+    return results_entry(case, latm_tracking(CaseSignals.from_record(rec), loaded))
+
+
+def study_case(case: spec.Case) -> Case:
+    """The matrix case of a case of the matrix's study."""
+    v = case.values
+    sine = case.scenario == "latm_sine"
+    return Case("sine" if sine else "steps", v["hyst_controller.feedforward"],
+                round(v["hyst_plant.backlash.width_a"] * 1e3, 9),
+                v["hyst_controller.reference.frequency_hz"] if sine else 0.0,
+                v["hyst_controller.pi.kp_factor"], bool(case.labels.get("held_out", False)))
+
+
+def matrix_study(quick: bool, step_hold_s: float | None = None,
+                 extra: Sequence[str] = ()) -> spec.Study:
+    """The matrix's study (the shipped file), with another step hold and overrides.
+
+    Parameters
+    ----------
+    quick : bool
+        The quick matrix.
+    step_hold_s : float, optional
+        Hold time of each step (and the steps runs' duration to match).
+    extra : sequence of str
+        ``section.name=value`` overrides of every case.
+    """
+    doc, path = spec.read_study_document(QUICK_STUDY if quick else STUDY)
+    for part in doc["parts"]:
+        sets = part.setdefault("set", {})
+        if step_hold_s is not None and part["scenario"] == "latm_steps":
+            sets["hyst_controller.reference.hold_s"] = float(step_hold_s)
+            sets["hyst_plant.duration_s"] = STEP_START_S + 20 * float(step_hold_s)
+        for text in extra:
+            section, name, value = parse_override(text)
+            sets[f"{section}.{name}"] = value
+    return spec.parse_study(doc, path)
 
 
 def matrix(quick: bool) -> tuple[list[Case], Timing]:
-    """The cases of the full (or quick) matrix and their timing."""
-    q = QUICK if quick else {"dispersions": DISPERSIONS_MA, "frequencies": FREQUENCIES_HZ,
-                             "kp_factors": KP_FACTORS, "held_out": HELD_OUT_MA,
-                             "step_hold_s": STEP_HOLD_S,
+    """The cases of the full (or quick) matrix (its study file) and their timing."""
+    q = QUICK if quick else {"step_hold_s": STEP_HOLD_S,
                              "sine_periods_per_hz": SINE_PERIODS_PER_HZ}
-    cases = []
-    for held, dispersions in ((False, q["dispersions"]), (True, q["held_out"])):
-        for d in dispersions:
-            for ff in FEEDFORWARDS:
-                cases += [Case("sine", ff, d, f, 1.0, held) for f in q["frequencies"]]
-                cases += [Case("steps", ff, d, 0.0, k, held) for k in q["kp_factors"]]
-    return cases, Timing(q["step_hold_s"], q["sine_periods_per_hz"])
+    return ([study_case(c) for c in matrix_study(quick).cases],
+            Timing(q["step_hold_s"], q["sine_periods_per_hz"]))
 
 
-def _worker(job: tuple[Case, Timing, list[str]]) -> dict:
-    return case_metrics(*job)
+def run_matrix(study: spec.Study, out: Path, client: Any,
+               verbose: bool = True) -> tuple[list[dict], StudyOutcome]:
+    """Run the matrix's study on ``client`` (a Dask client) into ``out``; every case's entry.
 
-
-def run_matrix(cases: list[Case], timing: Timing, jobs: int, extra: list[str] = (),
-               verbose: bool = True) -> list[dict]:
-    """Every case's metrics (in the order of ``cases``), ``jobs`` processes at once."""
-    # longest runs first so that the pool ends together
-    order = sorted(range(len(cases)), key=lambda j: cases[j].test != "steps")
-    results: list[dict | None] = [None] * len(cases)
-    ctx = multiprocessing.get_context("fork")
-    with ctx.Pool(jobs) as pool:  # forked before the bar's redraw thread starts
-        bar = ProgressBar("hyst_sweep", len(cases), enabled=verbose, unit="case")
-        work = [(cases[j], timing, list(extra)) for j in order]
-        for done, (j, r) in enumerate(zip(order, pool.imap(_worker, work)), start=1):
-            results[j] = r
-            bar.update(done, f"{r['test']} {r['feedforward']} {r['dispersion_ma']:g} mA")
-    bar.close()
-    return results
+    Raises
+    ------
+    RuntimeError
+        When a case failed (each is reported with its traceback; the table
+        keeps the others, a re-run runs only the failed ones).
+    """
+    outcome = run_study(study, out, client, progress=verbose)
+    if outcome.failures:
+        raise RuntimeError(f"{len(outcome.failures)} of {len(study.cases)} cases failed "
+                           f"(see {out / 'failures.jsonl'}); run again to retry them")
+    by_id = {r["case_id"]: r for r in outcome.rows}
+    def metrics(c: spec.Case) -> dict:
+        return {k: v for k, v in by_id[c.case_id].items()
+                if k not in spec.CASE_COLUMNS and k not in c.values and k not in c.labels}
+    return [results_entry(study_case(c), metrics(c)) for c in study.cases], outcome
 
 
 __all__ = ["FREQUENCIES_HZ", "DISPERSIONS_MA", "HELD_OUT_MA", "KP_FACTORS", "Case", "Timing",
-           "case_overrides", "run_case", "case_metrics", "matrix", "run_matrix"]
+           "case_overrides", "run_case", "case_metrics", "matrix", "matrix_study",
+           "results_entry", "run_matrix", "study_case"]

@@ -1,10 +1,14 @@
 """``hyst_sweep``: the ja_nn test matrix on the LATM bench, and docs/results/latm.md.
 
-Runs the matrix of :mod:`hyst_results.latm` (``--quick``: its small matrix,
-for tests) in ``--jobs`` processes. The results (every case's metrics, the
-matrix, the wall time) go to ``<out>/results.json``; ``--report DIR`` writes
-``DIR/latm.md`` and its figures from that file
-(:func:`hyst_results.latm_report.write_report`; ``--report-only``: no runs).
+Runs the matrix's study (the shipped ``latm_matrix``; ``--quick``:
+``latm_matrix_quick``, for tests) on the Dask engine
+(:mod:`hyst_experiments.study`: a local cluster of a worker per core, or
+``--scheduler``). The study's table (``table.parquet``, ``table.csv``) and
+its journal go to ``<out>``, so an interrupted sweep resumes; the results
+(every case's metrics, the matrix, the wall time) go to
+``<out>/results.json``; ``--report DIR`` writes ``DIR/latm.md`` and its
+figures from that file (:func:`hyst_results.latm_report.write_report`;
+``--report-only``: no runs).
 """
 
 from __future__ import annotations
@@ -17,8 +21,10 @@ import time
 from pathlib import Path
 
 from hyst_common.console import console_main
+from hyst_common.params import ParameterError
 from hyst_experiments.scenarios import bags_root
-from hyst_results.latm import Timing, matrix, run_matrix
+from hyst_experiments.study.engine import add_scheduler_argument, dask_client
+from hyst_results.latm import QUICK, SINE_PERIODS_PER_HZ, STEP_HOLD_S, matrix_study, run_matrix
 from hyst_results.latm_report import write_report
 
 
@@ -28,7 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="the small matrix (tests)")
     p.add_argument("--step-hold-s", type=float, help="hold time of each step "
                    "(default 5 s, --quick 0.2 s)")
-    p.add_argument("--jobs", type=int, default=2, help="processes (default 2)")
+    add_scheduler_argument(p)
     p.add_argument("--out", type=Path, help="results folder (default bags/latm_sweep)")
     p.add_argument("--set", metavar="NODE.PARAM=VALUE", action="append", default=[],
                    help="override a scenario parameter in every case (repeatable)")
@@ -45,26 +51,34 @@ def main(argv: list[str] | None = None) -> int:
     results_file = out / "results.json"
     command = "hyst_sweep " + " ".join(argv if argv is not None else sys.argv[1:])
     if not args.report_only:
-        cases, timing = matrix(args.quick)
-        if args.step_hold_s is not None:
-            timing = Timing(args.step_hold_s, timing.sine_periods_per_hz)
+        try:
+            study = matrix_study(args.quick, args.step_hold_s, args.set)
+        except ParameterError as e:
+            print(f"hyst_sweep: {e}", file=sys.stderr)
+            return 2
+        q = QUICK if args.quick else {"step_hold_s": STEP_HOLD_S,
+                                      "sine_periods_per_hz": SINE_PERIODS_PER_HZ}
+        step_hold_s = q["step_hold_s"] if args.step_hold_s is None else args.step_hold_s
         load_before = os.getloadavg()[0]
-        t0 = time.monotonic()
-        results = run_matrix(cases, timing, max(1, args.jobs), args.set)
-        wall = time.monotonic() - t0
+        with dask_client(args.scheduler, args.workers) as client:
+            workers = sum(client.nthreads().values())
+            t0 = time.monotonic()
+            results, outcome = run_matrix(study, out, client)
+            wall = time.monotonic() - t0
         load_after = os.getloadavg()[0]
         samples = sum(r["samples"] for r in results)
-        out.mkdir(parents=True, exist_ok=True)
         results_file.write_text(json.dumps({
-            "command": command, "quick": args.quick, "step_hold_s": timing.step_hold_s,
-            "sine_periods_per_hz": timing.sine_periods_per_hz, "jobs": args.jobs,
+            "command": command, "quick": args.quick, "step_hold_s": step_hold_s,
+            "sine_periods_per_hz": q["sine_periods_per_hz"], "jobs": workers,
+            "scheduler": client.scheduler.address if args.scheduler else "local",
+            "cases_run": outcome.ran, "cases_resumed": outcome.skipped,
             "overrides": args.set, "wall_s": wall, "samples": samples,
             "load_average": [load_before, load_after], "cpus": os.cpu_count(),
-            "us_per_sample_per_job": 1e6 * wall * args.jobs / samples, "cases": results},
+            "us_per_sample_per_job": 1e6 * wall * workers / samples, "cases": results},
             indent=1))
-        print(f"hyst_sweep: {len(cases)} runs, {samples} samples in {wall:.1f} s "
-              f"({1e6 * wall * args.jobs / samples:.1f} us per sample per process) -> "
-              f"{results_file}", file=sys.stderr)
+        print(f"hyst_sweep: {len(results)} runs ({outcome.skipped} from before), {samples} "
+              f"samples in {wall:.1f} s on {workers} workers -> {results_file}",
+              file=sys.stderr)
     if args.report:
         if not results_file.exists():
             print(f"hyst_sweep: no results {results_file}", file=sys.stderr)

@@ -1,0 +1,48 @@
+# The ja_nn test matrix on the LATM bench (the quick one, for tests): what hyst_sweep --quick runs
+# (docs/results/latm.md). Sines of stepped amplitude at each frequency, round(f * 0.4) periods
+# per amplitude (4 periods per amplitude in total: duration 4 periods / f); twenty steps of 0.2 s at
+# each Kp factor; for the JA and the NN feedforward, at every dispersion (backlash width,
+# in A) used for the fit and the training, and on the held-out plants.
+study: latm_matrix_quick
+description: "ja_nn test matrix on the LATM (quick)"
+metrics: latm_tracking
+plots:
+  - {metric: tracking_error_rad, x: hyst_plant.backlash.width_a}
+  - {metric: rise_time_s, x: hyst_plant.backlash.width_a}
+parts:
+  - scenario: latm_sine
+    labels: {held_out: false}
+    set: {hyst_controller.pi.kp_factor: 1.0}
+    grid:
+      hyst_plant.backlash.width_a: [0.0, 0.025, 0.05]
+      hyst_controller.feedforward: [ja, nn]
+      hyst_controller.reference.frequency_hz, hyst_controller.reference.periods_per_amplitude, hyst_plant.duration_s:
+        [[2.5, 1, 1.6], [10.0, 4, 1.6]]
+  - scenario: latm_steps
+    labels: {held_out: false}
+    set:
+      hyst_controller.reference.hold_s: 0.2
+      hyst_controller.reference.start_s: 0.01
+      hyst_plant.duration_s: 4.01
+    grid:
+      hyst_plant.backlash.width_a: [0.0, 0.025, 0.05]
+      hyst_controller.feedforward: [ja, nn]
+      hyst_controller.pi.kp_factor: [1.0]
+  - scenario: latm_sine
+    labels: {held_out: true}
+    set: {hyst_controller.pi.kp_factor: 1.0}
+    grid:
+      hyst_plant.backlash.width_a: [0.0375]
+      hyst_controller.feedforward: [ja, nn]
+      hyst_controller.reference.frequency_hz, hyst_controller.reference.periods_per_amplitude, hyst_plant.duration_s:
+        [[2.5, 1, 1.6], [10.0, 4, 1.6]]
+  - scenario: latm_steps
+    labels: {held_out: true}
+    set:
+      hyst_controller.reference.hold_s: 0.2
+      hyst_controller.reference.start_s: 0.01
+      hyst_plant.duration_s: 4.01
+    grid:
+      hyst_plant.backlash.width_a: [0.0375]
+      hyst_controller.feedforward: [ja, nn]
+      hyst_controller.pi.kp_factor: [1.0]

@@ -1,0 +1,95 @@
+"""One case of a study: run it (batch path or node graph) and make its row.
+
+:func:`run_case` is what a Dask worker calls: it loads the case's scenario
+(the same checks as every run), runs it on the batch path
+(:func:`hyst_experiments.batch.run_batch`) or through the node graph
+(:func:`run_graph`: ``hyst_experiment`` in composed mode, its bag kept in
+the study's folder), and returns the row: the case's columns, its
+parameters, labels and metrics. A row holds nothing that depends on where
+or when it ran, so a seeded case gives the same row on any worker.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from pathlib import Path
+from typing import Any
+
+from hyst_experiments.batch import run_batch, scenario_cores
+from hyst_experiments.scenarios import load_scenario
+from hyst_experiments.study.metrics import CaseSignals, resolve_metrics
+from hyst_experiments.study.spec import Case
+
+
+def run_graph(scenario: str, overrides: list[str], bags_dir: Path, name: str,
+              extra_args: list[str] = ()) -> Path:
+    """Run a scenario through the node graph (composed, lockstep) and return its bag.
+
+    The three nodes share one process with discovery off, so no other run on
+    the machine reaches them (the runner reserves a domain for each run).
+
+    Raises
+    ------
+    RuntimeError
+        When the run does not end ``finished``; names the command and the
+        log kept beside the bag.
+    """
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
+    cmd = ["hyst_experiment", scenario, *[a for o in overrides for a in ("--set", o)],
+           *extra_args, "--launch", "composed", "--executor", "events",
+           "--bags-dir", str(bags_dir), "--run-name", name, "--json"]
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    log = bags_dir / f"{name}.stderr.log"  # kept beside the bag when the run failed
+    start = proc.stdout.find("{\n")
+    state = json.loads(proc.stdout[start:]).get("state") if start >= 0 else None
+    if proc.returncode != 0 or state != "finished":
+        bags_dir.mkdir(parents=True, exist_ok=True)
+        log.write_text(proc.stderr)
+        why = (f"exited with {proc.returncode}" if proc.returncode != 0 else
+               f"no summary on stdout ({proc.stdout[-200:]!r})" if state is None else
+               f"ended in state {state}")
+        raise RuntimeError(f"{name}: {' '.join(cmd)} {why}; its stderr: {log}")
+    return bags_dir / name
+
+
+def run_case(case: Case, metrics: str, graph: bool = False,
+             bags_dir: Path | None = None) -> dict[str, Any]:
+    """Run one case and return its row.
+
+    Parameters
+    ----------
+    case : Case
+        The case (its scenario and values).
+    metrics : str
+        Metric set name or ``module:function``.
+    graph : bool, optional
+        Through the node graph, its bag in ``bags_dir/<case_id>``.
+    bags_dir : Path, optional
+        Folder of the bags of graph runs (a graph run whose bag is there
+        already is analysed, not rerun).
+    """
+    fn = resolve_metrics(metrics)
+    scenario = load_scenario(case.scenario, case.overrides)
+    if graph:
+        if bags_dir is None:
+            raise ValueError("a graph case needs a bags folder")
+        bag = bags_dir / case.case_id
+        if not (bag / "metadata.yaml").exists():
+            run_graph(case.scenario, case.overrides, bags_dir, case.case_id)
+        signals = CaseSignals(bag=bag)
+    else:
+        sim, controller, n = scenario_cores(scenario)
+        rec = run_batch(sim, controller, n, truth=getattr(fn, "uses_truth", True))
+        signals = CaseSignals.from_record(rec)
+    row: dict[str, Any] = {"case_id": case.case_id, "case_index": case.index,
+                           "part": case.part, "scenario": case.scenario,
+                           **case.values, **case.labels}
+    for k, v in fn(signals, scenario).items():
+        row.setdefault(k, v)
+    return row
+
+
+__all__ = ["run_case", "run_graph"]
