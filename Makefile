@@ -3,7 +3,7 @@ SHELL := /bin/bash
 ENV := source ros2_ws/env.sh &&
 PYTEST_ARGS ?=
 
-.PHONY: setup demo test test-all bench compare clean-bags clean
+.PHONY: setup demo test test-all bench compare studies clean-bags clean
 
 setup:
 	@bash ros2_ws/setup.sh
@@ -37,6 +37,13 @@ compare: setup
 	@$(ENV) OPENBLAS_NUM_THREADS=1 nice -n 10 hyst_compare --identify --install --docs docs/results
 	@bash ros2_ws/setup.sh
 	@$(ENV) nice -n 10 hyst_compare --report docs/results
+
+# The two shipped studies on the Dask engine (a local cluster of a worker per
+# core; STUDIES_ARGS="--scheduler tcp://HOST:8786" for a cluster) and their
+# document docs/results/studies.md (tables in bags/studies/, resumable).
+STUDIES_ARGS ?=
+studies: setup
+	@$(ENV) OPENBLAS_NUM_THREADS=1 nice -n 10 hyst_results_studies --docs docs/results $(STUDIES_ARGS)
 
 clean-bags:
 	rm -rf bags/*/

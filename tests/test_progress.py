@@ -49,7 +49,7 @@ def _fake_runs(monkeypatch, exit_code: int, summary: dict | None):
 
 def test_characterise_keeps_the_stderr_of_a_failed_run(tmp_path, monkeypatch, capsys):
     _fake_runs(monkeypatch, 4, None)
-    results = characterise.run_all(tmp_path, [25.0], [], 1)
+    results = characterise.run_all(tmp_path, [25.0], [], workers=1)
     assert results[25.0] == {"exit_code": 4, "state": "no summary"}
     log = characterise.stderr_log(tmp_path, 25.0)
     assert log.read_text() == "the run said why\n"
@@ -63,7 +63,7 @@ def test_characterise_drops_the_stderr_of_a_clean_run(tmp_path, monkeypatch, cap
     n = round(characterise.signal_duration_s(overrides) / dt)
     _fake_runs(monkeypatch, 0, {"exit_code": 0, "state": "finished", "steps": n,
                                 "commands": n, "counters": {"stale_commands": 0}})
-    results = characterise.run_all(tmp_path, [0.0], overrides, 1)
+    results = characterise.run_all(tmp_path, [0.0], overrides, workers=1)
     assert characterise.check_run(results[0.0], n) == ""
     assert list(tmp_path.iterdir()) == []
 

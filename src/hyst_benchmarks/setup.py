@@ -24,6 +24,7 @@ setup(
             'hyst_bench = hyst_benchmarks.report:main',
             'hyst_bench_latm = hyst_benchmarks.latm:main',
             'hyst_bench_bag = hyst_benchmarks.bag_read:main',
+            'hyst_bench_study = hyst_benchmarks.study_engine:main',
         ],
     },
 )

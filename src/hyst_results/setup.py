@@ -24,6 +24,7 @@ setup(
             'hyst_results_lssvm = hyst_results.lssvm_rst:main',
             'hyst_tune_latm = hyst_results.latm_tune:main',
             'hyst_compare = hyst_results.compare:main',
+            'hyst_results_studies = hyst_results.studies:main',
         ],
     },
 )

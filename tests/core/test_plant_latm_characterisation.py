@@ -66,7 +66,7 @@ def test_batch_characterisation_data_set(tmp_path):
 
     sets = ["--set", "hyst_controller.amplitudes_a=[0.3]", "--set",
             "hyst_controller.periods_per_amplitude=1"]
-    assert main(["--batch", "--bags-dir", str(tmp_path), "--name", "b", "--jobs", "1",
+    assert main(["--batch", "--bags-dir", str(tmp_path), "--name", "b", "--workers", "1",
                  "--dispersions-ma", "0", "20", "--frequencies-hz", "1", "10"] + sets) == 0
     data = load_dataset(tmp_path / "b" / "dataset.npz")
     assert list(data["run_name"]) == ["d00mA", "d00mA_f10Hz", "d20mA", "d20mA_f10Hz"]

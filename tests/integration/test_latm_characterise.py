@@ -29,7 +29,7 @@ SAMPLES_PER_AMPLITUDE = 10000  # one 1 Hz period at 0.1 ms
 @pytest.fixture(scope="module")
 def characterised(tmp_path_factory):
     bags = tmp_path_factory.mktemp("bags")
-    cmd = ["hyst_characterise", "--bags-dir", str(bags), "--name", "short", "--jobs", "2",
+    cmd = ["hyst_characterise", "--bags-dir", str(bags), "--name", "short", "--workers", "2",
            "--dispersions-ma", "0", "50"] + [a for s in SETS for a in ("--set", s)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr

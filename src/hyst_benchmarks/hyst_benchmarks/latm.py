@@ -10,7 +10,7 @@ Prints (and :func:`measure` returns as rows for ``docs/PERFORMANCE.md``)
   other load on the machine inflates it less than wall time would;
 * the same for the JA and NN feedforwards on a 10 Hz sine (the matrix's
   fastest, where the JA models take the most integration steps);
-* the full matrix's size and its wall time on ``--jobs`` processes
+* the full matrix's size and its wall time on ``--workers`` processes
   estimated from those costs, each kind of run weighted by its share of the
   matrix's samples (steps at the steps cost; sines at the mean of the 1 Hz
   and 10 Hz costs);
@@ -160,11 +160,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--samples", type=int, default=20000, help="samples of each sine run")
     p.add_argument("--step-samples", type=int, default=100000,
                    help="samples of each steps run (default 100000: 10 s)")
-    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--workers", type=int, default=2, help="processes the estimate assumes")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
     p.add_argument("--epoch", action="store_true", help="time one NN training epoch")
     args = p.parse_args(argv)
-    rows = measure(args.samples, args.jobs, args.step_samples)
+    rows = measure(args.samples, args.workers, args.step_samples)
     if args.json:
         print(json.dumps(rows, indent=1))
     else:

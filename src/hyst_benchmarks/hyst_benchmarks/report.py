@@ -146,6 +146,9 @@ def run_all(quick: bool, log=print) -> dict[str, Any]:
         asdict(loop.wallclock(loop.RELUCTANCE[0], loop.RELUCTANCE[1], 3.0 if quick else 60.0)),
         asdict(loop.wallclock(loop.LATM[0], loop.LATM[1], 2.0 if quick else 20.0)),
     ]
+    log("study engine overhead (the LATM matrix, direct and on Dask) ...")
+    from hyst_benchmarks import study_engine
+    out["study_engine"] = study_engine.measure(quick)
     out["latest"] = latest_results()
     return out
 
@@ -381,6 +384,13 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
           f"{int(n.get('samples', 0)):,} samples, peak memory "
           f"{_f(n.get('train_peak_rss_mib'), '.0f')} MiB; {_training_target(n)}")
     w("")
+    if "study_engine" in out:
+        w("## 7. The study engine's overhead (Dask distributed against direct calls)")
+        w("")
+        for r in out["study_engine"]:
+            w(f"- {r['figure']}: {r['value']:.1f} {r['unit']}; target <= {r['target']:g} %: "
+              f"{_met(r['target_met'])} ({r['note']})")
+        w("")
     w("## Notes")
     w("")
     w("- EventsExecutor (rclpy 7.1.6): `EventsExecutor.spin()` in a process of its own never "

@@ -4,8 +4,10 @@ Runs the scenario ``latm_characterise`` (open-loop stepped-amplitude sine)
 through the node graph once per backlash width (default 0, 5, ..., 50 mA:
 the paper's 11 data sets), in composed mode on the events executor (the
 fastest graph mode, bit-identical to process mode), writing the bags
-``<bags-dir>/<name>/d<width in mA>mA``. ``--jobs N`` runs N at once, each on
-a ROS domain it reserves for itself (:mod:`hyst_common.domains`). The plant's ``duration_s`` is set to the signal's length unless
+``<bags-dir>/<name>/d<width in mA>mA``. The runs are tasks on the Dask engine
+(:mod:`hyst_experiments.study.engine`: a local cluster of ``--workers``
+processes, default one per core, or ``--scheduler``), each on a ROS domain
+it reserves for itself (:mod:`hyst_common.domains`). The plant's ``duration_s`` is set to the signal's length unless
 ``--set hyst_plant.duration_s=...`` is given. Then it exports the data set
 (:mod:`hyst_identification.dataset`) to
 ``<bags-dir>/<name>/dataset.npz`` and, with ``--report DIR``, writes
@@ -32,8 +34,8 @@ at every dispersion.
 excitation; bags ``d<width>mA_f<f>Hz``, 1 Hz keeps the paper's name).
 ``--batch`` runs the same scenarios through the batch path
 (:func:`hyst_experiments.batch.run_batch`: the graph's cores, the same samples
-bit for bit, as ``tests/integration/test_latm_characterise.py`` checks) in
-``--jobs`` processes and writes only the data set, no bags (no report).
+bit for bit, as ``tests/integration/test_latm_characterise.py`` checks), a
+task each on the same engine, and writes only the data set, no bags (no report).
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ import time
 from pathlib import Path
 
 from hyst_experiments.scenarios import CONTROLLER, bags_root, load_scenario
+from hyst_experiments.study.engine import add_scheduler_argument
 from hyst_controller_node.core.latm_open_loop import OpenLoopSineParams
 from hyst_common.console import console_main
 from hyst_common.params import ParameterError, build, describe
@@ -149,28 +152,22 @@ def _batch_run(job: tuple[float, float, list[str]]):
 
 
 def run_batch(folder: Path, dispersions_ma: list[float], frequencies_hz: list[float],
-              overrides: list[str], jobs: int,
-              per_run: dict[float, list[str]] | None = None) -> Path:
-    """Every (dispersion, frequency) through the batch path; writes ``dataset.npz``.
+              overrides: list[str], per_run: dict[float, list[str]] | None = None, *,
+              scheduler: str | None = None, workers: int | None = None) -> Path:
+    """Every (dispersion, frequency) through the batch path, a task each; writes ``dataset.npz``.
 
-    ``per_run`` adds overrides to each dispersion's runs (the staggered amplitudes).
+    ``per_run`` adds overrides to each dispersion's runs (the staggered
+    amplitudes); ``scheduler`` and ``workers`` choose the Dask cluster
+    (:func:`hyst_experiments.study.engine.dask_client`).
     """
-    import multiprocessing
-
     from hyst_identification.dataset import export_runs
-    from hyst_experiments.progress import ProgressBar
+    from hyst_experiments.study.engine import run_tasks
 
     per_run = per_run or {}
     work = [(d, f, list(overrides) + per_run.get(d, [])) for d in dispersions_ma
             for f in frequencies_hz]
-    runs = []
-    with multiprocessing.get_context("fork").Pool(jobs) as pool:
-        # forked before the bar's redraw thread starts
-        bar = ProgressBar("hyst_characterise", len(work), unit="run")
-        for done, run in enumerate(pool.imap(_batch_run, work), start=1):
-            runs.append(run)
-            bar.update(done, run.name)
-    bar.close()
+    runs = run_tasks(_batch_run, work, label="hyst_characterise", unit="run",
+                     scheduler=scheduler, workers=workers, note=lambda j, run: run.name)
     return export_runs(runs, folder / "dataset.npz")
 
 
@@ -210,56 +207,59 @@ def stderr_log(bags: Path, dispersion_ma: float) -> Path:
     return bags / f"{run_name(dispersion_ma)}.stderr.log"
 
 
+def _run_command(job: tuple[list[str], str, dict[str, str]]) -> tuple[int, str]:
+    """Run one graph run's command (a task), its stderr into its log: (exit code, stdout)."""
+    cmd, log, env = job
+    with open(log, "w") as fh:
+        proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=fh, text=True)
+    return proc.returncode, proc.stdout
+
+
 def run_all(bags: Path, dispersions_ma: list[float], overrides: list[str],
-            jobs: int, per_run: dict[float, list[str]] | None = None) -> dict[float, dict]:
-    """Run every dispersion; returns each run's JSON summary (or its exit code).
+            per_run: dict[float, list[str]] | None = None, *, scheduler: str | None = None,
+            workers: int | None = None) -> dict[float, dict]:
+    """Run every dispersion, a task each; returns each run's JSON summary (or its exit code).
 
     ``per_run`` adds overrides to each dispersion's run (the staggered amplitudes).
     Each run's stderr goes to :func:`stderr_log`; the file is kept, and named
     with its last lines, when the run did not finish cleanly
-    (:func:`check_run`), and removed otherwise.
+    (:func:`check_run`), and removed otherwise. ``scheduler`` and
+    ``workers`` choose the Dask cluster (its workers need ``bags`` on shared
+    storage).
     """
-    from hyst_experiments.progress import ProgressBar
+    from hyst_experiments.study.engine import run_tasks
 
     per_run = per_run or {}
     # no ROS_DOMAIN_ID for the runs: each hyst_experiment reserves a domain of its own
     # (hyst_common.domains), so parallel runs and other graphs never see each other
     env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
-    pending = list(dispersions_ma)
-    running: dict[int, tuple[float, subprocess.Popen]] = {}
     results: dict[float, dict] = {}
     n_samples = round(signal_duration_s(overrides) / load_scenario(
         SCENARIO, overrides).resolved["hyst_plant"]["sample_time_s"])
-    with ProgressBar("hyst_characterise", len(pending), unit="run") as bar:
-        while pending or running:
-            for slot in range(jobs):
-                if slot not in running and pending:
-                    d = pending.pop(0)
-                    with stderr_log(bags, d).open("w") as log:
-                        running[slot] = (d, subprocess.Popen(
-                            _command(bags, d, overrides + per_run.get(d, [])), env=env,
-                            stdout=subprocess.PIPE, stderr=log, text=True))
-            time.sleep(0.05)
-            for slot, (d, proc) in list(running.items()):
-                if proc.poll() is not None:
-                    out = proc.stdout.read()
-                    proc.stdout.close()
-                    try:
-                        results[d] = json.loads(out)
-                    except json.JSONDecodeError:
-                        results[d] = {"exit_code": proc.returncode, "state": "no summary"}
-                    log = stderr_log(bags, d)
-                    why = check_run(results[d], n_samples)
-                    if why:
-                        tail = log.read_text(errors="replace").splitlines()[-5:]
-                        bar.write(f"hyst_characterise: {run_name(d)} failed ({why}); its "
-                                  f"stderr: {log}" + "".join(f"\n  {line}" for line in tail))
-                    else:
-                        log.unlink()
-                        bar.write(f"hyst_characterise: {run_name(d)} "
-                                  f"{results[d].get('state')} (exit {proc.returncode})")
-                    bar.advance(run_name(d))
-                    del running[slot]
+    jobs = [(_command(bags, d, overrides + per_run.get(d, [])), str(stderr_log(bags, d)), env)
+            for d in dispersions_ma]
+
+    def finished(j: int, outcome: tuple[int, str]) -> None:
+        d = dispersions_ma[j]
+        code, out = outcome
+        try:
+            results[d] = json.loads(out)
+        except json.JSONDecodeError:
+            results[d] = {"exit_code": code, "state": "no summary"}
+        log = stderr_log(bags, d)
+        why = check_run(results[d], n_samples)
+        if why:
+            tail = log.read_text(errors="replace").splitlines()[-5:]
+            message = (f"hyst_characterise: {run_name(d)} failed ({why}); its stderr: {log}"
+                       + "".join(f"\n  {line}" for line in tail))
+        else:
+            log.unlink()
+            message = f"hyst_characterise: {run_name(d)} {results[d].get('state')} (exit {code})"
+        print(message, file=sys.stderr)
+
+    run_tasks(_run_command, jobs, label="hyst_characterise", unit="run", scheduler=scheduler,
+              workers=workers, on_result=finished,
+              note=lambda j, _: run_name(dispersions_ma[j]))
     return results
 
 
@@ -290,8 +290,11 @@ def write_report(folder: Path, report_dir: Path, name: str, command: str) -> Pat
         f"bag below)",
         f"- loop wall time per run (composed graph, events executor): "
         f"{min(loop_wall):.0f} to {max(loop_wall):.0f} s; wall time of the run "
-        f"command(s): " + ", ".join(f"{c['wall_s']:.0f} s for {len(c['runs'])} runs with "
-                                    f"{c['jobs']} at once" for c in commands), "",
+        f"command(s): " + ", ".join(f"{c['wall_s']:.0f} s for {len(c['runs'])} runs "
+                                    + (f"with {c['jobs']} at once" if "jobs" in c else
+                                     f"on the Dask engine ({c.get('scheduler', 'local')}, "
+                                     f"{c.get('workers', 'a worker per core')} workers)")
+                                    for c in commands), "",
         f"![loops at {', '.join(map(str, FIGURE_DISPERSIONS_MA))} mA]({fig.name})", "",
         "Loop of the last period at each amplitude level: height = peak-to-peak encoder",
         "angle, width = clamp current between the rising and the falling branch at 0 rad.", "",
@@ -335,7 +338,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "0.03 0.4)")
     p.add_argument("--batch", action="store_true",
                    help="run through the batch path (no bags): write the data set only")
-    p.add_argument("--jobs", type=int, default=1, help="runs at once (default 1)")
+    add_scheduler_argument(p)
     p.add_argument("--set", metavar="NODE.PARAM=VALUE", action="append", default=[],
                    help="override a scenario parameter (repeatable)")
     p.add_argument("--report", type=Path, metavar="DIR",
@@ -367,7 +370,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         folder.mkdir(parents=True, exist_ok=True)
         dataset = run_batch(folder, args.dispersions_ma, args.frequencies_hz, list(args.set),
-                            max(1, args.jobs), per_run)
+                            per_run, scheduler=args.scheduler, workers=args.workers)
         print(f"hyst_characterise: data set {dataset} ({time.monotonic() - t0:.1f} s)",
               file=sys.stderr)
         return 0
@@ -384,13 +387,16 @@ def main(argv: list[str] | None = None) -> int:
                   file=sys.stderr)
             return 2
         folder.mkdir(parents=True, exist_ok=True)
-        results = run_all(folder, args.dispersions_ma, overrides, max(1, args.jobs), per_run)
+        results = run_all(folder, args.dispersions_ma, overrides, per_run,
+                          scheduler=args.scheduler, workers=args.workers)
         n_samples = round(signal_duration_s(overrides) / load_scenario(
             SCENARIO, overrides).resolved["hyst_plant"]["sample_time_s"])
         problems = {d: check_run(results[d], n_samples) for d in args.dispersions_ma}
         runs_file = folder / RUNS_FILE
         record = json.loads(runs_file.read_text()) if runs_file.exists() else {"commands": []}
-        record["commands"].append({"wall_s": time.monotonic() - t0, "jobs": args.jobs,
+        record["commands"].append({"wall_s": time.monotonic() - t0,
+                                   "scheduler": args.scheduler or "local",
+                                   "workers": args.workers or os.cpu_count(),
                                    "runs": [run_name(d) for d in args.dispersions_ma]})
         record.setdefault("summaries", {}).update(
             {run_name(d): results[d] for d in args.dispersions_ma})

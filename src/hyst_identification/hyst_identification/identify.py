@@ -33,6 +33,7 @@ import numpy as np
 from hyst_identification.model_output import (INSTALLED_MODELS, add_model_output_arguments,
                                        model_output_dir)
 from hyst_experiments.scenarios import bags_root
+from hyst_experiments.study.engine import add_scheduler_argument
 from hyst_controller_node.core.ja_inverse import (JA_MODEL_KEYS, ja_inverse_sequence,
                                                   load_ja_model, save_ja_model)
 from hyst_controller_node.core.nn_inverse import load_nn_model, nn_predict, save_nn_model
@@ -60,7 +61,8 @@ def identify_ja(data: dict, out: Path, args: argparse.Namespace) -> Path:
 
     t0 = time.monotonic()
     fit = fit_ja_inverse(data, dispersion_a=args.ja_dispersion_ma * 1e-3, seed=args.seed,
-                         particles=args.particles, iterations=args.iterations, jobs=args.jobs)
+                         particles=args.particles, iterations=args.iterations,
+                         scheduler=args.scheduler, workers=args.workers)
     return save_ja_model(
         out / JA_FILE, fit.model, loss_rms_a=np.float64(fit.loss_a),
         pso_history=fit.pso.history, pso_evaluations=np.int64(fit.pso.evaluations),
@@ -176,7 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--nn-decimate", type=int, default=1,
                    help="train the NN on every N-th sample (features built at the full rate; "
                    "default 1: all)")
-    p.add_argument("--jobs", type=int, default=2, help="processes of the PSO")
+    add_scheduler_argument(p)  # where the PSO's particles run, one task each
     p.add_argument("--report", type=Path, metavar="DIR", help="write the figures to DIR")
     p.add_argument("--report-only", action="store_true",
                    help="no identification: the figures of the model files there are")

@@ -26,7 +26,6 @@ fitted values are one point of a valley and only their loop is meaningful.
 from __future__ import annotations
 
 import math
-import multiprocessing
 import sys
 from dataclasses import dataclass
 
@@ -84,11 +83,9 @@ def rms_loss(model: JaInverseModel, angle: np.ndarray, current: np.ndarray,
     return loss if math.isfinite(loss) else math.inf
 
 
-_DATA: dict = {}
-
-
-def _worker_loss(z: np.ndarray) -> float:
-    return rms_loss(unit_to_model(z), _DATA["angle"], _DATA["current"], _DATA["max_step"])
+def particle_loss(z: np.ndarray, data: dict) -> float:
+    """The loss of one particle (a task of the swarm's evaluation)."""
+    return rms_loss(unit_to_model(z), data["angle"], data["current"], data["max_step"])
 
 
 @dataclass(frozen=True)
@@ -135,7 +132,8 @@ def run_samples(data: dict, dispersion_a: float, frequency_hz: float = 1.0) -> s
 
 def fit_ja_inverse(data: dict, *, dispersion_a: float = 0.025, decimate: int = 20,
                    max_step: float = 1e-3, particles: int = 40, iterations: int = 150,
-                   seed: int = 0, jobs: int = 2, verbose: bool = True) -> JaFit:
+                   seed: int = 0, scheduler: str | None = None, workers: int | None = None,
+                   verbose: bool = True) -> JaFit:
     """Fit the inverse JA model to one run of a characterisation data set.
 
     Parameters
@@ -151,26 +149,30 @@ def fit_ja_inverse(data: dict, *, dispersion_a: float = 0.025, decimate: int = 2
         ``ja_max_angle_step``).
     particles, iterations, seed : int
         PSO settings.
-    jobs : int
-        Processes evaluating the swarm.
+    scheduler, workers : str, int, optional
+        Where the particles run, one task each
+        (:func:`hyst_experiments.study.engine.dask_client`: a local cluster
+        of ``workers`` processes, default one per core, or the cluster at
+        ``scheduler``).
     verbose : bool
         Progress bar on stderr.
     """
     from hyst_experiments.progress import ProgressBar
+    from hyst_experiments.study.engine import dask_client, map_tasks
 
     part = run_samples(data, dispersion_a)
-    angle = data["angle"][part][::decimate]
-    current = data["current"][part][::decimate]
-    _DATA.update(angle=angle, current=current, max_step=max_step)
-    ctx = multiprocessing.get_context("fork")
-    with ctx.Pool(jobs) as pool:  # forked before the bar's redraw thread starts
-        bar = ProgressBar("PSO JA fit", iterations, enabled=verbose, unit="iteration")
+    fit_data = {"angle": data["angle"][part][::decimate],
+                "current": data["current"][part][::decimate], "max_step": max_step}
+    with dask_client(scheduler, workers) as client, \
+            ProgressBar("PSO JA fit", iterations, enabled=verbose, unit="iteration") as bar:
+        shared = client.scatter(fit_data, broadcast=True)  # sent to each worker once
+
         def evaluate(x: np.ndarray) -> np.ndarray:
-            return np.array(pool.map(_worker_loss, list(x)))
+            return np.array(map_tasks(client, particle_loss, list(x), label="PSO particle",
+                                      progress=False, args=(shared,)))
         result = pso_minimise(evaluate, len(JA_MODEL_KEYS), particles=particles,
                               iterations=iterations, seed=seed,
                               progress=lambda it, best: bar.update(it, f"rms {1e3 * best:.2f} mA"))
-    bar.close()
     model = unit_to_model(result.x)
     if verbose:
         print(f"ja fit: rms {1e3 * result.loss:.3f} mA, "
@@ -178,5 +180,5 @@ def fit_ja_inverse(data: dict, *, dispersion_a: float = 0.025, decimate: int = 2
     return JaFit(model, result.loss, result, dispersion_a, decimate, max_step)
 
 
-__all__ = ["SEARCH_SPACE", "unit_to_model", "model_to_unit", "rms_loss", "JaFit",
+__all__ = ["SEARCH_SPACE", "unit_to_model", "model_to_unit", "rms_loss", "particle_loss", "JaFit",
            "run_samples", "fit_ja_inverse"]

@@ -5,7 +5,7 @@ on :func:`~hyst_experiments.batch.scenario_cores` of the scenarios
 ``latm_sine`` / ``latm_steps``: the plant and controller cores the node
 graph runs, bit for bit) as a study on the Dask engine
 (:mod:`hyst_experiments.study`: the shipped study files ``latm_matrix`` and
-``latm_matrix_quick`` in ``hyst_bringup/studies`` hold the matrix), and
+``latm_matrix_quick`` in ``hyst_bringup/config/studies`` hold the matrix), and
 analyses them with :mod:`hyst_experiments.analysis.latm_control` (the
 study's metric set ``latm_tracking``).
 

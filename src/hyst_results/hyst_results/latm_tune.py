@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import multiprocessing
 import sys
 import time
 from pathlib import Path
@@ -27,7 +26,7 @@ import numpy as np
 from hyst_experiments.analysis.latm_control import (CHATTER_STEP_V, UNSTABLE_CHATTER,
                                                 UNSTABLE_SATURATION, step_itae)
 from hyst_experiments.batch import scenario_cores
-from hyst_experiments.progress import ProgressBar
+from hyst_experiments.study.engine import add_scheduler_argument, run_tasks
 from hyst_results.latm import Case, Timing, case_overrides
 from hyst_experiments.scenarios import bags_root, load_scenario
 from hyst_common.console import console_main
@@ -90,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--feedforward", choices=("none", "ja", "nn"), default="ja")
     p.add_argument("--dispersion-ma", type=float, default=25.0)
     p.add_argument("--hold-s", type=float, default=0.1)
-    p.add_argument("--jobs", type=int, default=2)
+    add_scheduler_argument(p)
     p.add_argument("--out", type=Path, help="folder of tune.json (default bags/latm_sweep)")
     args = p.parse_args(argv)
     kps = [m * PAPER_KP_A_PER_RAD for m in KP_MULTIPLES]
@@ -98,14 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [(kp, ki, args.feedforward, args.dispersion_ma, args.hold_s) for kp in kps
             for ki in kis]
     t0 = time.monotonic()
-    with multiprocessing.get_context("fork").Pool(args.jobs) as pool:
-        # forked before the bar's redraw thread starts
-        bar = ProgressBar("hyst_tune_latm", len(jobs), unit="run")
-        itae = []
-        for j, v in enumerate(pool.imap(itae_of, jobs), start=1):
-            itae.append(v)
-            bar.update(j)
-    bar.close()
+    itae = run_tasks(itae_of, jobs, label="hyst_tune_latm", unit="run",
+                     scheduler=args.scheduler, workers=args.workers)
     table = np.array(itae).reshape(len(kps), len(kis))
     best = np.unravel_index(np.argmin(table), table.shape)
     print(f"ITAE [rad s^2], {args.feedforward} feedforward, {args.dispersion_ma:g} mA, "

@@ -37,12 +37,13 @@ import math
 import re
 import sys
 import time
+from typing import Any
 from pathlib import Path
 
 import numpy as np
 
 from hyst_experiments.batch import run_batch, scenario_cores
-from hyst_experiments.progress import ProgressBar
+from hyst_experiments.study.engine import add_scheduler_argument, dask_client, map_tasks
 from hyst_experiments.analysis.metrics import error_metrics
 from hyst_experiments.scenarios import config_dir, load_scenario
 from hyst_controller_node.core.lssvm import load_lssvm_model
@@ -114,30 +115,35 @@ def run_case(ref: dict, ctl: dict) -> dict:
             "saturated": sat}
 
 
-def tune(progress: bool) -> tuple[dict, dict, list, list]:
+def _run_case_task(job: tuple[dict, dict]) -> dict:
+    """A task: :func:`run_case` of ``(reference, controller values)``."""
+    return run_case(*job)
+
+
+def run_cases(client: Any, jobs: list[tuple[dict, dict]], label: str,
+              progress: bool = True) -> list[dict]:
+    """:func:`run_case` of every ``(reference, controller values)``, a Dask task each."""
+    return map_tasks(client, _run_case_task, jobs, label=label, unit="run", progress=progress)
+
+
+def tune(client: Any, progress: bool) -> tuple[dict, dict, list, list]:
     """Grid searches of both laws on the tuning reference (see the module docstring)."""
     plant = load_linear_plant(scenario_cores(load_scenario(SCENARIO))[1].params.plant_model_file)
-    pid_rows, rst_rows = [], []
     grid = list(itertools.product(KP_GRID, KI_GRID))
     rst_grid = list(itertools.product(RST_F_GRID, RST_ZETA_GRID))
-    bar = ProgressBar("tuning", len(grid) + len(rst_grid), enabled=progress, unit="run")
-    done = 0
-    for kp, ki in grid:
-        m = run_case(TUNING_REF, {"law": "pid", "pid.kp": kp, "pid.ki": ki})
-        pid_rows.append((kp, ki, m))
-        done += 1
-        bar.update(done)
+    pid_runs = run_cases(client, [(TUNING_REF, {"law": "pid", "pid.kp": kp, "pid.ki": ki})
+                                  for kp, ki in grid], "tuning PID", progress)
+    pid_rows = [(kp, ki, m) for (kp, ki), m in zip(grid, pid_runs)]
+    designs = []
     for f, z in rst_grid:
-        spec = RstDesignParams(natural_frequency_hz=f, damping=z)
-        c = design_rst(plant, spec)
-        rep = sensitivity_report(c)
-        bad = check_design(c, RstBounds())
-        m = None if bad else run_case(TUNING_REF, {"law": "rst", "rst.natural_frequency_hz": f,
-                                                   "rst.damping": z})
-        rst_rows.append((f, z, rep, bad, m))
-        done += 1
-        bar.update(done)
-    bar.close()
+        c = design_rst(plant, RstDesignParams(natural_frequency_hz=f, damping=z))
+        designs.append((f, z, sensitivity_report(c), check_design(c, RstBounds())))
+    good = [(f, z) for f, z, _, bad in designs if not bad]
+    rst_runs = iter(run_cases(client, [(TUNING_REF, {"law": "rst", "rst.natural_frequency_hz": f,
+                                                     "rst.damping": z}) for f, z in good],
+                              "tuning RST", progress))
+    rst_rows = [(f, z, rep, bad, None if bad else next(rst_runs))
+                for f, z, rep, bad in designs]
 
     def score(m):
         return math.inf if m is None or m["fault"] else m["rmse"]
@@ -174,6 +180,34 @@ def write_scenarios(pid: dict, rst: dict, config: Path) -> None:
         path.write_text(text)
 
 
+def _variants(pid: dict, rst: dict) -> dict[str, dict]:
+    return {
+        "RST-LSSVM": {"law": "rst", **rst},
+        "PID-LSSVM": {"law": "pid", **pid},
+        "LSSVM feedforward only": {"law": "none"},
+        "RST, no compensation": {"law": "rst", "compensation": "none", **rst},
+        "incremental PID, no compensation": {"law": "pid", "compensation": "none", **pid},
+    }
+
+
+def _variant_runs(client: Any, pid: dict, rst: dict, progress: bool) -> tuple[dict, dict]:
+    """Every variant on the test references and on the mismatched plant, as Dask tasks."""
+    variants = _variants(pid, rst)
+    keys = [(v, r) for v in variants for r in TEST_REFS]
+    runs = run_cases(client, [(TEST_REFS[r], variants[v]) for v, r in keys], "variants",
+                     progress)
+    results: dict[str, dict] = {v: {} for v in variants}
+    for (v, r), m in zip(keys, runs):
+        results[v][r] = m
+    keys_m = [(v, r) for v in variants for r in MISMATCH_REFS]
+    runs_m = run_cases(client, [({**TEST_REFS[r], **MISMATCH}, variants[v]) for v, r in keys_m],
+                       "mismatched plant", progress)
+    mismatch: dict[str, dict] = {v: {} for v in variants}
+    for (v, r), m in zip(keys_m, runs_m):
+        mismatch[v][r] = m
+    return results, mismatch
+
+
 @console_main
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_results_lssvm``."""
@@ -183,20 +217,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--write-scenarios", type=Path, default=None, metavar="CONFIG_DIR",
                     help="write the tuned gains into the scenario files of this folder")
     ap.add_argument("--no-progress", action="store_true")
+    add_scheduler_argument(ap)
     args = ap.parse_args(argv)
     t0 = time.monotonic()
-    pid, rst, pid_rows, rst_rows = tune(not args.no_progress)
-    variants = {
-        "RST-LSSVM": {"law": "rst", **rst},
-        "PID-LSSVM": {"law": "pid", **pid},
-        "LSSVM feedforward only": {"law": "none"},
-        "RST, no compensation": {"law": "rst", "compensation": "none", **rst},
-        "incremental PID, no compensation": {"law": "pid", "compensation": "none", **pid},
-    }
-    results = {v: {r: run_case(ref, ctl) for r, ref in TEST_REFS.items()}
-               for v, ctl in variants.items()}
-    mismatch = {v: {r: run_case({**TEST_REFS[r], **MISMATCH}, ctl) for r in MISMATCH_REFS}
-                for v, ctl in variants.items()}
+    with dask_client(args.scheduler, args.workers) as client:
+        pid, rst, pid_rows, rst_rows = tune(client, not args.no_progress)
+        results, mismatch = _variant_runs(client, pid, rst, not args.no_progress)
+    variants = _variants(pid, rst)
     wall = time.monotonic() - t0
     base = scenario_cores(load_scenario(SCENARIO, _sets({}, variants["RST-LSSVM"])))[1]
     model = load_lssvm_model(base.params.model_file)

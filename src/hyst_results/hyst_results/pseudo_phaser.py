@@ -32,12 +32,12 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
-import math
 import sys
 from pathlib import Path
+from typing import Any
 
 from hyst_experiments.batch import run_batch, scenario_cores
-from hyst_experiments.progress import ProgressBar
+from hyst_experiments.study.engine import add_scheduler_argument, dask_client, map_tasks
 from hyst_experiments.analysis.metrics import error_metrics
 from hyst_experiments.scenarios import load_scenario
 from hyst_common.console import console_main
@@ -85,24 +85,23 @@ PHASER_VARIANTS = (
 PHASER_LOOPS = (("feedforward only", ["hyst_controller.pid.kp=0.0", "hyst_controller.pid.ki=0.0",
                                       "hyst_controller.feedforward=true"]),
                 ("with PID", []))
-#: Batch runs of :func:`pseudo_control_cases`: the tuning grid, the tuned PID, the cases.
-PSEUDO_CONTROL_RUNS = math.prod(len(v) for v in TUNING_GRID.values()) + 1 + len(
-    PSEUDO_CONTROL_CASES)
-#: Batch runs of one :func:`phaser_cases`.
-PHASER_RUNS = len(PHASER_LOOPS) * len(PHASER_VARIANTS)
+def _errors(job: tuple) -> list[dict[str, float]]:
+    """A task: :func:`run_errors` of ``(scenario, overrides, *skips)``."""
+    return run_errors(*job)
 
 
-def pseudo_control_cases(bar: ProgressBar | None = None) -> tuple[list[dict], dict]:
-    """The example-plant cases (section 2) and the PID tuning result (``bar``: one unit a run)."""
+def pseudo_control_cases(client: Any) -> tuple[list[dict], dict]:
+    """The example-plant cases (section 2) and the PID tuning result, as Dask tasks."""
     sc = "pseudo_control_example"
     n_half = 10000
     best = None
-    for kp, ki, kd in itertools.product(*TUNING_GRID.values()):
-        e = run_errors(sc, ["hyst_controller.law=pid", f"hyst_controller.pid.kp={kp}",
-                            f"hyst_controller.pid.ki={ki}", f"hyst_controller.pid.kd={kd}",
-                            "hyst_plant.duration_s=10.0"], 5000)[0]
-        if bar is not None:
-            bar.advance(f"PID kp {kp:g} ki {ki:g} kd {kd:g}")
+    grid = list(itertools.product(*TUNING_GRID.values()))
+    jobs = [(sc, ["hyst_controller.law=pid", f"hyst_controller.pid.kp={kp}",
+                  f"hyst_controller.pid.ki={ki}", f"hyst_controller.pid.kd={kd}",
+                  "hyst_plant.duration_s=10.0"], 5000) for kp, ki, kd in grid]
+    for (kp, ki, kd), errors in zip(grid, map_tasks(client, _errors, jobs, unit="run",
+                                                    label="pseudo-control PID grid")):
+        e = errors[0]
         if e["fault"] is None and (best is None or e["rmse"] < best[0]):
             best = (e["rmse"], kp, ki, kd)
     tuned = [f"hyst_controller.pid.kp={best[1]}", f"hyst_controller.pid.ki={best[2]}",
@@ -110,26 +109,21 @@ def pseudo_control_cases(bar: ProgressBar | None = None) -> tuple[list[dict], di
     cases = list(PSEUDO_CONTROL_CASES)
     cases.insert(1, (f"PID tuned on this plant (kp {best[1]:g}, ki {best[2]:g}, kd {best[3]:g})",
                      ["hyst_controller.law=pid"] + tuned))
-    out = []
-    for label, sets in cases:
-        second_half, whole = run_errors(sc, sets, n_half, 0)  # one run, two windows
-        if bar is not None:
-            bar.advance(label)
-        out.append({"case": label, "overrides": sets,
-                    "second_half": second_half, "whole": whole})
+    runs = map_tasks(client, _errors, [(sc, sets, n_half, 0) for _, sets in cases],
+                     label="pseudo-control cases", unit="run")  # one run, two windows each
+    out = [{"case": label, "overrides": sets, "second_half": second_half, "whole": whole}
+           for (label, sets), (second_half, whole) in zip(cases, runs)]
     return out, {"grid": {k: list(v) for k, v in TUNING_GRID.items()}, "best": list(best)}
 
 
-def phaser_cases(scenario: str = "phaser_piezo", skip: int = 500,
-                 bar: ProgressBar | None = None) -> list[dict]:
-    """The phaser cases of one scenario (sections 3 and 4; ``bar``: one unit a run)."""
-    out = []
-    for (loop, lsets), (name, psets) in itertools.product(PHASER_LOOPS, PHASER_VARIANTS):
-        out.append({"loop": loop, "phaser": name,
-                    "errors": run_errors(scenario, lsets + psets, skip)[0]})
-        if bar is not None:
-            bar.advance(f"{scenario}: {name}, {loop}")
-    return out
+def phaser_cases(client: Any, scenario: str = "phaser_piezo", skip: int = 500) -> list[dict]:
+    """The phaser cases of one scenario (sections 3 and 4), as Dask tasks."""
+    pairs = list(itertools.product(PHASER_LOOPS, PHASER_VARIANTS))
+    runs = map_tasks(client, _errors, [(scenario, lsets + psets, skip)
+                                       for (_, lsets), (_, psets) in pairs],
+                     label=f"phasers on {scenario}", unit="run")
+    return [{"loop": loop, "phaser": name, "errors": errors[0]}
+            for ((loop, _), (name, _)), errors in zip(pairs, runs)]
 
 
 def _phaser_rows(cases: list[dict], scale: float, fmt: str) -> list[str]:
@@ -199,15 +193,15 @@ def main(argv: list[str] | None = None) -> int:
                                  description=__doc__.split("\n")[0])
     ap.add_argument("--report", type=Path, default=Path("docs/results/pseudo_control_phaser.md"))
     ap.add_argument("--json", type=Path, default=None, help="also write the raw results")
+    add_scheduler_argument(ap)
     a = ap.parse_args(argv)
     from hyst_identification.operator_nn import identify
-    with ProgressBar("hyst_results_pseudo_phaser", 1 + PSEUDO_CONTROL_RUNS + 2 * PHASER_RUNS,
-                     unit="run") as bar:
-        ident = identify("piezo_stage_characterise")["report"]
-        bar.advance("operator models identified")
-        pc, tuning = pseudo_control_cases(bar)
-        ph = phaser_cases(bar=bar)
-        ph_backlash = phaser_cases("phaser_backlash_example", 10000, bar)
+    print("hyst_results_pseudo_phaser: identifying the operator models", file=sys.stderr)
+    ident = identify("piezo_stage_characterise")["report"]
+    with dask_client(a.scheduler, a.workers) as client:
+        pc, tuning = pseudo_control_cases(client)
+        ph = phaser_cases(client)
+        ph_backlash = phaser_cases(client, "phaser_backlash_example", 10000)
     text = report(ident, pc, tuning, ph, ph_backlash)
     a.report.parent.mkdir(parents=True, exist_ok=True)
     a.report.write_text(text)

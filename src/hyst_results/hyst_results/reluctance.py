@@ -20,19 +20,16 @@ already (without ``--reuse``).
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import subprocess
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 from hyst_experiments.analysis import reluctance as ana
-from hyst_experiments.progress import ProgressBar
 from hyst_experiments.scenarios import bags_root
+from hyst_experiments.study.cases import run_graph
+from hyst_experiments.study.engine import add_scheduler_argument, run_tasks
 from hyst_common.console import console_main
 
 #: (key, scenario, title) of the experiments, in document order.
@@ -57,27 +54,26 @@ def run_name(key: str, comp: str, seed: int) -> str:
 
 
 def _run(scenario: str, comp: str, seed: int, bags_dir: Path, name: str) -> None:
-    # composed mode: the three nodes share one process, so discovery can be off
-    # and no other run on the machine can reach them; each run reserves a domain
-    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
-    cmd = ["hyst_experiment", scenario, "--compensation", comp, "--set",
-           f"hyst_plant.seed={seed}", "--launch", "composed", "--executor", "events",
-           "--bags-dir", str(bags_dir), "--run-name", name, "--json"]
-    proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
-    log = bags_dir / f"{name}.stderr.log"  # kept beside the bag when the run failed
-    start = proc.stdout.find("{\n")
-    state = json.loads(proc.stdout[start:]).get("state") if start >= 0 else None
-    if proc.returncode != 0 or state != "finished":
-        log.write_text(proc.stderr)
-        why = (f"exited with {proc.returncode}" if proc.returncode != 0 else
-               f"no summary on stdout ({proc.stdout[-200:]!r})" if state is None else
-               f"ended in state {state}")
-        raise RuntimeError(f"{name}: {' '.join(cmd)} {why}; its stderr: {log}")
+    """One case through the node graph (:func:`hyst_experiments.study.cases.run_graph`)."""
+    run_graph(scenario, [f"hyst_plant.seed={seed}"], bags_dir, name,
+              ["--compensation", comp])
 
 
-def run_all(bags_dir: Path, seeds: list[int], jobs: int, reuse: bool) -> None:
-    """Make every bag (skipping existing ones with ``reuse``), ``jobs`` at a time."""
+def _run_task(item: tuple) -> float:
+    """A task of :func:`run_all`: one case; its wall time, s."""
+    t0 = time.monotonic()
+    _run(*item)
+    return time.monotonic() - t0
+
+
+def run_all(bags_dir: Path, seeds: list[int], reuse: bool, *, scheduler: str | None = None,
+            workers: int | None = None) -> None:
+    """Make every bag (skipping existing ones with ``reuse``), a task each on the Dask engine.
+
+    ``scheduler`` and ``workers`` choose the cluster
+    (:func:`hyst_experiments.study.engine.dask_client`; its workers need
+    ``bags_dir`` on shared storage).
+    """
     todo = []
     for key, scenario, _ in EXPERIMENTS:
         for comp in COMPENSATIONS:
@@ -88,17 +84,10 @@ def run_all(bags_dir: Path, seeds: list[int], jobs: int, reuse: bool) -> None:
                     continue
                 if bag.exists():
                     raise FileExistsError(f"{bag} exists; remove it or pass --reuse")
-                todo.append((scenario, comp, seed, name))
-
-    def work(item: tuple) -> None:
-        scenario, comp, seed, name = item
-        t0 = time.monotonic()
-        _run(scenario, comp, seed, bags_dir, name)
-        bar.advance(f"{name} {time.monotonic() - t0:.1f} s")
-
-    with ProgressBar("hyst_results_reluctance", len(todo), unit="run") as bar, \
-            ThreadPoolExecutor(max_workers=jobs) as pool:
-        list(pool.map(work, todo))
+                todo.append((scenario, comp, seed, bags_dir, name))
+    run_tasks(_run_task, todo, label="hyst_results_reluctance", unit="run",
+              scheduler=scheduler, workers=workers,
+              note=lambda j, wall: f"{todo[j][-1]} {wall:.1f} s")
 
 
 # ----------------------------------------------------------------------------- tables
@@ -379,7 +368,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="markdown file to write; the PNGs go next to it")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4],
                    help="noise seeds (the first one is the main case)")
-    p.add_argument("--jobs", type=int, default=2, help="runs at a time (own ROS domain each)")
+    add_scheduler_argument(p)  # the runs are tasks (each reserves a ROS domain of its own)
     p.add_argument("--reuse", action="store_true", help="keep bags that exist already")
     return p
 
@@ -393,7 +382,8 @@ def main(argv: list[str] | None = None) -> int:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
     try:
-        run_all(bags_dir, args.seeds, max(1, args.jobs), args.reuse)
+        run_all(bags_dir, args.seeds, args.reuse, scheduler=args.scheduler,
+                workers=args.workers)
     except FileExistsError as e:
         print(f"hyst_results_reluctance: {e}", file=sys.stderr)
         return 2

@@ -27,12 +27,14 @@ import contextlib
 import logging
 import os
 import traceback
+import uuid
 from dataclasses import dataclass
-from typing import Any, Callable, Iterator, Sequence
-
-from distributed import Client, LocalCluster, as_completed
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
 
 from hyst_experiments.progress import ProgressBar
+
+if TYPE_CHECKING:  # distributed is imported on use: the tools' --help stays quick
+    from distributed import Client
 
 #: The environment variable Dask itself reads for the scheduler's address.
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
@@ -45,7 +47,7 @@ def scheduler_address(scheduler: str | None) -> str | None:
 
 @contextlib.contextmanager
 def dask_client(scheduler: str | None = None, workers: int | None = None
-                ) -> Iterator[Client]:
+                ) -> Iterator["Client"]:
     """A Dask client on the given cluster, or on a new local one (closed on exit).
 
     Parameters
@@ -56,6 +58,8 @@ def dask_client(scheduler: str | None = None, workers: int | None = None
     workers : int, optional
         Worker processes of the local cluster (default: one per core).
     """
+    from distributed import Client, LocalCluster
+
     address = scheduler_address(scheduler)
     if address:
         with Client(address, timeout="30s") as client:
@@ -87,7 +91,7 @@ class TaskFailure:
     traceback: str
 
 
-def map_tasks(client: Client, fn: Callable[..., Any], items: Sequence[Any], *,
+def map_tasks(client: "Client", fn: Callable[..., Any], items: Sequence[Any], *,
               label: str, unit: str = "case", key_prefix: str | None = None,
               note: Callable[[int, Any], str] | None = None,
               on_result: Callable[[int, Any], None] | None = None,
@@ -106,7 +110,8 @@ def map_tasks(client: Client, fn: Callable[..., Any], items: Sequence[Any], *,
     label, unit : str
         The progress bar's label and unit.
     key_prefix : str, optional
-        Prefix of the task keys (default ``label``).
+        Prefix of the task keys (default ``label``; a fresh suffix makes
+        every call's keys its own).
     note : callable, optional
         ``note(index, result)``: text shown after the bar when a task ends.
     on_result : callable, optional
@@ -125,10 +130,12 @@ def map_tasks(client: Client, fn: Callable[..., Any], items: Sequence[Any], *,
     Exception
         The first task's exception, when ``on_failure`` is None.
     """
+    from distributed import as_completed
+
     results: list[Any] = [None] * len(items)
     if not items:
         return results
-    prefix = key_prefix or label
+    prefix = f"{key_prefix or label}-{uuid.uuid4().hex[:12]}"  # never an earlier call's key
     shared = [client.scatter(a, broadcast=True) if _large(a) else a for a in args]
     futures = {client.submit(fn, item, *shared, key=f"{prefix}-{j}", pure=False): j
                for j, item in enumerate(items)}
@@ -164,7 +171,7 @@ def _large(value: Any) -> bool:
 
 def run_tasks(fn: Callable[..., Any], items: Sequence[Any], *, label: str,
               scheduler: str | None = None, workers: int | None = None,
-              client: Client | None = None, **kw: Any) -> list[Any]:
+              client: "Client | None" = None, **kw: Any) -> list[Any]:
     """:func:`map_tasks` on ``client``, or on a client of :func:`dask_client` made for it."""
     if client is not None:
         return map_tasks(client, fn, items, label=label, **kw)

@@ -18,8 +18,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from distributed import Client
-
 from hyst_experiments.study.cases import run_case
 from hyst_experiments.study.engine import TaskFailure, map_tasks
 from hyst_experiments.study.spec import Study
@@ -51,8 +49,8 @@ class StudyOutcome:
     wall_s: float = 0.0
 
 
-def run_study(study: Study, out: Path, client: Client, progress: bool = True) -> StudyOutcome:
-    """Run a study's missing cases on ``client`` and write its table into ``out``."""
+def run_study(study: Study, out: Path, client: Any, progress: bool = True) -> StudyOutcome:
+    """Run a study's missing cases on ``client`` (a Dask client) and write its table into ``out``."""
     out = Path(out)
     with StudyTable(out) as table:
         todo = [c for c in study.cases if c.case_id not in table]
@@ -77,7 +75,7 @@ def run_study(study: Study, out: Path, client: Client, progress: bool = True) ->
         t0 = time.monotonic()
         try:
             map_tasks(client, run_case, todo, label=f"hyst_study {study.name}",
-                      key_prefix=f"study-{study.name}-{int(time.time() * 1e3)}",
+                      key_prefix=f"study-{study.name}",
                       on_result=lambda j, row: table.append(row), on_failure=failed,
                       note=lambda j, row: f"case {todo[j].index}", progress=progress,
                       args=(study.metrics, study.graph, out / "bags"))

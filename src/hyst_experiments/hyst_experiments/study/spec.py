@@ -370,9 +370,9 @@ def parse_study(doc: Any, path: Path) -> Study:
 
 
 def studies_dir() -> Path:
-    """The installed ``share/hyst_bringup/studies`` folder (the shipped studies)."""
+    """The installed ``share/hyst_bringup/config/studies`` folder (the shipped studies)."""
     from hyst_experiments.scenarios import config_dir
-    return config_dir().parent / "studies"
+    return config_dir() / "studies"
 
 
 def study_path(name_or_path: str | Path) -> Path:

@@ -33,7 +33,7 @@ import time
 from pathlib import Path
 
 from hyst_identification.model_output import new_folder
-from hyst_experiments.progress import ProgressBar
+from hyst_experiments.study.engine import add_scheduler_argument, run_tasks
 from hyst_common.console import console_main
 
 from hyst_results.compare.cases import (PLANTS, SOURCE_CONFIG, SOURCE_MODELS, PlantCase, RefCase, Variant,
@@ -47,11 +47,21 @@ __all__ = ["PLANTS", "PAPER_FIGURES", "PlantCase", "RefCase", "Variant", "applie
            "rankings", "report", "run_all", "run_case", "tuning", "variants"]
 
 
+def _run_case(item: tuple) -> dict:
+    """A task of :func:`run_all`: :func:`run_case` of one (variant, plant, reference)."""
+    return run_case(*item)
+
+
 def run_all(folder: Path, *, quick: bool = False, only: list[str] | None = None,
-            config: Path = SOURCE_CONFIG, models: Path = SOURCE_MODELS) -> dict:
-    """Every compensator on every plant it applies to, with its tuned values; the results."""
+            config: Path = SOURCE_CONFIG, models: Path = SOURCE_MODELS,
+            scheduler: str | None = None, workers: int | None = None) -> dict:
+    """Every compensator on every plant it applies to, with its tuned values; the results.
+
+    The cases are tasks on the Dask engine (``scheduler``, ``workers``:
+    :func:`hyst_experiments.study.engine.dask_client`).
+    """
     t0 = time.perf_counter()
-    rows, appl = [], []
+    appl = []
     figures = {p.name: plant_figures(p, folder) for p in PLANTS}
     plan = []  # (variant, plant, tuned name, values, references) of the applicable pairs
     for v in variants():
@@ -64,24 +74,29 @@ def run_all(folder: Path, *, quick: bool = False, only: list[str] | None = None,
                          "applies": ok, "reason": why, "tuned": bool(name)})
             if ok:
                 plan.append((v, p, name, values, p.references[:2] if quick else p.references))
-    with ProgressBar("hyst_compare", sum(len(refs) for *_, refs in plan), unit="case") as bar:
-        for v, p, name, values, refs in plan:
-            for ref in refs:
-                if not name:
-                    rows.append({"variant": v.name, "controller": v.controller,
-                                 "plant": p.name, "reference": ref.name, "tuning": "",
-                                 "status": "untuned", "reason": "no tuned scenario "
-                                 f"compare_{p.name}_{v.controller}.yaml (run hyst_compare "
-                                 "--identify)", "rmse": None, "mae": None, "max_error": None,
-                                 "samples": 0, "wall_s": 0.0})
-                    bar.advance()
-                    continue
-                dur = min(ref.duration_s, p.settle_s + 1.0) if quick else None
-                row = run_case(v, p, ref, folder, dur, values, name)
-                bar.write(f"{v.name:40s} {p.name:22s} {ref.name:36s} {row['status']:10s} "
-                          f"rmse={row['rmse']} ({row['wall_s']:.1f} s)", file=sys.stdout)
-                bar.advance(f"{v.name} on {p.name}")
-                rows.append(row)
+    untuned: dict[int, dict] = {}
+    work = []  # the cases to run: a Dask task each
+    for v, p, name, values, refs in plan:
+        for ref in refs:
+            if not name:
+                untuned[len(work) + len(untuned)] = {
+                    "variant": v.name, "controller": v.controller, "plant": p.name,
+                    "reference": ref.name, "tuning": "", "status": "untuned",
+                    "reason": f"no tuned scenario compare_{p.name}_{v.controller}.yaml (run "
+                    "hyst_compare --identify)", "rmse": None, "mae": None, "max_error": None,
+                    "samples": 0, "wall_s": 0.0}
+                continue
+            dur = min(ref.duration_s, p.settle_s + 1.0) if quick else None
+            work.append((v, p, ref, folder, dur, values, name))
+
+    def done(j: int, row: dict) -> None:
+        print(f"{row['variant']:40s} {row['plant']:22s} {row['reference']:36s} "
+              f"{row['status']:10s} rmse={row['rmse']} ({row['wall_s']:.1f} s)")
+
+    ran = iter(run_tasks(_run_case, work, label="hyst_compare", unit="case",
+                         scheduler=scheduler, workers=workers, on_result=done,
+                         note=lambda j, row: f"{row['variant']} on {row['plant']}"))
+    rows = [untuned[k] if k in untuned else next(ran) for k in range(len(work) + len(untuned))]
     return {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "quick": quick,
             "wall_s": time.perf_counter() - t0, "plants": figures, "applicability": appl,
             "cases": rows, "identification": load_summary(models)}
@@ -117,6 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--models-dir", type=Path, default=None,
                     help="folder of the model files (default: the source models/; "
                          "--identify: a new folder)")
+    add_scheduler_argument(ap)
     args = ap.parse_args(argv)
     if args.install and (not args.identify or args.config_dir or args.models_dir):
         ap.error("--install goes with --identify, without --config-dir and --models-dir")
@@ -153,7 +169,8 @@ def main(argv: list[str] | None = None) -> int:
             results = json.loads(results_path.read_text())
         else:
             results = run_all(folder, quick=args.quick, only=args.only,
-                              config=args.config_dir, models=args.models_dir)
+                              config=args.config_dir, models=args.models_dir,
+                              scheduler=args.scheduler, workers=args.workers)
             results_path.write_text(json.dumps(results, indent=1, default=str))
     if args.report:
         print(report(results, Path(args.report)))
