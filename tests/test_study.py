@@ -240,3 +240,23 @@ def test_the_shipped_latm_matrix_is_the_matrix_of_hyst_results(quick):
         assert scenario == c.scenario
         expected = {f"{s}.{n}": v for s, n, v in map(parse_override, sets)}
         assert {k: c.values[k] for k in expected} == expected
+
+
+def test_the_pso_evaluates_its_particles_as_tasks_with_the_same_result():
+    """fit_ja_inverse on the engine (one worker) = the same PSO evaluated in this process."""
+    import numpy as np
+
+    from hyst_controller_node.core.ja_inverse import JA_MODEL_KEYS
+    from hyst_identification.ja_fit import fit_ja_inverse, particle_loss
+    from hyst_identification.pso import pso_minimise
+    t = np.linspace(0.0, 1.0, 400)
+    angle = 0.2 * np.sin(2 * np.pi * t)
+    data = {"angle": angle, "current": 0.3 * np.sin(2 * np.pi * t + 0.2),
+            "run_dispersion_a": np.array([0.025]), "run_frequency_hz": np.array([1.0]),
+            "run_start": np.array([0])}
+    fit = fit_ja_inverse(data, decimate=4, particles=4, iterations=2, workers=1,
+                         verbose=False)
+    local = {"angle": angle[::4], "current": data["current"][::4], "max_step": 1e-3}
+    alone = pso_minimise(lambda x: np.array([particle_loss(z, local) for z in x]),
+                         len(JA_MODEL_KEYS), particles=4, iterations=2, seed=0)
+    assert fit.loss_a == alone.loss and np.array_equal(fit.pso.x, alone.x)
