@@ -260,3 +260,18 @@ def test_the_pso_evaluates_its_particles_as_tasks_with_the_same_result():
     alone = pso_minimise(lambda x: np.array([particle_loss(z, local) for z in x]),
                          len(JA_MODEL_KEYS), particles=4, iterations=2, seed=0)
     assert fit.loss_a == alone.loss and np.array_equal(fit.pso.x, alone.x)
+
+
+@pytest.mark.slow  # a node-graph run (tests/integration hold graph = batch for the default run)
+def test_a_graph_study_records_a_bag_per_case_with_the_batch_paths_rows(tmp_path):
+    """``graph: true``: each case through the node graph, its bag kept; the same rows."""
+    part = {"metrics": "latm_tracking", "scenario": "latm_sine",
+            "set": {"hyst_plant.duration_s": 0.03}, "grid": {"hyst_plant.seed": [4]}}
+    graph = _write(tmp_path, {**part, "graph": True}, "graph.yaml")
+    out = tmp_path / "out"
+    assert hyst_study([str(graph), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    (row,) = read_rows(out / PARQUET)
+    assert (out / "bags" / row["case_id"] / "metadata.yaml").exists()
+    batch = parse_study(part, tmp_path / "batch.yaml")
+    assert same_rows([{k: v for k, v in row.items() if v is not None}],
+                     [run_case(batch.cases[0], batch.metrics)])

@@ -68,8 +68,9 @@ def run_case(case: Case, metrics: str, graph: bool = False,
     graph : bool, optional
         Through the node graph, its bag in ``bags_dir/<case_id>``.
     bags_dir : Path, optional
-        Folder of the bags of graph runs (a graph run whose bag is there
-        already is analysed, not rerun).
+        Folder of the bags of graph runs (a graph run whose finished bag is
+        there already is analysed, not rerun; an unfinished one is renamed
+        ``<case_id>.incompleteN`` and the case runs again).
     """
     fn = resolve_metrics(metrics)
     scenario = load_scenario(case.scenario, case.overrides)
@@ -78,6 +79,11 @@ def run_case(case: Case, metrics: str, graph: bool = False,
             raise ValueError("a graph case needs a bags folder")
         bag = bags_dir / case.case_id
         if not (bag / "metadata.yaml").exists():
+            if bag.exists():  # the bag of a run cut short (a killed worker): kept aside
+                n = 1
+                while bag.with_name(f"{bag.name}.incomplete{n}").exists():
+                    n += 1
+                bag.rename(bag.with_name(f"{bag.name}.incomplete{n}"))
             run_graph(case.scenario, case.overrides, bags_dir, case.case_id)
         signals = CaseSignals(bag=bag)
     else:

@@ -67,7 +67,8 @@ def dask_client(scheduler: str | None = None, workers: int | None = None
         return
     n = workers or os.cpu_count() or 1
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
+                      # a free port for the diagnostics page (8787 may be another cluster's)
+                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
         yield client
 
