@@ -207,9 +207,15 @@ def stderr_log(bags: Path, dispersion_ma: float) -> Path:
     return bags / f"{run_name(dispersion_ma)}.stderr.log"
 
 
-def _run_command(job: tuple[list[str], str, dict[str, str]]) -> tuple[int, str]:
-    """Run one graph run's command (a task), its stderr into its log: (exit code, stdout)."""
-    cmd, log, env = job
+def _run_command(job: tuple[list[str], str]) -> tuple[int, str]:
+    """Run one graph run's command (a task), its stderr into its log: (exit code, stdout).
+
+    The run gets the worker's environment without ``ROS_DOMAIN_ID``: each
+    hyst_experiment reserves a domain of its own (:mod:`hyst_common.domains`),
+    so parallel runs and other graphs never see each other.
+    """
+    cmd, log = job
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
     with open(log, "w") as fh:
         proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=fh, text=True)
     return proc.returncode, proc.stdout
@@ -230,13 +236,10 @@ def run_all(bags: Path, dispersions_ma: list[float], overrides: list[str],
     from hyst_experiments.study.engine import run_tasks
 
     per_run = per_run or {}
-    # no ROS_DOMAIN_ID for the runs: each hyst_experiment reserves a domain of its own
-    # (hyst_common.domains), so parallel runs and other graphs never see each other
-    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
     results: dict[float, dict] = {}
     n_samples = round(signal_duration_s(overrides) / load_scenario(
         SCENARIO, overrides).resolved["hyst_plant"]["sample_time_s"])
-    jobs = [(_command(bags, d, overrides + per_run.get(d, [])), str(stderr_log(bags, d)), env)
+    jobs = [(_command(bags, d, overrides + per_run.get(d, [])), str(stderr_log(bags, d)))
             for d in dispersions_ma]
 
     def finished(j: int, outcome: tuple[int, str]) -> None:

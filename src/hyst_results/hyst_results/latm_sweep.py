@@ -23,7 +23,7 @@ from pathlib import Path
 from hyst_common.console import console_main
 from hyst_common.params import ParameterError
 from hyst_experiments.scenarios import bags_root
-from hyst_experiments.study.engine import add_scheduler_argument, dask_client
+from hyst_experiments.study.engine import add_scheduler_argument, dask_client, scheduler_address
 from hyst_results.latm import QUICK, SINE_PERIODS_PER_HZ, STEP_HOLD_S, matrix_study, run_matrix
 from hyst_results.latm_report import write_report
 
@@ -63,14 +63,18 @@ def main(argv: list[str] | None = None) -> int:
         with dask_client(args.scheduler, args.workers) as client:
             workers = sum(client.nthreads().values())
             t0 = time.monotonic()
-            results, outcome = run_matrix(study, out, client)
+            try:
+                results, outcome = run_matrix(study, out, client)
+            except RuntimeError as e:  # failed cases, each reported above
+                print(f"hyst_sweep: {e}", file=sys.stderr)
+                return 1
             wall = time.monotonic() - t0
         load_after = os.getloadavg()[0]
         samples = sum(r["samples"] for r in results)
         results_file.write_text(json.dumps({
             "command": command, "quick": args.quick, "step_hold_s": step_hold_s,
             "sine_periods_per_hz": q["sine_periods_per_hz"], "jobs": workers,
-            "scheduler": client.scheduler.address if args.scheduler else "local",
+            "scheduler": scheduler_address(args.scheduler) or "local",
             "cases_run": outcome.ran, "cases_resumed": outcome.skipped,
             "overrides": args.set, "wall_s": wall, "samples": samples,
             "load_average": [load_before, load_after], "cpus": os.cpu_count(),
