@@ -50,7 +50,7 @@ class StudyOutcome:
 
 
 def run_study(study: Study, out: Path, client: Any, progress: bool = True) -> StudyOutcome:
-    """Run a study's missing cases on ``client`` (a Dask client) and write its table into ``out``."""
+    """Run a study's missing cases on ``client`` (a Dask client); its table into ``out``."""
     out = Path(out)
     with StudyTable(out) as table:
         todo = [c for c in study.cases if c.case_id not in table]

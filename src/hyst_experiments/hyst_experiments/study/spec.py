@@ -139,8 +139,9 @@ def overrides(values: Mapping[str, Any]) -> list[str]:
     The values are written by the YAML dumper (a float as ``repr`` with a
     point, so ``1e-05`` stays a float), so a float comes back bit for bit.
     """
-    return [f"{k}={yaml.safe_dump(v, default_flow_style=True).removesuffix(chr(10) + '...' + chr(10)).strip()}"
-            for k, v in values.items()]
+    def text(v: Any) -> str:
+        return yaml.safe_dump(v, default_flow_style=True).removesuffix("\n...\n").strip()
+    return [f"{k}={text(v)}" for k, v in values.items()]
 
 
 def _fail(path: Path, key: str, why: str) -> StudyError:
@@ -200,8 +201,7 @@ def _grid(path: Path, key: str, scenario: str, base: dict, grid: Any) -> list[di
 def _base_value(path: Path, key: str, scenario: str, base: dict, name: str) -> float:
     section, leaf, _ = parse_override(f"{name}=0")
     try:
-        resolved = load_scenario(scenario, overrides(base)
-                                 ).resolved
+        resolved = load_scenario(scenario, overrides(base)).resolved
     except ParameterError as e:
         raise _fail(path, key, str(e)) from None
     value = resolved.get(section, {}).get(leaf)
@@ -216,7 +216,8 @@ def _samples(path: Path, key: str, scenario: str, base: dict, spec: Any) -> list
     spec = _mapping(path, key, spec)
     unknown = sorted(set(spec) - SAMPLE_KEYS)
     if unknown:
-        raise _fail(path, f"{key}.{unknown[0]}", f"unknown key (known: {', '.join(sorted(SAMPLE_KEYS))})")
+        raise _fail(path, f"{key}.{unknown[0]}",
+                    f"unknown key (known: {', '.join(sorted(SAMPLE_KEYS))})")
     count, seed = spec.get("count"), spec.get("seed", 0)
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise _fail(path, f"{key}.count", f"expected a positive integer, got {shown(count)}")
