@@ -124,7 +124,7 @@ def map_tasks(client: "Client", fn: Callable[..., Any], items: Sequence[Any], *,
     progress : bool, optional
         Draw the bar (stderr).
     args : tuple, optional
-        More arguments of every call (sent to the cluster once).
+        More arguments of every call (a large one is sent to every worker once).
 
     Raises
     ------
