@@ -24,6 +24,7 @@ setup(
             'hyst_benchmark = hyst_benchmarks.report:main',
             'hyst_benchmark_latm = hyst_benchmarks.latm:main',
             'hyst_benchmark_bag = hyst_benchmarks.bag_read:main',
+            'hyst_benchmark_study = hyst_benchmarks.study_engine:main',
         ],
     },
 )
