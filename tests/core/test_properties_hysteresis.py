@@ -126,7 +126,7 @@ def test_pi_wipes_out_a_minor_loop_at_its_reversal_point(p, history, turn, peak_
     for f in inner:  # inner loop: every value in [turn, peak]
         s = pi_advance(s, turn + f * (peak - turn), p)
     s = pi_advance(s, peak, p)
-    assert s == at_peak
+    assert np.array_equal(s, at_peak)
 
 
 @FAST
@@ -180,7 +180,7 @@ def test_backlash_sum_wipes_out_a_minor_loop_at_its_reversal_point(p, history, t
     for f in inner:
         s = backlash_sum_advance(s, turn + f * (peak - turn), half)
     s = backlash_sum_advance(s, peak, half)
-    assert s == at_peak
+    assert np.array_equal(s, at_peak)
 
 
 @FAST

@@ -60,6 +60,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hyst_common.jit import kernel
+
 from .model_files import ModelFileError, read_model_file
 
 PHASER_MODEL_FORMAT = "hyst_phaser"
@@ -144,8 +146,80 @@ class PhaserModel(NamedTuple):
     def variable_coefficients(self, magnitude: float) -> tuple[np.ndarray, float]:
         """Denominator ``b_{n-1} .. b_0`` and gain ``k`` at the input magnitude (V)."""
         a = min(max(magnitude, self.amplitude_range[0]), self.amplitude_range[1])
-        den = np.array([np.polyval(c, a) for c in self.b_poly])
-        return den, float(np.polyval(self.k_poly, a))
+        den = np.empty(self.b_poly.shape[0])
+        k = polyval_rows(self.b_poly, self.k_poly, float(a), den)
+        return den, k
+
+
+@kernel
+def polyval_rows(rows: np.ndarray, last: np.ndarray, x: float, out: np.ndarray) -> float:
+    """Each row of ``rows`` as a polynomial at ``x`` into ``out``, and ``last`` at ``x``.
+
+    Horner's scheme from the highest coefficient, as :func:`numpy.polyval` evaluates it.
+
+    Parameters
+    ----------
+    rows : numpy.ndarray, shape (m, d + 1)
+        Coefficients, highest power first, one polynomial per row.
+    last : numpy.ndarray, shape (e + 1,)
+        One more polynomial, highest power first.
+    x : float
+        Where to evaluate.
+    out : numpy.ndarray, shape (m,)
+        Filled with the rows' values.
+
+    Returns
+    -------
+    float
+        Value of ``last`` at ``x``.
+    """
+    for i in range(rows.shape[0]):
+        y = 0.0
+        for j in range(rows.shape[1]):
+            y = y * x + rows[i, j]
+        out[i] = y
+    y = 0.0
+    for j in range(last.shape[0]):
+        y = y * x + last[j]
+    return y
+
+
+@kernel
+def state_space_step(ad: np.ndarray, bd: np.ndarray, cd: np.ndarray, dd: float,
+                     x: np.ndarray, u: float) -> float:
+    """Output ``cd x + dd u`` of a discrete state-space filter, then ``x <- ad x + bd u``.
+
+    Parameters
+    ----------
+    ad : numpy.ndarray, shape (n, n)
+        Transition matrix.
+    bd, cd : numpy.ndarray, shape (n,)
+        Input and output vectors.
+    dd : float
+        Feed-through.
+    x : numpy.ndarray, shape (n,)
+        State, updated in place.
+    u : float
+        Input of this sample.
+
+    Returns
+    -------
+    float
+        Output of this sample (from the state before the update).
+    """
+    n = x.shape[0]
+    y = 0.0
+    for j in range(n):
+        y += cd[j] * x[j]
+    y += dd * u
+    new = np.empty(n)
+    for i in range(n):
+        acc = bd[i] * u
+        for j in range(n):
+            acc += ad[i, j] * x[j]
+        new[i] = acc
+    x[:] = new
+    return y
 
 
 def make_phaser_model(amplitudes_v: np.ndarray, angles_rad: np.ndarray,
@@ -274,9 +348,8 @@ class PhaserFilter:
             self._bd = T * mb
             self._cd = c @ minv
             self._dd = 1.0 + 0.5 * T * (c @ mb)
-        y = k * (self._cd @ self.x + self._dd * u)
-        self.x = self._ad @ self.x + self._bd * u
-        return float(y), mag
+        y = state_space_step(self._ad, self._bd, self._cd, float(self._dd), self.x, float(u))
+        return float(k * y), mag
 
 
 def save_phaser_model(path: Path, model: PhaserModel, **extra: np.ndarray) -> Path:

@@ -88,10 +88,52 @@ def play_sequence(x: np.ndarray, width: float, y0: float = 0.0) -> np.ndarray:
 
 
 @kernel
+def plays_advance(state: np.ndarray, x: float, half_widths: np.ndarray) -> np.ndarray:
+    """A bank of play operators driven by one input: :func:`play` of each, in a new array.
+
+    Parameters
+    ----------
+    state : numpy.ndarray, shape (n,)
+        Outputs of the plays before.
+    x : float
+        New input (same unit).
+    half_widths : numpy.ndarray, shape (n,)
+        Half band width of each play (>= 0).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        Outputs of the plays after.
+    """
+    out = np.empty(state.shape[0])
+    for i in range(state.shape[0]):
+        out[i] = play(state[i], x, half_widths[i])
+    return out
+
+
+@kernel
+def weighted_sum(weights: np.ndarray, values: np.ndarray) -> float:
+    """``sum_i weights[i] * values[i]``, added in index order (as Python's ``sum`` would)."""
+    total = 0.0
+    for i in range(values.shape[0]):
+        total += weights[i] * values[i]
+    return total
+
+
+@kernel
+def plain_sum(values: np.ndarray) -> float:
+    """``sum_i values[i]``, added in index order (as Python's ``sum`` would)."""
+    total = 0.0
+    for i in range(values.shape[0]):
+        total += values[i]
+    return total
+
+
+@kernel
 def _play_all(x: np.ndarray, half_width: float, y: float, out: np.ndarray) -> None:
     for j in range(x.shape[0]):
         y = play(y, x[j], half_width)
         out[j] = y
 
 
-__all__ = ["BacklashParams", "play", "play_sequence"]
+__all__ = ["BacklashParams", "play", "play_sequence", "plays_advance", "weighted_sum", "plain_sum"]

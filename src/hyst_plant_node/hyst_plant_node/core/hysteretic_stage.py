@@ -64,7 +64,7 @@ from scipy.linalg import expm
 from hyst_common.params import ParameterError, group, param, parameter_set
 from hyst_common.topics import DISPLACEMENT, DRIVE_VOLTAGE
 
-from .hysteresis import (HysteresisParams, hysteresis_advance, hysteresis_initial_state,
+from .hysteresis import (HysteresisParams, HysteresisState, hysteresis_advance, hysteresis_initial_state,
                          hysteresis_output)
 from .plant import check_run_timing
 from .sensors import sensor_reading
@@ -216,8 +216,8 @@ class StageState(NamedTuple):
     ----------
     x : float
         Amplifier output (hysteresis input), V.
-    hyst : tuple of float
-        State of the hysteresis model.
+    hyst : HysteresisState
+        State of the hysteresis model (never modified in place).
     h : float
         Hysteresis output, V.
     y, v : float
@@ -229,7 +229,7 @@ class StageState(NamedTuple):
     """
 
     x: float
-    hyst: tuple
+    hyst: HysteresisState
     h: float
     y: float
     v: float

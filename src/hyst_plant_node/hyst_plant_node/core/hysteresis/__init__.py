@@ -1,7 +1,8 @@
 """Rate-independent hysteresis operators, selectable as the core of a plant (no rclpy).
 
 Three models, each a frozen parameter set plus state-passing functions
-(state in, state out; the state is a tuple of floats):
+(state in, state out; the state is a float array, Bouc-Wen's the pair ``(x, z)``;
+the model bodies are compiled kernels, :mod:`hyst_common.jit`):
 
 :mod:`.prandtl_ishlinskii`
     weighted sum of play operators (``prandtl_ishlinskii``);
@@ -21,6 +22,8 @@ between the instants it is evaluated at. The plant that uses them is
 """
 
 from __future__ import annotations
+
+from typing import Union
 
 import numpy as np
 
@@ -57,7 +60,11 @@ class HysteresisParams:
     backlash_sum: BacklashSumParams = group(BacklashSumParams)
 
 
-def hysteresis_initial_state(p: HysteresisParams, x0: float = 0.0) -> tuple[float, ...]:
+#: A model's state: a float array (the plays' outputs) or the pair ``(x, z)`` (Bouc-Wen).
+HysteresisState = Union[np.ndarray, tuple[float, float]]
+
+
+def hysteresis_initial_state(p: HysteresisParams, x0: float = 0.0) -> HysteresisState:
     """Virgin state of the selected model at input ``x0`` (V; the backlash sum starts at 0).
 
     Parameters
@@ -74,14 +81,14 @@ def hysteresis_initial_state(p: HysteresisParams, x0: float = 0.0) -> tuple[floa
     return backlash_sum_initial_state(p.backlash_sum)
 
 
-def hysteresis_advance(state: tuple[float, ...], x: float,
-                       p: HysteresisParams) -> tuple[float, ...]:
+def hysteresis_advance(state: HysteresisState, x: float,
+                       p: HysteresisParams) -> HysteresisState:
     """State of the selected model after its input moved (monotonically) to ``x``.
 
     Parameters
     ----------
-    state : tuple of float
-        State before.
+    state : HysteresisState
+        State before (not modified).
     x : float
         New input, V.
     p : HysteresisParams
@@ -94,7 +101,7 @@ def hysteresis_advance(state: tuple[float, ...], x: float,
     return backlash_sum_advance(state, x, backlash_half_widths(p.backlash_sum))
 
 
-def hysteresis_output(state: tuple[float, ...], p: HysteresisParams) -> float:
+def hysteresis_output(state: HysteresisState, p: HysteresisParams) -> float:
     """Output of the selected model in a state, V."""
     if p.model == PRANDTL_ISHLINSKII:
         return pi_output(state, p.prandtl_ishlinskii)
@@ -124,6 +131,6 @@ def hysteresis_sequence(x: np.ndarray, p: HysteresisParams, x0: float = 0.0) -> 
 
 
 __all__ = ["PRANDTL_ISHLINSKII", "BOUC_WEN", "BACKLASH_SUM", "HYSTERESIS_MODELS",
-           "HysteresisParams", "PrandtlIshlinskiiParams", "BoucWenParams", "BacklashSumParams",
+           "HysteresisParams", "HysteresisState", "PrandtlIshlinskiiParams", "BoucWenParams", "BacklashSumParams",
            "hysteresis_initial_state", "hysteresis_advance", "hysteresis_output",
            "hysteresis_sequence"]

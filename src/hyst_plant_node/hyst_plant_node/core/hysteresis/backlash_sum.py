@@ -21,13 +21,13 @@ amplifier output) and documents the plant in normalised units
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cached_property
 
 import numpy as np
 
 from hyst_common.params import ParameterError, param, parameter_set
 
-from ..backlash import play
+from ..backlash import plain_sum, plays_advance
 
 
 @parameter_set
@@ -57,42 +57,48 @@ class BacklashSumParams:
                 f"parameter 'width_min' = {self.width_min!r} must not exceed "
                 f"'width_max' = {self.width_max!r}")
 
+    @cached_property
+    def half_widths(self) -> np.ndarray:
+        """Half widths ``d_i / 2`` of the operators, a read-only float array."""
+        half = 0.5 * backlash_widths(self)
+        half.flags.writeable = False
+        return half
+
 
 def backlash_widths(p: BacklashSumParams) -> np.ndarray:
     """Dead-band widths ``d_i``, evenly spread over ``[width_min, width_max]``."""
     return np.linspace(p.width_min, p.width_max, p.n_operators)
 
 
-@lru_cache(maxsize=64)
-def backlash_half_widths(p: BacklashSumParams) -> tuple[float, ...]:
-    """Half widths ``d_i / 2`` of the operators (what :func:`..backlash.play` takes; cached)."""
-    return tuple((0.5 * backlash_widths(p)).tolist())
+def backlash_half_widths(p: BacklashSumParams) -> np.ndarray:
+    """Half widths ``d_i / 2`` of the operators (what :func:`..backlash.play` takes; read-only,
+    computed once per parameter set)."""
+    return p.half_widths
 
 
-def backlash_sum_initial_state(p: BacklashSumParams) -> tuple[float, ...]:
+def backlash_sum_initial_state(p: BacklashSumParams) -> np.ndarray:
     """All operator outputs at zero (the paper's initial state)."""
-    return tuple(0.0 for _ in range(p.n_operators))
+    return np.zeros(p.n_operators)
 
 
-def backlash_sum_advance(state: tuple[float, ...], v: float,
-                         half_widths: tuple[float, ...]) -> tuple[float, ...]:
+def backlash_sum_advance(state: np.ndarray, v: float, half_widths: np.ndarray) -> np.ndarray:
     """Operator outputs after the input moved (monotonically) to ``v``.
 
     Parameters
     ----------
-    state : tuple of float
-        Operator outputs ``u_i`` before.
+    state : numpy.ndarray, shape (N,)
+        Operator outputs ``u_i`` before (not modified: the state after is a new array).
     v : float
         New input.
-    half_widths : tuple of float
+    half_widths : numpy.ndarray, shape (N,)
         ``d_i / 2`` (:func:`backlash_half_widths`, computed once).
     """
-    return tuple(play(u, v, h) for u, h in zip(state, half_widths))
+    return plays_advance(state, float(v), half_widths)
 
 
-def backlash_sum_output(state: tuple[float, ...], p: BacklashSumParams) -> float:
+def backlash_sum_output(state: np.ndarray, p: BacklashSumParams) -> float:
     """``H = (total_weight / N) * sum_i u_i``."""
-    return p.total_weight / p.n_operators * float(sum(state))
+    return p.total_weight / p.n_operators * plain_sum(state)
 
 
 def backlash_sum_sequence(v: np.ndarray, p: BacklashSumParams) -> np.ndarray:

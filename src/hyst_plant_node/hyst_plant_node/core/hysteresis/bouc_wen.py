@@ -37,9 +37,11 @@ range (printed by ``hyst_compare --plants``).
 from __future__ import annotations
 
 import math
+from functools import cached_property
 
 import numpy as np
 
+from hyst_common.jit import kernel
 from hyst_common.params import ParameterError, param, parameter_set
 
 
@@ -77,6 +79,13 @@ class BoucWenParams:
                 f"parameters 'beta' = {self.beta!r} and 'gamma' = {self.gamma!r} must satisfy "
                 f"beta + gamma > 0 and beta >= |gamma| (bounded loops)")
 
+    @cached_property
+    def step_bounds(self) -> tuple[float, float]:
+        """``z_max = (A / (beta + gamma))^(1/n)`` and the largest Runge-Kutta step, V."""
+        z_max = (self.a_gain / (self.beta + self.gamma)) ** (1.0 / self.exponent)
+        stiffness = self.exponent * (self.beta + abs(self.gamma)) * z_max ** (self.exponent - 1.0)
+        return z_max, min(self.max_input_step, 0.5 / stiffness)
+
 
 
 
@@ -93,17 +102,43 @@ def bouc_wen_initial_state(p: BoucWenParams, x0: float = 0.0) -> tuple[float, fl
     return (float(x0), 0.0)
 
 
-def _bounds(p: BoucWenParams) -> tuple[float, float]:
-    """``z_max = (A / (beta + gamma))^(1/n)`` and the largest Runge-Kutta step, V."""
-    z_max = (p.a_gain / (p.beta + p.gamma)) ** (1.0 / p.exponent)
-    stiffness = p.exponent * (p.beta + abs(p.gamma)) * z_max ** (p.exponent - 1.0)
-    return z_max, min(p.max_input_step, 0.5 / stiffness)
-
-
-def _dz_dx(z: float, s: float, p: BoucWenParams) -> float:
+@kernel
+def _dz_dx(z: float, s: float, a_gain: float, beta: float, gamma: float,
+           exponent: float) -> float:
     az = abs(z)
     sz = 1.0 if z > 0.0 else (-1.0 if z < 0.0 else 0.0)
-    return p.a_gain - (p.beta * s * sz + p.gamma) * az ** p.exponent
+    return a_gain - (beta * s * sz + gamma) * az ** exponent
+
+
+@kernel
+def bouc_wen_z(x_old: float, z: float, x: float, a_gain: float, beta: float, gamma: float,
+               exponent: float, z_max: float, h_max: float) -> float:
+    """``z`` after the input moved (monotonically) from ``x_old`` to ``x``: Runge-Kutta steps.
+
+    Parameters
+    ----------
+    x_old, z : float
+        Input and hysteretic variable before, V.
+    x : float
+        New input, V.
+    a_gain, beta, gamma, exponent : float
+        ``A``, ``beta``, ``gamma``, ``n`` (see :class:`BoucWenParams`).
+    z_max, h_max : float
+        Bound of ``|z|`` and the largest step, V (:attr:`BoucWenParams.step_bounds`).
+    """
+    dx = x - x_old
+    if dx == 0.0:
+        return z
+    s = 1.0 if dx > 0.0 else -1.0
+    n = max(1, math.ceil(abs(dx) / h_max))
+    h = dx / n
+    for _ in range(n):
+        k1 = _dz_dx(z, s, a_gain, beta, gamma, exponent)
+        k2 = _dz_dx(z + 0.5 * h * k1, s, a_gain, beta, gamma, exponent)
+        k3 = _dz_dx(z + 0.5 * h * k2, s, a_gain, beta, gamma, exponent)
+        k4 = _dz_dx(z + h * k3, s, a_gain, beta, gamma, exponent)
+        z = min(max(z + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4), -z_max), z_max)
+    return z
 
 
 def bouc_wen_advance(state: tuple[float, float], x: float,
@@ -119,21 +154,10 @@ def bouc_wen_advance(state: tuple[float, float], x: float,
     p : BoucWenParams
         Model parameters.
     """
-    x_old, z = state
-    dx = x - x_old
-    if dx == 0.0:
-        return (float(x), z)
-    s = 1.0 if dx > 0.0 else -1.0
-    z_max, h_max = _bounds(p)
-    n = max(1, math.ceil(abs(dx) / h_max))
-    h = dx / n
-    for _ in range(n):
-        k1 = _dz_dx(z, s, p)
-        k2 = _dz_dx(z + 0.5 * h * k1, s, p)
-        k3 = _dz_dx(z + 0.5 * h * k2, s, p)
-        k4 = _dz_dx(z + h * k3, s, p)
-        z = min(max(z + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4), -z_max), z_max)
-    return (float(x), z)
+    x = float(x)
+    z_max, h_max = p.step_bounds
+    return (x, bouc_wen_z(state[0], state[1], x, p.a_gain, p.beta, p.gamma, p.exponent,
+                          z_max, h_max))
 
 
 def bouc_wen_output(state: tuple[float, float], p: BoucWenParams) -> float:
@@ -162,4 +186,4 @@ def bouc_wen_sequence(x: np.ndarray, p: BoucWenParams, x0: float = 0.0) -> np.nd
 
 
 __all__ = ["BoucWenParams", "bouc_wen_initial_state", "bouc_wen_advance", "bouc_wen_output",
-           "bouc_wen_sequence"]
+           "bouc_wen_sequence", "bouc_wen_z"]

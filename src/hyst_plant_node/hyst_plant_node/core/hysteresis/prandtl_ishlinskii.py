@@ -29,11 +29,13 @@ figure is printed by ``hyst_compare --plants``).
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 
 from hyst_common.params import ParameterError, param, parameter_set
 
-from ..backlash import play
+from ..backlash import plays_advance, weighted_sum
 
 
 @parameter_set
@@ -66,8 +68,15 @@ class PrandtlIshlinskiiParams:
         if any(b < a for a, b in zip(self.thresholds, self.thresholds[1:])):
             raise ParameterError("parameter 'thresholds' must be ascending")
 
+    @cached_property
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """Thresholds and weights as read-only float arrays (what the kernels take)."""
+        r, w = np.array(self.thresholds, dtype=float), np.array(self.weights, dtype=float)
+        r.flags.writeable = w.flags.writeable = False
+        return r, w
 
-def pi_initial_state(p: PrandtlIshlinskiiParams, x0: float = 0.0) -> tuple[float, ...]:
+
+def pi_initial_state(p: PrandtlIshlinskiiParams, x0: float = 0.0) -> np.ndarray:
     """Plays at rest at ``x0`` (virgin state: every play output equals ``x0``).
 
     Parameters
@@ -77,28 +86,27 @@ def pi_initial_state(p: PrandtlIshlinskiiParams, x0: float = 0.0) -> tuple[float
     x0 : float, optional
         Initial input, V.
     """
-    return tuple(float(x0) for _ in p.thresholds)
+    return np.full(len(p.thresholds), float(x0))
 
 
-def pi_advance(state: tuple[float, ...], x: float,
-               p: PrandtlIshlinskiiParams) -> tuple[float, ...]:
+def pi_advance(state: np.ndarray, x: float, p: PrandtlIshlinskiiParams) -> np.ndarray:
     """Play outputs after the input moved (monotonically) to ``x``.
 
     Parameters
     ----------
-    state : tuple of float
-        Play outputs before, V.
+    state : numpy.ndarray, shape (n,)
+        Play outputs before, V (not modified: the state after is a new array).
     x : float
         New input, V.
     p : PrandtlIshlinskiiParams
         Model parameters.
     """
-    return tuple(play(y, x, r) for y, r in zip(state, p.thresholds))
+    return plays_advance(state, float(x), p.arrays[0])
 
 
-def pi_output(state: tuple[float, ...], p: PrandtlIshlinskiiParams) -> float:
+def pi_output(state: np.ndarray, p: PrandtlIshlinskiiParams) -> float:
     """Model output ``sum_i w_i y_i`` of a state, V."""
-    return float(sum(w * y for w, y in zip(p.weights, state)))
+    return weighted_sum(p.arrays[1], state)
 
 
 def pi_sequence(x: np.ndarray, p: PrandtlIshlinskiiParams, x0: float = 0.0) -> np.ndarray:
