@@ -48,10 +48,13 @@ Model file (:func:`load_lssvm_model`): ``.npz``, ``format =
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
+
+from hyst_common.jit import kernel
 
 from .model_files import ModelFileError, read_model_file
 
@@ -84,16 +87,78 @@ def stop_sequence(z: np.ndarray, thresholds: np.ndarray) -> np.ndarray:
         the same numbers as :class:`StopMemory` fed sample by sample.
     """
     z = np.asarray(z, dtype=float)
+    thresholds = np.asarray(thresholds, dtype=float)
     out = np.empty((z.size, thresholds.size))
     s = np.zeros(thresholds.size)
     prev = z[0] if z.size else 0.0
-    lo = -thresholds
     for k, zk in enumerate(z.tolist()):
-        s = s + (zk - prev)
-        np.clip(s, lo, thresholds, out=s)
+        stops_advance(s, zk - prev, thresholds)
         out[k] = s
         prev = zk
     return out
+
+
+@kernel
+def stops_advance(state: np.ndarray, dz: float, thresholds: np.ndarray) -> None:
+    """Stop operators after an input change ``dz``: ``clip(s + dz, -r, r)``, in place.
+
+    Parameters
+    ----------
+    state : numpy.ndarray, shape (n,)
+        Stop states, updated.
+    dz : float
+        Change of the (normalised) input since the last sample.
+    thresholds : numpy.ndarray, shape (n,)
+        ``r_i`` > 0.
+    """
+    for i in range(state.shape[0]):
+        v = state[i] + dz
+        r = thresholds[i]
+        if v < -r:
+            v = -r
+        elif v > r:
+            v = r
+        state[i] = v
+
+
+@kernel
+def rbf_row_predict(a: np.ndarray, d: np.ndarray, inv_sigma2: float, alpha: np.ndarray,
+                    bias: float, x: np.ndarray) -> float:
+    """``sum_j alpha_j exp(a_j . x + d_j - ||x||^2 / sigma2) + bias``: one RBF kernel row.
+
+    Parameters
+    ----------
+    a : numpy.ndarray, shape (N, d)
+        ``2 / sigma2`` times the support vectors.
+    d : numpy.ndarray, shape (N,)
+        ``-||x_j||^2 / sigma2`` of each support vector.
+    inv_sigma2 : float
+        ``1 / sigma2``.
+    alpha : numpy.ndarray, shape (N,)
+        Weights of the support vectors.
+    bias : float
+        Offset.
+    x : numpy.ndarray, shape (d,)
+        Features of this sample.
+    """
+    xx = 0.0
+    for i in range(x.shape[0]):
+        xx += x[i] * x[i]
+    e = a @ x  # BLAS matrix-vector product
+    total = 0.0
+    for j in range(a.shape[0]):
+        total += math.exp(e[j] + d[j] - inv_sigma2 * xx) * alpha[j]
+    return total + bias
+
+
+@kernel
+def move_features(x: np.ndarray, stops: np.ndarray, z_d: float, dz: float,
+                  thresholds: np.ndarray) -> None:
+    """Features of a move by ``dz`` to ``z_d``: ``(z_d, clip(s + dz, -r, r))``, into ``x``."""
+    x[0] = z_d
+    tail = x[1:]
+    tail[:] = stops
+    stops_advance(tail, dz, thresholds)
 
 
 class StopMemory:
@@ -107,7 +172,6 @@ class StopMemory:
 
     def __init__(self, thresholds: np.ndarray) -> None:
         self.thresholds = np.asarray(thresholds, dtype=float)
-        self._lo = -self.thresholds
         self.reset()
 
     def reset(self) -> None:
@@ -118,11 +182,9 @@ class StopMemory:
     def step(self, z: float) -> np.ndarray:
         """States after input ``z``; the returned array is the memory's own (do not modify)."""
         prev = z if self._prev is None else self._prev
-        s = self.state
-        s += z - prev
-        np.clip(s, self._lo, self.thresholds, out=s)
+        stops_advance(self.state, z - prev, self.thresholds)
         self._prev = z
-        return s
+        return self.state
 
 
 def sq_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -267,9 +329,7 @@ class LssvmInverse:
         self.memory.step((y0 - self.model.y_offset) / self.model.y_scale)
 
     def _predict(self, x: np.ndarray) -> float:
-        xx = float(x @ x)
-        k = np.exp(self._a @ x + self._d - self._inv * xx)
-        return float(k @ self._alpha + self._b)
+        return rbf_row_predict(self._a, self._d, self._inv, self._alpha, self._b, x)
 
     def step_measured(self, y: float, y_d: float) -> float:
         """Drive voltage to reach ``y_d`` (m) from the measured displacement ``y`` (m), V.
@@ -284,10 +344,8 @@ class LssvmInverse:
         z = (y - m.y_offset) / m.y_scale
         z_d = (y_d - m.y_offset) / m.y_scale
         s = self.memory.step(z)
-        x = self._x
-        x[0] = z_d
-        np.clip(s + (z_d - z), -m.thresholds, m.thresholds, out=x[1:])
-        return self._predict(x)
+        move_features(self._x, s, z_d, z_d - z, self.memory.thresholds)
+        return self._predict(self._x)
 
     def step(self, y_d: float) -> float:
         """Drive voltage for the desired displacement ``y_d`` (m), V (memory fed with ``y_d``)."""
@@ -349,7 +407,7 @@ def load_lssvm_model(path: str | Path) -> LssvmInverseModel:
                              float(data["u_scale"][0]))
 
 
-__all__ = ["LSSVM_MODEL_FORMAT", "LSSVM_MODEL_VERSION", "PAPER_STOP_OPERATORS",
+__all__ = ["stops_advance", "rbf_row_predict", "move_features", "LSSVM_MODEL_FORMAT", "LSSVM_MODEL_VERSION", "PAPER_STOP_OPERATORS",
            "stop_thresholds", "stop_sequence", "StopMemory", "sq_distances",
            "rbf_kernel", "lssvm_solve", "lssvm_fit", "lssvm_predict", "LssvmInverseModel",
            "lssvm_features", "lssvm_inverse_sequence", "LssvmInverse", "save_lssvm_model",

@@ -65,9 +65,10 @@ import math
 
 import numpy as np
 
+from hyst_common.jit import kernel
 from hyst_common.params import group, param, parameter_set
 
-from .hysteretic_operator import HystereticOperator, sigmoid
+from .hysteretic_operator import HystereticOperator
 from .model_files import ModelFileError, read_model_file
 from .incremental_pid import IncrementalPidGains, incremental_pid_state, incremental_pid_step
 from .references import ReferenceParams, reference
@@ -198,6 +199,74 @@ PSEUDO_CONTROL_INTERNAL_CHANNELS: tuple[str, ...] = (
     "v_norm", "phi")
 
 
+@kernel
+def estimator_update(x_nn: np.ndarray, v: np.ndarray, w: np.ndarray, r: float, step_w: float,
+                     step_v: float, leakage: float) -> tuple[float, float]:
+    """One sample of the neural estimator: its output and the e-modified update law.
+
+    ``v_ad = W^T [s(V^T x); 1]`` with the logistic ``s``; the weights move by
+    ``step_w (grad_w r - leakage |r| W)`` and ``step_v (x (s' w r)^T - leakage |r| V)``
+    (``grad_w = [s - s' V^T x; 1]``, ``s' = s (1 - s)``, ``w`` the hidden part of the
+    weights before the update).
+
+    Parameters
+    ----------
+    x_nn : numpy.ndarray, shape (5,)
+        Network inputs.
+    v : numpy.ndarray, shape (5, H)
+        Input weights, updated in place.
+    w : numpy.ndarray, shape (H + 1,)
+        Output weights, bias last, updated in place.
+    r : float
+        Filtered tracking error of this sample.
+    step_w, step_v : float
+        ``dt`` times the learning rates of ``W`` and ``V``.
+    leakage : float
+        e-modification gain.
+
+    Returns
+    -------
+    v_ad : float
+        Estimator output (before the update).
+    z_norm : float
+        ``sqrt(|W|^2 + |V|_F^2)`` before the update.
+    """
+    n_in, hidden = v.shape
+    abs_r = abs(r)
+    z2 = 0.0
+    for j in range(hidden + 1):
+        z2 += w[j] * w[j]
+    for i in range(n_in):
+        for j in range(hidden):
+            z2 += v[i, j] * v[i, j]
+    v_ad = 0.0
+    back = np.empty(hidden)  # s' w r of each hidden unit
+    for j in range(hidden):
+        act = 0.0
+        for i in range(n_in):
+            act += x_nn[i] * v[i, j]
+        s = 0.5 * (1.0 + math.tanh(0.5 * act))
+        ds = s * (1.0 - s)
+        v_ad += w[j] * s
+        back[j] = ds * w[j] * r
+        w[j] = w[j] + step_w * ((s - ds * act) * r - leakage * abs_r * w[j])
+    v_ad += w[hidden]
+    w[hidden] = w[hidden] + step_w * (r - leakage * abs_r * w[hidden])
+    for i in range(n_in):
+        for j in range(hidden):
+            v[i, j] = v[i, j] + step_v * (x_nn[i] * back[j] - leakage * abs_r * v[i, j])
+    return v_ad, math.sqrt(z2)
+
+
+@kernel
+def norm2(values: np.ndarray) -> float:
+    """Euclidean norm of a vector (of a matrix's entries: its Frobenius norm)."""
+    total = 0.0
+    for i in range(values.shape[0]):
+        total += values[i] * values[i]
+    return math.sqrt(total)
+
+
 class PseudoController:
     """Driver of ``controller: pseudo_control`` (ROS node and batch loop).
 
@@ -295,19 +364,8 @@ class PseudoController:
             est = p.estimator
             z_norm = 0.0
             if est.enabled:
-                act = x_nn @ self.V  # hidden activations (used twice)
-                s = sigmoid(act)
-                sig = np.append(s, 1.0)
-                v_ad = float(self.W @ sig)
-                ds = s * (1.0 - s)
-                z_norm = math.sqrt(float(self.W @ self.W) + float(np.sum(self.V * self.V)))
-                abs_r = abs(r)
-                w_hid = self.W[:-1]
-                grad_w = sig.copy()
-                grad_w[:-1] -= ds * act
-                self.W = self.W + dt * est.rate_w * (grad_w * r - est.leakage * abs_r * self.W)
-                self.V = self.V + dt * est.rate_v * (np.outer(x_nn, ds * w_hid * r)
-                                                     - est.leakage * abs_r * self.V)
+                v_ad, z_norm = estimator_update(
+                    x_nn, self.V, self.W, r, dt * est.rate_w, dt * est.rate_v, est.leakage)
             if p.robust.enabled:
                 rb = p.robust
                 v_r = -self.phi * (z_norm + 1.0) * max(-1.0, min(1.0, r / rb.boundary))
@@ -316,8 +374,8 @@ class PseudoController:
             nu = yd_ddot - g.k_gain * r - g.lambda_ * e2 - v_ad + v_r
             v = clamp_command(p.v_offset + nu / g.b_hat, p.io)
         self._v_prev = v
-        w_norm = float(np.linalg.norm(self.W))
-        v_norm = float(np.linalg.norm(self.V))
+        w_norm = norm2(self.W.ravel())
+        v_norm = norm2(self.V.ravel())
         return np.array((v,)), np.array((yd, yd - yk, self._vel, r, nu, v_ad, v_r, h, v,
                                          w_norm, v_norm, self.phi))
 
@@ -361,4 +419,4 @@ __all__ = ["RESIDUAL_MODEL_FORMAT", "RESIDUAL_MODEL_VERSION", "save_residual_mod
            "load_residual_model", "PAPER_LAMBDA", "PAPER_K", "PAPER_LEAKAGE", "PAPER_GAMMA", "PAPER_F", "PAPER_R",
            "PAPER_HIDDEN", "PAPER_PID", "PseudoControlLawParams", "NeuralEstimatorParams",
            "RobustTermParams", "PseudoControlParams", "PSEUDO_CONTROL_INTERNAL_CHANNELS",
-           "PseudoController"]
+           "PseudoController", "estimator_update", "norm2"]

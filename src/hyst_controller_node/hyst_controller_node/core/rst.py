@@ -52,6 +52,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hyst_common.jit import kernel
 from hyst_common.params import ParameterError, param, parameter_set
 
 
@@ -402,26 +403,67 @@ def rst_step(x: RstState, r: float, y: float, c: RstController, u_min: float = -
     Returns
     -------
     x_new : RstState
-        Updated history (new arrays).
+        The history ``x``, updated in place (:func:`rst_update`).
     u : float
         Limited output, V.
     """
     u_past, y_past, r_past = x
-    y_hist = np.concatenate(((y,), y_past[:-1]))
-    r_hist = np.concatenate(((r,), r_past[:-1]))
-    u = float(c.t @ r_hist - c.r @ y_hist - c.s[1:] @ u_past)
+    u = rst_update(c.t, c.r, c.s, u_past, y_past, r_past, float(r), float(y), float(u_min),
+                   float(u_max))
+    return x, u
+
+
+@kernel
+def _shift_in(history: np.ndarray, value: float) -> None:
+    """``history <- (value, history[:-1])`` (most recent first), in place."""
+    for i in range(history.shape[0] - 1, 0, -1):
+        history[i] = history[i - 1]
+    if history.shape[0]:
+        history[0] = value
+
+
+@kernel
+def rst_update(t: np.ndarray, r: np.ndarray, s: np.ndarray, u_past: np.ndarray,
+               y_past: np.ndarray, r_past: np.ndarray, ref: float, y: float, u_min: float,
+               u_max: float) -> float:
+    """``u = sat(T r_hist - R y_hist - S[1:] u_past)``; the histories are shifted in place.
+
+    Parameters
+    ----------
+    t, r, s : numpy.ndarray
+        Coefficients of ``T``, ``R`` and ``S`` (``s[0] = 1``).
+    u_past, y_past, r_past : numpy.ndarray
+        Histories, most recent first (:data:`RstState`); ``y`` and ``ref`` are
+        shifted into ``y_past`` and ``r_past``, then the limited ``u`` into ``u_past``.
+    ref, y : float
+        Reference and measurement of this sample.
+    u_min, u_max : float
+        Output limits.
+    """
+    _shift_in(y_past, y)
+    _shift_in(r_past, ref)
+    tr = 0.0
+    for i in range(t.shape[0]):
+        tr += t[i] * r_past[i]
+    ry = 0.0
+    for i in range(r.shape[0]):
+        ry += r[i] * y_past[i]
+    su = 0.0
+    for i in range(u_past.shape[0]):
+        su += s[i + 1] * u_past[i]
+    u = tr - ry - su
     if u > u_max:
         u = u_max
     elif u < u_min:
         u = u_min
-    u_hist = np.concatenate(((u,), u_past[:-1])) if u_past.size else u_past
-    return (u_hist, y_hist, r_hist), u
+    _shift_in(u_past, u)
+    return u
 
 
 __all__ = ["RstDesignParams", "LinearPlant", "RstController", "solve_diophantine",
            "desired_poles", "design_rst", "closed_loop_poles", "SensitivityReport",
            "sensitivity_report", "RstBounds", "check_design", "RstState", "rst_zero_state",
-           "rst_step"]
+           "rst_step", "rst_update"]
 
 
 # ---------------------------------------------------------------- model file of the design plant
