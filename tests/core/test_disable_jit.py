@@ -4,7 +4,8 @@ Short scenarios run on the batch path in two child processes, compiled and
 with the JIT disabled, and their records are compared (within 1e-12, relative
 to each channel's scale): the reluctance stage with the MNN, the fixed target
 with a Jiles-Atherton core, the LATM with the JA-inverse and the NN-inverse
-feedforwards.
+feedforwards, the hysteretic stage (Prandtl-Ishlinskii, Bouc-Wen, backlash sum)
+under the LS-SVM with RST, the phaser and the pseudo-control.
 """
 
 from __future__ import annotations
@@ -24,6 +25,9 @@ CASES = [
                                    "hyst_controller.compensation=mnn"], 300),
     ("latm_sine", ["hyst_controller.feedforward=ja"], 600),
     ("latm_steps", ["hyst_controller.feedforward=nn"], 600),
+    ("piezo_rst_lssvm", ["hyst_controller.compensation=lssvm"], 200),
+    ("compare_piezo_bouc_wen_phaser", [], 300),
+    ("pseudo_control_example", [], 300),
 ]
 
 _SCRIPT = """
