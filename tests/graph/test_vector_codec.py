@@ -52,3 +52,38 @@ def test_non_finite_values_travel_unchanged():
 def test_clock_codec():
     m = deserialize_message(ClockCodec().encode(5_000_000_007), Clock)
     assert (m.clock.sec, m.clock.nanosec) == (5, 7)
+
+
+@pytest.mark.parametrize("names", NAMES[1:])
+def test_the_bag_readers_decoding_is_the_nodes_codec(names):
+    """One codec: found from a recorded message, it reads every row as decode() reads each;
+    garbage in the padding (Fast CDR leaves it undefined) changes nothing, a changed name
+    makes the whole block decline."""
+    from hyst_common.joint_state_cdr import decode_uniform_joint_states
+
+    codec = VectorCodec(names, "frame")
+    rng = np.random.default_rng(7)
+    values = rng.normal(size=(5, len(names)))
+    msgs = [bytearray(codec.encode(1000 * k, v)) for k, v in enumerate(values)]
+    found = VectorCodec.of_message(bytes(msgs[0]))
+    assert found is not None and found.names == tuple(names) and found.frame_id == "frame"
+    layout = np.zeros(codec.size, dtype=bool)
+    layout[found._layout_columns] = True
+    padding = [i for i in range(12, codec.size) if not layout[i]
+               and not codec._at <= i < codec._end]
+    for m in msgs:
+        for i in padding:
+            m[i] = 0xA5
+    t_ns, got_names, got = decode_uniform_joint_states(bytearray(b"".join(msgs)),
+                                                       [len(m) for m in msgs])
+    assert got_names == tuple(names) and t_ns.tolist() == [0, 1000, 2000, 3000, 4000]
+    assert got.tobytes() == values.tobytes()
+    for k, m in enumerate(msgs):
+        stamp, one = codec.decode(bytes(m))
+        assert stamp == 1000 * k and one.tobytes() == values[k].tobytes()
+    other = VectorCodec(("z" * len(names[0]),) + tuple(names[1:]), "frame")
+    if other.size == codec.size and other.names != codec.names:
+        msgs[3] = bytearray(other.encode(3000, values[3]))
+        assert decode_uniform_joint_states(bytearray(b"".join(msgs)),
+                                           [len(m) for m in msgs]) is None
+        assert codec.decode(bytes(msgs[3])) is None

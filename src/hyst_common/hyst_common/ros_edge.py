@@ -27,14 +27,13 @@ from sensor_msgs.msg import JointState
 
 from hyst_common.console import ROS_ARGS_HELP
 from hyst_common.domains import bench_dds_environment
+from hyst_common.joint_state_cdr import _STAMP, VectorCodec  # noqa: F401  (the nodes' codec)
 from hyst_common.params import ParameterError, ParamInfo, build, describe
 from hyst_common.publishers import Endpoint, PublisherCheck, max_publishers
 from hyst_common.stamps import join_ns, split_ns
 from hyst_common.topics import QosSpec
 
 _BIG = 1e300
-#: ``builtin_interfaces/Time`` in CDR right after the 4-byte encapsulation header.
-_STAMP = struct.Struct("<iI")
 
 
 def _descriptor(info: ParamInfo) -> ParameterDescriptor:
@@ -142,101 +141,6 @@ def make_vector(t_ns: int, names: Sequence[str], values: Sequence[float],
     msg.name = list(names)
     msg.position = [float(v) for v in values]
     return msg
-
-
-def _joint_state_cdr(frame_id: str, names: Sequence[str], n: int) -> tuple[bytearray, int]:
-    """CDR (little endian, zero padding) of a ``JointState`` with ``n`` zero positions.
-
-    Returns the bytes and the offset of the first position value. Alignment
-    counts from the end of the 4-byte encapsulation header, as Fast CDR does;
-    an empty sequence of doubles is not aligned.
-    """
-    out = bytearray(b"\x00\x01\x00\x00")
-
-    def align(a: int) -> None:
-        out.extend(bytes(-(len(out) - 4) % a))
-
-    def string(text: str) -> None:
-        raw = text.encode()
-        align(4)
-        out.extend(struct.pack("<I", len(raw) + 1) + raw + b"\x00")
-
-    out.extend(struct.pack("<iI", 0, 0))
-    string(frame_id)
-    align(4)
-    out.extend(struct.pack("<I", len(names)))
-    for name in names:
-        string(name)
-    align(4)
-    out.extend(struct.pack("<I", n))
-    if n:
-        align(8)
-    at = len(out)
-    out.extend(bytes(8 * n))
-    for _ in ("velocity", "effort"):
-        align(4)
-        out.extend(struct.pack("<I", 0))
-    return out, at
-
-
-class VectorCodec:
-    """A channel vector with a fixed channel list, serialised without rclpy's conversion.
-
-    rclpy turns every ``JointState`` into its C structure field by field
-    (the setters check each name and value, the conversion copies every
-    string) before the middleware serialises it; for the bench's vectors that
-    costs more than the physics. The channel names of a stream never change,
-    so this codec serialises one template message (CDR, as rclpy would) and,
-    per message, writes only the stamp and the values into a copy of it; the
-    bytes go to :meth:`rclpy.publisher.Publisher.publish` as a serialised
-    message. :meth:`decode` reads a serialised message back the same way when
-    its layout (frame id, names, lengths) is the template's, and returns None
-    otherwise, so the caller falls back to full deserialisation. The bytes
-    are those ``serialize_message`` gives for the same message (tested).
-
-    Parameters
-    ----------
-    names : sequence of str
-        The channels, in order.
-    frame_id : str, optional
-        ``header.frame_id`` of every message.
-    """
-
-    def __init__(self, names: Sequence[str], frame_id: str = "") -> None:
-        self.names = tuple(names)
-        n = len(self.names)
-        tpl, at = _joint_state_cdr(frame_id, self.names, n)
-        self._template = bytes(tpl)
-        self._at = at
-        self._end = at + 8 * n
-        self._fmt = f"<{n}d"
-        self._buf = bytearray(self._template)
-        self._values = np.frombuffer(self._buf, dtype="<f8", count=n, offset=at)
-
-    @property
-    def size(self) -> int:
-        """Bytes of one serialised message."""
-        return len(self._template)
-
-    def encode(self, t_ns: int, values: Sequence[float]) -> bytes:
-        """Serialised ``JointState`` stamped ``t_ns`` with ``values`` [SI] in channel order."""
-        sec, nanosec = split_ns(t_ns)
-        _STAMP.pack_into(self._buf, 4, sec, nanosec)
-        self._values[:] = values
-        return bytes(self._buf)
-
-    def decode(self, data: bytes) -> tuple[int, np.ndarray] | None:
-        """``(t_ns, values)`` of a serialised message of this layout, None for another layout.
-
-        ``values`` is a new float64 array in channel order.
-        """
-        tpl = self._template
-        if (len(data) != len(tpl) or data[12:self._at] != tpl[12:self._at]
-                or data[self._end:] != tpl[self._end:] or data[:4] != tpl[:4]):
-            return None
-        sec, nanosec = _STAMP.unpack_from(data, 4)
-        return (join_ns(sec, nanosec),
-                np.array(struct.unpack_from(self._fmt, data, self._at), dtype=float))
 
 
 class ClockCodec:

@@ -25,6 +25,7 @@ from mcap.exceptions import McapError
 from mcap_ros2.decoder import DecoderFactory
 
 from hyst_recorder.bag.stream import BagError, McapScan, regular_file
+from hyst_common.joint_state_cdr import decode_uniform_joint_states, joint_state_layout  # noqa: F401
 from hyst_common.params import shown
 
 _NS_PER_S = 1_000_000_000
@@ -359,7 +360,7 @@ def read_channel_vector_topics(bag_dir: Path | str, topics: Iterable[str]
             payload[m.topic] += m.data
             lengths[m.topic].append(len(m.data))
         for t in missing:
-            fast = _decode_uniform_joint_states(payload[t], lengths[t])
+            fast = decode_uniform_joint_states(payload[t], lengths[t])
             payload[t] = bytearray()
             if fast is None:
                 vec = _decode_each(bag_dir, t)
@@ -407,105 +408,3 @@ def _decode_each(bag_dir: Path | str, topic: str) -> ChannelVectors:
     t_ns.flags.writeable = False
     values.flags.writeable = False
     return ChannelVectors(topic, t_ns, main, values, stray)
-
-
-_CDR_LE = b"\x00\x01"
-_BLOCK_ROWS = 65536
-
-
-def _align(p: int, n: int) -> int:
-    """Offset ``p`` (from the message start, 4-byte encapsulation header
-    included) aligned to ``n`` bytes of the CDR payload."""
-    return 4 + ((p - 4 + n - 1) & ~(n - 1))
-
-
-def joint_state_layout(data: bytes | memoryview
-                       ) -> tuple[tuple[str, ...], int, int, list[tuple[int, int]]] | None:
-    """Channel names and where the ``position`` values sit in a serialized JointState.
-
-    Parameters
-    ----------
-    data : bytes
-        One ``sensor_msgs/msg/JointState`` in little-endian CDR, with its
-        4-byte encapsulation header.
-
-    Returns
-    -------
-    tuple or None
-        ``(names, offset, n, fixed)``: the ``name`` list, the byte offset of
-        ``position[0]``, the number of positions, and the byte ranges
-        ``(start, end)`` that hold the layout (encapsulation, ``frame_id``,
-        names, sequence lengths; not the stamp, the values or the alignment
-        padding, which Fast-CDR leaves uninitialised). None when the message
-        is not little-endian CDR, ``position`` and ``name`` differ in length,
-        or ``velocity`` or ``effort`` are not empty (the channel-vector use).
-    """
-    if bytes(data[:2]) != _CDR_LE:
-        return None
-    try:
-        fixed = [(0, 4)]
-        p = 12                                   # after header.stamp (int32 sec, uint32 nanosec)
-        (flen,) = struct.unpack_from("<I", data, p)
-        fixed.append((p, p + 4 + flen))          # header.frame_id
-        p += 4 + flen
-        p = _align(p, 4)
-        (count,) = struct.unpack_from("<I", data, p)
-        fixed.append((p, p + 4))
-        p += 4
-        names = []
-        for _ in range(count):
-            p = _align(p, 4)
-            (slen,) = struct.unpack_from("<I", data, p)
-            fixed.append((p, p + 4 + slen))
-            names.append(bytes(data[p + 4:p + 4 + slen - 1]).decode("utf-8"))
-            p += 4 + slen
-        p = _align(p, 4)
-        (n,) = struct.unpack_from("<I", data, p)
-        fixed.append((p, p + 4))
-        p += 4
-        if n:
-            p = _align(p, 8)
-        offset = p
-        p += 8 * n
-        for _ in ("velocity", "effort"):
-            p = _align(p, 4)
-            (m,) = struct.unpack_from("<I", data, p)
-            if m:
-                return None
-            fixed.append((p, p + 4))
-            p += 4
-        if n != count:
-            return None
-        return tuple(names), offset, n, fixed
-    except (struct.error, UnicodeDecodeError):
-        return None
-
-
-def _decode_uniform_joint_states(payload: bytearray, lengths: list[int]
-                                 ) -> tuple[np.ndarray, tuple[str, ...], np.ndarray] | None:
-    """Decode JointStates that all share one layout (same bytes but stamp and
-    positions), vectorised; None when they do not."""
-    n_msgs = len(lengths)
-    if n_msgs == 0:
-        return np.zeros(0, np.int64), (), np.zeros((0, 0))
-    size = lengths[0]
-    if any(length != size for length in lengths):
-        return None
-    rows = np.frombuffer(payload, dtype=np.uint8).reshape(n_msgs, size)
-    layout = joint_state_layout(rows[0].tobytes())
-    if layout is None:
-        return None
-    names, offset, n, fixed = layout
-    end = offset + 8 * n
-    mask = np.zeros(size, dtype=bool)
-    for a, b in fixed:
-        mask[a:b] = True
-    columns = np.flatnonzero(mask)
-    reference = rows[0, columns]
-    for a in range(0, n_msgs, _BLOCK_ROWS):  # the layout bytes of every message as the first
-        if not (rows[a:a + _BLOCK_ROWS, columns] == reference).all():
-            return None
-    sec = np.ascontiguousarray(rows[:, 4:8]).view("<i4").ravel().astype(np.int64)
-    nsec = np.ascontiguousarray(rows[:, 8:12]).view("<u4").ravel().astype(np.int64)
-    values = np.ascontiguousarray(rows[:, offset:end]).view("<f8").astype(np.float64, copy=False)
-    return sec * _NS_PER_S + nsec, names, values.reshape(n_msgs, n)
