@@ -65,8 +65,8 @@ from hyst_common.params import describe
 from hyst_common.stamps import ns_to_s
 from hyst_plant_node.core.registry import PLANT_MODELS
 
-#: Issue 7's target for one step of plant plus controller, microseconds.
-TARGET_US = 20.0
+#: Issue 18's target for one step of plant plus controller, microseconds (issue 7 had 20).
+TARGET_US = 3.0
 
 #: The controller parameter whose choices are measured as variants.
 VARIANT_PARAMETER = "compensation"

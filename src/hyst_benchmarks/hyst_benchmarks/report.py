@@ -38,6 +38,7 @@ from typing import Any
 
 from hyst_benchmarks.latm import SWEEP_TARGET_S, TRAINING_TARGET_S
 from hyst_benchmarks.loop import baseline_key
+from hyst_benchmarks.cores import TARGET_US as CORE_TARGET_US
 from hyst_common.console import console_main
 
 #: Issue 7's targets.
@@ -290,7 +291,7 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
     w("## 3. Core step cost (no ROS)")
     w("")
     w("`hyst_benchmarks.cores.measure()` (`hyst_bench_cores`): us per step, wall clock; "
-      "pair = plant + controller, target 20 us.")
+      f"pair = plant + controller, target {CORE_TARGET_US:g} us (issue 18).")
     w("")
     w("```")
     w(out["cores_table"])
