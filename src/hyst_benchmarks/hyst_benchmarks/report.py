@@ -41,9 +41,10 @@ from hyst_benchmarks.loop import baseline_key
 from hyst_benchmarks.cores import TARGET_US as CORE_TARGET_US
 from hyst_common.console import console_main
 
-#: Issue 7's targets.
+#: Issue 7's targets; the lockstep ratios are issue 18's (process and composed alike: of the
+#: ping-pong of the same hot path, and a composed run faster than real time).
 TARGET_PROCESS_RATIO = 0.90
-TARGET_COMPOSED_STEPS_PER_S = 10_000.0
+TARGET_COMPOSED_RATIO = 0.90
 TARGET_RECORDER_MSG_PER_S = 20_000.0
 TARGET_OVERRUN_FRACTION = 0.001
 TARGET_SWEEP_S = SWEEP_TARGET_S
@@ -134,6 +135,9 @@ def run_all(quick: bool, log=print) -> dict[str, Any]:
                 out["loop"].append(asdict(loop.lockstep(scenario, dt, launch, ex, steps)))
     out["flow_control"] = loop.flow_control_cost(*loop.RELUCTANCE, steps=steps,
                                                  rounds=1 if quick else 3, log=log)
+    log("MCAP writers ...")
+    from hyst_benchmarks import mcap_writer
+    out["mcap_writer"] = mcap_writer.measure(5000 if quick else 20000, 3 if quick else 5)
     log("core step costs ...")
     from hyst_benchmarks import cores
     out["cores"] = cores.measure(steps=500 if quick else 2000, repeats=1 if quick else 3,
@@ -247,7 +251,8 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
       "Ratio: to the reliable ping-pong of the same hot path in section 1 (process: two "
       "processes, `wait_set`; composed: one process, the same executor). Targets: "
       f"cross-process >= {TARGET_PROCESS_RATIO:.0%} of the ping-pong, composed >= "
-      f"{TARGET_COMPOSED_STEPS_PER_S:,.0f} steps/s. In process mode the recorder process "
+      f"{TARGET_COMPOSED_RATIO:.0%} of it and faster than real time (issue 18). In process "
+      "mode the recorder process "
       "always uses the SingleThreadedExecutor (see the notes).")
     w("")
     w("| scenario | sampling | launch | executor | steps | steps/s | real-time factor | "
@@ -263,11 +268,33 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
         elif r["launch"] == "process":
             ok = None if math.isnan(ratio) else ratio >= TARGET_PROCESS_RATIO
         else:
-            ok = rate >= TARGET_COMPOSED_STEPS_PER_S
+            ok = None if math.isnan(ratio) else (ratio >= TARGET_COMPOSED_RATIO
+                                                 and r["real_time_factor"] >= 1.0)
         w(f"| {r['scenario']} | {r['sample_time_s'] * 1e3:g} ms | {r['launch']} | "
           f"{r['executor']} | {r['steps']} | {_f(rate)} | {_f(r['real_time_factor'], '.2f')} | "
           f"{_f(ratio, '.2f')} | {_met(ok)}{' (' + r['error'] + ')' if r['error'] else ''} |")
     w("")
+
+    mw = out.get("mcap_writer")
+    composed = [r["steps_per_s"] for r in out["loop"]
+                if r["launch"] == "composed" and not math.isnan(r["steps_per_s"])]
+    if mw and composed:
+        from hyst_benchmarks.mcap_writer import KEEP_THRESHOLD, loop_share
+        fastest = max(composed)
+        share = loop_share(mw, fastest)
+        verdict = ("keep it" if share > KEEP_THRESHOLD else
+                   "below the threshold: the recorder should use `mcap.writer.Writer`")
+        w("The recorder's own MCAP writer (`hyst_recorder.bag.mcap_file.McapFileWriter`) "
+          "against the `mcap` package's `Writer`, the same file layout, the messages of "
+          f"{mw['steps']:,} bench steps ({mw['messages_per_step']} per step) with the "
+          "recorder's chunk size and zstd, CPU time, median of "
+          f"{mw['repeats']} alternating repeats (`python -m hyst_benchmarks.mcap_writer`): "
+          f"{mw['own_us_per_step']:.1f} us against {mw['mcap_us_per_step']:.1f} us per step. "
+          f"At the fastest composed rate above ({_f(fastest)} steps/s) the own writer raises "
+          f"the composed loop rate by {100 * share:.1f} % (issue 18 keeps a project copy of "
+          f"a library's job above {100 * KEEP_THRESHOLD:.0f} %): {verdict}. The bag reader's "
+          "own scan (`hyst_recorder.bag.stream.McapScan`) is not in the loop.")
+        w("")
 
     fc = out.get("flow_control")
     if fc:
