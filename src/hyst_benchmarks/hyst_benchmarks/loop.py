@@ -108,6 +108,8 @@ class WallclockResult:
         scheduled (``hyst_plant: ...; hyst_controller: ...``, from their statuses).
     missed_fraction : float
         ``missed_commands / ticks``.
+    launch : str
+        ``process`` or ``composed``.
     """
 
     scenario: str
@@ -121,6 +123,7 @@ class WallclockResult:
     error: str = ""
     scheduling: str = ""
     missed_fraction: float = float("nan")
+    launch: str = "process"
 
 
 def _run(scenario: str, args: list[str], timeout_s: float) -> tuple[dict, Path, str]:
@@ -185,7 +188,8 @@ def wallclock(scenario: str, sample_time_s: float, duration_s: float, launch: st
     rate = 1.0 / sample_time_s
     try:
         if not (bag / "metadata.yaml").exists():
-            return WallclockResult(scenario, rate, duration_s, "failed", 0, error=err)
+            return WallclockResult(scenario, rate, duration_s, "failed", 0, error=err,
+                                   launch=launch)
         st = final_statuses(bag)
     finally:
         shutil.rmtree(bag.parent, ignore_errors=True)
@@ -207,7 +211,8 @@ def wallclock(scenario: str, sample_time_s: float, duration_s: float, launch: st
     return WallclockResult(scenario, rate, duration_s, state, ticks, p, c,
                            p.get("overruns", 0) / ticks if ticks else float("nan"),
                            err if state != "finished" else "", sched,
-                           p.get("missed_commands", 0) / ticks if ticks else float("nan"))
+                           p.get("missed_commands", 0) / ticks if ticks else float("nan"),
+                           launch)
 
 
 #: The plant without flow control (the baseline of :func:`flow_control_cost`).
@@ -260,7 +265,8 @@ def wallclock_table(results: list[dict]) -> str:
     for r in results:
         p, c = r["plant"], r["controller"]
         lines += [
-            f"{r['scenario']} at {r['rate_hz']:g} Hz for {r['duration_s']:g} s: {r['state']}, "
+            f"{r['scenario']} ({r.get('launch', 'process')}) at {r['rate_hz']:g} Hz for "
+            f"{r['duration_s']:g} s: {r['state']}, "
             f"{r['ticks']} ticks" + (f" ({r['error']})" if r["error"] else ""),
             f"  achieved period   mean {us(p, 'period_mean_s')}  min {us(p, 'period_min_s')}  "
             f"max {us(p, 'period_max_s')} us (nominal {1e6 / r['rate_hz']:.1f})",

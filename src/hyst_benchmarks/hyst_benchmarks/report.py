@@ -137,7 +137,7 @@ def run_all(quick: bool, log=print) -> dict[str, Any]:
                                                  rounds=1 if quick else 3, log=log)
     log("MCAP writers ...")
     from hyst_benchmarks import mcap_writer
-    out["mcap_writer"] = mcap_writer.measure(5000 if quick else 20000, 3 if quick else 5)
+    out["mcap_writer"] = mcap_writer.measure(5000 if quick else 20000, 3)
     log("core step costs ...")
     from hyst_benchmarks import cores
     out["cores"] = cores.measure(steps=500 if quick else 2000, repeats=1 if quick else 3,
@@ -150,7 +150,9 @@ def run_all(quick: bool, log=print) -> dict[str, Any]:
     out["wallclock"] = [
         asdict(loop.wallclock(loop.RELUCTANCE[0], loop.RELUCTANCE[1], 3.0 if quick else 60.0)),
         asdict(loop.wallclock(loop.LATM[0], loop.LATM[1], 2.0 if quick else 20.0)),
-    ]
+    ] + [asdict(loop.wallclock(scenario, dt, 3.0 if quick else 60.0, launch="composed",
+                               executor="events"))
+         for scenario, dt in (loop.RELUCTANCE, loop.LATM)]
     out["latest"] = latest_results()
     return out
 
@@ -351,22 +353,31 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
     # -- wall clock
     w("## 5. Wall-clock mode")
     w("")
-    w("`hyst_experiment <scenario> --clock wallclock` (three processes); the plant's and the "
+    w("`hyst_experiment <scenario> --clock wallclock` (process: three processes; composed: "
+      "the nodes separate in one process on the EventsExecutor, as a component container "
+      "runs them); the plant's and the "
       "controller's final `/diagnostics` statuses in the bag (`TickTimes` of the plant node). "
       "Jitter: tick start minus its scheduled time; execution: the plant's tick (apply, "
       "integrate, publish) and the controller's step (control law, publish). Overrun: a tick "
       f"that ends more than one period late. Target: < {TARGET_OVERRUN_FRACTION:.1%} overruns "
-      "at 2 kHz over 60 s on an idle machine.")
+      "at 2 kHz over 60 s on an idle machine; composed (issue 18): < "
+      f"{TARGET_OVERRUN_FRACTION:.1%} overruns and missed commands at 2 kHz and 10 kHz over "
+      "60 s on an idle machine.")
     w("")
-    w("| scenario | rate | run | state | ticks | period mean (min, max) [us] | jitter p50 / p99 / "
+    w("| scenario | launch | rate | run | state | ticks | period mean (min, max) [us] | "
+      "jitter p50 / p99 / "
       "max [us] | plant tick min / mean / max [us] | controller step min / mean / max [us] | "
       "overruns | missed commands | target |")
-    w("| --- | ---: | ---: | --- | ---: | --- | --- | --- | --- | ---: | ---: | --- |")
+    w("| --- | --- | ---: | ---: | --- | ---: | --- | --- | --- | --- | ---: | ---: | --- |")
     for r in out["wallclock"]:
         p, c = r["plant"], r["controller"]
-        ok = (r["overrun_fraction"] < TARGET_OVERRUN_FRACTION
-              if r["rate_hz"] == 2000 and r["ticks"] else None)
-        w(f"| {r['scenario']} | {r['rate_hz']:.0f} Hz | {r['duration_s']:g} s | {r['state']} | "
+        launch = r.get("launch", "process")
+        ok = None
+        if r["ticks"] and launch == "composed":
+            ok = max(r["overrun_fraction"], r["missed_fraction"]) < TARGET_OVERRUN_FRACTION
+        elif r["ticks"] and r["rate_hz"] == 2000:
+            ok = r["overrun_fraction"] < TARGET_OVERRUN_FRACTION
+        w(f"| {r['scenario']} | {launch} | {r['rate_hz']:.0f} Hz | {r['duration_s']:g} s | {r['state']} | "
           f"{r['ticks']} | {_us(p.get('period_mean_s'))} ({_us(p.get('period_min_s'))}, "
           f"{_us(p.get('period_max_s'))}) | {_us(p.get('jitter_p50_s'))} / "
           f"{_us(p.get('jitter_p99_s'))} / {_us(p.get('jitter_max_s'))} | "
@@ -382,7 +393,8 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
     w("")
     for r in out["wallclock"]:
         p = r["plant"]
-        w(f"- {r['scenario']} at {r['rate_hz']:.0f} Hz: round trip mean / p99 / max "
+        w(f"- {r['scenario']} ({r.get('launch', 'process')}) at {r['rate_hz']:.0f} Hz: "
+          "round trip mean / p99 / max "
           f"{_us(p.get('rtt_mean_s'))} / {_us(p.get('rtt_p99_s'))} / {_us(p.get('rtt_max_s'))}"
           f" us; {r.get('scheduling') or 'scheduling not reported'}")
     w("")
