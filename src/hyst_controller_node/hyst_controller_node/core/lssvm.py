@@ -407,7 +407,8 @@ def load_lssvm_model(path: str | Path) -> LssvmInverseModel:
                              float(data["u_scale"][0]))
 
 
-__all__ = ["stops_advance", "rbf_row_predict", "move_features", "LSSVM_MODEL_FORMAT", "LSSVM_MODEL_VERSION", "PAPER_STOP_OPERATORS",
+__all__ = ["stops_advance", "rbf_row_predict", "move_features", "LSSVM_MODEL_FORMAT",
+           "LSSVM_MODEL_VERSION", "PAPER_STOP_OPERATORS",
            "stop_thresholds", "stop_sequence", "StopMemory", "sq_distances",
            "rbf_kernel", "lssvm_solve", "lssvm_fit", "lssvm_predict", "LssvmInverseModel",
            "lssvm_features", "lssvm_inverse_sequence", "LssvmInverse", "save_lssvm_model",
