@@ -17,7 +17,8 @@ from sensor_msgs.msg import JointState
 
 from hyst_recorder.bag import BagWriter, TopicInfo, iter_raw_messages, read_channel_vectors
 from hyst_recorder.bag.info import metadata_problems, scan_bag
-from hyst_recorder.bag.reader import _decode_each, joint_state_layout, read_metadata
+from hyst_common.joint_state_cdr import joint_state_layout
+from hyst_recorder.bag.reader import _decode_each, read_metadata
 from hyst_recorder.bag.repair import needs_repair, repair_bag
 from hyst_recorder.tools import bag_info
 from hyst_common import topics

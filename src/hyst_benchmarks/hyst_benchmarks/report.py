@@ -40,13 +40,15 @@ import timeit
 
 from hyst_benchmarks.latm import SWEEP_TARGET_S, TRAINING_TARGET_S
 from hyst_benchmarks.loop import baseline_key
+from hyst_benchmarks.cores import TARGET_US as CORE_TARGET_US
 from hyst_common.console import console_main
 from hyst_experiments.scenarios import bags_root
 from hyst_identification.identify import NN_FILE, default_models_dir
 
-#: Issue 7's targets.
+#: Issue 7's targets; the lockstep ratios are issue 18's (process and composed alike: of the
+#: ping-pong of the same hot path, and a composed run faster than real time).
 TARGET_PROCESS_RATIO = 0.90
-TARGET_COMPOSED_STEPS_PER_S = 10_000.0
+TARGET_COMPOSED_RATIO = 0.90
 TARGET_RECORDER_MSG_PER_S = 20_000.0
 TARGET_OVERRUN_FRACTION = 0.001
 TARGET_SWEEP_S = SWEEP_TARGET_S
@@ -136,6 +138,9 @@ def run_all(quick: bool, log=print) -> dict[str, Any]:
                 out["loop"].append(asdict(loop.lockstep(scenario, dt, launch, ex, steps)))
     out["flow_control"] = loop.flow_control_cost(*loop.RELUCTANCE, steps=steps,
                                                  rounds=1 if quick else 3, log=log)
+    log("MCAP writers ...")
+    from hyst_benchmarks import mcap_writer
+    out["mcap_writer"] = mcap_writer.measure(5000 if quick else 20000, 3)
     log("core step costs ...")
     # heavy import: rclpy and the ROS messages, only when used (imports without them)
     from hyst_benchmarks import cores
@@ -149,7 +154,9 @@ def run_all(quick: bool, log=print) -> dict[str, Any]:
     out["wallclock"] = [
         asdict(loop.wallclock(loop.RELUCTANCE[0], loop.RELUCTANCE[1], 3.0 if quick else 60.0)),
         asdict(loop.wallclock(loop.LATM[0], loop.LATM[1], 2.0 if quick else 20.0)),
-    ]
+    ] + [asdict(loop.wallclock(scenario, dt, 3.0 if quick else 60.0, launch="composed",
+                               executor="events"))
+         for scenario, dt in (loop.RELUCTANCE, loop.LATM)]
     log("study engine overhead (the LATM matrix, direct and on Dask) ...")
     from hyst_benchmarks import study_engine
     out["study_engine"] = study_engine.measure(quick)
@@ -248,7 +255,8 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
       "Ratio: to the reliable ping-pong of the same hot path in section 1 (process: two "
       "processes, `wait_set`; composed: one process, the same executor). Targets: "
       f"cross-process >= {TARGET_PROCESS_RATIO:.0%} of the ping-pong, composed >= "
-      f"{TARGET_COMPOSED_STEPS_PER_S:,.0f} steps/s. In process mode the recorder process "
+      f"{TARGET_COMPOSED_RATIO:.0%} of it and faster than real time (issue 18). In process "
+      "mode the recorder process "
       "always uses the SingleThreadedExecutor (see the notes).")
     w("")
     w("| scenario | sampling | launch | executor | steps | steps/s | real-time factor | "
@@ -264,11 +272,33 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
         elif r["launch"] == "process":
             ok = None if math.isnan(ratio) else ratio >= TARGET_PROCESS_RATIO
         else:
-            ok = rate >= TARGET_COMPOSED_STEPS_PER_S
+            ok = None if math.isnan(ratio) else (ratio >= TARGET_COMPOSED_RATIO
+                                                 and r["real_time_factor"] >= 1.0)
         w(f"| {r['scenario']} | {r['sample_time_s'] * 1e3:g} ms | {r['launch']} | "
           f"{r['executor']} | {r['steps']} | {_f(rate)} | {_f(r['real_time_factor'], '.2f')} | "
           f"{_f(ratio, '.2f')} | {_met(ok)}{' (' + r['error'] + ')' if r['error'] else ''} |")
     w("")
+
+    mw = out.get("mcap_writer")
+    composed = [r["steps_per_s"] for r in out["loop"]
+                if r["launch"] == "composed" and not math.isnan(r["steps_per_s"])]
+    if mw and composed:
+        from hyst_benchmarks.mcap_writer import KEEP_THRESHOLD, loop_share
+        fastest = max(composed)
+        share = loop_share(mw, fastest)
+        verdict = ("keep it" if share > KEEP_THRESHOLD else
+                   "below the threshold: the recorder should use `mcap.writer.Writer`")
+        w("The recorder's own MCAP writer (`hyst_recorder.bag.mcap_file.McapFileWriter`) "
+          "against the `mcap` package's `Writer`, the same file layout, the messages of "
+          f"{mw['steps']:,} bench steps ({mw['messages_per_step']} per step) with the "
+          "recorder's chunk size and zstd, CPU time, median of "
+          f"{mw['repeats']} alternating repeats (`python -m hyst_benchmarks.mcap_writer`): "
+          f"{mw['own_us_per_step']:.1f} us against {mw['mcap_us_per_step']:.1f} us per step. "
+          f"At the fastest composed rate above ({_f(fastest)} steps/s) the own writer raises "
+          f"the composed loop rate by {100 * share:.1f} % (issue 18 keeps a project copy of "
+          f"a library's job above {100 * KEEP_THRESHOLD:.0f} %): {verdict}. The bag reader's "
+          "own scan (`hyst_recorder.bag.stream.McapScan`) is not in the loop.")
+        w("")
 
     fc = out.get("flow_control")
     if fc:
@@ -292,7 +322,7 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
     w("## 3. Core step cost (no ROS)")
     w("")
     w("`hyst_benchmarks.cores.measure()` (`hyst_benchmark_cores`): us per step, wall clock; "
-      "pair = plant + controller, target 20 us.")
+      f"pair = plant + controller, target {CORE_TARGET_US:g} us (issue 18).")
     w("")
     w("```")
     w(out["cores_table"])
@@ -325,22 +355,31 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
     # -- wall clock
     w("## 5. Wall-clock mode")
     w("")
-    w("`hyst_experiment <scenario> --clock wallclock` (three processes); the plant's and the "
+    w("`hyst_experiment <scenario> --clock wallclock` (process: three processes; composed: "
+      "the nodes separate in one process on the EventsExecutor, as a component container "
+      "runs them); the plant's and the "
       "controller's final `/diagnostics` statuses in the bag (`hyst_plant_node.wallclock.TickTimes`). "
       "Jitter: tick start minus its scheduled time; execution: the plant's tick (apply, "
       "integrate, publish) and the controller's step (control law, publish). Overrun: a tick "
       f"that ends more than one period late. Target: < {TARGET_OVERRUN_FRACTION:.1%} overruns "
-      "at 2 kHz over 60 s on an idle machine.")
+      "at 2 kHz over 60 s on an idle machine; composed (issue 18): < "
+      f"{TARGET_OVERRUN_FRACTION:.1%} overruns and missed commands at 2 kHz and 10 kHz over "
+      "60 s on an idle machine.")
     w("")
-    w("| scenario | rate | run | state | ticks | period mean (min, max) [us] | jitter p50 / p99 / "
+    w("| scenario | launch | rate | run | state | ticks | period mean (min, max) [us] | "
+      "jitter p50 / p99 / "
       "max [us] | plant tick min / mean / max [us] | controller step min / mean / max [us] | "
       "overruns | missed commands | target |")
-    w("| --- | ---: | ---: | --- | ---: | --- | --- | --- | --- | ---: | ---: | --- |")
+    w("| --- | --- | ---: | ---: | --- | ---: | --- | --- | --- | --- | ---: | ---: | --- |")
     for r in out["wallclock"]:
         p, c = r["plant"], r["controller"]
-        ok = (r["overrun_fraction"] < TARGET_OVERRUN_FRACTION
-              if r["rate_hz"] == 2000 and r["ticks"] else None)
-        w(f"| {r['scenario']} | {r['rate_hz']:.0f} Hz | {r['duration_s']:g} s | {r['state']} | "
+        launch = r.get("launch", "process")
+        ok = None
+        if r["ticks"] and launch == "composed":
+            ok = max(r["overrun_fraction"], r["missed_fraction"]) < TARGET_OVERRUN_FRACTION
+        elif r["ticks"] and r["rate_hz"] == 2000:
+            ok = r["overrun_fraction"] < TARGET_OVERRUN_FRACTION
+        w(f"| {r['scenario']} | {launch} | {r['rate_hz']:.0f} Hz | {r['duration_s']:g} s | {r['state']} | "
           f"{r['ticks']} | {_us(p.get('period_mean_s'))} ({_us(p.get('period_min_s'))}, "
           f"{_us(p.get('period_max_s'))}) | {_us(p.get('jitter_p50_s'))} / "
           f"{_us(p.get('jitter_p99_s'))} / {_us(p.get('jitter_max_s'))} | "
@@ -356,7 +395,8 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
     w("")
     for r in out["wallclock"]:
         p = r["plant"]
-        w(f"- {r['scenario']} at {r['rate_hz']:.0f} Hz: round trip mean / p99 / max "
+        w(f"- {r['scenario']} ({r.get('launch', 'process')}) at {r['rate_hz']:.0f} Hz: "
+          "round trip mean / p99 / max "
           f"{_us(p.get('rtt_mean_s'))} / {_us(p.get('rtt_p99_s'))} / {_us(p.get('rtt_max_s'))}"
           f" us; {r.get('scheduling') or 'scheduling not reported'}")
     w("")
