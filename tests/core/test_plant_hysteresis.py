@@ -1,4 +1,4 @@
-"""Hysteresis operators of the hysteretic stage: invariants of PI, Bouc-Wen, backlash sum."""
+"""Hysteresis operators of the hysteretic stage: invariants of PI, Bouc-Wen, backlash sum, Preisach."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from hyst_common.params import ParameterError
 from hyst_plant_node.core.backlash import play_sequence
 from hyst_plant_node.core.hysteresis import (BACKLASH_SUM, BOUC_WEN, HYSTERESIS_MODELS,
-                                             PRANDTL_ISHLINSKII, HysteresisParams,
+                                             PRANDTL_ISHLINSKII, PREISACH, HysteresisParams,
                                              hysteresis_sequence)
 from hyst_plant_node.core.hysteresis.backlash_sum import (BacklashSumParams, backlash_sum_sequence,
                                                           backlash_widths)
@@ -18,7 +18,8 @@ from hyst_plant_node.core.hysteresis.bouc_wen import BoucWenParams, bouc_wen_seq
 from hyst_plant_node.core.hysteresis.prandtl_ishlinskii import (PrandtlIshlinskiiParams,
                                                                 pi_sequence)
 
-RANGE = {PRANDTL_ISHLINSKII: (-20.0, 120.0), BOUC_WEN: (-20.0, 120.0), BACKLASH_SUM: (-1.0, 1.0)}
+RANGE = {PRANDTL_ISHLINSKII: (-20.0, 120.0), BOUC_WEN: (-20.0, 120.0), BACKLASH_SUM: (-1.0, 1.0),
+         PREISACH: (-20.0, 120.0)}
 
 
 def _cycles(lo: float, hi: float, n: int = 3, per: int = 400) -> np.ndarray:

@@ -101,7 +101,7 @@ def test_amplifier_lag_and_range_checks():
     with pytest.raises(ParameterError, match="command_min_v"):
         StageAmplifierParams(command_min_v=10.0, command_max_v=5.0)
     with pytest.raises(ParameterError, match="hysteresis.model"):
-        build(HystereticStageParams, {"hysteresis.model": "preisach"})
+        build(HystereticStageParams, {"hysteresis.model": "no_such_model"})
 
 
 def test_gain_scaling():

@@ -1,7 +1,8 @@
 """Rate-independent hysteresis operators, selectable as the core of a plant (no rclpy).
 
-Three models, each a frozen parameter set plus state-passing functions
-(state in, state out; the state is a tuple of floats):
+Four models, each a frozen parameter set plus state-passing functions
+(state in, state out; the state is a tuple of floats, a float array for the
+Preisach model):
 
 :mod:`.prandtl_ishlinskii`
     weighted sum of play operators (``prandtl_ishlinskii``);
@@ -12,7 +13,7 @@ Three models, each a frozen parameter set plus state-passing functions
     hysteretic-operator paper (``backlash_sum``).
 
 :class:`HysteresisParams` selects one by name (parameter ``model``) and holds
-the parameters of all three; :func:`hysteresis_initial_state`,
+the parameters of all four; :func:`hysteresis_initial_state`,
 :func:`hysteresis_advance` and :func:`hysteresis_output` dispatch on it. All
 of them take the input in the unit of the amplifier output (V) and return an
 output in the same unit; every model is exact for an input that is monotone
@@ -31,12 +32,14 @@ from .backlash_sum import (BacklashSumParams, backlash_half_widths, backlash_sum
 from .bouc_wen import BoucWenParams, bouc_wen_advance, bouc_wen_initial_state, bouc_wen_output
 from .prandtl_ishlinskii import (PrandtlIshlinskiiParams, pi_advance, pi_initial_state,
                                  pi_output)
+from .preisach import PreisachParams, preisach_advance, preisach_initial_state, preisach_output
 
 PRANDTL_ISHLINSKII = "prandtl_ishlinskii"
 BOUC_WEN = "bouc_wen"
 BACKLASH_SUM = "backlash_sum"
+PREISACH = "preisach"
 #: The selectable models, by name.
-HYSTERESIS_MODELS: tuple[str, ...] = (PRANDTL_ISHLINSKII, BOUC_WEN, BACKLASH_SUM)
+HYSTERESIS_MODELS: tuple[str, ...] = (PRANDTL_ISHLINSKII, BOUC_WEN, BACKLASH_SUM, PREISACH)
 
 
 @parameter_set
@@ -47,7 +50,7 @@ class HysteresisParams:
     ----------
     model : str
         One of :data:`HYSTERESIS_MODELS`.
-    prandtl_ishlinskii, bouc_wen, backlash_sum
+    prandtl_ishlinskii, bouc_wen, backlash_sum, preisach
         Parameters of each model (only the selected one is used).
     """
 
@@ -55,6 +58,7 @@ class HysteresisParams:
     prandtl_ishlinskii: PrandtlIshlinskiiParams = group(PrandtlIshlinskiiParams)
     bouc_wen: BoucWenParams = group(BoucWenParams)
     backlash_sum: BacklashSumParams = group(BacklashSumParams)
+    preisach: PreisachParams = group(PreisachParams)
 
 
 def hysteresis_initial_state(p: HysteresisParams, x0: float = 0.0) -> tuple[float, ...]:
@@ -71,6 +75,8 @@ def hysteresis_initial_state(p: HysteresisParams, x0: float = 0.0) -> tuple[floa
         return pi_initial_state(p.prandtl_ishlinskii, x0)
     if p.model == BOUC_WEN:
         return bouc_wen_initial_state(p.bouc_wen, x0)
+    if p.model == PREISACH:
+        return preisach_initial_state(p.preisach, x0)
     return backlash_sum_initial_state(p.backlash_sum)
 
 
@@ -91,6 +97,8 @@ def hysteresis_advance(state: tuple[float, ...], x: float,
         return pi_advance(state, x, p.prandtl_ishlinskii)
     if p.model == BOUC_WEN:
         return bouc_wen_advance(state, x, p.bouc_wen)
+    if p.model == PREISACH:
+        return preisach_advance(state, x, p.preisach)
     return backlash_sum_advance(state, x, backlash_half_widths(p.backlash_sum))
 
 
@@ -100,6 +108,8 @@ def hysteresis_output(state: tuple[float, ...], p: HysteresisParams) -> float:
         return pi_output(state, p.prandtl_ishlinskii)
     if p.model == BOUC_WEN:
         return bouc_wen_output(state, p.bouc_wen)
+    if p.model == PREISACH:
+        return preisach_output(state, p.preisach)
     return backlash_sum_output(state, p.backlash_sum)
 
 
@@ -123,7 +133,8 @@ def hysteresis_sequence(x: np.ndarray, p: HysteresisParams, x0: float = 0.0) -> 
     return out
 
 
-__all__ = ["PRANDTL_ISHLINSKII", "BOUC_WEN", "BACKLASH_SUM", "HYSTERESIS_MODELS",
-           "HysteresisParams", "PrandtlIshlinskiiParams", "BoucWenParams", "BacklashSumParams",
+__all__ = ["PRANDTL_ISHLINSKII", "BOUC_WEN", "BACKLASH_SUM", "PREISACH",
+           "HYSTERESIS_MODELS", "HysteresisParams", "PrandtlIshlinskiiParams", "BoucWenParams",
+           "BacklashSumParams", "PreisachParams",
            "hysteresis_initial_state", "hysteresis_advance", "hysteresis_output",
            "hysteresis_sequence"]
