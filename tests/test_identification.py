@@ -18,7 +18,7 @@ from hyst_controller_node.core.nn_inverse import (load_nn_model, nn_feature_sequ
                                                   nn_network_features, nn_predict,
                                                   save_nn_model)
 from hyst_plant_node.core.backlash import play_sequence
-from hyst_plant_node.core.jiles_atherton import JilesAthertonParams, ja_sequence
+from hyst_plant_node.core.hysteresis.jiles_atherton import JilesAthertonParams, ja_sequence
 
 TRUTH = JilesAthertonParams()
 

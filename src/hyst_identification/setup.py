@@ -18,6 +18,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'hyst_calibrate_truth = hyst_identification.calibrate_truth:main',
             'hyst_characterise = hyst_identification.characterise:main',
             'hyst_identify = hyst_identification.identify:main',
             'hyst_identify_lssvm = hyst_identification.lssvm_fit:main',

@@ -19,7 +19,7 @@ from hyst_controller_node.core.pi_feedforward import (LATM_PI_INTERNAL_CHANNELS,
                                                       LatmReferenceParams, latm_reference)
 from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_common.params import build
-from hyst_plant_node.core.jiles_atherton import JilesAthertonParams, ja_sequence
+from hyst_plant_node.core.hysteresis.jiles_atherton import JilesAthertonParams, ja_sequence
 
 TRUTH = JilesAthertonParams()
 TRUTH_MODEL = JaInverseModel(TRUTH.ms, TRUTH.a, TRUTH.k, TRUTH.c, TRUTH.alpha, TRUTH.ki,

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hyst_common.params import ParameterError
-from hyst_plant_node.core.jiles_atherton import (SERIES_LIMIT, JilesAthertonParams, ja_advance,
+from hyst_plant_node.core.hysteresis.jiles_atherton import (SERIES_LIMIT, JilesAthertonParams, ja_advance,
                                                  ja_sequence, ja_slope, langevin,
                                                  langevin_derivative)
 
@@ -116,7 +116,7 @@ def test_parameter_rules_name_the_parameters():
 
 def test_ja_as_the_reluctance_core_hysteresis():
     from hyst_common.params import build
-    from hyst_plant_node.core.jiles_atherton import JaCoreParams
+    from hyst_plant_node.core.hysteresis.jiles_atherton import JaCoreParams
     from hyst_plant_node.core.plant import ReluctancePlantParams
     from hyst_plant_node.core.simulator import PlantSimulator
 

@@ -11,7 +11,7 @@ import pytest
 from scipy.special import lambertw, wrightomega
 
 from hyst_common.params import ParameterError, build
-from hyst_plant_node.core.lambert_w import (DIRECTION, R0, Y0, Y_LAST, LambertWParams,
+from hyst_plant_node.core.hysteresis.lambert_w import (DIRECTION, R0, Y0, Y_LAST, LambertWParams,
                                             lambert_w_advance, lambert_w_initial_state,
                                             lambert_w_step)
 

@@ -8,7 +8,8 @@ import pytest
 from hyst_common.params import ParameterError, build
 from hyst_common.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
 from hyst_plant_node.core.backlash import play, play_sequence
-from hyst_plant_node.core.jiles_atherton import ja_sequence
+from hyst_plant_node.core.hysteresis.jiles_atherton import ja_sequence
+from hyst_plant_node.core.hysteresis.preisach import preisach_sequence
 from hyst_plant_node.core.latm import LatmPlantParams, LatmSimulator
 from hyst_plant_node.core.registry import PLANT_MODELS
 
@@ -67,8 +68,9 @@ def test_channels_defaults_and_registry():
         build(LatmPlantParams, {"backlash.width_a": 2.0})
 
 
-def test_chain_amplifier_backlash_ja_and_sensors():
-    sim = make(**{"backlash.width_a": 0.03})
+@pytest.mark.parametrize("model", ["ja", "preisach"])
+def test_chain_amplifier_backlash_core_and_sensors(model):
+    sim = make(**{"backlash.width_a": 0.03, "hysteresis.model": model})
     t = np.arange(15000) * 1e-4
     volts = 0.4 * np.sin(2 * math.pi * t) / GAIN
     y, z = run(sim, volts)
@@ -76,8 +78,12 @@ def test_chain_amplifier_backlash_ja_and_sensors():
     # amplifier: 10 kHz lag, one sample of delay; the current follows g*u closely
     np.testing.assert_allclose(i_a[2:], GAIN * volts[:-2], atol=2e-3 * 0.4)
     assert np.all(np.abs(i_a - i_m) <= 0.015 + 1e-15)  # the backlash band
-    # JA on the motor current, exactly as the core computes it
-    theta_eq, h, m = ja_sequence(i_m, sim.params.ja)
+    # the core on the motor current, exactly as the core computes it
+    if model == "ja":
+        theta_eq, _, _ = ja_sequence(i_m, sim.params.hysteresis.ja)
+    else:
+        theta_eq = preisach_sequence(i_m, sim.params.hysteresis.preisach)
+        assert "preisach_state" in sim.truth_channels
     np.testing.assert_allclose(column(sim, z, "equilibrium_angle"), theta_eq, atol=1e-12)
     # encoder: whole counts of 2 pi / 6000, within half a count of the true angle
     q = 2 * math.pi / 6000
@@ -142,7 +148,7 @@ def test_loop_is_rate_independent_below_10_hz():
 # -- the compiled RK4 is the reference arithmetic, bit for bit ------------------
 def _reference_advance(h0, m0, h1, p):
     """RK4 through ja_slope, as the model is written in its docstring."""
-    from hyst_plant_node.core.jiles_atherton import ja_slope
+    from hyst_plant_node.core.hysteresis.jiles_atherton import ja_slope
 
     dh = h1 - h0
     if dh == 0.0:
@@ -161,7 +167,7 @@ def _reference_advance(h0, m0, h1, p):
 
 
 def test_the_compiled_rk4_is_the_reference_arithmetic_bit_for_bit():
-    from hyst_plant_node.core.jiles_atherton import JilesAthertonParams, ja_advance
+    from hyst_plant_node.core.hysteresis.jiles_atherton import JilesAthertonParams, ja_advance
 
     p = JilesAthertonParams()
     rng = np.random.default_rng(5)

@@ -117,7 +117,8 @@ def test_latm_characterisation_bags_plot_with_their_plants_channels(runs, tmp_pa
         "latm_loop.png"}
     figs = _drawn([bag])
     loop = figs["hysteresis_loop.png"].axes[0]
-    assert (loop.get_xlabel(), loop.get_ylabel()) == ("field_h [kA/m]", "magnetisation_m [MA/m]")
+    assert (loop.get_xlabel(), loop.get_ylabel()) == ("motor_current [mA]",
+                                                      "equilibrium_angle [mrad]")
     assert figs["reference_output.png"].axes[0].get_ylabel() == "reference and output [mrad]"
     assert {a.get_title() for a in figs["internals.png"].axes} == {
         "ref_current [mA]", "ref_amplitude [mA]", "voltage [V]"}
@@ -208,7 +209,7 @@ PUBLISHED_CHANNELS = (
     plant.STAGE_SENSOR_CHANNELS + plant.STAGE_COMMAND_CHANNELS + plant.STAGE_TRUTH_CHANNELS
     + plant.FIXED_TARGET_SENSOR_CHANNELS + plant.FIXED_TARGET_COMMAND_CHANNELS
     + plant.FIXED_TARGET_TRUTH_CHANNELS + latm.LATM_SENSOR_CHANNELS
-    + latm.LATM_COMMAND_CHANNELS + latm.LATM_TRUTH_CHANNELS
+    + latm.LATM_COMMAND_CHANNELS + latm.LATM_TRUTH_CHANNELS + latm.LATM_PREISACH_TRUTH_CHANNELS
     + hysteretic_stage.STAGE_SENSOR_CHANNELS + hysteretic_stage.STAGE_COMMAND_CHANNELS
     + hysteretic_stage.STAGE_TRUTH_CHANNELS + stage_controller.STAGE_INTERNAL_CHANNELS
     + force_controller.FORCE_INTERNAL_CHANNELS + latm_open_loop.OPEN_LOOP_INTERNAL_CHANNELS

@@ -16,7 +16,14 @@ Matrix (the paper's section 4):
   over the steps;
 * at every dispersion 0-50 mA in 5 mA steps, for the JA and the NN
   feedforward, and on the held-out plants 12.5, 37.5 and 60 mA (never used
-  for the fit or the training).
+  for the fit or the training), on the default truth (``preisach``).
+
+Cross-class cases (issue 17): the sines at every dispersion once more for
+each compensator (``none``: the PI alone, ``ja``, ``nn``) on each LATM
+truth (:data:`TRUTHS`), each truth with the compensators identified on it
+(:data:`TRUTH_OVERRIDES`: the JA truth, the control case, keeps the model
+files identified on it before issue 17, ``latm_*_inverse_ja_truth.npz``);
+the cases of the main matrix are not run twice.
 
 The quick matrix (:data:`QUICK`: 0, 25 and 50 mA; 2.5 and 10 Hz, 1.6 s
 each; 1 Kp; held out 37.5 mA; steps of 0.2 s) is for tests. ``hyst_sweep``
@@ -38,6 +45,21 @@ DISPERSIONS_MA = tuple(float(d) for d in range(0, 55, 5))
 HELD_OUT_MA = (12.5, 37.5, 60.0)
 KP_FACTORS = (0.5, 1.0, 1.5)
 FEEDFORWARDS = ("ja", "nn")
+#: The LATM truths (``hyst_plant.hysteresis.model``); the first is the default.
+TRUTHS = ("preisach", "ja")
+#: Compensators of the cross-class table: the PI alone and the two feedforwards.
+CROSS_FEEDFORWARDS = ("none", "ja", "nn")
+#: The model class each compensator is built from (None: model-free).
+MODEL_CLASS = {"none": None, "ja": "ja", "nn": None}
+#: Overrides of each truth: its core, and the compensators identified on it.
+TRUTH_OVERRIDES = {
+    "preisach": ("hyst_plant.hysteresis.model=preisach",),
+    "ja": ("hyst_plant.hysteresis.model=ja",
+           "hyst_controller.ja_model_file=package://hyst_bringup/models/"
+           "latm_ja_inverse_ja_truth.npz",
+           "hyst_controller.nn_model_file=package://hyst_bringup/models/"
+           "latm_nn_inverse_ja_truth.npz"),
+}
 STEP_HOLD_S = 5.0
 #: Sine periods per amplitude per Hz of frequency (at least one): 8 s runs.
 SINE_PERIODS_PER_HZ = 2.0
@@ -65,6 +87,10 @@ class Case:
         Factor on Kp.
     held_out : bool
         Dispersion never seen in fitting or training.
+    truth : str
+        The plant's core hysteresis, one of :data:`TRUTHS`.
+    cross : bool
+        A case of the cross-class table only (not of the main matrix).
     """
 
     test: str
@@ -73,6 +99,8 @@ class Case:
     frequency_hz: float = 0.0
     kp_factor: float = 1.0
     held_out: bool = False
+    truth: str = TRUTHS[0]
+    cross: bool = False
 
 
 @dataclass(frozen=True)
@@ -96,7 +124,7 @@ def case_overrides(case: Case, timing: Timing,
     """Scenario name and ``--set`` overrides of a case."""
     sets = [f"hyst_plant.backlash.width_a={case.dispersion_ma * 1e-3!r}",
             f"hyst_controller.feedforward={case.feedforward}",
-            f"hyst_controller.pi.kp_factor={case.kp_factor!r}"]
+            f"hyst_controller.pi.kp_factor={case.kp_factor!r}", *TRUTH_OVERRIDES[case.truth]]
     if case.test == "sine":
         periods = max(1, round(timing.sine_periods_per_hz * case.frequency_hz))
         sets += [f"hyst_controller.reference.frequency_hz={case.frequency_hz!r}",
@@ -144,6 +172,12 @@ def matrix(quick: bool) -> tuple[list[Case], Timing]:
             for ff in FEEDFORWARDS:
                 cases += [Case("sine", ff, d, f, 1.0, held) for f in q["frequencies"]]
                 cases += [Case("steps", ff, d, 0.0, k, held) for k in q["kp_factors"]]
+    for truth in TRUTHS:
+        for ff in CROSS_FEEDFORWARDS:
+            if truth == TRUTHS[0] and ff in FEEDFORWARDS:
+                continue  # in the main matrix
+            cases += [Case("sine", ff, d, f, 1.0, False, truth, True)
+                      for d in q["dispersions"] for f in q["frequencies"]]
     return cases, Timing(q["step_hold_s"], q["sine_periods_per_hz"])
 
 
@@ -163,10 +197,12 @@ def run_matrix(cases: list[Case], timing: Timing, jobs: int, extra: list[str] = 
         work = [(cases[j], timing, list(extra)) for j in order]
         for done, (j, r) in enumerate(zip(order, pool.imap(_worker, work)), start=1):
             results[j] = r
-            bar.update(done, f"{r['test']} {r['feedforward']} {r['dispersion_ma']:g} mA")
+            bar.update(done, f"{r['test']} {r['feedforward']} {r['dispersion_ma']:g} mA "
+                             f"{r['truth']}")
     bar.close()
     return results
 
 
-__all__ = ["FREQUENCIES_HZ", "DISPERSIONS_MA", "HELD_OUT_MA", "KP_FACTORS", "Case", "Timing",
+__all__ = ["FREQUENCIES_HZ", "DISPERSIONS_MA", "HELD_OUT_MA", "KP_FACTORS", "TRUTHS",
+           "CROSS_FEEDFORWARDS", "MODEL_CLASS", "TRUTH_OVERRIDES", "Case", "Timing",
            "case_overrides", "run_case", "case_metrics", "matrix", "run_matrix"]

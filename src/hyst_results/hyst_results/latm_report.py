@@ -18,7 +18,12 @@ import numpy as np
 from hyst_identification.identify import JA_FILE, NN_FILE, default_models_dir
 from hyst_controller_node.core.ja_inverse import JA_MODEL_KEYS
 from hyst_controller_node.core.pi_feedforward import LatmPiParams
-from hyst_results.latm import Case, Timing, run_case
+from hyst_results.latm import (CROSS_FEEDFORWARDS, MODEL_CLASS, TRUTHS, Case, Timing,
+                               run_case)
+
+#: Names of the compensators and the truths in the cross-class table.
+COMPENSATOR_NAMES = {"none": "PI alone", "ja": "PI + JA inverse", "nn": "PI + NN inverse"}
+TRUTH_NAMES = {"preisach": "Preisach (default)", "ja": "Jiles-Atherton (control case)"}
 
 #: The paper's figures (ja_nn section 4), quoted.
 PAPER = {
@@ -43,6 +48,59 @@ def _index(cases: list[dict]) -> dict:
                c["kp_factor"])
         out[key] = c
     return out
+
+
+def cross_class_table(cases: list[dict]) -> list[str]:
+    """The cross-class table: every compensator on every LATM truth (sine cases).
+
+    Each cell: the mean over the (dispersion, frequency) sine cases of the
+    mean absolute tracking error, its ratio to the PI alone on that truth,
+    and the unstable runs; ``(own class)`` marks a compensator built from
+    the truth's model class.
+    """
+    sines = {}
+    for c in cases:
+        if c["test"] == "sine" and not c["held_out"]:
+            sines.setdefault((c.get("truth", TRUTHS[0]), c["feedforward"]), []).append(c)
+    truths = [t for t in TRUTHS if any((t, ff) in sines for ff in CROSS_FEEDFORWARDS)]
+    if not truths:
+        return []
+    lines = ["## Cross-class table: every compensator on every LATM truth", "",
+             "Sines at every (dispersion, frequency) of the matrix; each truth with the "
+             "compensators identified on it (the JA truth's are the model files identified "
+             "on it before issue 17, `latm_*_inverse_ja_truth.npz`; the PI gains are the "
+             "same). Cell: mean over the cases of the mean absolute error [mdeg], its ratio "
+             "to the PI alone on that truth, unstable runs. *(own class)*: the compensator "
+             "is built from the truth's model class, the case where a bench judges a model "
+             "on itself.", "",
+             "| compensator | " + " | ".join(TRUTH_NAMES.get(t, t) for t in truths) + " |",
+             "| --- |" + " --- |" * len(truths)]
+    mean = {k: float(np.mean([c["tracking_error_rad"] for c in v])) for k, v in sines.items()}
+    for ff in CROSS_FEEDFORWARDS:
+        cells = []
+        for t in truths:
+            if (t, ff) not in sines:
+                cells.append("not run")
+                continue
+            own = " *(own class)*" if MODEL_CLASS[ff] == t else ""
+            bad = sum(bool(c["unstable"]) for c in sines[(t, ff)])
+            base = mean.get((t, "none"), math.nan)
+            cells.append(f"{1e3 * math.degrees(mean[(t, ff)]):.0f} mdeg, "
+                         f"x{mean[(t, ff)] / base:.2f} of PI, {bad} unstable "
+                         f"({len(sines[(t, ff)])} runs){own}")
+        lines.append(f"| {COMPENSATOR_NAMES.get(ff, ff)} | " + " | ".join(cells) + " |")
+    ratio_cells = []
+    for t in truths:
+        ja = {(c["dispersion_ma"], c["frequency_hz"]): c["tracking_error_rad"]
+              for c in sines.get((t, "ja"), [])}
+        nn = {(c["dispersion_ma"], c["frequency_hz"]): c["tracking_error_rad"]
+              for c in sines.get((t, "nn"), [])}
+        common = sorted(set(ja) & set(nn))
+        ratio_cells.append(f"{np.mean([nn[k] / ja[k] for k in common]):.3f}" if common
+                           else "n/a")
+    lines += ["| NN / JA error ratio, mean over the pairs | " + " | ".join(ratio_cells) + " |",
+              ""]
+    return lines
 
 
 def _pct(v: float) -> str:
@@ -273,7 +331,8 @@ def write_report(results: dict, report_dir: Path, tune_file: Path,
     """
     models = models or default_models_dir()
     report_dir.mkdir(parents=True, exist_ok=True)
-    cases = results["cases"]
+    every = results["cases"]
+    cases = [c for c in every if not c.get("cross", False)]
     idx = _index(cases)
     seen = [c for c in cases if not c["held_out"]]
     held = [c for c in cases if c["held_out"]]
@@ -287,7 +346,9 @@ def write_report(results: dict, report_dir: Path, tune_file: Path,
         f"Generated from the sweep `{results['command']}` (its `results.json`) by "
         f"`hyst_sweep --report-only --report docs/results`; do not edit by hand.", "",
         "## What ran", "",
-        f"- {len(cases)} closed-loop runs, {results['samples']:,} samples at 0.1 ms, through "
+        f"- {len(every)} closed-loop runs ({len(cases)} of the matrix on the default "
+        f"truth, {len(every) - len(cases)} more for the cross-class table), "
+        f"{results['samples']:,} samples at 0.1 ms, through "
         f"the batch path (the node graph's cores, bit for bit) on {results['jobs']} processes: "
         f"**{results['wall_s']:.0f} s** wall time "
         f"({results['us_per_sample_per_job']:.1f} us per sample per process)"
@@ -396,12 +457,14 @@ def write_report(results: dict, report_dir: Path, tune_file: Path,
                               / idx[("sine", "ja", d, f, 1.0)]["tracking_error_rad"]
                               for f in freqs])) for d in disps}
     wins = sum(r < 1.0 for r in ratios)
-    lines += ["", "## Reading the results", "",
-              "- The bench's plant is a Jiles-Atherton model behind a backlash, so the JA "
-              "inverse is the structurally right model of it: fitted at one dispersion it is "
-              "close to exact near that dispersion, and the NN (which cannot know the "
-              "dispersion of the plant it runs on) can only win where the backlash is far "
-              "from the fitted one. The paper's motor was not a JA model.",
+    lines += [""] + cross_class_table(every)
+    lines += ["## Reading the results", "",
+              "- The matrix above runs on the default truth, a Preisach core behind the "
+              "backlash (`hyst_plant.hysteresis.model: preisach`, calibrated to the JA "
+              "truth's characterisation loops by `hyst_calibrate_truth`): no compensator on "
+              "the bench is built from it, as the paper's motor was no JA model. The "
+              "cross-class table shows how far each verdict depends on the plant's model: "
+              "on the JA truth the JA inverse meets its own model class.",
               f"- The NN controller has the lower sine error in {wins} of {len(ratios)} "
               f"(frequency, dispersion) pairs. NN/JA error ratio by dispersion (mean over "
               f"the frequencies): " + ", ".join(f"{d:g} mA {r:.2f}" for d, r in by_d.items())

@@ -33,6 +33,7 @@ CHANNEL_UNITS: dict[str, str] = {
     # truth of the LATM
     "true_angle": "rad", "equilibrium_angle": "rad", "amplifier_current": "A",
     "motor_current": "A", "field_h": "A/m", "magnetisation_m": "A/m",
+    "preisach_input": "A", "preisach_state": "",
     "amp_applied_voltage": "V",
     # truth of the hysteretic stage
     "true_displacement": "m", "sensor_filtered": "m", "equilibrium_displacement": "m",

@@ -181,8 +181,9 @@ LOOP_CHANNELS: dict[str, tuple[str, str]] = {
     # input and output y); both configurations have coil 1
     "reluctance": (f"{topics.TRUTH}:true_coil1_current",
                    f"{topics.TRUTH}:coil1_magnetising_current"),
-    # the Jiles-Atherton core: field H against magnetisation M
-    "latm": (f"{topics.TRUTH}:field_h", f"{topics.TRUTH}:magnetisation_m"),
+    # the core hysteresis (Preisach or Jiles-Atherton): the motor current after the
+    # backlash against the equilibrium angle the core gives
+    "latm": (f"{topics.TRUTH}:motor_current", f"{topics.TRUTH}:equilibrium_angle"),
     "hysteretic_stage": (f"{topics.TRUTH}:hysteresis_input",
                          f"{topics.TRUTH}:hysteresis_output"),
 }

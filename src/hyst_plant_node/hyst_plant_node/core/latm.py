@@ -3,7 +3,7 @@
 Signal chain of one sample (the command ``u`` held over ``[t_k, t_{k+1})``)::
 
     u [V] -> current amplifier -> i_a [A] -> backlash (dispersion) -> i_m [A]
-          -> Jiles-Atherton -> theta_eq [rad] -> rotor -> theta [rad] -> encoder
+          -> core hysteresis -> theta_eq [rad] -> rotor -> theta [rad] -> encoder
 
 Amplifier
     :mod:`.amplifier`'s first-order current loop (exact for the held
@@ -16,11 +16,23 @@ Backlash
     :func:`.backlash.play` of width ``backlash.width_a`` (0-50 mA), applied
     to the sample's end current; exact, because ``i_a`` is monotone within
     a sample (a first-order lag towards a held target).
-Jiles-Atherton
-    :mod:`.jiles_atherton` with ``H = ki i_m`` integrated in field steps of
+Core hysteresis (``hysteresis.model``)
+    ``preisach`` (the default truth, NOTES section 7): the classical
+    Preisach model of :mod:`.hysteresis.preisach` with input ``i_m`` (A)
+    and output ``theta_eq = saturation_output P + reversible_gain
+    tanh(i_m / reversible_field)`` (rad), advanced exactly from ``i_m,k`` to
+    ``i_m,k+1`` (one monotone move per sample). No compensator on the bench
+    is built from it. Its defaults are calibrated to the JA truth's
+    characterisation loops (heights and widths at the stepped amplitudes
+    over 0-50 mA of dispersion, within 10 %) by ``hyst_calibrate_truth``,
+    which prints the fit; see :class:`LatmPreisachParams`.
+
+    ``ja`` (the control case, where the JA-inverse compensator meets its own
+    model class): :mod:`.hysteresis.jiles_atherton` with ``H = ki i_m`` integrated in field steps of
     at most ``ja.max_field_step`` from ``H_k`` to ``H_{k+1}`` (one monotone
     move per sample), giving the magnetic equilibrium angle
-    ``theta_eq = mu0 (H + M) + offset``. The defaults are the bench's truth:
+    ``theta_eq = mu0 (H + M) + offset``. The defaults (the bench's truth
+    before issue 17, the Preisach calibration's target):
     Ms = 1.2e6 A/m, a = 1000 A/m, k = 550 A/m, c = 0.25, alpha = 2e-5,
     ki = 1.5e4 /m, mu0 = 3.4e-7 rad m/A, offset 0: a loop of about +-20 deg
     at the maximum current of 0.5 A, close to saturation there (M about
@@ -76,7 +88,11 @@ Sensors: ``encoder_angle`` [rad], ``current_clamp`` [A]. Command:
 ``motor_current``
     Current after the backlash ``i_m``, A.
 ``field_h``, ``magnetisation_m``
-    JA field ``H`` and magnetisation ``M``, A/m.
+    JA field ``H`` and magnetisation ``M``, A/m (``hysteresis.model: ja``).
+``preisach_input``, ``preisach_state``
+    Effective Preisach input ``v`` (A; ``i_m`` in the classical model) and
+    the hysteretic state ``P`` in ``[-1, 1]`` (``hysteresis.model:
+    preisach``, in place of the two JA channels).
 ``amp_applied_voltage``
     Voltage held over ``[t_{k-1}, t_k)`` (after the delay, the safe state
     and the clamp), V; 0 at k = 0.
@@ -96,8 +112,10 @@ from hyst_common.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
 
 from .amplifier import AmplifierParams, amplifier_decay
 from .backlash import BacklashParams, play
-from .jiles_atherton import (C_KI, C_MU0, C_OFFSET, JilesAthertonParams, ja_advance_of,
-                             ja_constants)
+from .hysteresis.jiles_atherton import (C_KI, C_MU0, C_OFFSET, JilesAthertonParams,
+                                        ja_advance_of, ja_constants)
+from .hysteresis.preisach import (S_P, S_V, STATE_SIZE, PreisachParams, preisach_advance_of,
+                                  preisach_constants, preisach_output_of, quadrature_rule)
 from .plant import check_run_timing
 from .sensors import sensor_readings
 from .simulator import SampledPlant
@@ -108,6 +126,14 @@ LATM_TRUTH_CHANNELS = (
     "true_angle", "true_velocity", "equilibrium_angle", "amplifier_current", "motor_current",
     "field_h", "magnetisation_m", "amp_applied_voltage",
 )
+#: Truth channels under the Preisach core (its input and state in place of H and M).
+LATM_PREISACH_TRUTH_CHANNELS = (
+    "true_angle", "true_velocity", "equilibrium_angle", "amplifier_current", "motor_current",
+    "preisach_input", "preisach_state", "amp_applied_voltage",
+)
+#: ``hysteresis.model`` choices.
+PREISACH, JILES_ATHERTON = "preisach", "ja"
+LATM_HYSTERESIS_MODELS = (PREISACH, JILES_ATHERTON)
 
 
 @parameter_set
@@ -161,6 +187,57 @@ class LatmSensorParams:
 
 
 @parameter_set
+class LatmPreisachParams(PreisachParams):
+    """The LATM's Preisach core: input the motor current (A), output ``theta_eq`` (rad).
+
+    Defaults: the calibration ``hyst_calibrate_truth`` printed against the
+    JA truth's characterisation loops (``docs/models/latm_preisach.md``
+    holds its output and the check over the 11 dispersions); rate
+    independent (no eddy term: the rotor is the plant's only dynamics, as
+    with the JA truth). The fit chose the moving
+    model (mean field) with a Lorentzian interaction density: the classical
+    model stays above 7 % RMS error on the JA truth's loops (15 % at worst).
+    """
+
+    saturation_output: float = param(0.574, "theta_eq of the hysteretic part at saturation",
+                                     "rad", 0.0, 10.0)
+    coercive_median: float = param(0.01407, "median coercive current of the lognormal density",
+                                   "A", 1e-6, 10.0)
+    coercive_log_sigma: float = param(1.318, "standard deviation of ln(coercive current)", "",
+                                      0.01, 3.0)
+    interaction_density: str = param("lorentzian", "shape of the interaction-current "
+                                     "density", choices=("gaussian", "lorentzian"))
+    interaction_sigma: float = param(0.6522, "half width of the interaction currents",
+                                     "A", 1e-6, 10.0)
+    reversible_gain: float = param(0.00659, "gain of the reversible part c tanh(i / i_s)",
+                                   "rad", 0.0, 10.0)
+    reversible_field: float = param(0.01371, "current scale i_s of the reversible part", "A",
+                                    1e-6, 100.0)
+    mean_field: float = param(0.7773, "moving-model coefficient a: v = i + a P", "A", -10.0,
+                              10.0)
+    eddy_coefficient: float = param(0.0, "eddy-current coefficient b: v = i + a P - b dP/dt",
+                                    "A s", 0.0, 1.0)
+
+
+@parameter_set
+class LatmHysteresisParams:
+    """The LATM's core hysteresis (group ``hysteresis``).
+
+    Attributes
+    ----------
+    model : str
+        ``preisach`` (default truth) or ``ja`` (the control case).
+    preisach, ja
+        Parameters of each model (only the selected one is used).
+    """
+
+    model: str = param(PREISACH, "core hysteresis: Preisach (default truth) or "
+                       "Jiles-Atherton (control case)", choices=LATM_HYSTERESIS_MODELS)
+    preisach: LatmPreisachParams = group(LatmPreisachParams)
+    ja: JilesAthertonParams = group(JilesAthertonParams)
+
+
+@parameter_set
 class LatmPlantParams:
     """Parameters of the plant node for ``plant: latm``.
 
@@ -176,7 +253,7 @@ class LatmPlantParams:
         Seed of the sensor noise generator.
     noise_enabled : bool
         Sensor noise on or off (quantisation stays).
-    amplifier, backlash, ja, rotor, sensors
+    amplifier, backlash, hysteresis, rotor, sensors
         Parameter groups.
     """
 
@@ -188,7 +265,7 @@ class LatmPlantParams:
     noise_enabled: bool = param(True, "sensor noise on (quantisation always applies)")
     amplifier: LatmAmplifierParams = group(LatmAmplifierParams)
     backlash: BacklashParams = group(BacklashParams)
-    ja: JilesAthertonParams = group(JilesAthertonParams)
+    hysteresis: LatmHysteresisParams = group(LatmHysteresisParams)
     rotor: RotorParams = group(RotorParams)
     sensors: LatmSensorParams = group(LatmSensorParams)
 
@@ -198,9 +275,10 @@ class LatmPlantParams:
 
 
 #: Entries of the LATM state array (SI units): amplifier output ``i_a`` (A), backlash
-#: output ``i_m`` (A), JA field and magnetisation (A/m), shaft angle (rad) and
-#: velocity (rad/s), the voltage held over the last interval (V).
-CURRENT, MOTOR_CURRENT, FIELD_H, MAGNETISATION_M, ANGLE, VELOCITY, VOLTAGE = range(7)
+#: output ``i_m`` (A), JA field and magnetisation (A/m; the Preisach core's effective
+#: input, A, and state ``P``), shaft angle (rad) and velocity (rad/s), the voltage held
+#: over the last interval (V); the Preisach core's state follows from :data:`CORE`.
+CURRENT, MOTOR_CURRENT, FIELD_H, MAGNETISATION_M, ANGLE, VELOCITY, VOLTAGE, CORE = range(8)
 
 #: Entries of :attr:`DiscreteLatm.step_constants`.
 (U_MAX, GAIN, DECAY, I_MAX, HALF_WIDTH, PHI00, PHI01, PHI10, PHI11, GAMMA0_0, GAMMA0_1,
@@ -221,15 +299,20 @@ class DiscreteLatm:
     ``x+ = phi x + gamma0 theta_eq,k + gamma1 (theta_eq,k+1 - theta_eq,k)``
     (:func:`rotor_discretisation`). ``sensor_std`` and
     ``sensor_resolution`` are the sensors' noise (0 when off) and
-    quantisation steps in channel order.
+    quantisation steps in channel order. ``preisach`` tells the core;
+    ``core_constants`` are its constants (:func:`.hysteresis.jiles_atherton.ja_constants`
+    or :func:`.hysteresis.preisach.preisach_constants`), ``nodes`` and
+    ``weights`` the Preisach quadrature rule.
     """
 
     params: LatmPlantParams
-    ja: JilesAthertonParams
+    preisach: bool
     sensor_std: np.ndarray
     sensor_resolution: np.ndarray
     step_constants: np.ndarray
-    ja_constants: np.ndarray
+    core_constants: np.ndarray
+    nodes: np.ndarray
+    weights: np.ndarray
 
 
 def rotor_discretisation(p: RotorParams, dt: float) -> tuple[tuple, tuple, tuple]:
@@ -273,19 +356,28 @@ def discretise_latm(params: LatmPlantParams) -> DiscreteLatm:
     phi, gamma0, gamma1 = rotor_discretisation(params.rotor, dt)
     std = (0.0, on * s.current_clamp.noise_std_a)
     resolution = (2.0 * math.pi / s.encoder.counts_per_rev, s.current_clamp.resolution_a)
-    amp, ja = params.amplifier, params.ja
+    amp, hyst = params.amplifier, params.hysteresis
     constants = (amp.voltage_limit_v, amp.transconductance_a_per_v, amplifier_decay(amp, dt),
                  amp.current_limit_a, 0.5 * params.backlash.width_a, *phi, *gamma0, *gamma1)
-    return DiscreteLatm(params=params, ja=ja, sensor_std=np.array(std, dtype=float),
+    preisach = hyst.model == PREISACH
+    core = preisach_constants(hyst.preisach, dt) if preisach else ja_constants(hyst.ja)
+    nodes, weights = quadrature_rule()
+    return DiscreteLatm(params=params, preisach=preisach, sensor_std=np.array(std, dtype=float),
                         sensor_resolution=np.array(resolution, dtype=float),
                         step_constants=np.array(constants, dtype=float),
-                        ja_constants=ja_constants(ja))
+                        core_constants=core, nodes=nodes, weights=weights)
 
 
 def latm_initial_state(p: DiscreteLatm) -> np.ndarray:
-    """Bench at rest: no current, demagnetised core, shaft at ``theta_eq(0) = offset``."""
-    x = np.zeros(7)
-    x[ANGLE] = p.params.ja.offset
+    """Bench at rest: no current, demagnetised core, shaft at ``theta_eq(0)``.
+
+    Shape ``(7,)`` with the JA core, ``(7 + STATE_SIZE,)`` with the Preisach
+    core (its state from :data:`CORE` on).
+    """
+    if p.preisach:
+        return np.zeros(CORE + STATE_SIZE)
+    x = np.zeros(CORE)
+    x[ANGLE] = p.params.hysteresis.ja.offset
     return x
 
 
@@ -296,18 +388,38 @@ def _equilibrium_angle(x: np.ndarray, ja: np.ndarray) -> float:
 
 
 @kernel
-def _latm_sample(x: np.ndarray, v: float, c: np.ndarray, ja: np.ndarray) -> None:
+def _equilibrium_angle_of(x: np.ndarray, preisach: bool, core: np.ndarray) -> float:
+    """``theta_eq`` of a state under either core, rad."""
+    if preisach:
+        return preisach_output_of(x[CORE:], core)
+    return _equilibrium_angle(x, core)
+
+
+@kernel
+def _motor_current(x: np.ndarray, v: float, c: np.ndarray) -> float:
+    """Amplifier and backlash over one sample: stores ``i_a`` and the voltage; returns ``i_m``."""
     v = min(max(v, -c[U_MAX]), c[U_MAX])
     target = c[GAIN] * v  # exact first-order lag (see .amplifier)
     current = min(max(target + (x[CURRENT] - target) * c[DECAY], -c[I_MAX]), c[I_MAX])
     motor = play(x[MOTOR_CURRENT], current, c[HALF_WIDTH])
-    h0, m0 = x[FIELD_H], x[MAGNETISATION_M]
-    h = ja[C_KI] * motor
-    m = ja_advance_of(h0, m0, h, ja)
-    eq0 = _equilibrium_angle(x, ja)
-    x[CURRENT], x[MOTOR_CURRENT], x[FIELD_H], x[MAGNETISATION_M], x[VOLTAGE] = \
-        current, motor, h, m, v
-    d_eq = _equilibrium_angle(x, ja) - eq0
+    x[CURRENT], x[VOLTAGE] = current, v
+    return motor
+
+
+@kernel
+def _latm_sample(x: np.ndarray, v: float, c: np.ndarray, preisach: bool, core: np.ndarray,
+                 nodes: np.ndarray, weights: np.ndarray) -> None:
+    motor = _motor_current(x, v, c)
+    eq0 = _equilibrium_angle_of(x, preisach, core)
+    if preisach:
+        preisach_advance_of(x[CORE:], motor, core, nodes, weights)
+        x[FIELD_H], x[MAGNETISATION_M] = x[CORE + S_V], x[CORE + S_P]
+    else:
+        h = core[C_KI] * motor
+        x[MAGNETISATION_M] = ja_advance_of(x[FIELD_H], x[MAGNETISATION_M], h, core)
+        x[FIELD_H] = h
+    x[MOTOR_CURRENT] = motor
+    d_eq = _equilibrium_angle_of(x, preisach, core) - eq0
     angle0, velocity0 = x[ANGLE], x[VELOCITY]
     x[ANGLE] = c[PHI00] * angle0 + c[PHI01] * velocity0 + c[GAMMA0_0] * eq0 + c[GAMMA1_0] * d_eq
     x[VELOCITY] = (c[PHI10] * angle0 + c[PHI11] * velocity0 + c[GAMMA0_1] * eq0
@@ -328,7 +440,7 @@ def latm_step(x: np.ndarray, u: np.ndarray, p: DiscreteLatm) -> None:
     p : DiscreteLatm
         Discretised bench.
     """
-    _latm_sample(x, u[0], p.step_constants, p.ja_constants)
+    _latm_sample(x, u[0], p.step_constants, p.preisach, p.core_constants, p.nodes, p.weights)
 
 
 @kernel
@@ -346,17 +458,17 @@ def latm_output(x: np.ndarray, w: np.ndarray, p: DiscreteLatm) -> np.ndarray:
 
 
 @kernel
-def _latm_truth(x: np.ndarray, ja: np.ndarray) -> np.ndarray:
+def _latm_truth(x: np.ndarray, preisach: bool, core: np.ndarray) -> np.ndarray:
     out = np.empty(8)
-    out[0], out[1], out[2] = x[ANGLE], x[VELOCITY], _equilibrium_angle(x, ja)
+    out[0], out[1], out[2] = x[ANGLE], x[VELOCITY], _equilibrium_angle_of(x, preisach, core)
     out[3], out[4], out[5] = x[CURRENT], x[MOTOR_CURRENT], x[FIELD_H]
     out[6], out[7] = x[MAGNETISATION_M], x[VOLTAGE]
     return out
 
 
 def latm_truth(x: np.ndarray, p: DiscreteLatm) -> np.ndarray:
-    """True quantities in :data:`LATM_TRUTH_CHANNELS` order."""
-    return _latm_truth(x, p.ja_constants)
+    """True quantities in :data:`LATM_TRUTH_CHANNELS` order (:data:`LATM_PREISACH_TRUTH_CHANNELS`)."""
+    return _latm_truth(x, p.preisach, p.core_constants)
 
 
 class LatmSimulator(SampledPlant):
@@ -377,8 +489,9 @@ class LatmSimulator(SampledPlant):
 
     def __init__(self, params: LatmPlantParams) -> None:
         self.model = discretise_latm(params)
-        super().__init__(params, LATM_SENSOR_CHANNELS, LATM_COMMAND_CHANNELS,
-                         LATM_TRUTH_CHANNELS, params.amplifier.voltage_limit_v)
+        truth = LATM_PREISACH_TRUTH_CHANNELS if self.model.preisach else LATM_TRUTH_CHANNELS
+        super().__init__(params, LATM_SENSOR_CHANNELS, LATM_COMMAND_CHANNELS, truth,
+                         params.amplifier.voltage_limit_v)
         self.state = latm_initial_state(self.model)
 
     def _output(self, w: np.ndarray) -> np.ndarray:
@@ -393,9 +506,11 @@ class LatmSimulator(SampledPlant):
 
 __all__ = [
     "LATM_SENSOR_CHANNELS", "LATM_COMMAND_CHANNELS", "LATM_TRUTH_CHANNELS",
-    "LatmAmplifierParams", "RotorParams", "LatmEncoderParams", "CurrentClampParams",
+    "LATM_PREISACH_TRUTH_CHANNELS", "PREISACH", "JILES_ATHERTON", "LATM_HYSTERESIS_MODELS",
+    "LatmPreisachParams", "LatmHysteresisParams", "LatmAmplifierParams", "RotorParams", "LatmEncoderParams", "CurrentClampParams",
     "LatmSensorParams", "LatmPlantParams", "DiscreteLatm", "rotor_discretisation",
     "CURRENT", "MOTOR_CURRENT", "FIELD_H", "MAGNETISATION_M", "ANGLE", "VELOCITY", "VOLTAGE",
+    "CORE",
     "discretise_latm", "latm_initial_state", "latm_step",
     "latm_output", "latm_truth", "LatmSimulator",
 ]

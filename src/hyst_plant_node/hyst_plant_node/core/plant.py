@@ -21,7 +21,7 @@ order.
 
 The core hysteresis is the Lambert-W operator (``hysteresis.model:
 lambert_w``, the default) or a Jiles-Atherton model (``hysteresis.model:
-ja``, :class:`.jiles_atherton.JaCoreParams`); both give ``y`` for the force
+ja``, :class:`.hysteresis.jiles_atherton.JaCoreParams`); both give ``y`` for the force
 law and see the same monotone substep currents.
 
 Channels
@@ -62,8 +62,10 @@ from hyst_common.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE, COIL1
                                     COIL2_CURRENT, ENCODER_POSITION, LOAD_CELL_FORCE)
 
 from .amplifier import AmplifierParams, decay_powers, substep_currents
-from .jiles_atherton import JaCoreParams, ja_constants, ja_core_advance, ja_core_initial_state
-from .lambert_w import Y_LAST, LambertWParams, lambert_w_advance, lambert_w_initial_state
+from .hysteresis.jiles_atherton import (JaCoreParams, ja_constants, ja_core_advance,
+                                        ja_core_initial_state)
+from .hysteresis.lambert_w import (Y_LAST, LambertWParams, lambert_w_advance,
+                                   lambert_w_initial_state)
 from .reluctance import (ActuatorParams, StageParams, integrate_stage, reluctance_force,
                          stage_acceleration, stage_travel)
 from .sensors import SensorParams, lowpass_factor, sensor_readings
@@ -99,9 +101,9 @@ class CoreHysteresisParams(LambertWParams):
     Attributes
     ----------
     l1, l2 : float
-        Lambert-W parameters (see :class:`.lambert_w.LambertWParams`).
+        Lambert-W parameters (see :class:`.hysteresis.lambert_w.LambertWParams`).
     model : str
-        ``"lambert_w"`` (liu2014) or ``"ja"`` (:mod:`.jiles_atherton`, output
+        ``"lambert_w"`` (liu2014) or ``"ja"`` (:mod:`.hysteresis.jiles_atherton`, output
         ``y`` = the magnetising-current equivalent).
     ja : JaCoreParams
         JA parameters, used when ``model`` is ``"ja"``.
@@ -208,7 +210,7 @@ class PlantState(NamedTuple):
         over the last interval (V).
     core : numpy.ndarray, shape (5, n)
         Core hysteresis states, ``core[row, coil]``: the layout of
-        :mod:`.lambert_w` and :func:`.jiles_atherton.ja_core_advance`;
+        :mod:`.hysteresis.lambert_w` and :func:`.hysteresis.jiles_atherton.ja_core_advance`;
         row ``Y_LAST`` is the output ``y`` in both.
     """
 

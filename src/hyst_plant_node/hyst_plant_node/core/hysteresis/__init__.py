@@ -1,5 +1,13 @@
 """Rate-independent hysteresis operators, selectable as the core of a plant (no rclpy).
 
+Every hysteresis model of the bench lives in this package. The two current-driven
+cores of the magnetic plants, :mod:`.lambert_w` (the liu2014 operator) and
+:mod:`.jiles_atherton` (the JA model, the LATM's control-case truth and the
+reluctance actuator's ``ja`` option), keep their block kernels (many cores
+advanced in place over a block of substep currents) for those plants; the
+Preisach model serves both: the dispatch below and its kernel
+:func:`.preisach.preisach_advance_of`, which the LATM plant calls.
+
 Four models, each a frozen parameter set plus state-passing functions
 (state in, state out; the state is a tuple of floats, a float array for the
 Preisach model):

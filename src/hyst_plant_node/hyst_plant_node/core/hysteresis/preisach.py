@@ -14,7 +14,8 @@ In the coercive and interaction fields ``h_c = (a - b)/2 >= 0`` and
 dh_u``)::
 
     f_c: lognormal, median coercive_median, log-standard deviation coercive_log_sigma
-    f_u: Gaussian, mean 0, standard deviation interaction_sigma
+    f_u: centred at 0, scale interaction_sigma: Gaussian (standard deviation) or
+         Lorentzian (half width at half maximum; ``interaction_density``)
 
 so ``mu(a, b) = mu(-b, -a)``: the model is odd (``y[-u] = -y[u]`` from the
 demagnetised state).
@@ -22,7 +23,7 @@ demagnetised state).
 Everett function
     ``E(a, b)``, the mass of the triangle ``{b <= beta <= alpha <= a}``, is
     the one-dimensional integral ``E = int_0^((a-b)/2) f_c(h) [F_u(a - h) -
-    F_u(b + h)] dh`` (``F_u`` the Gaussian distribution function), computed
+    F_u(b + h)] dh`` (``F_u`` the distribution function of ``f_u``), computed
     in ``s = ln h`` (where ``f_c`` is a Gaussian) by composite Gauss-Legendre
     quadrature on ``mu_s +- 8 sigma_s`` (:data:`QUADRATURE_PANELS` panels of
     :data:`QUADRATURE_ORDER` nodes; the mass outside is below 1e-15):
@@ -56,9 +57,10 @@ Moving (mean-field) form, option
     ``P = Preisach[v]`` of an effective input ``v = u + mean_field * P``:
     the minor loops are no longer congruent. Well posed (``v`` moves with
     ``u``) when ``mean_field * 2 max f_u < 1`` (``max f_u = 1 / (sigma_u
-    sqrt(2 pi))``), checked by :meth:`PreisachParams.validate`. ``v`` is
-    solved per sample (bracketed Illinois iteration to the float64
-    resolution).
+    sqrt(2 pi))`` for the Gaussian, ``1 / (pi sigma_u)`` for the
+    Lorentzian), checked by :meth:`PreisachParams.validate`. ``v`` is solved
+    per sample (Newton's method on the Everett function and its derivative,
+    kept inside a bracket of the root, to the float64 resolution).
 Eddy-current term, option
     ``v = u + mean_field P - eddy_coefficient dP/dt`` with ``dP/dt``
     taken as the implicit difference over the sample (a ``dt`` must be
@@ -100,7 +102,9 @@ S_POINTS = 7
 STATE_SIZE = S_POINTS + 2 * MEMORY_CAPACITY
 #: Entries of :func:`preisach_constants`.
 (K_SATURATION, K_MU_S, K_SIGMA_S, K_SIGMA_U, K_REV_GAIN, K_REV_FIELD, K_MEAN_FIELD,
- K_EDDY_PER_DT, K_KAPPA) = range(9)
+ K_EDDY_PER_DT, K_KAPPA, K_LORENTZIAN) = range(10)
+#: ``interaction_density`` choices.
+GAUSSIAN, LORENTZIAN = "gaussian", "lorentzian"
 #: Gauss-Legendre quadrature of the Everett function: panels and nodes per panel.
 QUADRATURE_PANELS, QUADRATURE_ORDER = 4, 16
 #: Half width of the integration range in ``ln h_c``, in ``coercive_log_sigma``.
@@ -125,9 +129,12 @@ class PreisachParams:
         Median of the lognormal coercive-field density ``f_c``, input unit.
     coercive_log_sigma : float
         Standard deviation of ``ln h_c``.
+    interaction_density : str
+        Shape of the interaction-field density ``f_u``: ``gaussian`` or
+        ``lorentzian`` (Cauchy: heavy tails, a slow approach to saturation).
     interaction_sigma : float
-        Standard deviation of the Gaussian interaction-field density ``f_u``,
-        input unit.
+        Scale of ``f_u``: the Gaussian's standard deviation or the
+        Lorentzian's half width at half maximum, input unit.
     reversible_gain : float
         Gain of the reversible part ``reversible_gain tanh(u / reversible_field)``,
         output unit.
@@ -145,8 +152,11 @@ class PreisachParams:
                                    "", 1e-9, 1e6)
     coercive_log_sigma: float = param(0.6, "standard deviation of ln(coercive field)", "",
                                       0.01, 3.0)
-    interaction_sigma: float = param(20.0, "standard deviation of the interaction fields",
-                                     "", 1e-9, 1e6)
+    interaction_density: str = param(GAUSSIAN, "shape of the interaction-field density",
+                                     choices=(GAUSSIAN, LORENTZIAN))
+    interaction_sigma: float = param(20.0, "scale of the interaction-field density (Gaussian "
+                                     "standard deviation, Lorentzian half width)", "", 1e-9,
+                                     1e6)
     reversible_gain: float = param(60.0, "gain of the reversible part c tanh(u / u_s)", "",
                                    0.0, 1e6)
     reversible_field: float = param(150.0, "field scale u_s of the reversible part", "",
@@ -157,12 +167,19 @@ class PreisachParams:
 
     def validate(self) -> None:
         """Well-posed moving model: ``mean_field * 2 max f_u < 1``."""
-        kappa = self.mean_field * 2.0 / (self.interaction_sigma * _SQRT2PI)
+        kappa = self.mean_field * 2.0 * interaction_peak(self)
         if kappa >= 1.0:
             raise ParameterError(
                 f"parameters 'mean_field' = {self.mean_field!r} and 'interaction_sigma' = "
-                f"{self.interaction_sigma!r}: mean_field * 2 / (interaction_sigma sqrt(2 pi))"
-                f" = {kappa:g} must be < 1 (otherwise the effective input can jump)")
+                f"{self.interaction_sigma!r}: mean_field * 2 max f_u = {kappa:g} must be < 1 "
+                f"(otherwise the effective input can jump)")
+
+
+def interaction_peak(p: PreisachParams) -> float:
+    """``max f_u``, the peak of the interaction-field density, 1 / input unit."""
+    if p.interaction_density == LORENTZIAN:
+        return 1.0 / (math.pi * p.interaction_sigma)
+    return 1.0 / (p.interaction_sigma * _SQRT2PI)
 
 
 @functools.lru_cache(maxsize=1)
@@ -188,21 +205,35 @@ def preisach_constants(p: PreisachParams, dt: float = 0.0) -> np.ndarray:
         Sample time, s, for the eddy-current term (0: the term is off).
     """
     eddy = p.eddy_coefficient / dt if dt > 0.0 else 0.0
-    kappa = max(0.0, p.mean_field * 2.0 / (p.interaction_sigma * _SQRT2PI))
+    kappa = max(0.0, p.mean_field * 2.0 * interaction_peak(p))
     return np.array([p.saturation_output, math.log(p.coercive_median), p.coercive_log_sigma,
                      p.interaction_sigma, p.reversible_gain, p.reversible_field,
-                     p.mean_field, eddy, kappa])
+                     p.mean_field, eddy, kappa,
+                     1.0 if p.interaction_density == LORENTZIAN else 0.0])
 
 
 @kernel
-def _gauss_cdf(x: float, sigma: float) -> float:
+def _interaction_cdf(x: float, sigma: float, lorentzian: bool) -> float:
+    """Distribution function ``F_u`` of the interaction fields at ``x``."""
+    if lorentzian:
+        return 0.5 + math.atan(x / sigma) / math.pi
     return 0.5 * (1.0 + math.erf(x / (sigma * _SQRT2)))
 
 
 @kernel
-def preisach_mass(a: float, b: float, triangle: bool, c: np.ndarray, nodes: np.ndarray,
-                  weights: np.ndarray) -> float:
-    """Mass of the density over a region of the Preisach plane.
+def _interaction_pdf(x: float, sigma: float, lorentzian: bool) -> float:
+    """Density ``f_u`` of the interaction fields at ``x``."""
+    z = x / sigma
+    if lorentzian:
+        return 1.0 / (math.pi * sigma * (1.0 + z * z))
+    return math.exp(-0.5 * z * z) / (sigma * _SQRT2PI)
+
+
+@kernel
+def preisach_mass_slopes(a: float, b: float, triangle: bool, c: np.ndarray,
+                         nodes: np.ndarray, weights: np.ndarray,
+                         slopes: bool) -> tuple[float, float, float]:
+    """Mass of the density over a region of the Preisach plane, and its derivatives.
 
     Parameters
     ----------
@@ -216,33 +247,52 @@ def preisach_mass(a: float, b: float, triangle: bool, c: np.ndarray, nodes: np.n
         Model constants (:func:`preisach_constants`).
     nodes, weights : numpy.ndarray
         Quadrature rule on ``[-1, 1]`` (:func:`quadrature_rule`).
+    slopes : bool
+        Also integrate the derivatives (else they are returned as 0).
 
     Returns
     -------
-    float
+    mass : float
         The mass, in ``[0, 1]``; 0 when ``a <= b``.
+    d_a, d_b : float
+        Its derivatives in ``a`` and (triangle only) in ``b`` (the integrand
+        vanishes at the moving end of the range, so only the integrand's
+        dependence counts).
     """
     k = 1.0 if triangle else 0.0
     h_max = (a - b) / (1.0 + k)
     if h_max <= 0.0:
-        return 0.0
+        return 0.0, 0.0, 0.0
     mu, sigma_s, sigma_u = c[K_MU_S], c[K_SIGMA_S], c[K_SIGMA_U]
+    lorentzian = c[K_LORENTZIAN] != 0.0
     lo = mu - LOG_SPAN * sigma_s
     hi = min(math.log(h_max), mu + LOG_SPAN * sigma_s)
     if hi <= lo:
-        return 0.0
+        return 0.0, 0.0, 0.0
     half = 0.5 * (hi - lo)
     mid = 0.5 * (hi + lo)
-    total = 0.0
+    total = d_a = d_b = 0.0
     for j in range(nodes.shape[0]):
         s = mid + half * nodes[j]
         h = math.exp(s)
         z = (s - mu) / sigma_s
         density = math.exp(-0.5 * z * z) / (sigma_s * _SQRT2PI)
-        upper = _gauss_cdf(a - h, sigma_u)
-        lower = _gauss_cdf(b + k * h, sigma_u) if triangle else _gauss_cdf(b, sigma_u)
-        total += weights[j] * density * (upper - lower)
-    return total * half
+        upper = _interaction_cdf(a - h, sigma_u, lorentzian)
+        lower = _interaction_cdf(b + k * h, sigma_u, lorentzian)
+        wd = weights[j] * density
+        total += wd * (upper - lower)
+        if slopes:
+            d_a += wd * _interaction_pdf(a - h, sigma_u, lorentzian)
+            if triangle:
+                d_b -= wd * _interaction_pdf(b + h, sigma_u, lorentzian)
+    return total * half, d_a * half, d_b * half
+
+
+@kernel
+def preisach_mass(a: float, b: float, triangle: bool, c: np.ndarray, nodes: np.ndarray,
+                  weights: np.ndarray) -> float:
+    """The mass of :func:`preisach_mass_slopes` alone (``E(a, b)`` for a triangle)."""
+    return preisach_mass_slopes(a, b, triangle, c, nodes, weights, False)[0]
 
 
 @kernel
@@ -261,25 +311,19 @@ def _surviving_count(x: np.ndarray, v: float, d: float) -> int:
 
 @kernel
 def _branch_state(x: np.ndarray, v: float, d: float, n: int, c: np.ndarray,
-                  nodes: np.ndarray, weights: np.ndarray) -> float:
-    """``P`` at ``v`` on the branch of direction ``d`` left by ``n`` stored points."""
+                  nodes: np.ndarray, weights: np.ndarray,
+                  slopes: bool) -> tuple[float, float]:
+    """``P`` and ``dP/dv`` at ``v`` on the branch of direction ``d`` left by ``n`` points."""
     if n == 0:  # the first magnetisation curve
-        if v >= 0.0:
-            return 2.0 * preisach_mass(v, 0.0, False, c, nodes, weights)
-        return -2.0 * preisach_mass(-v, 0.0, False, c, nodes, weights)
+        m, m_a, _ = preisach_mass_slopes(abs(v), 0.0, False, c, nodes, weights, slopes)
+        return (2.0 * m if v >= 0.0 else -2.0 * m), 2.0 * m_a
     x_r = x[S_POINTS + 2 * (n - 1)]
     p_r = x[S_POINTS + 2 * (n - 1) + 1]
     if d > 0.0:
-        return p_r + 2.0 * preisach_mass(v, x_r, True, c, nodes, weights)
-    return p_r - 2.0 * preisach_mass(x_r, v, True, c, nodes, weights)
-
-
-@kernel
-def _residual(x: np.ndarray, v: float, d: float, u: float, c: np.ndarray,
-              nodes: np.ndarray, weights: np.ndarray) -> float:
-    """``v - a P(v) + (b/dt) (P(v) - P_last) - u`` (zero at the effective input)."""
-    p = _branch_state(x, v, d, _surviving_count(x, v, d), c, nodes, weights)
-    return v - c[K_MEAN_FIELD] * p + c[K_EDDY_PER_DT] * (p - x[S_P]) - u
+        m, m_a, _ = preisach_mass_slopes(v, x_r, True, c, nodes, weights, slopes)
+        return p_r + 2.0 * m, 2.0 * m_a
+    m, _, m_b = preisach_mass_slopes(x_r, v, True, c, nodes, weights, slopes)
+    return p_r - 2.0 * m, -2.0 * m_b
 
 
 @kernel
@@ -316,32 +360,33 @@ def preisach_advance_of(x: np.ndarray, u: float, c: np.ndarray, nodes: np.ndarra
         x[S_DIRECTION] = d
     if c[K_MEAN_FIELD] == 0.0 and c[K_EDDY_PER_DT] == 0.0:
         v = u
-    else:  # bracketed Illinois iteration on the monotone residual
-        lo, f_lo = v0, h0
+    else:  # safeguarded Newton iteration on the monotone residual
+        g = c[K_MEAN_FIELD] - c[K_EDDY_PER_DT]  # residual: v - g P(v) - u - (b/dt) P0
+        lo = v0  # the root lies between lo (residual of the sign of h0) and hi
         hi = v0 + d * abs(h0) / (1.0 - c[K_KAPPA])
-        f_hi = _residual(x, hi, d, u, c, nodes, weights)
-        v = hi
-        side = 0
-        for _ in range(200):
-            if f_hi == 0.0 or abs(hi - lo) <= 4e-16 * max(abs(hi), abs(lo), 1e-300):
+        slope = _branch_state(x, v0, d, _surviving_count(x, v0, d), c, nodes, weights,
+                              True)[1]
+        v, f_v = v0, h0
+        for _ in range(100):
+            v_new = v - f_v / (1.0 - g * slope)
+            if (v_new - lo) * (v_new - hi) > 0.0:  # outside the bracket: bisect
+                v_new = 0.5 * (lo + hi)
+            # a Newton step this small leaves the next one below the float64 resolution
+            converged = abs(v_new - v) <= 1e-12 * max(abs(v_new), c[K_SIGMA_U])
+            v = v_new
+            if converged:
                 break
-            v = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
-            f_v = _residual(x, v, d, u, c, nodes, weights)
+            p, slope = _branch_state(x, v, d, _surviving_count(x, v, d), c, nodes, weights,
+                                     True)
+            f_v = v - c[K_MEAN_FIELD] * p + c[K_EDDY_PER_DT] * (p - p0) - u
             if f_v == 0.0:
                 break
-            if (f_v > 0.0) == (f_hi > 0.0):
-                hi, f_hi = v, f_v
-                if side == -1:
-                    f_lo *= 0.5
-                side = -1
+            if (f_v > 0.0) == (h0 > 0.0):
+                lo = v
             else:
-                lo, f_lo = v, f_v
-                if side == 1:
-                    f_hi *= 0.5
-                side = 1
-            v = hi
+                hi = v
     n = _surviving_count(x, v, d)
-    p = _branch_state(x, v, d, n, c, nodes, weights)
+    p = _branch_state(x, v, d, n, c, nodes, weights, False)[0]
     x[S_COUNT] = n
     if n == 0:
         x[S_RADIUS] = max(x[S_RADIUS], abs(v))
@@ -437,7 +482,8 @@ def everett(a: float, b: float, p: PreisachParams) -> float:
 
 
 __all__ = ["MEMORY_CAPACITY", "STATE_SIZE", "S_U", "S_V", "S_P", "S_DIRECTION", "S_RADIUS",
-           "S_COUNT", "S_FORGOTTEN", "S_POINTS", "PreisachParams", "quadrature_rule",
-           "preisach_constants", "preisach_mass", "preisach_advance_of", "preisach_output_of",
+           "S_COUNT", "S_FORGOTTEN", "S_POINTS", "GAUSSIAN", "LORENTZIAN", "PreisachParams",
+           "interaction_peak", "quadrature_rule",
+           "preisach_constants", "preisach_mass_slopes", "preisach_mass", "preisach_advance_of", "preisach_output_of",
            "preisach_demagnetised_state", "preisach_initial_state", "preisach_advance",
            "preisach_output", "preisach_sequence", "everett"]

@@ -41,7 +41,7 @@ Well-posedness (:meth:`JilesAthertonParams.validate`): ``alpha Ms / (3a) < 1``
 (2 Ms + k c Ms / (3a))``, which keeps ``k delta - alpha eta`` of the sign of
 ``delta`` for every ``|M| <= Ms`` (no negative or infinite susceptibility).
 
-The default parameters are the LATM bench's truth (see :mod:`.latm`).
+The default parameters are the LATM bench's truth (see :mod:`..latm`).
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ class JilesAthertonParams:
     """The eight parameters of the JA direct model plus its integration step.
 
     Defaults: the LATM bench's truth (a loop of about +-20 deg at 0.5 A with
-    a coercive current near 26 mA; see :mod:`.latm`).
+    a coercive current near 26 mA; see :mod:`..latm`).
 
     Attributes
     ----------

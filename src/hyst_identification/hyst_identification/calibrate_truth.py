@@ -1,0 +1,336 @@
+"""``hyst_calibrate_truth``: fit the LATM's Preisach truth to the JA truth's loops, and check it.
+
+The LATM's default truth is a Preisach core (issue 17, NOTES section 7); it
+is calibrated so that the characterisation loops keep their sizes: the loop
+heights and widths at the stepped amplitudes over the 0-50 mA dispersion
+match the Jiles-Atherton truth's (the control case) within 10 %. Only the
+characterisation loops enter: no compensator runs, so no truth parameter is
+chosen by looking at a compensator's result.
+
+Fit (``--fit``, the default)
+    The cores alone (motor current in, ``theta_eq`` out, from the
+    demagnetised state): for :data:`FIT_AMPLITUDES_A` (geometric, 8 mA to
+    0.5 A: the loops the characterisation's amplitudes leave behind the
+    backlash, ``A - w/2``, over 0-50 mA) a sine of two periods, the last
+    period's height (peak to peak) and width (the current between the
+    rising and the falling branch at ``theta_eq = 0``). The model is the
+    moving Preisach model with a Lorentzian interaction density (the
+    classical model with either density stays above 7 % RMS error, 15 % at
+    worst, on these loops; the mean field lets the loop widths grow with the
+    amplitude as steeply as the JA truth's). Its seven parameters (the
+    density, the reversible part and the mean field, :data:`FITTED`)
+    minimise the sum of the sixth powers of the relative height and width
+    errors against the JA core (a smooth stand-in for the largest error:
+    ``scipy``'s ``least_squares`` on their cubes; logarithmic parameters,
+    the mean field as a fraction of its well-posedness bound; from the
+    fixed :data:`START`). The
+    backlash (the dispersion), the amplifier and the rotor are the plant's,
+    the same for both truths: a backlash of width ``w`` before the core
+    shrinks the core's amplitude by ``w/2`` and widens the measured loop by
+    ``w``.
+Check (``--check``, the default)
+    The characterisation itself through the batch path (the scenario
+    ``latm_characterise`` with the staggered amplitudes of
+    ``hyst_characterise``, 11 dispersions, the analysis
+    :func:`hyst_experiments.analysis.latm.loop_figures` on the encoder and
+    the clamp), once with ``hysteresis.model: ja`` and once with the
+    Preisach parameters: per dispersion and amplitude both truths' heights
+    and widths and the relative differences, and the largest.
+
+It prints the fit and the check (``--out FILE`` writes the same as
+Markdown). Exit code 0 when every loop is within ``--tolerance`` (10 %),
+1 when one is not, 2 on bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import multiprocessing
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from hyst_common.console import console_main
+from hyst_common.params import ParameterError, flatten
+from hyst_plant_node.core.hysteresis.jiles_atherton import JilesAthertonParams, ja_sequence
+from hyst_plant_node.core.hysteresis.preisach import preisach_sequence
+from hyst_plant_node.core.latm import LatmPreisachParams
+
+#: Core amplitudes of the fit, A: geometric from 8 mA to the maximum current.
+FIT_AMPLITUDES_A = tuple(float(a) for a in np.geomspace(0.008, 0.5, 24))
+#: Samples per sine period of the core-level loops.
+SAMPLES_PER_PERIOD = 1000
+#: The fitted parameters of :class:`LatmPreisachParams`, in the order of the fit vector.
+FITTED = ("saturation_output", "coercive_median", "coercive_log_sigma", "interaction_sigma",
+          "reversible_gain", "reversible_field", "mean_field")
+#: Interaction-field density of the fit.
+DENSITY = "lorentzian"
+#: Start of the fit: the least-squares optimum of an earlier round from a loop of the
+#: JA truth's size (``mean_field`` as the fraction of its bound).
+START = (0.56, 0.015, 1.2, 0.5, 0.007, 0.014, 0.62)
+#: Largest fraction of the mean field's well-posedness bound the fit may use.
+KAPPA_MAX = 0.95
+#: Default tolerance of the check (the issue's 10 %).
+TOLERANCE = 0.10
+
+
+def core_loops(theta_of, amplitudes_a: tuple[float, ...] = FIT_AMPLITUDES_A,
+               per: int = SAMPLES_PER_PERIOD) -> tuple[np.ndarray, np.ndarray]:
+    """Height and width of a core's loop at each amplitude (last of two sine periods).
+
+    Parameters
+    ----------
+    theta_of : callable
+        ``theta_of(i)``: the core's output (rad) for a current sequence (A)
+        from the demagnetised state.
+    amplitudes_a : tuple of float
+        Current amplitudes, A.
+    per : int
+        Samples per period.
+
+    Returns
+    -------
+    heights, widths : numpy.ndarray
+        Peak-to-peak output (rad) and the current between the rising and the
+        falling branch at zero output (A), one per amplitude.
+    """
+    k = np.arange(2 * per + 1)
+    phase = 2.0 * math.pi * k / per
+    heights, widths = [], []
+    for a in amplitudes_a:
+        i = a * np.sin(phase)
+        theta = theta_of(i)[per:]
+        cur = i[per:]
+        heights.append(float(theta.max() - theta.min()))
+        # the last period's first quarter rises from the reversal at -a (its zero crossing
+        # lags to a positive current); the second and third quarters fall from +a
+        up = slice(0, per // 4 + 1)
+        down = slice(per // 4, 3 * per // 4 + 1)
+        i_up = np.interp(0.0, theta[up], cur[up])
+        i_down = np.interp(0.0, theta[down][::-1], cur[down][::-1])
+        widths.append(float(i_up - i_down))
+    return np.array(heights), np.array(widths)
+
+
+def ja_targets(ja: JilesAthertonParams) -> tuple[np.ndarray, np.ndarray]:
+    """The JA core's loops at :data:`FIT_AMPLITUDES_A`."""
+    return core_loops(lambda i: ja_sequence(i, ja)[0])
+
+
+def preisach_of(x: np.ndarray, digits: int = 12) -> LatmPreisachParams:
+    """The parameter set of a fit vector.
+
+    Parameters
+    ----------
+    x : numpy.ndarray, shape (7,)
+        Logarithms of the first six of :data:`FITTED`, then the logit of the
+        mean field's fraction of ``KAPPA_MAX`` times its bound
+        ``1 / (2 max f_u)``.
+    digits : int
+        Significant digits kept.
+    """
+    values = {name: float(f"{math.exp(v):.{digits}g}") for name, v in zip(FITTED[:6], x[:6])}
+    peak = 1.0 / (math.pi * values["interaction_sigma"])
+    fraction = KAPPA_MAX / (1.0 + math.exp(-x[6]))
+    values["mean_field"] = float(f"{fraction / (2.0 * peak):.{digits}g}")
+    return LatmPreisachParams(interaction_density=DENSITY, **values)
+
+
+def fit_vector(start: tuple[float, ...]) -> np.ndarray:
+    """The fit vector of :data:`START` (the inverse of :func:`preisach_of`)."""
+    fraction = start[6] / KAPPA_MAX
+    return np.concatenate([np.log(start[:6]), [math.log(fraction / (1.0 - fraction))]])
+
+
+def fit(ja: JilesAthertonParams) -> dict:
+    """Least-squares fit of the Preisach core to the JA core's loop heights and widths.
+
+    Returns
+    -------
+    dict
+        ``params`` (:class:`LatmPreisachParams`), ``targets`` and ``fitted``
+        (heights and widths of both), ``cost`` (RMS relative error), ``worst``
+        (largest relative error),
+        ``evaluations``, ``seconds``.
+    """
+    t0 = time.monotonic()
+    h_ja, w_ja = ja_targets(ja)
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        try:
+            p = preisach_of(x)
+        except ParameterError:
+            return np.full(2 * len(h_ja), 1e3)
+        h, w = core_loops(lambda i: preisach_sequence(i, p))
+        return np.concatenate([(h - h_ja) / h_ja, (w - w_ja) / w_ja]) ** 3
+
+    result = least_squares(residual, fit_vector(START), diff_step=1e-4, max_nfev=200)
+    # the printed (rounded) parameters are the truth: evaluate those
+    p = preisach_of(result.x, digits=4)
+    h, w = core_loops(lambda i: preisach_sequence(i, p))
+    rel = np.concatenate([(h - h_ja) / h_ja, (w - w_ja) / w_ja])
+    return {"params": p, "targets": (h_ja, w_ja), "fitted": (h, w),
+            "cost": float(np.sqrt(np.mean(rel ** 2))), "worst": float(np.max(np.abs(rel))),
+            "evaluations": int(result.nfev),
+            "seconds": time.monotonic() - t0}
+
+
+def _characterise(job: tuple[float, list[str]]):
+    from hyst_identification.characterise import SCENARIO, run_name, run_overrides
+    from hyst_experiments.analysis.latm import loop_figures
+    from hyst_experiments.analysis.latm_characterisation import run_from_record
+    from hyst_experiments.batch import run_batch, scenario_cores
+    from hyst_experiments.scenarios import load_scenario
+
+    dispersion_ma, overrides = job
+    scenario = load_scenario(SCENARIO, run_overrides(dispersion_ma, 1.0, overrides))
+    sim, controller, n = scenario_cores(scenario)
+    rec = run_batch(sim, controller, n)
+    if rec.fault or len(rec.t_ns) != n:
+        raise RuntimeError(f"{run_name(dispersion_ma)}: {len(rec.t_ns)} of {n} samples, "
+                           f"fault {rec.fault}")
+    run = run_from_record(run_name(dispersion_ma), dispersion_ma * 1e-3, 1.0,
+                          sim.params.sample_time_s, rec)
+    return dispersion_ma, loop_figures(run, 1.0)
+
+
+def preisach_overrides(p: LatmPreisachParams) -> list[str]:
+    """Scenario overrides selecting the Preisach truth with the parameters ``p``."""
+    return ["hyst_plant.hysteresis.model=preisach"] + [
+        f"hyst_plant.hysteresis.preisach.{k}={v!r}" for k, v in flatten(p).items()]
+
+
+def check(p: LatmPreisachParams, dispersions_ma: list[float], jobs: int) -> list[dict]:
+    """Both truths' characterisation loops at every dispersion (batch path).
+
+    Returns
+    -------
+    list of dict
+        One per dispersion and amplitude: ``dispersion_ma``, ``amplitude_a``,
+        the JA and Preisach ``height_rad`` and ``width_a``.
+    """
+    from hyst_identification.characterise import amplitude_overrides
+
+    levels = amplitude_overrides(dispersions_ma, [], "staggered", 0.03, 0.4)
+    truths = {"ja": ["hyst_plant.hysteresis.model=ja"], "preisach": preisach_overrides(p)}
+    work = [(d, truths[t] + levels[d]) for t in truths for d in dispersions_ma]
+    with multiprocessing.get_context("fork").Pool(max(1, jobs)) as pool:
+        done = pool.map(_characterise, work)
+    n = len(dispersions_ma)
+    rows = []
+    for (d, ja_loops), (_, pr_loops) in zip(done[:n], done[n:]):
+        for a, b in zip(ja_loops, pr_loops):
+            rows.append({"dispersion_ma": d, "amplitude_a": a["amplitude_a"],
+                         "ja_height_rad": a["height_rad"], "preisach_height_rad": b["height_rad"],
+                         "ja_width_a": a["width_a"], "preisach_width_a": b["width_a"]})
+    return rows
+
+
+def _rel(a: float, b: float) -> float:
+    return (b - a) / a if a else math.nan
+
+
+def report(result: dict | None, rows: list[dict] | None, command: str,
+           tolerance: float) -> tuple[str, float]:
+    """The fit and the check as Markdown, and the largest relative loop difference."""
+    lines = ["# LATM Preisach truth: calibration against the JA truth's loops", "",
+             f"Generated by `{command}`; do not edit by hand "
+             "(`hyst_identification.calibrate_truth`).", ""]
+    worst = 0.0
+    if result is not None:
+        p = result["params"]
+        h_ja, w_ja = result["targets"]
+        h, w = result["fitted"]
+        lines += ["## Fit on the cores", "",
+                  f"{len(FIT_AMPLITUDES_A)} core amplitudes 8-500 mA, two sine periods of "
+                  f"{SAMPLES_PER_PERIOD} samples each, the last period's height and width; "
+                  f"`least_squares` on the relative errors: {result['evaluations']} "
+                  f"evaluations, {result['seconds']:.0f} s, RMS relative error "
+                  f"**{100 * result['cost']:.2f} %**, largest "
+                  f"**{100 * result['worst']:.2f} %**.", "",
+                  "| parameter | value |", "| --- | --- |"]
+        lines += [f"| interaction_density | {p.interaction_density} |"]
+        lines += [f"| {name} | {getattr(p, name):.4g} |" for name in FITTED]
+        lines += ["", "| amplitude [mA] | JA height [deg] | Preisach height [deg] | "
+                  "diff [%] | JA width [mA] | Preisach width [mA] | diff [%] |",
+                  "| --- | --- | --- | --- | --- | --- | --- |"]
+        for a, hj, hp, wj, wp in zip(FIT_AMPLITUDES_A, h_ja, h, w_ja, w):
+            lines.append(f"| {1e3 * a:.1f} | {math.degrees(hj):.3f} | {math.degrees(hp):.3f} | "
+                         f"{100 * _rel(hj, hp):+.1f} | {1e3 * wj:.2f} | {1e3 * wp:.2f} | "
+                         f"{100 * _rel(wj, wp):+.1f} |")
+        lines.append("")
+    if rows is not None:
+        lines += ["## Check: the characterisation through the batch path", "",
+                  "`latm_characterise` with `hyst_characterise`'s staggered amplitudes, "
+                  "encoder and clamp as the characterisation reads them "
+                  "(`hyst_experiments.analysis.latm.loop_figures`), JA truth against "
+                  "the Preisach truth:", "",
+                  "| dispersion [mA] | amplitude [A] | JA height [deg] | Preisach height [deg] "
+                  "| diff [%] | JA width [mA] | Preisach width [mA] | diff [%] |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+        for r in rows:
+            dh = _rel(r["ja_height_rad"], r["preisach_height_rad"])
+            dw = _rel(r["ja_width_a"], r["preisach_width_a"])
+            worst = max(worst, abs(dh), abs(dw))
+            lines.append(f"| {r['dispersion_ma']:g} | {r['amplitude_a']:g} | "
+                         f"{math.degrees(r['ja_height_rad']):.2f} | "
+                         f"{math.degrees(r['preisach_height_rad']):.2f} | {100 * dh:+.1f} | "
+                         f"{1e3 * r['ja_width_a']:.1f} | {1e3 * r['preisach_width_a']:.1f} | "
+                         f"{100 * dw:+.1f} |")
+        verdict = "within" if worst <= tolerance else "**outside**"
+        lines += ["", f"Largest relative difference: **{100 * worst:.1f} %**, {verdict} the "
+                  f"{100 * tolerance:g} % of issue 17.", ""]
+    return "\n".join(lines), worst
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command-line interface."""
+    p = argparse.ArgumentParser(prog="hyst_calibrate_truth",
+                                description=__doc__.split("\n\n")[0])
+    p.add_argument("--no-fit", action="store_true",
+                   help="no fit: check the Preisach parameters in force (the defaults, "
+                   "or --set)")
+    p.add_argument("--no-check", action="store_true", help="fit only, no characterisation runs")
+    p.add_argument("--dispersions-ma", type=float, nargs="+",
+                   default=[float(d) for d in range(0, 55, 5)],
+                   help="dispersions of the check, mA (default 0 5 ... 50)")
+    p.add_argument("--jobs", type=int, default=1, help="check runs at once (default 1)")
+    p.add_argument("--tolerance", type=float, default=TOLERANCE,
+                   help="largest relative loop difference accepted (default 0.1)")
+    p.add_argument("--out", type=Path, metavar="FILE", help="also write the report here")
+    return p
+
+
+@console_main
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``hyst_calibrate_truth``."""
+    args = build_parser().parse_args(argv)
+    if args.no_fit and args.no_check:
+        print("hyst_calibrate_truth: --no-fit and --no-check leave nothing to do",
+              file=sys.stderr)
+        return 2
+    if not 0.0 < args.tolerance < 1.0 or args.jobs < 1:
+        print("hyst_calibrate_truth: --tolerance must lie in (0, 1) and --jobs be >= 1",
+              file=sys.stderr)
+        return 2
+    if args.out is not None and not args.out.parent.is_dir():
+        print(f"hyst_calibrate_truth: --out: folder {args.out.parent} does not exist",
+              file=sys.stderr)
+        return 2
+    result = None if args.no_fit else fit(JilesAthertonParams())
+    p = result["params"] if result else LatmPreisachParams()
+    rows = None if args.no_check else check(p, args.dispersions_ma, args.jobs)
+    command = "hyst_calibrate_truth " + " ".join(argv if argv is not None else sys.argv[1:])
+    text, worst = report(result, rows, command.strip(), args.tolerance)
+    print(text)
+    if args.out is not None:
+        args.out.write_text(text)
+    return 0 if rows is None or worst <= args.tolerance else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,48 @@
+"""``hyst_calibrate_truth``: the LATM's Preisach truth keeps the JA truth's loop sizes.
+
+The committed defaults of :class:`LatmPreisachParams` are the calibration's
+printed fit: on the cores alone their loop heights and widths stay within
+the issue's 10 % of the JA truth's at the fit's amplitudes (the full check
+through the characterisation runs is the command's, recorded in
+``docs/models/latm_preisach.md``); bad arguments exit with 2.
+"""
+
+from __future__ import annotations
+
+import subprocess
+
+import numpy as np
+
+from hyst_identification.calibrate_truth import (FIT_AMPLITUDES_A, TOLERANCE, core_loops,
+                                                 ja_targets)
+from hyst_plant_node.core.hysteresis.jiles_atherton import JilesAthertonParams
+from hyst_plant_node.core.hysteresis.preisach import preisach_sequence
+from hyst_plant_node.core.latm import LatmPlantParams, LatmPreisachParams
+
+
+def test_the_default_preisach_truth_has_the_ja_truths_loops_within_10_percent():
+    assert LatmPlantParams().hysteresis.model == "preisach"
+    p = LatmPreisachParams()
+    h_ja, w_ja = ja_targets(JilesAthertonParams())
+    h, w = core_loops(lambda i: preisach_sequence(i, p))
+    assert len(h) == len(FIT_AMPLITUDES_A)
+    assert np.max(np.abs(h / h_ja - 1.0)) <= TOLERANCE
+    assert np.max(np.abs(w / w_ja - 1.0)) <= TOLERANCE
+    # ... and the check can fail: the Preisach truth with a third less coercivity does
+    h_soft, w_soft = core_loops(lambda i: preisach_sequence(
+        i, LatmPreisachParams(**{**_values(p), "coercive_median": p.coercive_median / 1.5})))
+    assert np.max(np.abs(w_soft / w_ja - 1.0)) > TOLERANCE
+
+
+def _values(p: LatmPreisachParams) -> dict:
+    from dataclasses import fields
+    return {f.name: getattr(p, f.name) for f in fields(p)}
+
+
+def test_bad_arguments_exit_with_2(tmp_path):
+    for args in (["--no-fit", "--no-check"], ["--tolerance", "2"],
+                 ["--out", str(tmp_path / "missing" / "x.md")]):
+        proc = subprocess.run(["hyst_calibrate_truth", *args], capture_output=True, text=True,
+                              timeout=120)
+        assert proc.returncode == 2, (args, proc.stderr)
+        assert proc.stderr.startswith("hyst_calibrate_truth: ") and "Traceback" not in proc.stderr
