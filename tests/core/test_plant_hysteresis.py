@@ -1,4 +1,4 @@
-"""Hysteresis operators of the hysteretic stage: invariants of PI, Bouc-Wen, backlash sum, Preisach."""
+"""Hysteresis operators of the hysteretic stage: PI, Bouc-Wen, backlash sum, Preisach."""
 
 from __future__ import annotations
 

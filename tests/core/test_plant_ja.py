@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from hyst_common.params import ParameterError
-from hyst_plant_node.core.hysteresis.jiles_atherton import (SERIES_LIMIT, JilesAthertonParams, ja_advance,
-                                                 ja_sequence, ja_slope, langevin,
-                                                 langevin_derivative)
+from hyst_plant_node.core.hysteresis.jiles_atherton import (SERIES_LIMIT, JilesAthertonParams,
+                                                            ja_advance, ja_sequence, ja_slope,
+                                                            langevin, langevin_derivative)
 
 P = JilesAthertonParams()
 

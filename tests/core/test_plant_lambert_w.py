@@ -11,9 +11,9 @@ import pytest
 from scipy.special import lambertw, wrightomega
 
 from hyst_common.params import ParameterError, build
-from hyst_plant_node.core.hysteresis.lambert_w import (DIRECTION, R0, Y0, Y_LAST, LambertWParams,
-                                            lambert_w_advance, lambert_w_initial_state,
-                                            lambert_w_step)
+from hyst_plant_node.core.hysteresis.lambert_w import (DIRECTION, R0, Y0, Y_LAST,
+                                                       LambertWParams, lambert_w_advance,
+                                                       lambert_w_initial_state, lambert_w_step)
 
 PARAMS = [LambertWParams(0.02, 10.0), LambertWParams(0.02, 1e4), LambertWParams(0.5, 0.3),
           LambertWParams(1e-3, 300.0)]

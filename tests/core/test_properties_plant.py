@@ -22,8 +22,8 @@ from hypothesis import strategies as st
 from hyst_plant_node.core.amplifier import AmplifierParams, amplifier_step
 from hyst_plant_node.core.backlash import play, play_sequence
 from hyst_plant_node.core.hysteresis.jiles_atherton import JaCoreParams, ja_sequence
-from hyst_plant_node.core.hysteresis.lambert_w import (LambertWParams, R0, Y0, lambert_w_initial_state,
-                                            lambert_w_step)
+from hyst_plant_node.core.hysteresis.lambert_w import (LambertWParams, R0, Y0,
+                                                       lambert_w_initial_state, lambert_w_step)
 from hyst_common.params import ParameterError, describe
 from hyst_plant_node.core.sensors import (AccelerometerParams, CurrentSenseParams, EncoderParams,
                                           LoadCellParams, lowpass_factor, quantise)

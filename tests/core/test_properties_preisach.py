@@ -119,7 +119,7 @@ def test_wiping_out_forgets_a_minor_loop_at_its_reversal_point(p, top, turn, inn
 
 
 def _minor_loop(p: PreisachParams, history: list[float], lo: float, hi: float) -> np.ndarray:
-    """Outputs of the loop lo -> hi -> lo after ``history`` then a fall to ``lo``, from its start."""
+    """Outputs of the loop lo -> hi -> lo after ``history`` and a fall to ``lo`` (from its start)."""
     pre = _path([*history, lo], per=30)
     loop = np.concatenate([np.linspace(lo, hi, 31)[1:], np.linspace(hi, lo, 31)[1:]])
     y = preisach_sequence(np.concatenate([pre, loop]), p)

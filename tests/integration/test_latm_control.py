@@ -72,13 +72,19 @@ def test_quick_sweep_and_its_report(tmp_path):
     assert latm_sweep.main(["--quick", "--out", str(out), "--report", str(docs)]) == 0
     results = json.loads((out / "results.json").read_text())
     cases, _ = sweep.matrix(quick=True)
-    assert len(results["cases"]) == len(cases) == 24
+    # 24 of the matrix, 24 more for the cross-class table (PI alone on the Preisach truth,
+    # the three compensators on the JA truth: 6 sines each)
+    assert len(results["cases"]) == len(cases) == 48
+    assert sum(c["cross"] for c in results["cases"]) == 24
+    assert {c["truth"] for c in results["cases"]} == {"preisach", "ja"}
     for c in results["cases"]:
         assert c["fault"] is None
         key = "tracking_error_rad" if c["test"] == "sine" else "rise_time_s"
         assert np.isfinite(c[key]) and c[key] > 0.0
     text = (docs / "latm.md").read_text()
     assert "reduced (`--quick`) matrix" in text and "Held-out plants" in text
+    table = text[text.index("## Cross-class table"):]
+    assert table.count("runs) *(own class)*") == 1 and "PI alone" in table
     for png in ("latm_sine_error.png", "latm_step_improvement.png", "latm_linearisation.png"):
         assert (docs / png).stat().st_size > 10000
     # a case of the sweep equals the same case run alone (the pool changes nothing)

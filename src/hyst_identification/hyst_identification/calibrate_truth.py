@@ -58,7 +58,7 @@ from hyst_common.console import console_main
 from hyst_common.params import ParameterError, flatten
 from hyst_plant_node.core.hysteresis.jiles_atherton import JilesAthertonParams, ja_sequence
 from hyst_plant_node.core.hysteresis.preisach import preisach_sequence
-from hyst_plant_node.core.latm import LatmPreisachParams
+from hyst_plant_node.core.latm import LatmEncoderParams, LatmPreisachParams
 
 #: Core amplitudes of the fit, A: geometric from 8 mA to the maximum current.
 FIT_AMPLITUDES_A = tuple(float(a) for a in np.geomspace(0.008, 0.5, 24))
@@ -248,7 +248,9 @@ def report(result: dict | None, rows: list[dict] | None, command: str,
         lines += ["## Fit on the cores", "",
                   f"{len(FIT_AMPLITUDES_A)} core amplitudes 8-500 mA, two sine periods of "
                   f"{SAMPLES_PER_PERIOD} samples each, the last period's height and width; "
-                  f"`least_squares` on the relative errors: {result['evaluations']} "
+                  f"{p.interaction_density} interaction density, moving model; "
+                  f"`least_squares` on the cubes of the relative errors (the sum of their "
+                  f"sixth powers): {result['evaluations']} "
                   f"evaluations, {result['seconds']:.0f} s, RMS relative error "
                   f"**{100 * result['cost']:.2f} %**, largest "
                   f"**{100 * result['worst']:.2f} %**.", "",
@@ -282,8 +284,20 @@ def report(result: dict | None, rows: list[dict] | None, command: str,
                          f"{1e3 * r['ja_width_a']:.1f} | {1e3 * r['preisach_width_a']:.1f} | "
                          f"{100 * dw:+.1f} |")
         verdict = "within" if worst <= tolerance else "**outside**"
+        count = 2.0 * math.pi / LatmEncoderParams().counts_per_rev
+        outside = [r for r in rows
+                   if max(abs(_rel(r["ja_height_rad"], r["preisach_height_rad"])),
+                          abs(_rel(r["ja_width_a"], r["preisach_width_a"]))) > tolerance]
         lines += ["", f"Largest relative difference: **{100 * worst:.1f} %**, {verdict} the "
-                  f"{100 * tolerance:g} % of issue 17.", ""]
+                  f"{100 * tolerance:g} % of issue 17; {len(rows) - len(outside)} of "
+                  f"{len(rows)} loops within it."]
+        lines += [f"Outside: {r['dispersion_ma']:g} mA at {r['amplitude_a']:g} A, a loop "
+                  f"{round(r['ja_height_rad'] / count)} encoder counts high on the JA truth "
+                  f"and {round(r['preisach_height_rad'] / count)} on the Preisach truth "
+                  f"(one count is {math.degrees(count):.2f} deg), width "
+                  f"{1e3 * r['ja_width_a']:.1f} against {1e3 * r['preisach_width_a']:.1f} mA."
+                  for r in outside]
+        lines.append("")
     return "\n".join(lines), worst
 
 

@@ -50,13 +50,33 @@ def _index(cases: list[dict]) -> dict:
     return out
 
 
-def cross_class_table(cases: list[dict]) -> list[str]:
+#: The model files each truth's compensators were identified on (in the models folder).
+TRUTH_MODEL_FILES = {"preisach": (JA_FILE, NN_FILE),
+                     "ja": ("latm_ja_inverse_ja_truth.npz", "latm_nn_inverse_ja_truth.npz")}
+
+
+def _fit_errors(models: Path, truth: str) -> tuple[float, float]:
+    """The JA inverse's PSO loss and the NN's test error of a truth's model files, A."""
+    out = []
+    for name, key in zip(TRUTH_MODEL_FILES[truth], ("loss_rms_a", "test_rms_a")):
+        path = models / name
+        if path.exists():
+            with np.load(path) as f:
+                out.append(float(f[key]) if key in f.files else math.nan)
+        else:
+            out.append(math.nan)
+    return out[0], out[1]
+
+
+def cross_class_table(cases: list[dict], models: Path | None = None) -> list[str]:
     """The cross-class table: every compensator on every LATM truth (sine cases).
 
     Each cell: the mean over the (dispersion, frequency) sine cases of the
     mean absolute tracking error, its ratio to the PI alone on that truth,
     and the unstable runs; ``(own class)`` marks a compensator built from
-    the truth's model class.
+    the truth's model class. With ``models``, a row of each truth's
+    identification errors (the JA inverse's PSO loss on the 25 mA run, the
+    NN's test error) from its model files.
     """
     sines = {}
     for c in cases:
@@ -98,9 +118,12 @@ def cross_class_table(cases: list[dict]) -> list[str]:
         common = sorted(set(ja) & set(nn))
         ratio_cells.append(f"{np.mean([nn[k] / ja[k] for k in common]):.3f}" if common
                            else "n/a")
-    lines += ["| NN / JA error ratio, mean over the pairs | " + " | ".join(ratio_cells) + " |",
-              ""]
-    return lines
+    lines += ["| NN / JA error ratio, mean over the pairs | " + " | ".join(ratio_cells) + " |"]
+    if models is not None:
+        errors = [_fit_errors(models, t) for t in truths]
+        lines += ["| identification: JA inverse PSO loss / NN test error [mA RMS] | "
+                  + " | ".join(f"{1e3 * ja:.2f} / {1e3 * nn:.2f}" for ja, nn in errors) + " |"]
+    return lines + [""]
 
 
 def _pct(v: float) -> str:
@@ -457,7 +480,7 @@ def write_report(results: dict, report_dir: Path, tune_file: Path,
                               / idx[("sine", "ja", d, f, 1.0)]["tracking_error_rad"]
                               for f in freqs])) for d in disps}
     wins = sum(r < 1.0 for r in ratios)
-    lines += [""] + cross_class_table(every)
+    lines += [""] + cross_class_table(every, models)
     lines += ["## Reading the results", "",
               "- The matrix above runs on the default truth, a Preisach core behind the "
               "backlash (`hyst_plant.hysteresis.model: preisach`, calibrated to the JA "

@@ -28,8 +28,8 @@ Core hysteresis (``hysteresis.model``)
     which prints the fit; see :class:`LatmPreisachParams`.
 
     ``ja`` (the control case, where the JA-inverse compensator meets its own
-    model class): :mod:`.hysteresis.jiles_atherton` with ``H = ki i_m`` integrated in field steps of
-    at most ``ja.max_field_step`` from ``H_k`` to ``H_{k+1}`` (one monotone
+    model class): :mod:`.hysteresis.jiles_atherton` with ``H = ki i_m``
+    integrated in field steps of at most ``ja.max_field_step`` from ``H_k`` to ``H_{k+1}`` (one monotone
     move per sample), giving the magnetic equilibrium angle
     ``theta_eq = mu0 (H + M) + offset``. The defaults (the bench's truth
     before issue 17, the Preisach calibration's target):
@@ -467,7 +467,10 @@ def _latm_truth(x: np.ndarray, preisach: bool, core: np.ndarray) -> np.ndarray:
 
 
 def latm_truth(x: np.ndarray, p: DiscreteLatm) -> np.ndarray:
-    """True quantities in :data:`LATM_TRUTH_CHANNELS` order (:data:`LATM_PREISACH_TRUTH_CHANNELS`)."""
+    """True quantities in the simulator's truth-channel order.
+
+    :data:`LATM_TRUTH_CHANNELS` (JA core) or :data:`LATM_PREISACH_TRUTH_CHANNELS`.
+    """
     return _latm_truth(x, p.preisach, p.core_constants)
 
 
@@ -507,7 +510,8 @@ class LatmSimulator(SampledPlant):
 __all__ = [
     "LATM_SENSOR_CHANNELS", "LATM_COMMAND_CHANNELS", "LATM_TRUTH_CHANNELS",
     "LATM_PREISACH_TRUTH_CHANNELS", "PREISACH", "JILES_ATHERTON", "LATM_HYSTERESIS_MODELS",
-    "LatmPreisachParams", "LatmHysteresisParams", "LatmAmplifierParams", "RotorParams", "LatmEncoderParams", "CurrentClampParams",
+    "LatmPreisachParams", "LatmHysteresisParams", "LatmAmplifierParams", "RotorParams",
+    "LatmEncoderParams", "CurrentClampParams",
     "LatmSensorParams", "LatmPlantParams", "DiscreteLatm", "rotor_discretisation",
     "CURRENT", "MOTOR_CURRENT", "FIELD_H", "MAGNETISATION_M", "ANGLE", "VELOCITY", "VOLTAGE",
     "CORE",

@@ -484,6 +484,7 @@ def everett(a: float, b: float, p: PreisachParams) -> float:
 __all__ = ["MEMORY_CAPACITY", "STATE_SIZE", "S_U", "S_V", "S_P", "S_DIRECTION", "S_RADIUS",
            "S_COUNT", "S_FORGOTTEN", "S_POINTS", "GAUSSIAN", "LORENTZIAN", "PreisachParams",
            "interaction_peak", "quadrature_rule",
-           "preisach_constants", "preisach_mass_slopes", "preisach_mass", "preisach_advance_of", "preisach_output_of",
+           "preisach_constants", "preisach_mass_slopes", "preisach_mass",
+           "preisach_advance_of", "preisach_output_of",
            "preisach_demagnetised_state", "preisach_initial_state", "preisach_advance",
            "preisach_output", "preisach_sequence", "everett"]
