@@ -25,6 +25,8 @@ from hyst_results.latm import (CROSS_FEEDFORWARDS, MODEL_CLASS, TRUTHS, Case, Ti
 COMPENSATOR_NAMES = {"none": "PI alone", "ja": "PI + JA inverse", "nn": "PI + NN inverse"}
 TRUTH_NAMES = {"preisach": "Preisach (default)", "ja": "Jiles-Atherton (control case)"}
 
+#: Issue 17's goal: NN/JA sine error ratio averaged over the matrix at most this.
+GOAL_RATIO = 0.85
 #: The paper's figures (ja_nn section 4), quoted.
 PAPER = {
     "sine_improvement_pct": {0.5: "26", 1.0: "31", 2.5: "10", 5.0: "5", 7.5: "8",
@@ -480,6 +482,21 @@ def write_report(results: dict, report_dir: Path, tune_file: Path,
                               / idx[("sine", "ja", d, f, 1.0)]["tracking_error_rad"]
                               for f in freqs])) for d in disps}
     wins = sum(r < 1.0 for r in ratios)
+    held_ratios = [hidx[("sine", "nn", d, f, 1.0)]["tracking_error_rad"]
+                   / hidx[("sine", "ja", d, f, 1.0)]["tracking_error_rad"]
+                   for d in sorted({c["dispersion_ma"] for c in held})
+                   for f in sorted({c["frequency_hz"] for c in held if c["test"] == "sine"})]
+    mean_ratio = float(np.mean(ratios))
+    held_mean = float(np.mean(held_ratios)) if held_ratios else math.nan
+    goal_met = mean_ratio <= GOAL_RATIO and not unstable and held_mean <= GOAL_RATIO
+    goal = [f"- Goal of issue 17 on this truth: NN/JA sine error ratio averaged over the "
+            f"matrix **{mean_ratio:.3f}** (at most {GOAL_RATIO:g}), held-out plants "
+            f"**{held_mean:.3f}**, {len(unstable)} unstable runs: "
+            + ("**met**." if goal_met else
+               "**not met**. The cross-class table and the identification errors beside it "
+               "show where it fails: the NN/JA ratio on each truth, and how much worse the "
+               "JA inverse (and the NN) fit a plant whose hysteresis is not their model "
+               "class.")]
     lines += [""] + cross_class_table(every, models)
     lines += ["## Reading the results", "",
               "- The matrix above runs on the default truth, a Preisach core behind the "
@@ -492,6 +509,7 @@ def write_report(results: dict, report_dir: Path, tune_file: Path,
               f"(frequency, dispersion) pairs. NN/JA error ratio by dispersion (mean over "
               f"the frequencies): " + ", ".join(f"{d:g} mA {r:.2f}" for d, r in by_d.items())
               + ".",
+              *goal,
               "- Unstable runs by the criterion above: "
               + (", ".join(f"{c['feedforward'].upper()} {c['dispersion_ma']:g} mA "
                            f"{c['frequency_hz']:g} Hz" for c in unstable) or "none") + ".",
