@@ -18,10 +18,11 @@ def test_measure_returns_rows_with_measured_costs_and_targets():
         assert by_name[f"LATM batch path, feedforward {ff} (5 s steps, 25 mA)"]["value"] > 0.0
     estimate = by_name["LATM matrix, estimated from the measured costs"]
     assert estimate["target"] == latm.SWEEP_TARGET_S and estimate["value"] > 0.0
-    assert "97,448,400 samples" in estimate["note"]  # 252 runs, 5 s steps
+    # 252 runs of the matrix (5 s steps) and 264 cross-class sines (issue 17)
+    assert "118,568,400 samples" in estimate["note"]
     assert by_name["LATM batch path, feedforward nn (10 Hz, 25 mA)"]["value"] > 0.0
     assert latm.matrix_samples(False, "steps") + latm.matrix_samples(False, "sine") \
-        == latm.matrix_samples(False) == 97_448_400
+        == latm.matrix_samples(False) == 118_568_400
     json.dumps(rows)  # plain JSON types
     for r in rows:
         assert set(r) == {"figure", "value", "unit", "target", "target_met", "note"}
