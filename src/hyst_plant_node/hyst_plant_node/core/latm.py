@@ -17,20 +17,21 @@ Backlash
     to the sample's end current; exact, because ``i_a`` is monotone within
     a sample (a first-order lag towards a held target).
 Core hysteresis (``hysteresis.model``)
-    ``preisach`` (the default truth, NOTES section 7): the classical
-    Preisach model of :mod:`.hysteresis.preisach` with input ``i_m`` (A)
-    and output ``theta_eq = saturation_output P + reversible_gain
-    tanh(i_m / reversible_field)`` (rad), advanced exactly from ``i_m,k`` to
+    ``preisach`` (the default truth, NOTES section 7): the moving Preisach
+    model of :mod:`.hysteresis.preisach` with input ``i_m`` (A) and output
+    ``theta_eq = saturation_output P + reversible_gain tanh(i_m /
+    reversible_field)`` (rad), advanced exactly from ``i_m,k`` to
     ``i_m,k+1`` (one monotone move per sample). No compensator on the bench
     is built from it. Its defaults are calibrated to the JA truth's
     characterisation loops (heights and widths at the stepped amplitudes
-    over 0-50 mA of dispersion, within 10 %) by ``hyst_calibrate_truth``,
-    which prints the fit; see :class:`LatmPreisachParams`.
+    over 0-50 mA of dispersion) by ``hyst_calibrate_truth``, which prints
+    the fit and the check (54 of the 55 loops within 10 %); see
+    :class:`LatmPreisachParams`.
 
     ``ja`` (the control case, where the JA-inverse compensator meets its own
     model class): :mod:`.hysteresis.jiles_atherton` with ``H = ki i_m``
-    integrated in field steps of at most ``ja.max_field_step`` from ``H_k`` to ``H_{k+1}`` (one monotone
-    move per sample), giving the magnetic equilibrium angle
+    integrated in field steps of at most ``ja.max_field_step`` from ``H_k``
+    to ``H_{k+1}`` (one monotone move per sample), giving the magnetic equilibrium angle
     ``theta_eq = mu0 (H + M) + offset``. The defaults (the bench's truth
     before issue 17, the Preisach calibration's target):
     Ms = 1.2e6 A/m, a = 1000 A/m, k = 550 A/m, c = 0.25, alpha = 2e-5,
@@ -194,9 +195,9 @@ class LatmPreisachParams(PreisachParams):
     JA truth's characterisation loops (``docs/models/latm_preisach.md``
     holds its output and the check over the 11 dispersions); rate
     independent (no eddy term: the rotor is the plant's only dynamics, as
-    with the JA truth). The fit chose the moving
-    model (mean field) with a Lorentzian interaction density: the classical
-    model stays above 7 % RMS error on the JA truth's loops (15 % at worst).
+    with the JA truth). The fit chose the moving model (mean field) with a
+    Lorentzian interaction density: the classical model stayed above 7 % RMS
+    error on the JA truth's loops (15 % at worst) with either density.
     """
 
     saturation_output: float = param(0.574, "theta_eq of the hysteretic part at saturation",
