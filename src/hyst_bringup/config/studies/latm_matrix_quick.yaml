@@ -46,3 +46,23 @@ parts:
       hyst_plant.backlash.width_a: [0.0375]
       hyst_controller.feedforward: [ja, nn]
       hyst_controller.pi.kp_factor: [1.0]
+
+  # cross-class cases (issue 17): the sines once more for each compensator on each LATM
+  # truth, each truth with the compensators identified on it (the JA truth, the control
+  # case, keeps the model files identified on it before issue 17)
+  - scenario: latm_sine
+    labels: {held_out: false, truth: preisach, cross: true}
+    set: {hyst_controller.pi.kp_factor: 1.0, hyst_plant.hysteresis.model: preisach}
+    grid:
+      hyst_plant.backlash.width_a: [0.0, 0.025, 0.05]
+      hyst_controller.feedforward: [none]
+      hyst_controller.reference.frequency_hz, hyst_controller.reference.periods_per_amplitude, hyst_plant.duration_s:
+        [[2.5, 1, 1.6], [10.0, 4, 1.6]]
+  - scenario: latm_sine
+    labels: {held_out: false, truth: ja, cross: true}
+    set: {hyst_controller.pi.kp_factor: 1.0, hyst_plant.hysteresis.model: ja, hyst_controller.ja_model_file: "package://hyst_bringup/models/latm_ja_inverse_ja_truth.npz", hyst_controller.nn_model_file: "package://hyst_bringup/models/latm_nn_inverse_ja_truth.npz"}
+    grid:
+      hyst_plant.backlash.width_a: [0.0, 0.025, 0.05]
+      hyst_controller.feedforward: [none, ja, nn]
+      hyst_controller.reference.frequency_hz, hyst_controller.reference.periods_per_amplitude, hyst_plant.duration_s:
+        [[2.5, 1, 1.6], [10.0, 4, 1.6]]

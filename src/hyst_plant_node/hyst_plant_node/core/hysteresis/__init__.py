@@ -1,6 +1,14 @@
 """Rate-independent hysteresis operators, selectable as the core of a plant (no rclpy).
 
-Three models, each a frozen parameter set plus state-passing functions
+Every hysteresis model of the bench lives in this package. The two current-driven
+cores of the magnetic plants, :mod:`.lambert_w` (the liu2014 operator) and
+:mod:`.jiles_atherton` (the JA model, the LATM's control-case truth and the
+reluctance actuator's ``ja`` option), keep their block kernels (many cores
+advanced in place over a block of substep currents) for those plants; the
+Preisach model serves both: the dispatch below and its kernel
+:func:`.preisach.preisach_advance_of`, which the LATM plant calls.
+
+Four models, each a frozen parameter set plus state-passing functions
 (state in, state out; the state is a float array, Bouc-Wen's the pair ``(x, z)``;
 the model bodies are compiled kernels, :mod:`hyst_common.jit`):
 
@@ -13,7 +21,7 @@ the model bodies are compiled kernels, :mod:`hyst_common.jit`):
     hysteretic-operator paper (``backlash_sum``).
 
 :class:`HysteresisParams` selects one by name (parameter ``model``) and holds
-the parameters of all three; :func:`hysteresis_initial_state`,
+the parameters of all four; :func:`hysteresis_initial_state`,
 :func:`hysteresis_advance` and :func:`hysteresis_output` dispatch on it. All
 of them take the input in the unit of the amplifier output (V) and return an
 output in the same unit; every model is exact for an input that is monotone
@@ -34,12 +42,14 @@ from .backlash_sum import (BacklashSumParams, backlash_half_widths, backlash_sum
 from .bouc_wen import BoucWenParams, bouc_wen_advance, bouc_wen_initial_state, bouc_wen_output
 from .prandtl_ishlinskii import (PrandtlIshlinskiiParams, pi_advance, pi_initial_state,
                                  pi_output)
+from .preisach import PreisachParams, preisach_advance, preisach_initial_state, preisach_output
 
 PRANDTL_ISHLINSKII = "prandtl_ishlinskii"
 BOUC_WEN = "bouc_wen"
 BACKLASH_SUM = "backlash_sum"
+PREISACH = "preisach"
 #: The selectable models, by name.
-HYSTERESIS_MODELS: tuple[str, ...] = (PRANDTL_ISHLINSKII, BOUC_WEN, BACKLASH_SUM)
+HYSTERESIS_MODELS: tuple[str, ...] = (PRANDTL_ISHLINSKII, BOUC_WEN, BACKLASH_SUM, PREISACH)
 
 
 @parameter_set
@@ -50,7 +60,7 @@ class HysteresisParams:
     ----------
     model : str
         One of :data:`HYSTERESIS_MODELS`.
-    prandtl_ishlinskii, bouc_wen, backlash_sum
+    prandtl_ishlinskii, bouc_wen, backlash_sum, preisach
         Parameters of each model (only the selected one is used).
     """
 
@@ -58,6 +68,7 @@ class HysteresisParams:
     prandtl_ishlinskii: PrandtlIshlinskiiParams = group(PrandtlIshlinskiiParams)
     bouc_wen: BoucWenParams = group(BoucWenParams)
     backlash_sum: BacklashSumParams = group(BacklashSumParams)
+    preisach: PreisachParams = group(PreisachParams)
 
 
 #: A model's state: a float array (the plays' outputs) or the pair ``(x, z)`` (Bouc-Wen).
@@ -78,6 +89,8 @@ def hysteresis_initial_state(p: HysteresisParams, x0: float = 0.0) -> Hysteresis
         return pi_initial_state(p.prandtl_ishlinskii, x0)
     if p.model == BOUC_WEN:
         return bouc_wen_initial_state(p.bouc_wen, x0)
+    if p.model == PREISACH:
+        return preisach_initial_state(p.preisach, x0)
     return backlash_sum_initial_state(p.backlash_sum)
 
 
@@ -98,6 +111,8 @@ def hysteresis_advance(state: HysteresisState, x: float,
         return pi_advance(state, x, p.prandtl_ishlinskii)
     if p.model == BOUC_WEN:
         return bouc_wen_advance(state, x, p.bouc_wen)
+    if p.model == PREISACH:
+        return preisach_advance(state, x, p.preisach)
     return backlash_sum_advance(state, x, backlash_half_widths(p.backlash_sum))
 
 
@@ -107,6 +122,8 @@ def hysteresis_output(state: HysteresisState, p: HysteresisParams) -> float:
         return pi_output(state, p.prandtl_ishlinskii)
     if p.model == BOUC_WEN:
         return bouc_wen_output(state, p.bouc_wen)
+    if p.model == PREISACH:
+        return preisach_output(state, p.preisach)
     return backlash_sum_output(state, p.backlash_sum)
 
 
@@ -130,7 +147,8 @@ def hysteresis_sequence(x: np.ndarray, p: HysteresisParams, x0: float = 0.0) -> 
     return out
 
 
-__all__ = ["PRANDTL_ISHLINSKII", "BOUC_WEN", "BACKLASH_SUM", "HYSTERESIS_MODELS",
-           "HysteresisParams", "HysteresisState", "PrandtlIshlinskiiParams", "BoucWenParams", "BacklashSumParams",
+__all__ = ["PRANDTL_ISHLINSKII", "BOUC_WEN", "BACKLASH_SUM", "PREISACH",
+           "HYSTERESIS_MODELS", "HysteresisParams", "HysteresisState", "PrandtlIshlinskiiParams",
+           "BoucWenParams", "BacklashSumParams", "PreisachParams",
            "hysteresis_initial_state", "hysteresis_advance", "hysteresis_output",
            "hysteresis_sequence"]
