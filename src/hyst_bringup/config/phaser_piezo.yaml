@@ -38,7 +38,10 @@ hyst_plant:
       gain: 1.0
       lag_enabled: false
     hysteresis:
-      model: prandtl_ishlinskii
+      model: preisach
+    creep:
+      gains: [0.02, 0.02, 0.02, 0.02]
+      time_constants_s: [0.1, 1.0, 10.0, 100.0]
     stage:
       scaling: travel
       travel_m: 3.5e-05

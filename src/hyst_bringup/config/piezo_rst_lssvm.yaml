@@ -1,7 +1,7 @@
 # RST-LSSVM tracking on the piezo nanopositioning stage of the LS-SVM paper
 # (Baziyad et al. 2022, Actuators 11, 324): plant `hysteretic_stage` with the
 # piezo preset of piezo_stage_characterise.yaml (0-35 um over -20 .. 120 V,
-# 2100 Hz resonance, 0.1 nm resolution, Prandtl-Ishlinskii hysteresis, 2 ms
+# 2100 Hz resonance, 0.1 nm resolution, Preisach hysteresis plus creep, 2 ms
 # sampling); controller `lssvm_loop`: inverse LS-SVM feedforward (55 stop
 # operators, RBF kernel, gamma and sigma2 by PSO; model file written by
 # `hyst_identify_lssvm`) plus the rst feedback (loop law: rst | pid | none,
@@ -36,7 +36,10 @@ hyst_plant:
       gain: 1.0
       lag_enabled: false
     hysteresis:
-      model: prandtl_ishlinskii
+      model: preisach
+    creep:
+      gains: [0.02, 0.02, 0.02, 0.02]
+      time_constants_s: [0.1, 1.0, 10.0, 100.0]
     stage:
       scaling: travel
       travel_m: 3.5e-05

@@ -2,10 +2,11 @@
 # paper (Baziyad et al. 2022, Actuators 11, 324; a PI P-752 stage on an E-505
 # amplifier, sampled at 2 ms): plant `hysteretic_stage` with its defaults
 # (0-35 um travel over the -20 .. 120 V drive range, 2100 Hz resonance,
-# 0.1 nm resolution, Prandtl-Ishlinskii hysteresis; docs/models/piezo.md).
+# 0.1 nm resolution, Preisach hysteresis plus creep; docs/models/piezo.md).
 # The drive is a 1 Hz sine around 50 V whose amplitude steps through 20, 40
 # and 70 V, two periods each (6 s): minor loops, then the major loop.
-# Another hysteresis model: --set hyst_plant.hysteresis.model=bouc_wen.
+# Another hysteresis model: --set hyst_plant.hysteresis.model=bouc_wen (creep off:
+# --set hyst_plant.creep.gains=[0.0] --set hyst_plant.creep.time_constants_s=[1.0]).
 # The summary's "error" is the sensor's error (true displacement minus the
 # reading: resolution, noise, bandwidth): an open-loop run has no reference.
 hyst_experiment:
@@ -33,7 +34,10 @@ hyst_plant:
       gain: 1.0
       lag_enabled: false
     hysteresis:
-      model: prandtl_ishlinskii
+      model: preisach
+    creep:
+      gains: [0.02, 0.02, 0.02, 0.02]
+      time_constants_s: [0.1, 1.0, 10.0, 100.0]
     stage:
       scaling: travel
       travel_m: 3.5e-05

@@ -5,8 +5,9 @@ hysteresis compensators of NOTES section 4 (piezo nanopositioning stage of
 the LS-SVM paper, example plant of the hysteretic-operator paper). Signal
 chain of one sample (the command ``u`` held over ``[t_k, t_{k+1})``)::
 
-    u [V] -> amplifier -> x [V] -> hysteresis H -> y_eq = K H + y0 [m]
-          -> second-order resonance -> y [m] -> displacement sensor
+    u [V] -> amplifier -> x [V] -> hysteresis H -> creep C = sum c_i/(1 + tau_i s) H
+          -> y_eq = K (H + C) + y0 [m] -> second-order resonance -> y [m]
+          -> displacement sensor
 
 Amplifier
     The command ``drive_voltage`` must lie in ``[command_min_v,
@@ -18,16 +19,29 @@ Amplifier
     (exact for the held command; ``x`` is monotone within a sample), else
     at once.
 Hysteresis
-    :mod:`.hysteresis`: Prandtl-Ishlinskii, Bouc-Wen or a sum of backlash
-    operators (``hysteresis.model``), advanced from ``x_k`` to ``x_{k+1}``
-    once per sample (exact for rate-independent models, ``x`` being monotone
-    within the sample).
+    :mod:`.hysteresis`: Preisach (the piezo preset's truth, with the density
+    of :class:`PiezoPreisachParams`), Prandtl-Ishlinskii, Bouc-Wen or a sum
+    of backlash operators (``hysteresis.model``), advanced from ``x_k`` to
+    ``x_{k+1}`` once per sample (exact for rate-independent models, ``x``
+    being monotone within the sample).
+Creep
+    ``C = sum_i c_i / (1 + tau_i s) H`` (group ``creep``, NOTES section 7):
+    first-order elements driven by the hysteresis output, time constants
+    spread over decades (the preset: 0.1, 1, 10 and 100 s, each
+    ``c_i = 0.02``), so that after a step of the drive the displacement
+    keeps growing by about 2 % of the step per decade of time (0.1 s to
+    100 s), the logarithmic creep of piezo stages. Integrated exactly for
+    ``H`` varying linearly over the sample (:func:`creep_advance`). All
+    gains 0 (``creep.gains``) switch it off: the stage is then the
+    hysteresis model alone.
 Static gain
-    ``y_eq = K H + y0``. ``stage.scaling: travel`` calibrates ``K`` and
-    ``y0`` so that the major loop of the full amplifier output range
-    ``[g command_min_v, g command_max_v]`` spans exactly ``[0,
-    stage.travel_m]`` (the piezo stage's 0-35 um); ``gain`` takes
-    ``K = stage.gain_m_per_v`` and ``y0 = stage.offset_m`` as given.
+    ``y_eq = K (H + C) + y0``. ``stage.scaling: travel`` calibrates ``K``
+    and ``y0`` so that the major loop of the full amplifier output range
+    ``[g command_min_v, g command_max_v]`` of the hysteresis alone spans
+    exactly ``[0, stage.travel_m]`` (the piezo stage's 0-35 um); the creep
+    adds to it with time (at most ``sum c_i`` of the loop after a long
+    hold); ``gain`` takes ``K = stage.gain_m_per_v`` and ``y0 =
+    stage.offset_m`` as given.
 Resonance
     ``y'' = wn^2 (y_eq - y) - 2 zeta wn y'`` (``wn = 2 pi natural_frequency_hz``):
     the moving mass on the actuator's and the flexure's stiffness, integrated
@@ -47,8 +61,8 @@ Sensor: ``displacement`` [m]. Command: ``drive_voltage`` [V]. Truth at
 sample ``k`` (SI units): ``true_displacement`` (m), ``true_velocity`` (m/s),
 ``sensor_filtered`` (the sensor's low-pass state before noise and
 quantisation, m), ``equilibrium_displacement`` (``y_eq``, m),
-``hysteresis_input`` (``x``, V), ``hysteresis_output`` (``H``, V) and
-``drive_applied_voltage`` (voltage held over ``[t_{k-1}, t_k)``, after the
+``hysteresis_input`` (``x``, V), ``hysteresis_output`` (``H``, V),
+``creep_output`` (``C``, V) and ``drive_applied_voltage`` (voltage held over ``[t_{k-1}, t_k)``, after the
 delay and the safe state, V; 0 at k = 0).
 """
 
@@ -61,11 +75,12 @@ from typing import NamedTuple
 import numpy as np
 from scipy.linalg import expm
 
+from hyst_common.jit import kernel
 from hyst_common.params import ParameterError, group, param, parameter_set
 from hyst_common.topics import DISPLACEMENT, DRIVE_VOLTAGE
 
-from .hysteresis import (HysteresisParams, hysteresis_advance, hysteresis_initial_state,
-                         hysteresis_output)
+from .hysteresis import (HYSTERESIS_MODELS, PREISACH, HysteresisParams, PreisachParams,
+                         hysteresis_advance, hysteresis_initial_state, hysteresis_output)
 from .plant import check_run_timing
 from .sensors import sensor_reading
 from .simulator import SampledPlant
@@ -74,8 +89,10 @@ STAGE_SENSOR_CHANNELS = (DISPLACEMENT,)
 STAGE_COMMAND_CHANNELS = (DRIVE_VOLTAGE,)
 STAGE_TRUTH_CHANNELS = (
     "true_displacement", "true_velocity", "sensor_filtered", "equilibrium_displacement",
-    "hysteresis_input", "hysteresis_output", "drive_applied_voltage",
+    "hysteresis_input", "hysteresis_output", "creep_output", "drive_applied_voltage",
 )
+#: Largest number of creep elements.
+MAX_CREEP_ELEMENTS = 8
 #: ``stage.scaling`` choices.
 SCALING_TRAVEL, SCALING_GAIN = "travel", "gain"
 
@@ -108,6 +125,69 @@ class StageAmplifierParams:
             raise ParameterError(
                 f"parameter 'amplifier.command_min_v' = {self.command_min_v!r} V must be below "
                 f"'amplifier.command_max_v' = {self.command_max_v!r} V")
+
+
+@parameter_set
+class PiezoPreisachParams(PreisachParams):
+    """The Preisach density of the piezo preset (fitted by ``hyst_calibrate_piezo``).
+
+    The values are the fit of the stage's characterisation loops (heights and
+    widths of the 20, 40 and 70 V loops around 50 V) to those of the earlier
+    Prandtl-Ishlinskii truth; ``docs/models/piezo.md`` prints the fit.
+    Attributes as :class:`.hysteresis.PreisachParams`.
+    """
+
+    saturation_output: float = param(40.0, "output of the hysteretic part at saturation",
+                                     "", 0.0, 1e6)
+    coercive_median: float = param(7.95309, "median coercive field of the lognormal density",
+                                   "", 1e-9, 1e6)
+    coercive_log_sigma: float = param(0.304321, "standard deviation of ln(coercive field)", "",
+                                      0.01, 3.0)
+    interaction_sigma: float = param(23.3455, "standard deviation of the interaction fields",
+                                     "", 1e-9, 1e6)
+    reversible_gain: float = param(85.0717, "gain of the reversible part c tanh(u / u_s)", "",
+                                   0.0, 1e6)
+    reversible_field: float = param(70.0147, "field scale u_s of the reversible part", "",
+                                    1e-9, 1e9)
+
+
+@parameter_set
+class StageHysteresisParams(HysteresisParams):
+    """Hysteresis of the stage (group ``hysteresis``): the piezo preset's Preisach by default.
+
+    Attributes as :class:`.hysteresis.HysteresisParams`; ``preisach`` holds
+    the piezo preset's density (:class:`PiezoPreisachParams`).
+    """
+
+    model: str = param(PREISACH, "hysteresis model", choices=HYSTERESIS_MODELS)
+    preisach: PiezoPreisachParams = group(PiezoPreisachParams)
+
+
+@parameter_set
+class CreepParams:
+    """Creep: first-order elements ``c_i / (1 + tau_i s)`` on the hysteresis output.
+
+    Attributes
+    ----------
+    gains : tuple of float
+        ``c_i``, per unit of the hysteresis output (all 0: no creep).
+    time_constants_s : tuple of float
+        ``tau_i``, s, one per gain.
+    """
+
+    gains: tuple = param((0.02, 0.02, 0.02, 0.02), "gain c_i of each creep element (all 0: "
+                         "no creep)", "", 0.0, 1.0)
+    time_constants_s: tuple = param((0.1, 1.0, 10.0, 100.0), "time constant tau_i of each "
+                                    "creep element", "s", 1e-6, 1e6)
+
+    def validate(self) -> None:
+        """One time constant per gain, 1 to :data:`MAX_CREEP_ELEMENTS` elements."""
+        n = len(self.gains)
+        if n != len(self.time_constants_s) or not 1 <= n <= MAX_CREEP_ELEMENTS:
+            raise ParameterError(
+                f"parameters 'creep.gains' ({n} values) and 'creep.time_constants_s' "
+                f"({len(self.time_constants_s)} values) must have the same length, 1 to "
+                f"{MAX_CREEP_ELEMENTS}")
 
 
 @parameter_set
@@ -188,7 +268,7 @@ class HystereticStageParams:
         Seed of the sensor noise generator.
     noise_enabled : bool
         Sensor noise on or off (quantisation stays).
-    amplifier, hysteresis, stage, dynamics, sensor
+    amplifier, hysteresis, creep, stage, dynamics, sensor
         Parameter groups.
     """
 
@@ -199,7 +279,8 @@ class HystereticStageParams:
     seed: int = param(0, "seed of the sensor noise generator", "", 0, 2**32 - 1)
     noise_enabled: bool = param(True, "sensor noise on (quantisation always applies)")
     amplifier: StageAmplifierParams = group(StageAmplifierParams)
-    hysteresis: HysteresisParams = group(HysteresisParams)
+    hysteresis: StageHysteresisParams = group(StageHysteresisParams)
+    creep: CreepParams = group(CreepParams)
     stage: StageScaleParams = group(StageScaleParams)
     dynamics: StageDynamicsParams = group(StageDynamicsParams)
     sensor: DisplacementSensorParams = group(DisplacementSensorParams)
@@ -220,6 +301,8 @@ class StageState(NamedTuple):
         State of the hysteresis model.
     h : float
         Hysteresis output, V.
+    creep : numpy.ndarray
+        Outputs of the creep elements, V (a new array per sample).
     y, v : float
         Displacement (m) and velocity (m/s).
     s : float
@@ -231,6 +314,7 @@ class StageState(NamedTuple):
     x: float
     hyst: tuple
     h: float
+    creep: np.ndarray
     y: float
     v: float
     s: float
@@ -243,11 +327,15 @@ class DiscreteStage:
 
     ``phi`` (3 x 3, row major) is the transition matrix of ``(y, v, s)`` over
     one sample, ``gamma0``/``gamma1`` the input vectors of ``y_eq,k`` and of
-    its change over the sample (first-order hold).
+    its change over the sample (first-order hold); ``creep_gains``,
+    ``creep_decays`` and ``creep_ramps`` the constants of :func:`creep_advance`.
     """
 
     params: HystereticStageParams
     decay: float
+    creep_gains: np.ndarray
+    creep_decays: np.ndarray
+    creep_ramps: np.ndarray
     gain_m_per_v: float
     offset_m: float
     phi: tuple
@@ -287,6 +375,65 @@ def stage_discretisation(dyn: StageDynamicsParams, sensor_bandwidth_hz: float,
     e = expm(a * dt)
     return (tuple(e[:3, :3].ravel().tolist()), tuple(e[:3, 3].tolist()),
             tuple(e[:3, 4].tolist()))
+
+
+def creep_constants(p: CreepParams, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Gains, decays ``a_i = exp(-dt / tau_i)`` and ramp factors of the creep elements.
+
+    The ramp factor ``r_i = 1 - tau_i (1 - a_i) / dt`` is the response at the
+    end of the sample to an input rising linearly by 1 over it.
+
+    Parameters
+    ----------
+    p : CreepParams
+        Creep elements.
+    dt : float
+        Sample time, s.
+    """
+    tau = np.asarray(p.time_constants_s, dtype=float)
+    decay = np.exp(-dt / tau)
+    return (np.asarray(p.gains, dtype=float), decay,
+            1.0 - tau * -np.expm1(-dt / tau) / dt)
+
+
+@kernel
+def creep_advance(z: np.ndarray, h0: float, h1: float, gains: np.ndarray, decays: np.ndarray,
+                  ramps: np.ndarray) -> float:
+    """Advance the creep elements over one sample, in place; their sum after it.
+
+    Exact for the hysteresis output moving linearly from ``h0`` to ``h1``
+    over the sample: ``z_i <- a_i z_i + c_i ((1 - a_i) h0 + r_i (h1 - h0))``.
+
+    Parameters
+    ----------
+    z : numpy.ndarray
+        Outputs of the elements, V; advanced in place.
+    h0, h1 : float
+        Hysteresis output at the start and at the end of the sample, V.
+    gains, decays, ramps : numpy.ndarray
+        :func:`creep_constants`.
+    """
+    total = 0.0
+    for i in range(z.shape[0]):
+        z[i] = decays[i] * z[i] + gains[i] * ((1.0 - decays[i]) * h0 + ramps[i] * (h1 - h0))
+        total += z[i]
+    return total
+
+
+@kernel
+def creep_response(h: np.ndarray, z0: np.ndarray, gains: np.ndarray, decays: np.ndarray,
+                   ramps: np.ndarray) -> np.ndarray:
+    """Sum of the creep elements for a sequence of hysteresis outputs, from the state ``z0``.
+
+    Entry ``k`` is the sum after the sample ending at ``h[k]`` (``h[0]``
+    is the start: entry 0 is ``sum z0``); ``z0`` is not changed.
+    """
+    z = z0.copy()
+    out = np.empty(h.shape[0])
+    out[0] = z.sum()
+    for k in range(1, h.shape[0]):
+        out[k] = creep_advance(z, h[k - 1], h[k], gains, decays, ramps)
+    return out
 
 
 def amplifier_output_range(p: HystereticStageParams) -> tuple[float, float]:
@@ -358,20 +505,23 @@ def discretise_stage(params: HystereticStageParams) -> DiscreteStage:
     decay = math.exp(-2.0 * math.pi * a.bandwidth_hz * dt) if a.lag_enabled else 0.0
     k, y0 = static_gain(params)
     phi, g0, g1 = stage_discretisation(params.dynamics, params.sensor.bandwidth_hz, dt)
+    gains, decays, ramps = creep_constants(params.creep, dt)
     on = 1.0 if params.noise_enabled else 0.0
     return DiscreteStage(
-        params=params, decay=decay, gain_m_per_v=k, offset_m=y0, phi=phi, gamma0=g0,
+        params=params, decay=decay, creep_gains=gains, creep_decays=decays,
+        creep_ramps=ramps, gain_m_per_v=k, offset_m=y0, phi=phi, gamma0=g0,
         gamma1=g1, sensor_std=np.array([on * params.sensor.noise_std_m]),
         sensor_resolution=np.array([params.sensor.resolution_m]))
 
 
 def stage_initial_state(p: DiscreteStage) -> StageState:
-    """Stage at rest: 0 V, virgin hysteresis, displacement at its equilibrium ``K H(0) + y0``."""
+    """Stage at rest: 0 V, virgin hysteresis, creep settled, displacement ``K (H + C) + y0``."""
     hyst = p.params.hysteresis
     s = hysteresis_initial_state(hyst, 0.0)
     h = hysteresis_output(s, hyst)
-    y = p.gain_m_per_v * h + p.offset_m
-    return StageState(0.0, s, h, y, 0.0, y, 0.0)
+    creep = p.creep_gains * h
+    y = p.gain_m_per_v * (h + float(creep.sum())) + p.offset_m
+    return StageState(0.0, s, h, creep, y, 0.0, y, 0.0)
 
 
 def stage_step(t: float, x: StageState, u: np.ndarray, p: DiscreteStage) -> StageState:
@@ -401,14 +551,17 @@ def stage_step(t: float, x: StageState, u: np.ndarray, p: DiscreteStage) -> Stag
     xa = target + (x.x - target) * p.decay
     hyst = hysteresis_advance(x.hyst, xa, pa.hysteresis)
     h = hysteresis_output(hyst, pa.hysteresis)
+    creep = x.creep.copy()
+    c1 = creep_advance(creep, x.h, h, p.creep_gains, p.creep_decays, p.creep_ramps)
+    c0 = float(x.creep.sum())
     k, y0 = p.gain_m_per_v, p.offset_m
-    eq0 = k * x.h + y0
-    d_eq = k * (h - x.h)
+    eq0 = k * (x.h + c0) + y0
+    d_eq = k * (h + c1 - x.h - c0)
     f, g0, g1 = p.phi, p.gamma0, p.gamma1
     y = f[0] * x.y + f[1] * x.v + f[2] * x.s + g0[0] * eq0 + g1[0] * d_eq
     vel = f[3] * x.y + f[4] * x.v + f[5] * x.s + g0[1] * eq0 + g1[1] * d_eq
     s = f[6] * x.y + f[7] * x.v + f[8] * x.s + g0[2] * eq0 + g1[2] * d_eq
-    return StageState(xa, hyst, h, y, vel, s, v)
+    return StageState(xa, hyst, h, creep, y, vel, s, v)
 
 
 def stage_output(x: StageState, w: np.ndarray, p: DiscreteStage) -> np.ndarray:
@@ -418,7 +571,9 @@ def stage_output(x: StageState, w: np.ndarray, p: DiscreteStage) -> np.ndarray:
 
 def stage_truth(x: StageState, p: DiscreteStage) -> np.ndarray:
     """True quantities in :data:`STAGE_TRUTH_CHANNELS` order."""
-    return np.array((x.y, x.v, x.s, p.gain_m_per_v * x.h + p.offset_m, x.x, x.h, x.voltage))
+    c = float(x.creep.sum())
+    return np.array((x.y, x.v, x.s, p.gain_m_per_v * (x.h + c) + p.offset_m, x.x, x.h, c,
+                     x.voltage))
 
 
 class HystereticStageSimulator(SampledPlant):
@@ -468,7 +623,9 @@ class HystereticStageSimulator(SampledPlant):
 
 __all__ = [
     "STAGE_SENSOR_CHANNELS", "STAGE_COMMAND_CHANNELS", "STAGE_TRUTH_CHANNELS",
-    "SCALING_TRAVEL", "SCALING_GAIN", "StageAmplifierParams", "StageScaleParams",
+    "SCALING_TRAVEL", "SCALING_GAIN", "MAX_CREEP_ELEMENTS", "PiezoPreisachParams",
+    "StageHysteresisParams", "CreepParams", "creep_constants", "creep_advance",
+    "creep_response", "StageAmplifierParams", "StageScaleParams",
     "StageDynamicsParams", "DisplacementSensorParams", "HystereticStageParams", "StageState",
     "DiscreteStage", "stage_discretisation", "amplifier_output_range", "major_loop_extremes",
     "static_gain", "discretise_stage", "stage_initial_state", "stage_step", "stage_output",
