@@ -24,7 +24,7 @@ setup(
             'hyst_identify_operator = hyst_identification.operator_nn:main',
             'hyst_design_phaser = hyst_identification.phaser_design:main',
             'hyst_identify_residual = hyst_identification.residual_nn:main',
-            'hyst_calibrate_piezo = hyst_identification.piezo_calibration:main',
+            'hyst_calibrate_preisach = hyst_identification.preisach_calibration:main',
         ],
     },
 )

@@ -109,6 +109,8 @@ def test_untuned_pairs_are_not_run_and_the_report(tmp_path):
     assert {r["plant"] for r in rows} == {"backlash_sum_example"}
     fig = results["plants"]["piezo_pi"]
     assert abs(fig["span"] - 35e-6) < 0.1e-6 and 0.05 < fig["loop_width_fraction"] < 0.3
+    fig = results["plants"]["piezo_preisach"]  # the creep adds to the hysteresis' 35 um
+    assert 35e-6 < fig["span"] < 37e-6 and 0.05 < fig["loop_width_fraction"] < 0.3
     md = (tmp_path / "docs" / "compare.md").read_text()
     assert "## Applicability" in md and "untuned" in md and "0.0186 um" in md
     assert "baseline of its pseudo-control" in md
@@ -119,7 +121,8 @@ def test_quick_run_with_the_committed_tuning(tmp_path):
     out = tmp_path / "out"
     assert compare.main(["--quick", "--only", name, "--out", str(out)]) == 0
     rows = json.loads((out / "results.json").read_text())["cases"]
-    assert {r["plant"] for r in rows} == {"piezo_pi", "piezo_bouc_wen", "backlash_sum_example"}
+    assert {r["plant"] for r in rows} == {"piezo_preisach", "piezo_pi", "piezo_bouc_wen",
+                                          "backlash_sum_example"}
     for r in rows:
         assert r["status"] == "ok", r["reason"]
         assert r["tuning"] == f"compare_{r['plant']}_phaser"
@@ -145,3 +148,22 @@ def test_identify_quick_writes_what_the_comparison_runs(tmp_path):
     rows = [r for r in json.loads((out / "results.json").read_text())["cases"]
             if r["plant"] == "backlash_sum_example"]
     assert len(rows) == 4 and all(r["status"] == "ok" for r in rows), rows
+
+
+def test_cross_class_table_marks_the_own_class():
+    """The cross-class table: one row per compensator, bold where the truth is its own class."""
+    import importlib
+    report = importlib.import_module("hyst_results.compare.report")
+    rows = [{"plant": p, "variant": v, "status": "ok", "rmse": r * 1e-9, "mae": r * 1e-9,
+             "max_error": 2 * r * 1e-9, "tuning": "t", "reference": "ref"}
+            for p in ("piezo_preisach", "piezo_pi")
+            for v, r in (("RST-LSSVM", 8.0), ("variable phaser", 150.0))]
+    lines = report._cross_class_section({}, report.rankings(rows))
+    text = "\n".join(lines)
+    assert "## Every compensator on every plant truth" in text
+    lssvm = next(line for line in lines if line.startswith("| RST-LSSVM |"))
+    cells = [c.strip() for c in lssvm.strip("|").split("|")]
+    assert "stop operators" in cells[1]
+    assert cells[2] == "8 (1/2)" and cells[3] == "**8 (1/2)**"  # preisach, pi
+    phaser = next(line for line in lines if line.startswith("| variable phaser |"))
+    assert "**" not in phaser and "150 (2/2)" in phaser

@@ -1,5 +1,5 @@
 # Tuned scenario of the comparison (docs/results/compare.md): controller
-# `lssvm_loop` on the plant `piezo_pi` (piezo stage of the LS-SVM paper, Prandtl-Ishlinskii hysteresis (docs/models/piezo.md)).
+# `lssvm_loop` on the plant `piezo_pi` (the same stage with Prandtl-Ishlinskii hysteresis, no creep (control case)).
 # Written by `hyst_compare --identify` (src/hyst_results/hyst_results/compare/tune.py);
 # do not edit by hand. Model files identified on open-loop runs of this plant;
 # gains chosen on the tuning reference below ("tuning: reversals 2 Hz, 12 um"), which is none of the
@@ -31,6 +31,11 @@ hyst_plant:
       lag_enabled: false
     hysteresis:
       model: prandtl_ishlinskii
+    creep:
+      gains:
+      - 0.0
+      time_constants_s:
+      - 1.0
     stage:
       scaling: travel
       travel_m: 3.5e-05
@@ -46,8 +51,8 @@ hyst_controller:
     controller: lssvm_loop
     memory_input: measurement
     feedforward_lead_samples: 2
-    model_file: package://hyst_bringup/models/piezo_lssvm_inverse.npz
-    plant_model_file: package://hyst_bringup/models/piezo_linear_plant.npz
+    model_file: package://hyst_bringup/models/piezo_pi_lssvm_inverse.npz
+    plant_model_file: package://hyst_bringup/models/piezo_pi_linear_plant.npz
     pid:
       kp: 3000000.0
       ki: 50000000.0

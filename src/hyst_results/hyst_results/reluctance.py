@@ -7,8 +7,11 @@ then computed from those bags alone (:mod:`hyst_experiments.analysis.reluctance`
 
 Cases: example 1 (``reluctance_force_tracking``) and example 2
 (``reluctance_stage_move``), each with ``--compensation none`` and ``mnn``,
-over the noise seeds 0-4, and both again on a second reference profile that
-was not used while choosing the parameters (``*_profile2``). ``--reuse``
+over the noise seeds 0-4, both again on a second reference profile that
+was not used while choosing the parameters (``*_profile2``), and both again
+with the other core truths (``hysteresis.model: preisach`` and ``ja``, the
+robustness cases of issue 17: the MNN is model-free); a table sets the
+three cores side by side. ``--reuse``
 keeps bags that exist already (only the document is rewritten). The runs
 use the discovery range ``OFF`` (the composed nodes share one process), so
 no other ROS run on the machine can cross-talk with them. A run that fails
@@ -35,13 +38,29 @@ from hyst_experiments.progress import ProgressBar
 from hyst_experiments.scenarios import bags_root
 from hyst_common.console import console_main
 
-#: (key, scenario, title) of the experiments, in document order.
+#: (key, scenario, title, plant overrides) of the experiments, in document order.
 EXPERIMENTS = (
-    ("force", "reluctance_force_tracking", "Example 1: force tracking on a fixed target"),
-    ("stage", "reluctance_stage_move", "Example 2: one-axis stage, 350 um move"),
+    ("force", "reluctance_force_tracking", "Example 1: force tracking on a fixed target", ()),
+    ("stage", "reluctance_stage_move", "Example 2: one-axis stage, 350 um move", ()),
     ("force_profile2", "reluctance_force_tracking_profile2",
-     "Example 1 on the second reference profile"),
-    ("stage_profile2", "reluctance_stage_move_profile2", "Example 2 on the second move"),
+     "Example 1 on the second reference profile", ()),
+    ("stage_profile2", "reluctance_stage_move_profile2", "Example 2 on the second move", ()),
+    ("force_preisach", "reluctance_force_tracking",
+     "Example 1 with a Preisach core (robustness case)", ("hysteresis.model=preisach",)),
+    ("stage_preisach", "reluctance_stage_move",
+     "Example 2 with a Preisach core (robustness case)", ("hysteresis.model=preisach",)),
+    ("force_ja", "reluctance_force_tracking",
+     "Example 1 with a Jiles-Atherton core (robustness case)", ("hysteresis.model=ja",)),
+    ("stage_ja", "reluctance_stage_move",
+     "Example 2 with a Jiles-Atherton core (robustness case)", ("hysteresis.model=ja",)),
+)
+#: The core truths of the cross-class table: (model, its experiments' key suffix, class).
+CORES = (
+    ("lambert_w", "", "the paper's own operator (the bench's default truth); the nonlinear "
+                      "compensator assumes no hysteresis"),
+    ("preisach", "_preisach", "Preisach (relay superposition): outside every compensator's "
+                              "class"),
+    ("ja", "_ja", "Jiles-Atherton (the LATM's JA inverse's class, not the MNN's)"),
 )
 COMPENSATIONS = ("none", "mnn")
 #: The paper's figures (liu2014, section 4), for comparison in the tables.
@@ -56,13 +75,15 @@ def run_name(key: str, comp: str, seed: int) -> str:
     return f"{key}_{comp}_seed{seed}"
 
 
-def _run(scenario: str, comp: str, seed: int, bags_dir: Path, name: str) -> None:
+def _run(scenario: str, comp: str, seed: int, bags_dir: Path, name: str,
+         plant_overrides: tuple = ()) -> None:
     # composed mode: the three nodes share one process, so discovery can be off
     # and no other run on the machine can reach them; each run reserves a domain
     env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
     cmd = ["hyst_experiment", scenario, "--compensation", comp, "--set",
-           f"hyst_plant.seed={seed}", "--launch", "composed", "--executor", "events",
+           f"hyst_plant.seed={seed}", *[a for o in plant_overrides
+                                        for a in ("--set", f"hyst_plant.{o}")], "--launch", "composed", "--executor", "events",
            "--bags-dir", str(bags_dir), "--run-name", name, "--json"]
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
     log = bags_dir / f"{name}.stderr.log"  # kept beside the bag when the run failed
@@ -79,7 +100,7 @@ def _run(scenario: str, comp: str, seed: int, bags_dir: Path, name: str) -> None
 def run_all(bags_dir: Path, seeds: list[int], jobs: int, reuse: bool) -> None:
     """Make every bag (skipping existing ones with ``reuse``), ``jobs`` at a time."""
     todo = []
-    for key, scenario, _ in EXPERIMENTS:
+    for key, scenario, _, overrides in EXPERIMENTS:
         for comp in COMPENSATIONS:
             for seed in seeds:
                 name = run_name(key, comp, seed)
@@ -88,12 +109,12 @@ def run_all(bags_dir: Path, seeds: list[int], jobs: int, reuse: bool) -> None:
                     continue
                 if bag.exists():
                     raise FileExistsError(f"{bag} exists; remove it or pass --reuse")
-                todo.append((scenario, comp, seed, name))
+                todo.append((scenario, comp, seed, name, overrides))
 
     def work(item: tuple) -> None:
-        scenario, comp, seed, name = item
+        scenario, comp, seed, name, overrides = item
         t0 = time.monotonic()
-        _run(scenario, comp, seed, bags_dir, name)
+        _run(scenario, comp, seed, bags_dir, name, overrides)
         bar.advance(f"{name} {time.monotonic() - t0:.1f} s")
 
     with ProgressBar("hyst_results_reluctance", len(todo), unit="run") as bar, \
@@ -220,6 +241,36 @@ def stage_tables(m: dict, key: str, seeds: list[int]) -> list[str]:
     return lines
 
 
+def cross_class_table(m: dict, seeds: list[int]) -> list[str]:
+    """The MNN's verdicts on each core truth of :data:`CORES` (examples 1 and 2, worst seed)."""
+    def worst(key: str, comp: str, field: str) -> float | None:
+        values = [m[run_name(key, comp, s)][field] for s in seeds]
+        return None if any(v is None for v in values) else max(values)
+
+    lines = ["## The verdicts on every core truth", "",
+             "Worst seed of " + ", ".join(map(str, seeds)) + "; example 1 on profile 1, "
+             "example 2 on the first move. The compensators are the nonlinear current "
+             "compensator (`i_d = sqrt(F_d xg^2 / k_hat)`, no hysteresis model) alone and with "
+             "the MNN (model-free); the model class of each truth is marked.", "",
+             "| core truth | its class | ex. 1 max \|F_ref - F\| after the transient, "
+             "without / with MNN [N] | goal <= 0.05 N | ex. 2 stop settling without / with "
+             "MNN [s] | ex. 2 max \|error\| without / with MNN [um] |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    for model, suffix, cls in CORES:
+        f, st = f"force{suffix}", f"stage{suffix}"
+        e_none = worst(f, "none", "max_abs_error_after_transient_n")
+        e_mnn = worst(f, "mnn", "max_abs_error_after_transient_n")
+        s_none = worst(st, "none", "stop_settling_from_move_start_s")
+        s_mnn = worst(st, "mnn", "stop_settling_from_move_start_s")
+        x_none = worst(st, "none", "max_abs_error_m")
+        x_mnn = worst(st, "mnn", "max_abs_error_m")
+        lines.append(f"| `{model}` | {cls} | {_f(e_none)} / {_f(e_mnn)} | "
+                     f"{'met' if e_mnn is not None and e_mnn <= GOAL_FORCE_N else 'NOT met'} | "
+                     f"{_f(s_none)} / {_f(s_mnn)} | {_f(x_none, 1e6, 3)} / "
+                     f"{_f(x_mnn, 1e6, 3)} |")
+    return lines + [""]
+
+
 def _mnn_text(m: dict, seeds: list[int]) -> str:
     p = m[run_name("force", "mnn", seeds[0])]["mnn"]
     return ", ".join(f"`mnn.{k}` = {v:g}" for k, v in p.items())
@@ -228,7 +279,7 @@ def _mnn_text(m: dict, seeds: list[int]) -> str:
 def write_document(bags_dir: Path, out: Path, seeds: list[int]) -> Path:
     """Compute every table and figure from the bags and write the markdown."""
     m = {}
-    for key, _, _ in EXPERIMENTS:
+    for key, _, _, _ in EXPERIMENTS:
         for comp in COMPENSATIONS:
             for seed in seeds:
                 name = run_name(key, comp, seed)
@@ -249,8 +300,9 @@ def write_document(bags_dir: Path, out: Path, seeds: list[int]) -> Path:
         "explained at the end.",
         "",
     ]
-    for key, scenario, title in EXPERIMENTS:
-        lines += [f"## {title}", "", f"Scenario `{scenario}`.", ""]
+    for key, scenario, title, overrides in EXPERIMENTS:
+        sets = "".join(f" with `{o}`" for o in overrides)
+        lines += [f"## {title}", "", f"Scenario `{scenario}`{sets}.", ""]
         bags = {"without MNN": bags_dir / run_name(key, "none", seeds[0]),
                 "with MNN": bags_dir / run_name(key, "mnn", seeds[0])}
         if key.startswith("force"):
@@ -260,6 +312,7 @@ def write_document(bags_dir: Path, out: Path, seeds: list[int]) -> Path:
             lines += stage_tables(m, key, seeds)
             figs = ana.plot_stage_move(bags, fig_dir, f"{stem}_{key}")
         lines += [f"![{p.stem}]({p.name})" for p in figs] + [""]
+    lines += cross_class_table(m, seeds)
     lines += choices_section(learning_rate_sweep(seeds[0]), _sensitivities(bags_dir, seeds),
                              seeds[0])
     out.write_text("\n".join(lines) + "\n")

@@ -129,7 +129,7 @@ class StageAmplifierParams:
 
 @parameter_set
 class PiezoPreisachParams(PreisachParams):
-    """The Preisach density of the piezo preset (fitted by ``hyst_calibrate_piezo``).
+    """The Preisach density of the piezo preset (fitted by ``hyst_calibrate_preisach``).
 
     The values are the fit of the stage's characterisation loops (heights and
     widths of the 20, 40 and 70 V loops around 50 V) to those of the earlier

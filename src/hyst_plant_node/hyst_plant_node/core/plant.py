@@ -20,9 +20,12 @@ substeps of a sample at once; the mass loop then runs over the substeps in
 order.
 
 The core hysteresis is the Lambert-W operator (``hysteresis.model:
-lambert_w``, the default) or a Jiles-Atherton model (``hysteresis.model:
-ja``, :class:`.jiles_atherton.JaCoreParams`); both give ``y`` for the force
-law and see the same monotone substep currents.
+lambert_w``, the default), a Jiles-Atherton model (``hysteresis.model:
+ja``, :class:`.jiles_atherton.JaCoreParams`) or a Preisach model
+(``hysteresis.model: preisach``, :class:`ReluctancePreisachParams`, a
+model no compensator of the bench is built from: the robustness case of
+NOTES section 7); all give ``y`` for the force law and see the same
+monotone substep currents.
 
 Channels
 --------
@@ -62,8 +65,10 @@ from hyst_common.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE, COIL1
                                     COIL2_CURRENT, ENCODER_POSITION, LOAD_CELL_FORCE)
 
 from .amplifier import AmplifierParams, decay_powers, substep_currents
+from .hysteresis.preisach import (STATE_SIZE, PreisachParams, preisach_advance_of,
+                                  preisach_constants, preisach_output_of, quadrature_rule)
 from .jiles_atherton import JaCoreParams, ja_constants, ja_core_advance, ja_core_initial_state
-from .lambert_w import Y_LAST, LambertWParams, lambert_w_advance, lambert_w_initial_state
+from .lambert_w import R_LAST, Y_LAST, LambertWParams, lambert_w_advance, lambert_w_initial_state
 from .reluctance import (ActuatorParams, StageParams, integrate_stage, reluctance_force,
                          stage_acceleration, stage_travel)
 from .sensors import SensorParams, lowpass_factor, sensor_readings
@@ -90,11 +95,42 @@ FIXED_TARGET_TRUTH_CHANNELS = (
 
 LAMBERT_W = "lambert_w"
 JILES_ATHERTON = "ja"
+PREISACH = "preisach"
+#: Core model codes the kernel dispatches on.
+CORE_LAMBERT_W, CORE_JA, CORE_PREISACH = 0, 1, 2
+#: First row of a Preisach core's state in :attr:`PlantState.core` (rows 0-4: the
+#: layout of the other models, only ``R_LAST`` and ``Y_LAST`` used).
+PREISACH_ROW = 5
+
+
+@parameter_set
+class ReluctancePreisachParams(PreisachParams):
+    """Preisach core of the actuators in amperes (fitted by ``hyst_calibrate_preisach``).
+
+    Input the coil current, output the magnetising current, both A. The
+    values are the fit of the Lambert-W operator's loops (``l1 = 0.02 A``,
+    ``l2 = 10``, 0 -> A -> 0 for A = 0.5, 1 and 2 A: heights and widths)
+    that ``hyst_calibrate_preisach --plant reluctance`` prints. Attributes as
+    :class:`.hysteresis.PreisachParams`.
+    """
+
+    saturation_output: float = param(7.92391, "output of the hysteretic part at saturation",
+                                     "A", 0.0, 1e6)
+    coercive_median: float = param(0.0893429, "median coercive field of the lognormal density",
+                                   "A", 1e-9, 1e6)
+    coercive_log_sigma: float = param(0.497658, "standard deviation of ln(coercive field)", "",
+                                      0.01, 3.0)
+    interaction_sigma: float = param(31.9431, "standard deviation of the interaction fields",
+                                     "A", 1e-9, 1e6)
+    reversible_gain: float = param(36.8408, "gain of the reversible part c tanh(u / u_s)", "A",
+                                   0.0, 1e6)
+    reversible_field: float = param(45.9, "field scale u_s of the reversible part", "A",
+                                    1e-9, 1e9)
 
 
 @parameter_set
 class CoreHysteresisParams(LambertWParams):
-    """Core hysteresis of the actuators: the Lambert-W operator (default) or a JA model.
+    """Core hysteresis of the actuators: the Lambert-W operator (default), JA or Preisach.
 
     Attributes
     ----------
@@ -105,11 +141,14 @@ class CoreHysteresisParams(LambertWParams):
         ``y`` = the magnetising-current equivalent).
     ja : JaCoreParams
         JA parameters, used when ``model`` is ``"ja"``.
+    preisach : ReluctancePreisachParams
+        Preisach parameters, used when ``model`` is ``"preisach"``.
     """
 
-    model: str = param(LAMBERT_W, "core hysteresis model: Lambert-W operator or "
-                       "Jiles-Atherton", choices=(LAMBERT_W, JILES_ATHERTON))
+    model: str = param(LAMBERT_W, "core hysteresis model: Lambert-W operator, "
+                       "Jiles-Atherton or Preisach", choices=(LAMBERT_W, JILES_ATHERTON, PREISACH))
     ja: JaCoreParams = group(JaCoreParams)
+    preisach: ReluctancePreisachParams = group(ReluctancePreisachParams)
 
 
 @parameter_set
@@ -206,10 +245,11 @@ class PlantState(NamedTuple):
         :data:`FORCE_FILTERED` (load cell low-pass state, N), then the ``n``
         coil currents (A) from :data:`CURRENT`, then the ``n`` voltages held
         over the last interval (V).
-    core : numpy.ndarray, shape (5, n)
+    core : numpy.ndarray, shape (5, n) or (5 + STATE_SIZE, n)
         Core hysteresis states, ``core[row, coil]``: the layout of
-        :mod:`.lambert_w` and :func:`.jiles_atherton.ja_core_advance`;
-        row ``Y_LAST`` is the output ``y`` in both.
+        :mod:`.lambert_w` and :func:`.jiles_atherton.ja_core_advance`; a
+        Preisach core adds its state from row :data:`PREISACH_ROW`
+        (:mod:`.hysteresis.preisach`); row ``Y_LAST`` is the output ``y`` in all.
     """
 
     values: np.ndarray
@@ -227,7 +267,7 @@ class DiscretePlant:
 
     params: ReluctancePlantParams
     is_stage: bool
-    ja_core: bool
+    core_model: int
     n_coils: int
     sensor_channels: tuple[str, ...]
     command_channels: tuple[str, ...]
@@ -237,6 +277,9 @@ class DiscretePlant:
     std: np.ndarray
     resolution: np.ndarray
     ja: np.ndarray
+    preisach: np.ndarray
+    nodes: np.ndarray
+    weights: np.ndarray
     currents: np.ndarray
     outputs: np.ndarray
 
@@ -273,20 +316,29 @@ def discretise(params: ReluctancePlantParams) -> DiscretePlant:
         amp.voltage_limit_v, amp.current_limit_a, params.hysteresis.l1, params.hysteresis.l2,
         act.k, act.fixed_gap_m, act.gap1_0_m, act.gap2_0_m, params.stage.mass_kg,
         params.stage.damping_n_s_per_m, 1.0 if is_stage else 0.0])
+    nodes, weights = quadrature_rule()
+    core_model = {LAMBERT_W: CORE_LAMBERT_W, JILES_ATHERTON: CORE_JA,
+                  PREISACH: CORE_PREISACH}[params.hysteresis.model]
     return DiscretePlant(
-        params=params, is_stage=is_stage, ja_core=params.hysteresis.model == JILES_ATHERTON,
+        params=params, is_stage=is_stage, core_model=core_model,
         n_coils=n, sensor_channels=channels[0], command_channels=channels[1],
         truth_channels=channels[2], constants=constants,
         decays=decay_powers(params.amplifier, h, params.substeps),
         std=on * np.array(std), resolution=np.array(res, dtype=float),
         ja=ja_constants(params.hysteresis.ja),
+        preisach=preisach_constants(params.hysteresis.preisach), nodes=nodes, weights=weights,
         currents=np.zeros((params.substeps, n)), outputs=np.zeros((params.substeps, n)))
 
 
 def initial_state(p: DiscretePlant) -> PlantState:
     """Bench at rest: stage at x = 0, no current, demagnetised cores, filters at 0."""
     n = p.n_coils
-    core = ja_core_initial_state(n) if p.ja_core else lambert_w_initial_state(np.zeros(n))
+    if p.core_model == CORE_PREISACH:  # demagnetised: P = 0, nothing stored
+        core = np.zeros((PREISACH_ROW + STATE_SIZE, n))
+    elif p.core_model == CORE_JA:
+        core = ja_core_initial_state(n)
+    else:
+        core = lambert_w_initial_state(np.zeros(n))
     return PlantState(np.zeros(CURRENT + 2 * n), np.ascontiguousarray(core, dtype=float))
 
 
@@ -323,13 +375,45 @@ def _mechanics(values: np.ndarray, y: np.ndarray, c: np.ndarray) -> None:
 
 
 @kernel
+def preisach_core_advance(x: np.ndarray, r: np.ndarray, c: np.ndarray, nodes: np.ndarray,
+                          weights: np.ndarray, y: np.ndarray) -> None:
+    """Advance independent Preisach cores over a block of substep currents (in place).
+
+    Parameters
+    ----------
+    x : numpy.ndarray, shape (5 + STATE_SIZE, n)
+        Core states (:attr:`PlantState.core`).
+    r : numpy.ndarray, shape (S, n)
+        ``S`` successive currents of each core, A.
+    c : numpy.ndarray
+        Model constants (:func:`.hysteresis.preisach.preisach_constants`).
+    nodes, weights : numpy.ndarray
+        Quadrature rule (:func:`.hysteresis.preisach.quadrature_rule`).
+    y : numpy.ndarray, shape (S, n)
+        Filled with the outputs, A.
+    """
+    state = np.empty(STATE_SIZE)
+    for j in range(x.shape[1]):
+        for i in range(STATE_SIZE):
+            state[i] = x[PREISACH_ROW + i, j]
+        for s in range(r.shape[0]):
+            preisach_advance_of(state, r[s, j], c, nodes, weights)
+            y[s, j] = preisach_output_of(state, c)
+        for i in range(STATE_SIZE):
+            x[PREISACH_ROW + i, j] = state[i]
+        x[R_LAST, j], x[Y_LAST, j] = r[r.shape[0] - 1, j], y[r.shape[0] - 1, j]
+
+
+@kernel
 def _sample(values: np.ndarray, core: np.ndarray, u: np.ndarray, decays: np.ndarray,
-            c: np.ndarray, ja: np.ndarray, ja_core: bool, currents: np.ndarray,
-            y: np.ndarray) -> None:
-    """One sample of the bench: amplifiers, core hysteresis (Lambert-W or JA), mechanics."""
+            c: np.ndarray, ja: np.ndarray, preisach: np.ndarray, nodes: np.ndarray,
+            weights: np.ndarray, core_model: int, currents: np.ndarray, y: np.ndarray) -> None:
+    """One sample of the bench: amplifiers, core hysteresis (Lambert-W, JA or Preisach), mechanics."""
     _amplifiers(values, u, decays, c, currents)
-    if ja_core:
+    if core_model == CORE_JA:
         ja_core_advance(core, currents, ja, y)
+    elif core_model == CORE_PREISACH:
+        preisach_core_advance(core, currents, preisach, nodes, weights, y)
     else:
         lambert_w_advance(core, currents, c[L1], c[L2], y)
     _mechanics(values, y, c)
@@ -348,7 +432,8 @@ def plant_step(x: PlantState, u: np.ndarray, p: DiscretePlant) -> None:
     p : DiscretePlant
         Discretised plant.
     """
-    _sample(x.values, x.core, u, p.decays, p.constants, p.ja, p.ja_core, p.currents, p.outputs)
+    _sample(x.values, x.core, u, p.decays, p.constants, p.ja, p.preisach, p.nodes, p.weights,
+            p.core_model, p.currents, p.outputs)
 
 
 @kernel
@@ -421,7 +506,9 @@ def samples_in_run(params: ReluctancePlantParams) -> int:
 
 
 __all__ = [
-    "STAGE", "FIXED_TARGET", "LAMBERT_W", "JILES_ATHERTON", "CoreHysteresisParams",
+    "STAGE", "FIXED_TARGET", "LAMBERT_W", "JILES_ATHERTON", "PREISACH", "CORE_LAMBERT_W",
+    "CORE_JA", "CORE_PREISACH", "PREISACH_ROW", "ReluctancePreisachParams",
+    "preisach_core_advance", "CoreHysteresisParams",
     "ReluctancePlantParams", "PlantState", "DiscretePlant",
     "POSITION", "VELOCITY", "ACC_FILTERED", "FORCE_FILTERED", "CURRENT",
     "discretise", "initial_state", "plant_step", "plant_output", "plant_truth",

@@ -125,6 +125,8 @@ class PlantCase:
         static gain, see ``phaser_backlash_example.yaml``).
     description : str
         One line for the report.
+    truth : str
+        The model class of the plant's hysteresis truth (the cross-class table).
     """
 
     name: str
@@ -149,6 +151,7 @@ class PlantCase:
     phaser: PhaserDesign | None = None
     operator_protocol: tuple = (5.0, 1200)
     feedforward: bool = True
+    truth: str = ""
 
     def override_list(self) -> list[str]:
         """The plant overrides as ``hyst_plant.KEY=VALUE`` strings."""
@@ -218,14 +221,23 @@ _PIEZO = dict(scenario="piezo_stage_characterise", sensor_channel="displacement"
               rst_grid=((10.0, 20.0, 30.0, 50.0, 70.0, 100.0, 150.0, 200.0), (0.7, 0.9)),
               phaser=PhaserDesign((5.0, 15.0, 30.0, 45.0, 60.0, 70.0), 50.0, 1.0, (0.1, 20.0)),
               feedforward=True)
+#: No creep: the control cases, where a compensator meets its own model class alone.
+_NO_CREEP = {"creep.gains": [0.0], "creep.time_constants_s": [1.0]}
 #: The plants, in report order.
 PLANTS: tuple[PlantCase, ...] = (
-    PlantCase(name="piezo_pi", overrides={}, model_stem="piezo",
-              description="piezo stage of the LS-SVM paper, Prandtl-Ishlinskii hysteresis "
-                          "(docs/models/piezo.md)", **_PIEZO),
-    PlantCase(name="piezo_bouc_wen", overrides={"hysteresis.model": "bouc_wen"},
-              model_stem="piezo_bouc_wen",
-              description="the same stage with Bouc-Wen hysteresis", **_PIEZO),
+    PlantCase(name="piezo_preisach", overrides={}, model_stem="piezo",
+              truth="Preisach (lognormal x Gaussian density) plus creep",
+              description="piezo stage of the LS-SVM paper, its default truth: Preisach "
+                          "hysteresis plus creep (docs/models/piezo.md)", **_PIEZO),
+    PlantCase(name="piezo_pi", overrides={"hysteresis.model": "prandtl_ishlinskii",
+                                          **_NO_CREEP},
+              model_stem="piezo_pi", truth="Prandtl-Ishlinskii (10 play operators)",
+              description="the same stage with Prandtl-Ishlinskii hysteresis, no creep "
+                          "(control case)", **_PIEZO),
+    PlantCase(name="piezo_bouc_wen", overrides={"hysteresis.model": "bouc_wen", **_NO_CREEP},
+              model_stem="piezo_bouc_wen", truth="Bouc-Wen (differential model)",
+              description="the same stage with Bouc-Wen hysteresis, no creep (control case)",
+              **_PIEZO),
     PlantCase(name="backlash_sum_example", scenario="backlash_sum_example", overrides={},
               model_stem="backlash", sensor_channel="displacement",
               command_channel="drive_voltage", command_min=-5.0, command_max=5.0, span=1.0,
@@ -237,6 +249,7 @@ PLANTS: tuple[PlantCase, ...] = (
               pc_grid=((20.0, 40.0, 80.0, 160.0), (50.0, 200.0, 800.0)),
               phaser=PhaserDesign((0.05, 0.1, 0.2, 0.3, 0.45, 0.6), 0.0, 0.25, (0.02, 5.0)),
               operator_protocol=(0.05, 60000), feedforward=False,
+              truth="sum of 50 backlash (play) operators: Prandtl-Ishlinskii family",
               description="example plant of the hysteretic-operator paper: 50 backlash "
                           "operators, normalised units (docs/models/backlash_sum.md)"),
     PlantCase(name="latm", scenario="latm_sine", overrides={}, model_stem="latm",
@@ -280,14 +293,35 @@ _PSEUDO_ON_PIEZO = (
     "resonance, far above the 250 Hz Nyquist frequency) is a static hysteresis behind a "
     "two-sample delay, relative degree 0, so the law's b_hat, lambda and K have no "
     "meaning there")
+_PIEZO_PLANTS = ("piezo_preisach", "piezo_pi", "piezo_bouc_wen")
+_LSSVM_CLASS = ("LS-SVM inverse on 55 stop operators: Prandtl-Ishlinskii family",
+                ("piezo_pi", "backlash_sum_example"))
+_NO_MODEL = ("no hysteresis model", ())
+_PHASER_CLASS = ("lead filter with amplitude-dependent coefficients: no hysteresis model", ())
+#: Each compensator's own model class, and the plants whose truth is in that class
+#: (the cross-class table of the report).
+MODEL_CLASS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "RST-LSSVM": _LSSVM_CLASS, "PID-LSSVM": _LSSVM_CLASS, "LSSVM feedforward only": _LSSVM_CLASS,
+    "RST (no compensation)": _NO_MODEL, "incremental PID (no compensation)": _NO_MODEL,
+    "pseudo-control + neural estimator": (
+        "neural estimator of the residual on the (v, h[v]) operator: model-free", ()),
+    "PID of the hysteretic-operator paper": _NO_MODEL,
+    "variable phaser": _PHASER_CLASS, "constant phaser": _PHASER_CLASS,
+    "no phaser (the same loop, phaser off)": _NO_MODEL,
+}
+#: The operator models of ``hyst_identify_operator`` (identified, not run as compensators).
+OPERATOR_MODEL_CLASS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "nn": ("NN on (v, h[v]): model-free", ()),
+    "kp": ("Krasnosel'skii-Pokrovskii superposition: Preisach family (PI and backlash sums "
+           "are special cases)", ("piezo_preisach", "piezo_pi", "backlash_sum_example")),
+}
 #: Where a method's assumptions do not hold: variant -> plant -> why it is not run.
 METHOD_LIMITS: dict[str, dict[str, str]] = {
-    "pseudo-control + neural estimator": {"piezo_pi": _PSEUDO_ON_PIEZO,
-                                          "piezo_bouc_wen": _PSEUDO_ON_PIEZO},
+    "pseudo-control + neural estimator": {p: _PSEUDO_ON_PIEZO for p in _PIEZO_PLANTS},
     "PID of the hysteretic-operator paper": {
         p: "the paper's comparison PID is the baseline of its pseudo-control and is run where "
            "that runs; on the piezo stage the same incremental PID is the row "
-           "\"incremental PID (no compensation)\"" for p in ("piezo_pi", "piezo_bouc_wen")},
+           "\"incremental PID (no compensation)\"" for p in _PIEZO_PLANTS},
 }
 
 

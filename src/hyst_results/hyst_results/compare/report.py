@@ -8,17 +8,19 @@ from typing import Any
 
 import numpy as np
 
-from hyst_results.compare.cases import PLANTS
+from hyst_results.compare.cases import MODEL_CLASS, OPERATOR_MODEL_CLASS, PLANTS
 
 #: The papers' own figures, set beside the bench's in the report: (paper, method, what,
 #: figure, the bench's (plant, compensator) rankings shown beside it).
 PAPER_FIGURES: tuple[tuple[str, str, str, str, tuple[tuple[str, str], ...]], ...] = (
     ("LS-SVM paper (Baziyad et al. 2022)", "RST-LSSVM", "tracking RMSE, piezo stage",
      "0.0186 um (data D-G mean 0.0198 um, H-K mean 0.0173 um)",
-     (("piezo_pi", "RST-LSSVM"), ("piezo_bouc_wen", "RST-LSSVM"))),
+     (("piezo_preisach", "RST-LSSVM"), ("piezo_pi", "RST-LSSVM"),
+      ("piezo_bouc_wen", "RST-LSSVM"))),
     ("LS-SVM paper (Baziyad et al. 2022)", "PID-LSSVM", "tracking RMSE, piezo stage",
      "0.0238 um (data D-G mean 0.0232 um, H-K mean 0.0244 um)",
-     (("piezo_pi", "PID-LSSVM"), ("piezo_bouc_wen", "PID-LSSVM"))),
+     (("piezo_preisach", "PID-LSSVM"), ("piezo_pi", "PID-LSSVM"),
+      ("piezo_bouc_wen", "PID-LSSVM"))),
     ("hysteretic-operator paper", "NN on (v, h[v]), 12 hidden", "model validation, piezo "
      "PZT-753.21C, normalised", "max error 0.0267, MSE 0.01027", ()),
     ("hysteretic-operator paper", "KP model, 210 operators", "model validation, same data",
@@ -29,7 +31,7 @@ PAPER_FIGURES: tuple[tuple[str, str, str, str, tuple[tuple[str, str], ...]], ...
       ("backlash_sum_example", "PID of the hysteretic-operator paper"))),
     ("variable-phaser paper", "variable vs constant phaser", "loops of a bimorph piezo",
      "qualitative only (figs. 6-9: thinner loops with the variable phaser)",
-     (("piezo_pi", "variable phaser"), ("piezo_pi", "constant phaser"))),
+     (("piezo_preisach", "variable phaser"), ("piezo_preisach", "constant phaser"))),
 )
 
 
@@ -205,6 +207,57 @@ def _plant_sections(results: dict[str, Any], ranks: dict[str, list]) -> list[str
     return lines
 
 
+def _cross_class_section(results: dict[str, Any], ranks: dict[str, list]) -> list[str]:
+    """Every compensator against every plant truth, its own model class marked."""
+    plants = [p for p in PLANTS if p.truth and p.name in ranks]
+    if not plants:
+        return []
+    lines = ["## Every compensator on every plant truth", "",
+             "Mean RMSE over the plant's references and the rank among the compensators that "
+             "ran on it (same figures as the rankings below). **Bold**: the plant's truth is "
+             "in the compensator's own model class (the control case, where it meets its own "
+             "model); `piezo_preisach` is the stage's default truth, outside every "
+             "compensator's class.", "",
+             "| compensator | its model class | " + " | ".join(
+                 f"`{p.name}`: {p.truth} ({p.scale_unit})" for p in plants) + " |",
+             "| --- | --- | " + " | ".join("---" for _ in plants) + " |"]
+    names = [v for v in MODEL_CLASS if any(
+        e["variant"] == v for p in plants for e in ranks[p.name])]
+    for name in names:
+        cls, own = MODEL_CLASS[name]
+        cells = []
+        for p in plants:
+            entries = ranks[p.name]
+            i, e = next(((i, e) for i, e in enumerate(entries, 1) if e["variant"] == name),
+                        (None, None))
+            if e is None:
+                cells.append("-")
+                continue
+            cell = (f"{_fmt(e['mean_rmse'], p.scale)} ({i}/{len(entries)})"
+                    if e["failed"] == 0 else
+                    f"{e['failed']}/{e['cases']} failed ({i}/{len(entries)})")
+            cells.append(f"**{cell}**" if p.name in own else cell)
+        lines.append(f"| {name} | {cls} | " + " | ".join(cells) + " |")
+    ident = {name: per["operator_identification"] for name, per in
+             results.get("identification", {}).get("plants", {}).items()
+             if "operator_identification" in per}
+    if ident:
+        lines += ["", "The operator models of `hyst_identify_operator` (validation max error, "
+                  "normalised by the output half range; identified on each plant, not run as "
+                  "compensators):", "",
+                  "| model | its model class | " + " | ".join(
+                      f"`{p.name}`" for p in plants) + " |",
+                  "| --- | --- | " + " | ".join("---" for _ in plants) + " |"]
+        for key, (cls, own) in OPERATOR_MODEL_CLASS.items():
+            cells = []
+            for p in plants:
+                d = ident.get(p.name)
+                cell = "-" if d is None else f"{d[key]['max_error']:.4f}"
+                cells.append(f"**{cell}**" if p.name in own and d is not None else cell)
+            lines.append(f"| {key.upper()} | {cls} | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
 def _papers_section(results: dict[str, Any], ranks: dict[str, list]) -> list[str]:
     plants = {p.name: p for p in PLANTS}
     lines = ["## The papers' figures", "",
@@ -262,6 +315,7 @@ def report(results: dict[str, Any], folder: Path) -> Path:
     lines += _plants_section(results)
     lines += _applicability_section(results)
     lines += _tuning_section(results.get("identification", {}))
+    lines += _cross_class_section(results, ranks)
     lines += _plant_sections(results, ranks)
     lines += _papers_section(results, ranks)
     folder.mkdir(parents=True, exist_ok=True)

@@ -1,6 +1,10 @@
-"""Calibration of the piezo stage's Preisach truth on its characterisation loops (``hyst_calibrate_piezo``).
+"""Calibration of the Preisach truths on the loops the bench had (``hyst_calibrate_preisach``).
 
-The piezo preset's default truth is a Preisach model plus creep
+Two plants take a Preisach core (NOTES section 7), each fitted to the loops
+of its earlier truth, never to a compensator's result:
+
+``--plant piezo`` (the default)
+    The piezo preset's default truth is a Preisach model plus creep
 (:mod:`hyst_plant_node.core.hysteretic_stage`, NOTES section 7). Its density
 is fitted so that the characterisation run of the stage
 (``piezo_stage_characterise``: a 1 Hz sine around 50 V whose amplitude steps
@@ -9,13 +13,20 @@ truth, the Prandtl-Ishlinskii model without creep: for every amplitude the
 loop height (span of ``equilibrium_displacement`` over the amplitude's last
 period) and the loop width (the widest gap between the falling and the
 rising branch at the same amplifier output) within 10 %. The fit evaluates
-the plant itself (the batch path of the scenario, creep included) and looks
-at nothing else: no compensator result enters it.
+the plant itself (the batch path of the scenario, creep included).
+``--plant reluctance``
+    The reluctance actuators' Preisach core (``hysteresis.model:
+    preisach``, the robustness case of examples 1 and 2) in amperes, fitted
+    to the loops of the Lambert-W operator of liu2014 (``l1 = 0.02 A``,
+    ``l2 = 10``): from the demagnetised state, 0 -> A -> 0 twice for A = 0.5,
+    1 and 2 A (the force range of the examples needs up to about 2 A), the
+    second cycle's height and width.
 
 The command prints the loops of both truths and the fitted parameters; with
 ``--write FILE`` it writes them as a YAML ``hyst_plant`` section. The
-preset's defaults (:class:`~hyst_plant_node.core.hysteretic_stage.PiezoPreisachParams`)
-are the printed values.
+presets' defaults (:class:`~hyst_plant_node.core.hysteretic_stage.PiezoPreisachParams`,
+:class:`~hyst_plant_node.core.plant.ReluctancePreisachParams`) are the
+printed values.
 """
 
 from __future__ import annotations
@@ -35,10 +46,18 @@ SCENARIO = "piezo_stage_characterise"
 #: The earlier truth the loops are matched to: Prandtl-Ishlinskii, no creep.
 REFERENCE_TRUTH = ("hyst_plant.hysteresis.model=prandtl_ishlinskii",
                    "hyst_plant.creep.gains=[0.0]", "hyst_plant.creep.time_constants_s=[1.0]")
-#: The fitted Preisach parameters (``hysteresis.preisach.*``) and their bounds.
-FITTED = {"coercive_median": (0.5, 200.0), "coercive_log_sigma": (0.05, 2.5),
-          "interaction_sigma": (5.0, 2000.0), "reversible_gain": (0.0, 1e4),
-          "reversible_field": (5.0, 1e4)}
+#: The fitted Preisach parameters (``hysteresis.preisach.*``) and their bounds, per plant.
+FITTED = {
+    "piezo": {"coercive_median": (0.5, 200.0), "coercive_log_sigma": (0.05, 2.5),
+              "interaction_sigma": (5.0, 2000.0), "reversible_gain": (0.0, 1e4),
+              "reversible_field": (5.0, 1e4)},
+    "reluctance": {"saturation_output": (0.05, 100.0), "coercive_median": (1e-3, 0.5),
+                   "coercive_log_sigma": (0.05, 2.5), "interaction_sigma": (0.05, 100.0),
+                   "reversible_gain": (0.0, 100.0), "reversible_field": (0.1, 100.0)},
+}
+#: The reluctance loops: amplitudes (A) and input samples per ramp.
+RELUCTANCE_AMPLITUDES_A = (0.5, 1.0, 2.0)
+RELUCTANCE_RAMP_SAMPLES = 400
 #: Largest relative error of a loop height or width the fit must reach.
 TOLERANCE = 0.10
 
@@ -107,6 +126,47 @@ def characterisation_loops(overrides: list[str] | tuple[str, ...] = ()) -> dict:
     return {"amplitudes_v": amplitudes, "heights_m": heights, "widths_m": widths}
 
 
+def _reluctance_drive(amplitude: float) -> tuple[np.ndarray, slice]:
+    """0 -> A -> 0 twice from rest; the slice of the second cycle."""
+    n = RELUCTANCE_RAMP_SAMPLES
+    up = np.linspace(0.0, amplitude, n + 1)[1:]
+    down = up[::-1][1:].copy()
+    cycle = np.concatenate([up, down, [0.0]])
+    return np.concatenate([cycle, cycle]), slice(len(cycle), 2 * len(cycle))
+
+
+def reluctance_loops(values: dict[str, float] | None = None) -> dict:
+    """Heights and widths of the reluctance core's loops (A): Lambert-W, or Preisach with ``values``.
+
+    Parameters
+    ----------
+    values : dict, optional
+        ``hysteresis.preisach.*`` values of a Preisach core (default: the
+        Lambert-W operator of the preset).
+    """
+    from hyst_plant_node.core.hysteresis.preisach import preisach_sequence
+    from hyst_plant_node.core.lambert_w import (LambertWParams, lambert_w_advance,
+                                               lambert_w_initial_state)
+    from hyst_plant_node.core.plant import ReluctancePreisachParams
+
+    heights, widths = [], []
+    for a in RELUCTANCE_AMPLITUDES_A:
+        r, second = _reluctance_drive(a)
+        if values is None:
+            lw = LambertWParams()
+            x = lambert_w_initial_state(np.zeros(1))
+            y = np.empty((len(r), 1))
+            lambert_w_advance(x, np.ascontiguousarray(r[:, None]), lw.l1, lw.l2, y)
+            y = y[:, 0]
+        else:
+            y = preisach_sequence(r, ReluctancePreisachParams(**values))
+        h, w = loop_height_width(r[second], y[second])
+        heights.append(h)
+        widths.append(w)
+    return {"amplitudes_v": list(RELUCTANCE_AMPLITUDES_A), "heights_m": heights,
+            "widths_m": widths}
+
+
 def _candidate(values: dict[str, float]) -> list[str]:
     return ["hyst_plant.hysteresis.model=preisach"] + [
         f"hyst_plant.hysteresis.preisach.{k}={v!r}" for k, v in values.items()]
@@ -119,8 +179,22 @@ def relative_errors(loops: dict, reference: dict) -> np.ndarray:
     return np.concatenate([h, w])
 
 
-def fit(reference: dict, start: dict[str, float], max_evaluations: int = 400) -> dict:
-    """Fit the :data:`FITTED` Preisach parameters to the reference loops (least squares).
+def candidate_loops(plant: str, values: dict[str, float]) -> dict:
+    """Loops of a plant's Preisach truth with ``values`` (``hysteresis.preisach.*``)."""
+    if plant == "reluctance":
+        return reluctance_loops(values)
+    return characterisation_loops(_candidate(values))
+
+
+def reference_loops(plant: str) -> dict:
+    """Loops of a plant's earlier truth (PI without creep; the Lambert-W operator)."""
+    return reluctance_loops(None) if plant == "reluctance" else characterisation_loops(
+        REFERENCE_TRUTH)
+
+
+def fit(plant: str, reference: dict, start: dict[str, float],
+        max_evaluations: int = 400) -> dict:
+    """Fit the :data:`FITTED` Preisach parameters of a plant to its reference loops (least squares).
 
     The residuals are the relative errors of the heights and widths
     (:func:`relative_errors`); the parameters move in log space within
@@ -133,44 +207,55 @@ def fit(reference: dict, start: dict[str, float], max_evaluations: int = 400) ->
     """
     from scipy.optimize import least_squares
 
-    names = list(FITTED)
+    bounds = FITTED[plant]
+    names = list(bounds)
     log = [n != "reversible_gain" for n in names]
 
     def to_values(z: np.ndarray) -> dict[str, float]:
         return {n: float(math.exp(v) if lg else v) for n, v, lg in zip(names, z, log)}
 
     def residuals(z: np.ndarray) -> np.ndarray:
-        return relative_errors(characterisation_loops(_candidate(to_values(z))), reference)
+        return relative_errors(candidate_loops(plant, to_values(z)), reference)
 
     z0 = np.array([math.log(start[n]) if lg else start[n] for n, lg in zip(names, log)])
-    lo = np.array([math.log(FITTED[n][0]) if lg else FITTED[n][0] for n, lg in zip(names, log)])
-    hi = np.array([math.log(FITTED[n][1]) if lg else FITTED[n][1] for n, lg in zip(names, log)])
+    lo = np.array([math.log(bounds[n][0]) if lg else bounds[n][0] for n, lg in zip(names, log)])
+    hi = np.array([math.log(bounds[n][1]) if lg else bounds[n][1] for n, lg in zip(names, log)])
     sol = least_squares(residuals, np.clip(z0, lo, hi), bounds=(lo, hi), diff_step=1e-3,
                         max_nfev=max_evaluations)
     return to_values(sol.x)
 
 
-def _table(reference: dict, loops: dict) -> list[str]:
+#: Per plant: the earlier truth's name, the amplitude unit, the loop unit and its factor.
+_SHOWN = {"piezo": ("PI", "V", "um", 1e6), "reluctance": ("Lambert-W", "A", "mA", 1e3)}
+
+
+def fit_table(plant: str, reference: dict, loops: dict) -> list[str]:
+    """Markdown table of the loops of both truths and the relative errors."""
+    old, a_unit, unit, f = _SHOWN[plant]
     err = relative_errors(loops, reference)
     n = len(reference["amplitudes_v"])
-    lines = ["| amplitude | height PI (um) | height Preisach (um) | error | width PI (um) | "
-             "width Preisach (um) | error |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    lines = [f"| amplitude | height {old} ({unit}) | height Preisach ({unit}) | error | "
+             f"width {old} ({unit}) | width Preisach ({unit}) | error |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
     for j, a in enumerate(reference["amplitudes_v"]):
         lines.append(
-            f"| {a:g} V | {reference['heights_m'][j] * 1e6:.3f} | {loops['heights_m'][j] * 1e6:.3f}"
-            f" | {err[j]:+.1%} | {reference['widths_m'][j] * 1e6:.3f} | "
-            f"{loops['widths_m'][j] * 1e6:.3f} | {err[n + j]:+.1%} |")
+            f"| {a:g} {a_unit} | {reference['heights_m'][j] * f:.3f} | "
+            f"{loops['heights_m'][j] * f:.3f} | {err[j]:+.1%} | "
+            f"{reference['widths_m'][j] * f:.3f} | {loops['widths_m'][j] * f:.3f} | "
+            f"{err[n + j]:+.1%} |")
     return lines
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Command-line interface."""
     ap = argparse.ArgumentParser(
-        prog="hyst_calibrate_piezo",
-        description="Fit the piezo stage's Preisach density to its characterisation loops "
-                    "(heights and widths at 20/40/70 V) of the earlier Prandtl-Ishlinskii "
-                    "truth and print the fit; without --fit, print the fit of the preset's "
-                    "defaults.")
+        prog="hyst_calibrate_preisach",
+        description="Fit a plant's Preisach density to the loops of its earlier truth "
+                    "(piezo: the characterisation loops at 20/40/70 V of the Prandtl-Ishlinskii "
+                    "stage; reluctance: the Lambert-W operator's 0.5/1/2 A loops) and print "
+                    "the fit; without --fit, print the fit of the preset's defaults.")
+    ap.add_argument("--plant", choices=tuple(FITTED), default="piezo",
+                    help="the plant (default %(default)s)")
     ap.add_argument("--fit", action="store_true",
                     help="fit the parameters (from the preset's defaults) instead of checking "
                          "the defaults")
@@ -187,23 +272,28 @@ def main(argv: list[str] | None = None) -> int:
     cannot write its file (one line on stderr).
     """
     from hyst_plant_node.core.hysteretic_stage import PiezoPreisachParams
+    from hyst_plant_node.core.plant import ReluctancePreisachParams
 
     args = build_parser().parse_args(argv)
     target = Path(args.write) if args.write else None
     if target is not None and not target.parent.is_dir():
-        print(f"hyst_calibrate_piezo: --write {args.write}: folder {target.parent} does not "
+        print(f"hyst_calibrate_preisach: --write {args.write}: folder {target.parent} does not "
               f"exist", file=sys.stderr)
         return 2
-    defaults = PiezoPreisachParams()
-    values = {n: float(getattr(defaults, n)) for n in FITTED}
-    reference = characterisation_loops(REFERENCE_TRUTH)
+    defaults = (ReluctancePreisachParams if args.plant == "reluctance" else PiezoPreisachParams)()
+    values = {n: float(getattr(defaults, n)) for n in FITTED[args.plant]}
+    reference = reference_loops(args.plant)
     if args.fit:
-        values = fit(reference, values)
-    loops = characterisation_loops(_candidate(values))
+        values = fit(args.plant, reference, values)
+    loops = candidate_loops(args.plant, values)
     worst = float(np.max(np.abs(relative_errors(loops, reference))))
-    print(f"piezo stage characterisation ({SCENARIO}): Preisach + creep (preset creep) against "
-          f"the earlier Prandtl-Ishlinskii truth")
-    print("\n".join(_table(reference, loops)))
+    if args.plant == "reluctance":
+        print("reluctance actuator core: Preisach against the Lambert-W operator (l1 = 0.02 A, "
+              "l2 = 10), 0 -> A -> 0, second cycle")
+    else:
+        print(f"piezo stage characterisation ({SCENARIO}): Preisach + creep (preset creep) "
+              f"against the earlier Prandtl-Ishlinskii truth")
+    print("\n".join(fit_table(args.plant, reference, loops)))
     print("parameters (hysteresis.preisach.*): " + ", ".join(
         f"{k} = {v:.6g}" for k, v in values.items()))
     print(f"largest relative error {worst:.1%} (tolerance {TOLERANCE:.0%}): "
@@ -214,7 +304,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             target.write_text(yaml.safe_dump(doc, sort_keys=False))
         except OSError as exc:
-            print(f"hyst_calibrate_piezo: --write {args.write}: {exc.strerror}", file=sys.stderr)
+            print(f"hyst_calibrate_preisach: --write {args.write}: {exc.strerror}", file=sys.stderr)
             return 2
     return 0 if worst <= TOLERANCE else 1
 
