@@ -10,9 +10,12 @@
   <exec_depend>hyst_common</exec_depend>
   <exec_depend>hyst_controller_node</exec_depend>
   <exec_depend>hyst_experiments</exec_depend>
+  <exec_depend>hyst_plant_node</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-torch</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
