@@ -1,5 +1,5 @@
 # Tuned scenario of the comparison (docs/results/compare.md): controller
-# `phaser` on the plant `piezo_bouc_wen` (the same stage with Bouc-Wen hysteresis).
+# `phaser` on the plant `piezo_bouc_wen` (the same stage with Bouc-Wen hysteresis, no creep (control case)).
 # Written by `hyst_compare --identify` (src/hyst_results/hyst_results/compare/tune.py);
 # do not edit by hand. Model files identified on open-loop runs of this plant;
 # gains chosen on the tuning reference below ("tuning: reversals 2 Hz, 12 um"), which is none of the
@@ -31,6 +31,11 @@ hyst_plant:
       lag_enabled: false
     hysteresis:
       model: bouc_wen
+    creep:
+      gains:
+      - 0.0
+      time_constants_s:
+      - 1.0
     stage:
       scaling: travel
       travel_m: 3.5e-05

@@ -217,7 +217,8 @@ def _cross_class_section(results: dict[str, Any], ranks: dict[str, list]) -> lis
              "ran on it (same figures as the rankings below). **Bold**: the plant's truth is "
              "in the compensator's own model class (the control case, where it meets its own "
              "model); `piezo_preisach` is the stage's default truth, outside every "
-             "compensator's class.", "",
+             "compensator's class (of the operator models below, identified but not run as "
+             "compensators, the KP model is of the Preisach family).", "",
              "| compensator | its model class | " + " | ".join(
                  f"`{p.name}`: {p.truth} ({p.scale_unit})" for p in plants) + " |",
              "| --- | --- | " + " | ".join("---" for _ in plants) + " |"]
