@@ -36,7 +36,8 @@ CHANNEL_UNITS: dict[str, str] = {
     "amp_applied_voltage": "V",
     # truth of the hysteretic stage
     "true_displacement": "m", "sensor_filtered": "m", "equilibrium_displacement": "m",
-    "hysteresis_input": "V", "hysteresis_output": "V", "drive_applied_voltage": "V",
+    "hysteresis_input": "V", "hysteresis_output": "V", "creep_output": "V",
+    "drive_applied_voltage": "V",
     # controller internals: stage and force loops (liu2014)
     "ref_position": "m", "ref_velocity": "m/s", "ref_acceleration": "m/s^2",
     "position_error": "m", "feedback_force": "N", "force_demand": "N",
