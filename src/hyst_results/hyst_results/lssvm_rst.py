@@ -19,7 +19,7 @@ scenario ``piezo_rst_lssvm`` (plant preset, model files) and overrides:
    0.1 s after each level change).
 3. **Held-out plant**: the five variants on the same stage with Bouc-Wen
    hysteresis (model mismatch: the inverse and the design plant were
-   identified on the Prandtl-Ishlinskii stage).
+   identified on the stage's default Preisach-plus-creep truth).
 4. The margins of the tuned RST. The per-step cost of the controller is a
    benchmark (``hyst_bench_lssvm``, :mod:`hyst_benchmarks.lssvm`), not part
    of this document: benchmarks sit above result documents.
@@ -72,7 +72,7 @@ TEST_REFS: dict[str, dict] = {
                           "hyst_plant.duration_s": 3.0},
 }
 #: Held-out plant: the same stage with Bouc-Wen hysteresis (the inverse was identified on the
-#: Prandtl-Ishlinskii one), on two of the test references.
+#: default Preisach-plus-creep one; the creep stays), on two of the test references.
 MISMATCH = {"hyst_plant.hysteresis.model": "bouc_wen"}
 MISMATCH_REFS = ("stepped sine 1 Hz, 5/10/15 um (scenario)", "reversals 1 Hz, 12 um")
 #: The paper's figures (Baziyad et al. 2022, tables of the tracking experiments), um.
@@ -210,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
              f"Run: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, "
              f"{wall:.0f} s wall time (batch path, bit-identical to the node graph).\n")
     L.append("Plant: `hysteretic_stage`, piezo preset (scenario `piezo_rst_lssvm`: 0-35 um over "
-             "-20 .. 120 V, Prandtl-Ishlinskii hysteresis, 2100 Hz resonance with damping "
+             "-20 .. 120 V, Preisach hysteresis plus creep, 2100 Hz resonance with damping "
              "0.05, 3 kHz sensor, 0.1 nm resolution, 0.03 nm noise, 2 ms sampling, one-sample "
              "computation delay). Controller: `lssvm_loop` (LS-SVM inverse feedforward with "
              "55 stop operators, memory on the measured displacement; RST by pole placement "
@@ -270,7 +270,8 @@ def main(argv: list[str] | None = None) -> int:
     L.append("\nCells: RMSE / MAE / max abs error.\n")
     L.append("## Held-out plant: Bouc-Wen hysteresis (um)\n")
     L.append("The same stage with `hysteresis.model: bouc_wen`; the inverse and the design "
-             "plant stay those identified on the Prandtl-Ishlinskii stage (model mismatch).\n")
+             "plant stay those identified on the Preisach-plus-creep stage (model mismatch; "
+             "the creep stays).\n")
     L.append("| compensator | " + " | ".join(MISMATCH_REFS) + " |")
     L.append("| --- |" + " --- |" * len(MISMATCH_REFS))
     for v, per in mismatch.items():
