@@ -67,11 +67,11 @@ hyst_controller:
       command_min: -20.0
       command_max: 120.0
     pid:  # tuned by hyst_results_lssvm --write-scenarios
-      kp: 3000000.0
-      ki: 450000000.0
+      kp: 300000.0
+      ki: 1000000000.0
       kd: 0.0
     rst:  # tuned by hyst_results_lssvm --write-scenarios
-      natural_frequency_hz: 150.0
+      natural_frequency_hz: 70.0
       damping: 0.9
     reference:
       kind: stepped_sine
