@@ -29,9 +29,11 @@ hyst_plant:
       command_max_v: 5.0
       gain: 1.0
       lag_enabled: false
-    creep:  # no creep: the example plant is the backlash sum alone
-      gains: [0.0]
-      time_constants_s: [1.0]
+    creep:
+      gains:
+      - 0.0
+      time_constants_s:
+      - 1.0
     hysteresis:
       model: backlash_sum
       backlash_sum:
