@@ -31,6 +31,7 @@ from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_common.params import build, describe
 
 from hyst_experiments.analysis.metrics import error_metrics
+from hyst_identification.preisach_calibration import loop_height_width
 from hyst_results.compare.cases import DIVERGED_SPANS, PlantCase, RefCase, Variant, flat, nest
 
 
@@ -171,14 +172,9 @@ def plant_figures(plant: PlantCase, folder: Path) -> dict[str, Any]:
     t = rec.t_ns * 1e-9
     x = rec.truth[:, rec.truth_channels.index("hysteresis_input")]
     y = rec.truth[:, rec.truth_channels.index("equilibrium_displacement")]
-    last = t >= 1.75 / f  # the second period, starting at the minimum
+    last = t >= 1.75 / f  # the second period
     xs, ys = x[last], y[last]
-    k_top = int(np.argmax(xs))
-    up_x, up_y = xs[:k_top + 1], ys[:k_top + 1]
-    dn_x, dn_y = xs[k_top:][::-1], ys[k_top:][::-1]
-    grid = np.linspace(max(up_x.min(), dn_x.min()), min(up_x.max(), dn_x.max()), 201)
-    gap = np.interp(grid, dn_x, dn_y) - np.interp(grid, up_x, up_y)
-    span = float(ys.max() - ys.min())
+    span, width = loop_height_width(xs, ys)
     return {"drive_range": [lo, hi], "output_min": float(ys.min()),
             "output_max": float(ys.max()), "span": span,
-            "loop_width_fraction": float(np.max(gap) / span) if span > 0 else 0.0}
+            "loop_width_fraction": float(width / span) if span > 0 else 0.0}
