@@ -14,13 +14,30 @@ def test_yaml_values_read_back_as_numbers():
     assert R._yaml_value("rst") == "rst"
 
 
+#: The PI control case (no creep) with the models identified on it by ``hyst_compare --identify``.
+PI_CONTROL = {"hyst_plant.hysteresis.model": "prandtl_ishlinskii",
+              "hyst_plant.creep.gains": "[0.0]", "hyst_plant.creep.time_constants_s": "[1.0]"}
+PI_MODELS = {"model_file": "package://hyst_bringup/models/piezo_pi_lssvm_inverse.npz",
+             "plant_model_file": "package://hyst_bringup/models/piezo_pi_linear_plant.npz"}
+
+
 def test_one_case_and_the_paper_ratio_direction():
-    rst = R.run_case(R.TEST_REFS["sine 1 Hz, 10 um"], {"law": "rst"})
-    none = R.run_case(R.TEST_REFS["sine 1 Hz, 10 um"], {"law": "rst", "compensation": "none"})
+    """On the PI control case (the inverse's own class) the feedforward removes most of the error."""
+    ref = {**R.TEST_REFS["sine 1 Hz, 10 um"], **PI_CONTROL}
+    rst = R.run_case(ref, {"law": "rst", **PI_MODELS})
+    none = R.run_case(ref, {"law": "rst", "compensation": "none", **PI_MODELS})
     # at most a few saturated samples: the initial step from rest (0.8 um) to the reference
     assert rst["fault"] is None and rst["saturated"] <= 5
     assert 0.0 < rst["rmse"] <= rst["max"] and rst["mae"] <= rst["rmse"]
     assert rst["rmse"] < 0.2 * none["rmse"]  # the feedforward removes most of the error
+
+
+def test_the_default_truth_is_outside_the_inverse_class():
+    """On the default Preisach-plus-creep stage the same loop keeps far more of its error."""
+    ref = R.TEST_REFS["sine 1 Hz, 10 um"]
+    rst = R.run_case(ref, {"law": "rst"})
+    pi = R.run_case({**ref, **PI_CONTROL}, {"law": "rst", **PI_MODELS})
+    assert rst["fault"] is None and rst["rmse"] > 5.0 * pi["rmse"]
 
 
 def test_write_scenarios_round_trip(tmp_path):

@@ -76,7 +76,7 @@ class RstDesignParams:
         error ``r - y``).
     """
 
-    natural_frequency_hz: float = param(30.0, "natural frequency of the dominant poles", "Hz",
+    natural_frequency_hz: float = param(70.0, "natural frequency of the dominant poles", "Hz",
                                         0.01, 1e4)
     damping: float = param(0.9, "damping of the dominant poles", "", 0.05, 0.999)
     auxiliary_pole: float = param(0.5, "auxiliary real pole a_f", "", 0.0, 0.99)
