@@ -25,6 +25,7 @@ setup(
             'hyst_identify_operator = hyst_identification.operator_nn:main',
             'hyst_design_phaser = hyst_identification.phaser_design:main',
             'hyst_identify_residual = hyst_identification.residual_nn:main',
+            'hyst_calibrate_preisach = hyst_identification.preisach_calibration:main',
         ],
     },
 )

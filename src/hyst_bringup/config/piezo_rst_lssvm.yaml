@@ -1,7 +1,7 @@
 # RST-LSSVM tracking on the piezo nanopositioning stage of the LS-SVM paper
 # (Baziyad et al. 2022, Actuators 11, 324): plant `hysteretic_stage` with the
 # piezo preset of piezo_stage_characterise.yaml (0-35 um over -20 .. 120 V,
-# 2100 Hz resonance, 0.1 nm resolution, Prandtl-Ishlinskii hysteresis, 2 ms
+# 2100 Hz resonance, 0.1 nm resolution, Preisach hysteresis plus creep, 2 ms
 # sampling); controller `lssvm_loop`: inverse LS-SVM feedforward (55 stop
 # operators, RBF kernel, gamma and sigma2 by PSO; model file written by
 # `hyst_identify_lssvm`) plus the rst feedback (loop law: rst | pid | none,
@@ -36,7 +36,10 @@ hyst_plant:
       gain: 1.0
       lag_enabled: false
     hysteresis:
-      model: prandtl_ishlinskii
+      model: preisach
+    creep:
+      gains: [0.02, 0.02, 0.02, 0.02]
+      time_constants_s: [0.1, 1.0, 10.0, 100.0]
     stage:
       scaling: travel
       travel_m: 3.5e-05
@@ -64,11 +67,11 @@ hyst_controller:
       command_min: -20.0
       command_max: 120.0
     pid:  # tuned by hyst_results_lssvm --write-scenarios
-      kp: 3000000.0
-      ki: 450000000.0
+      kp: 300000.0
+      ki: 1000000000.0
       kd: 0.0
     rst:  # tuned by hyst_results_lssvm --write-scenarios
-      natural_frequency_hz: 150.0
+      natural_frequency_hz: 70.0
       damping: 0.9
     reference:
       kind: stepped_sine
