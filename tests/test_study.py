@@ -194,7 +194,7 @@ def test_quick_matrix_on_a_cluster_equals_the_in_process_run(cluster, in_process
     assert hyst_study([QUICK, "--out", str(out), "--scheduler", cluster["address"],
                        "--quiet"]) == 0
     rows = read_rows(out / PARQUET)
-    assert len(rows) == 24
+    assert len(rows) == 48
     assert same_rows([{k: v for k, v in r.items() if v is not None} for r in rows],
                      [{k: v for k, v in r.items()} for r in in_process_rows])
 
@@ -221,7 +221,7 @@ def test_a_worker_killed_mid_study_leaves_a_complete_identical_table(cluster,
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 0, err
-    assert "20 cases run" in err and "4 from before" in err
+    assert "44 cases run" in err and "4 from before" in err
     rows = read_rows(out / PARQUET)
     assert same_rows([{k: v for k, v in r.items() if v is not None} for r in rows],
                      in_process_rows)
@@ -234,7 +234,7 @@ def test_the_shipped_latm_matrix_is_the_matrix_of_hyst_results(quick):
     from hyst_results.latm import case_overrides, matrix, matrix_study, study_case
     study = matrix_study(quick)
     cases, timing = matrix(quick)
-    assert len(study.cases) == len(cases) == (24 if quick else 252)
+    assert len(study.cases) == len(cases) == (48 if quick else 516)
     for c in study.cases:
         scenario, sets = case_overrides(study_case(c), timing)
         assert scenario == c.scenario

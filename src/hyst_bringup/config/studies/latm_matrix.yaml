@@ -12,7 +12,7 @@ plots:
 parts:
   - scenario: latm_sine
     labels: {held_out: false}
-    set: {hyst_controller.pi.kp_factor: 1.0}
+    set: {hyst_controller.pi.kp_factor: 1.0, hyst_plant.hysteresis.model: preisach}
     grid:
       hyst_plant.backlash.width_a: [0.0, 0.005, 0.01, 0.015, 0.02, 0.025, 0.03, 0.035, 0.04, 0.045, 0.05]
       hyst_controller.feedforward: [ja, nn]
@@ -21,6 +21,7 @@ parts:
   - scenario: latm_steps
     labels: {held_out: false}
     set:
+      hyst_plant.hysteresis.model: preisach
       hyst_controller.reference.hold_s: 5.0
       hyst_controller.reference.start_s: 0.01
       hyst_plant.duration_s: 100.01
@@ -30,7 +31,7 @@ parts:
       hyst_controller.pi.kp_factor: [0.5, 1.0, 1.5]
   - scenario: latm_sine
     labels: {held_out: true}
-    set: {hyst_controller.pi.kp_factor: 1.0}
+    set: {hyst_controller.pi.kp_factor: 1.0, hyst_plant.hysteresis.model: preisach}
     grid:
       hyst_plant.backlash.width_a: [0.0125, 0.0375, 0.06]
       hyst_controller.feedforward: [ja, nn]
@@ -39,6 +40,7 @@ parts:
   - scenario: latm_steps
     labels: {held_out: true}
     set:
+      hyst_plant.hysteresis.model: preisach
       hyst_controller.reference.hold_s: 5.0
       hyst_controller.reference.start_s: 0.01
       hyst_plant.duration_s: 100.01

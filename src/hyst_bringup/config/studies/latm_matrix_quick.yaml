@@ -12,7 +12,7 @@ plots:
 parts:
   - scenario: latm_sine
     labels: {held_out: false}
-    set: {hyst_controller.pi.kp_factor: 1.0}
+    set: {hyst_controller.pi.kp_factor: 1.0, hyst_plant.hysteresis.model: preisach}
     grid:
       hyst_plant.backlash.width_a: [0.0, 0.025, 0.05]
       hyst_controller.feedforward: [ja, nn]
@@ -21,6 +21,7 @@ parts:
   - scenario: latm_steps
     labels: {held_out: false}
     set:
+      hyst_plant.hysteresis.model: preisach
       hyst_controller.reference.hold_s: 0.2
       hyst_controller.reference.start_s: 0.01
       hyst_plant.duration_s: 4.01
@@ -30,7 +31,7 @@ parts:
       hyst_controller.pi.kp_factor: [1.0]
   - scenario: latm_sine
     labels: {held_out: true}
-    set: {hyst_controller.pi.kp_factor: 1.0}
+    set: {hyst_controller.pi.kp_factor: 1.0, hyst_plant.hysteresis.model: preisach}
     grid:
       hyst_plant.backlash.width_a: [0.0375]
       hyst_controller.feedforward: [ja, nn]
@@ -39,6 +40,7 @@ parts:
   - scenario: latm_steps
     labels: {held_out: true}
     set:
+      hyst_plant.hysteresis.model: preisach
       hyst_controller.reference.hold_s: 0.2
       hyst_controller.reference.start_s: 0.01
       hyst_plant.duration_s: 4.01
