@@ -243,9 +243,9 @@ def cross_class_table(m: dict, seeds: list[int]) -> list[str]:
              "example 2 on the first move. The compensators are the nonlinear current "
              "compensator (`i_d = sqrt(F_d xg^2 / k_hat)`, no hysteresis model) alone and with "
              "the MNN (model-free); the model class of each truth is marked.", "",
-             "| core truth | its class | ex. 1 max \|F_ref - F\| after the transient, "
+             "| core truth | its class | ex. 1 max \\|F_ref - F\\| after the transient, "
              "without / with MNN [N] | goal <= 0.05 N | ex. 2 stop settling without / with "
-             "MNN [s] | ex. 2 max \|error\| without / with MNN [um] |",
+             "MNN [s] | ex. 2 max \\|error\\| without / with MNN [um] |",
              "| --- | --- | --- | --- | --- | --- |"]
     for model, suffix, cls in CORES:
         f, st = f"force{suffix}", f"stage{suffix}"
