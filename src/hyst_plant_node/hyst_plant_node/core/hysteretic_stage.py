@@ -550,7 +550,7 @@ def stage_step(t: float, x: StageState, u: np.ndarray, p: DiscreteStage) -> Stag
     v = min(max(float(u[0]), amp.command_min_v), amp.command_max_v)
     target = amp.gain * v
     xa = target + (x.x - target) * p.decay
-    hyst = hysteresis_advance(x.hyst, xa, pa.hysteresis)
+    hyst = hysteresis_advance(x.hyst, xa, pa.hysteresis, pa.sample_time_s)
     h = hysteresis_output(hyst, pa.hysteresis)
     creep = x.creep.copy()
     c1 = creep_advance(creep, x.h, h, p.creep_gains, p.creep_decays, p.creep_ramps)

@@ -115,8 +115,9 @@ from .amplifier import AmplifierParams, amplifier_decay
 from .backlash import BacklashParams, play
 from .hysteresis.jiles_atherton import (C_KI, C_MU0, C_OFFSET, JilesAthertonParams,
                                         ja_advance_of, ja_constants)
-from .hysteresis.preisach import (S_P, S_V, STATE_SIZE, PreisachParams, preisach_advance_of,
-                                  preisach_constants, preisach_output_of, quadrature_rule)
+from .hysteresis.preisach import (GAUSSIAN, LORENTZIAN, S_P, S_V, STATE_SIZE, PreisachParams,
+                                  preisach_advance_of, preisach_constants, preisach_output_of,
+                                  quadrature_rule)
 from .plant import check_run_timing
 from .sensors import sensor_readings
 from .simulator import SampledPlant
@@ -206,8 +207,8 @@ class LatmPreisachParams(PreisachParams):
                                    "A", 1e-6, 10.0)
     coercive_log_sigma: float = param(1.318, "standard deviation of ln(coercive current)", "",
                                       0.01, 3.0)
-    interaction_density: str = param("lorentzian", "shape of the interaction-current "
-                                     "density", choices=("gaussian", "lorentzian"))
+    interaction_density: str = param(LORENTZIAN, "shape of the interaction-current "
+                                     "density", choices=(GAUSSIAN, LORENTZIAN))
     interaction_sigma: float = param(0.6522, "half width of the interaction currents",
                                      "A", 1e-6, 10.0)
     reversible_gain: float = param(0.00659, "gain of the reversible part c tanh(i / i_s)",

@@ -328,7 +328,8 @@ def discretise(params: ReluctancePlantParams) -> DiscretePlant:
         decays=decay_powers(params.amplifier, h, params.substeps),
         std=on * np.array(std), resolution=np.array(res, dtype=float),
         ja=ja_constants(params.hysteresis.ja),
-        preisach=preisach_constants(params.hysteresis.preisach), nodes=nodes, weights=weights,
+        preisach=preisach_constants(params.hysteresis.preisach, h),  # eddy term per substep
+        nodes=nodes, weights=weights,
         currents=np.zeros((params.substeps, n)), outputs=np.zeros((params.substeps, n)))
 
 

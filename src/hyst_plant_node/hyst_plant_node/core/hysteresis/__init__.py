@@ -94,8 +94,8 @@ def hysteresis_initial_state(p: HysteresisParams, x0: float = 0.0) -> Hysteresis
     return backlash_sum_initial_state(p.backlash_sum)
 
 
-def hysteresis_advance(state: HysteresisState, x: float,
-                       p: HysteresisParams) -> HysteresisState:
+def hysteresis_advance(state: HysteresisState, x: float, p: HysteresisParams,
+                       dt: float = 0.0) -> HysteresisState:
     """State of the selected model after its input moved (monotonically) to ``x``.
 
     Parameters
@@ -106,13 +106,16 @@ def hysteresis_advance(state: HysteresisState, x: float,
         New input, V.
     p : HysteresisParams
         Selection and parameters.
+    dt : float, optional
+        Time since the last input, s: the rate-dependent (eddy) term of the
+        Preisach model; the rate-independent models ignore it (0: off).
     """
     if p.model == PRANDTL_ISHLINSKII:
         return pi_advance(state, x, p.prandtl_ishlinskii)
     if p.model == BOUC_WEN:
         return bouc_wen_advance(state, x, p.bouc_wen)
     if p.model == PREISACH:
-        return preisach_advance(state, x, p.preisach)
+        return preisach_advance(state, x, p.preisach, dt)
     return backlash_sum_advance(state, x, backlash_half_widths(p.backlash_sum))
 
 

@@ -85,6 +85,7 @@ Units: ``u``, the fields, ``v`` and ``mean_field`` in the input unit;
 from __future__ import annotations
 
 import functools
+from functools import cached_property
 import math
 
 import numpy as np
@@ -164,6 +165,13 @@ class PreisachParams:
     mean_field: float = param(0.0, "moving-model coefficient a: v = u + a P", "", -1e6, 1e6)
     eddy_coefficient: float = param(0.0, "eddy-current coefficient b: v = u + a P - b dP/dt",
                                     "s", 0.0, 1e3)
+
+    @cached_property
+    def kernel_constants(self) -> np.ndarray:
+        """:func:`preisach_constants` without the eddy term, read-only (what the kernels take)."""
+        c = preisach_constants(self)
+        c.flags.writeable = False
+        return c
 
     def validate(self) -> None:
         """Well-posed moving model: ``mean_field * 2 max f_u < 1``."""
@@ -424,7 +432,7 @@ def preisach_initial_state(p: PreisachParams, x0: float = 0.0) -> np.ndarray:
     """
     x = preisach_demagnetised_state()
     if x0 != 0.0:
-        preisach_advance_of(x, float(x0), preisach_constants(p), *quadrature_rule())
+        preisach_advance_of(x, float(x0), p.kernel_constants, *quadrature_rule())
     return x
 
 
@@ -444,13 +452,14 @@ def preisach_advance(state: np.ndarray, x: float, p: PreisachParams,
         Time since the last input, s (the eddy-current term; 0: off).
     """
     new = np.array(state, dtype=float)
-    preisach_advance_of(new, float(x), preisach_constants(p, dt), *quadrature_rule())
+    c = preisach_constants(p, dt) if dt > 0.0 and p.eddy_coefficient else p.kernel_constants
+    preisach_advance_of(new, float(x), c, *quadrature_rule())
     return new
 
 
 def preisach_output(state: np.ndarray, p: PreisachParams) -> float:
     """Output of a state, output unit."""
-    return float(preisach_output_of(np.asarray(state, dtype=float), preisach_constants(p)))
+    return float(preisach_output_of(np.asarray(state, dtype=float), p.kernel_constants))
 
 
 def preisach_sequence(x: np.ndarray, p: PreisachParams, x0: float = 0.0,
