@@ -419,7 +419,7 @@ def foreign_publishers(bag: Path) -> list[str]:
     try:
         custom = read_metadata(bag).get("custom_data") or {}
         return list(json.loads(custom.get("hyst.foreign_publishers") or "[]"))
-    except (OSError, ValueError, TypeError):
+    except (OSError, ValueError, TypeError, AttributeError, BagError):
         return []
 
 

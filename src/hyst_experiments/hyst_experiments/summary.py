@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -147,9 +148,9 @@ def summarize(bag: Path, reference: str, output: str, unit: str) -> RunSummary:
                   if f"rtt_{k}_s" in status}
     ae = np.abs(e)
     plant_state = status.get("state", "unknown")
-    try:
+    if os.path.lexists(Path(bag) / "metadata.yaml"):
         completeness = bag_completeness(bag)
-    except FileNotFoundError:  # read from its MCAP file alone: its recorder did not finish
+    else:  # read from its MCAP file alone: its recorder did not finish
         completeness = Completeness(False, reason="no metadata.yaml (the recorder did not "
                                                   "finish the bag)")
     return RunSummary(

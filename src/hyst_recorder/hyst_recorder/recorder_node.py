@@ -546,11 +546,14 @@ class RecorderNode(Node):
     @property
     def exit_code(self) -> int:
         """0 when the bag holds every announced message, 7 when a foreign publisher was
-        seen, 5 (incomplete) when messages are missing, 1 when the bag could not be
+        seen, 5 (incomplete) when messages are missing or the run ended as
+        ``recorder_timeout`` (as ``hyst.complete`` says), 1 when the bag could not be
         written."""
         code = (topics.EXIT_FAILURE if self._write_error
                 else topics.EXIT_FOREIGN if self.foreign else topics.EXIT_FINISHED)
-        return topics.run_exit_code(code, incomplete=bool(self._missing))
+        # the plant ending the run for a recorder too far behind: the bag says incomplete
+        timed_out = self._end_state == topics.STATE_RECORDER_TIMEOUT
+        return topics.run_exit_code(code, incomplete=bool(self._missing) or timed_out)
 
     def destroy_node(self) -> None:
         """Finish the bag, then destroy the node."""
@@ -575,7 +578,7 @@ def main(args: list[str] | None = None) -> int:
         "The bench recorder (node hyst_recorder): every bench topic into one rosbag2 MCAP "
         "bag per run, <output_dir>/<run_name>, finished when the plant's final status "
         "says the run ended, or on SIGINT / SIGTERM.",
-        subscribes=list(topics.BENCH_TOPICS), publishes=["(nothing; writes the bag)"]))
+        subscribes=list(topics.BENCH_TOPICS), publishes=[topics.RECORDER_PROGRESS]))
 
 
 if __name__ == "__main__":

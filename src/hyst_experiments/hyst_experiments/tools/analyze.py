@@ -628,7 +628,9 @@ def main(argv: list[str] | None = None) -> int:
             for b in bags:
                 for path in export(b, args.export, args.topics, args.fields, args.out):
                     print(f"wrote {path}", file=sys.stderr)
-            return 0
+            # what an incomplete bag holds is exported, and the exit code still says it lacks data
+            return topics.run_exit_code(topics.EXIT_FINISHED,
+                                        incomplete=bool(incomplete) and not args.allow_incomplete)
         results = [analyze_bag(b) for b in bags]
         for b, r in zip(bags, results):
             if b in incomplete:

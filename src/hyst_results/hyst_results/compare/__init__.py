@@ -174,6 +174,11 @@ def main(argv: list[str] | None = None) -> int:
             results_path.write_text(json.dumps(results, indent=1, default=str))
     if args.report:
         print(report(results, Path(args.report)))
+    errors = sum(r["status"] == "error" for r in results["cases"])
+    if errors:  # a case that raised is a lost result, not a verdict on its compensator
+        print(f"hyst_compare: {errors} of {len(results['cases'])} cases ended in an error "
+              "(see the table)", file=sys.stderr)
+        return 1
     return 0
 
 
