@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import struct
 import sys
 import time
 from pathlib import Path

@@ -46,7 +46,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import multiprocessing
 import sys
 import time
 from pathlib import Path
@@ -56,6 +55,7 @@ from scipy.optimize import least_squares
 
 from hyst_common.console import console_main
 from hyst_common.params import ParameterError, flatten
+from hyst_experiments.study.engine import add_scheduler_argument, run_tasks
 from hyst_plant_node.core.hysteresis.jiles_atherton import JilesAthertonParams, ja_sequence
 from hyst_plant_node.core.hysteresis.preisach import preisach_sequence
 from hyst_plant_node.core.latm import LatmEncoderParams, LatmPreisachParams
@@ -180,22 +180,12 @@ def fit(ja: JilesAthertonParams) -> dict:
 
 
 def _characterise(job: tuple[float, list[str]]):
-    from hyst_identification.characterise import SCENARIO, run_name, run_overrides
     from hyst_experiments.analysis.latm import loop_figures
-    from hyst_experiments.analysis.latm_characterisation import run_from_record
-    from hyst_experiments.batch import run_batch, scenario_cores
-    from hyst_experiments.scenarios import load_scenario
+    from hyst_identification.characterise import batch_characterisation_run
 
     dispersion_ma, overrides = job
-    scenario = load_scenario(SCENARIO, run_overrides(dispersion_ma, 1.0, overrides))
-    sim, controller, n = scenario_cores(scenario)
-    rec = run_batch(sim, controller, n)
-    if rec.fault or len(rec.t_ns) != n:
-        raise RuntimeError(f"{run_name(dispersion_ma)}: {len(rec.t_ns)} of {n} samples, "
-                           f"fault {rec.fault}")
-    run = run_from_record(run_name(dispersion_ma), dispersion_ma * 1e-3, 1.0,
-                          sim.params.sample_time_s, rec)
-    return dispersion_ma, loop_figures(run, 1.0)
+    return dispersion_ma, loop_figures(batch_characterisation_run((dispersion_ma, 1.0, overrides)),
+                                       1.0)
 
 
 def preisach_overrides(p: LatmPreisachParams) -> list[str]:
@@ -204,8 +194,12 @@ def preisach_overrides(p: LatmPreisachParams) -> list[str]:
         f"hyst_plant.hysteresis.preisach.{k}={v!r}" for k, v in flatten(p).items()]
 
 
-def check(p: LatmPreisachParams, dispersions_ma: list[float], jobs: int) -> list[dict]:
-    """Both truths' characterisation loops at every dispersion (batch path).
+def check(p: LatmPreisachParams, dispersions_ma: list[float], *, scheduler: str | None = None,
+          workers: int | None = None) -> list[dict]:
+    """Both truths' characterisation loops at every dispersion (batch path), a task each.
+
+    ``scheduler`` and ``workers`` choose the Dask cluster
+    (:func:`hyst_experiments.study.engine.dask_client`).
 
     Returns
     -------
@@ -218,8 +212,8 @@ def check(p: LatmPreisachParams, dispersions_ma: list[float], jobs: int) -> list
     levels = amplitude_overrides(dispersions_ma, [], "staggered", 0.03, 0.4)
     truths = {"ja": ["hyst_plant.hysteresis.model=ja"], "preisach": preisach_overrides(p)}
     work = [(d, truths[t] + levels[d]) for t in truths for d in dispersions_ma]
-    with multiprocessing.get_context("fork").Pool(max(1, jobs)) as pool:
-        done = pool.map(_characterise, work)
+    done = run_tasks(_characterise, work, label="hyst_calibrate_truth", unit="run",
+                     scheduler=scheduler, workers=workers)
     n = len(dispersions_ma)
     rows = []
     for (d, ja_loops), (_, pr_loops) in zip(done[:n], done[n:]):
@@ -232,6 +226,14 @@ def check(p: LatmPreisachParams, dispersions_ma: list[float], jobs: int) -> list
 
 def _rel(a: float, b: float) -> float:
     return (b - a) / a if a else math.nan
+
+
+def _difference(row: dict) -> float:
+    """Largest relative height or width difference of a check row; inf when one is not
+    a number (a loop that could not be measured fails the check)."""
+    d = max(abs(_rel(row["ja_height_rad"], row["preisach_height_rad"])),
+            abs(_rel(row["ja_width_a"], row["preisach_width_a"])))
+    return d if math.isfinite(d) else math.inf
 
 
 def report(result: dict | None, rows: list[dict] | None, command: str,
@@ -277,7 +279,7 @@ def report(result: dict | None, rows: list[dict] | None, command: str,
         for r in rows:
             dh = _rel(r["ja_height_rad"], r["preisach_height_rad"])
             dw = _rel(r["ja_width_a"], r["preisach_width_a"])
-            worst = max(worst, abs(dh), abs(dw))
+            worst = max(worst, _difference(r))
             lines.append(f"| {r['dispersion_ma']:g} | {r['amplitude_a']:g} | "
                          f"{math.degrees(r['ja_height_rad']):.2f} | "
                          f"{math.degrees(r['preisach_height_rad']):.2f} | {100 * dh:+.1f} | "
@@ -285,9 +287,7 @@ def report(result: dict | None, rows: list[dict] | None, command: str,
                          f"{100 * dw:+.1f} |")
         verdict = "within" if worst <= tolerance else "**outside**"
         count = 2.0 * math.pi / LatmEncoderParams().counts_per_rev
-        outside = [r for r in rows
-                   if max(abs(_rel(r["ja_height_rad"], r["preisach_height_rad"])),
-                          abs(_rel(r["ja_width_a"], r["preisach_width_a"]))) > tolerance]
+        outside = [r for r in rows if _difference(r) > tolerance]
         lines += ["", f"Largest relative difference: **{100 * worst:.1f} %**, {verdict} the "
                   f"{100 * tolerance:g} % of issue 17; {len(rows) - len(outside)} of "
                   f"{len(rows)} loops within it."]
@@ -312,7 +312,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dispersions-ma", type=float, nargs="+",
                    default=[float(d) for d in range(0, 55, 5)],
                    help="dispersions of the check, mA (default 0 5 ... 50)")
-    p.add_argument("--jobs", type=int, default=1, help="check runs at once (default 1)")
+    add_scheduler_argument(p)
     p.add_argument("--tolerance", type=float, default=TOLERANCE,
                    help="largest relative loop difference accepted (default 0.1)")
     p.add_argument("--out", type=Path, metavar="FILE", help="also write the report here")
@@ -327,8 +327,8 @@ def main(argv: list[str] | None = None) -> int:
         print("hyst_calibrate_truth: --no-fit and --no-check leave nothing to do",
               file=sys.stderr)
         return 2
-    if not 0.0 < args.tolerance < 1.0 or args.jobs < 1:
-        print("hyst_calibrate_truth: --tolerance must lie in (0, 1) and --jobs be >= 1",
+    if not 0.0 < args.tolerance < 1.0:
+        print("hyst_calibrate_truth: --tolerance must lie in (0, 1)",
               file=sys.stderr)
         return 2
     if args.out is not None and not args.out.parent.is_dir():
@@ -337,7 +337,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     result = None if args.no_fit else fit(JilesAthertonParams())
     p = result["params"] if result else LatmPreisachParams()
-    rows = None if args.no_check else check(p, args.dispersions_ma, args.jobs)
+    try:
+        rows = None if args.no_check else check(p, args.dispersions_ma,
+                                                  scheduler=args.scheduler, workers=args.workers)
+    except RuntimeError as e:  # a check run faulted or ended short
+        print(f"hyst_calibrate_truth: {e}", file=sys.stderr)
+        return 1
     command = "hyst_calibrate_truth " + " ".join(argv if argv is not None else sys.argv[1:])
     text, worst = report(result, rows, command.strip(), args.tolerance)
     print(text)

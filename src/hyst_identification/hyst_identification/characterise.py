@@ -141,7 +141,14 @@ def run_overrides(dispersion_ma: float, frequency_hz: float, overrides: list[str
     return sets + (given or [f"hyst_plant.duration_s={signal_duration_s(sets)!r}"])
 
 
-def _batch_run(job: tuple[float, float, list[str]]):
+def batch_characterisation_run(job: tuple[float, float, list[str]]):
+    """One characterisation run ``(dispersion mA, frequency Hz, overrides)`` on the batch path.
+
+    Raises
+    ------
+    RuntimeError
+        When the run faulted or ended short.
+    """
     dispersion_ma, frequency_hz, overrides = job
     scenario = load_scenario(SCENARIO, run_overrides(dispersion_ma, frequency_hz, overrides))
     sim, controller, n = scenario_cores(scenario)
@@ -165,7 +172,7 @@ def run_batch(folder: Path, dispersions_ma: list[float], frequencies_hz: list[fl
     per_run = per_run or {}
     work = [(d, f, list(overrides) + per_run.get(d, [])) for d in dispersions_ma
             for f in frequencies_hz]
-    runs = run_tasks(_batch_run, work, label="hyst_characterise", unit="run",
+    runs = run_tasks(batch_characterisation_run, work, label="hyst_characterise", unit="run",
                      scheduler=scheduler, workers=workers, note=lambda j, run: run.name)
     return export_runs(runs, folder / "dataset.npz")
 

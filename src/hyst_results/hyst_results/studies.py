@@ -50,19 +50,9 @@ def _nominal(study: Study, name: str) -> float:
 
 
 def truth_model(study: Study) -> str:
-    """The LATM truth of a study's runs, from its scenario's resolved plant parameters.
-
-    Names the plant's selected core model when the plant has a parameter
-    choosing it (``*model*`` or ``*truth*``); else this version's only truth,
-    the Jiles-Atherton core behind the backlash.
-    """
+    """The LATM truth of a study's runs: the plant's ``hysteresis.model`` as its scenario resolves."""
     plant = load_scenario(study.cases[0].scenario, study.cases[0].overrides).resolved["hyst_plant"]
-    chosen = {k: v for k, v in plant.items() if isinstance(v, str) and k != "plant"
-              and ("model" in k.split(".")[-1] or "truth" in k.split(".")[-1])}
-    if chosen:
-        return ", ".join(f"`hyst_plant.{k}` = `{v}`" for k, v in sorted(chosen.items()))
-    return ("the Jiles-Atherton core behind the backlash (`hyst_plant.ja.*`, the scenario's "
-            "defaults; this version's LATM has no other truth)")
+    return f"`hyst_plant.hysteresis.model` = `{plant['hysteresis.model']}`"
 
 
 def mnn_section(study: Study, rows: list[dict[str, Any]], docs: Path) -> list[str]:

@@ -26,9 +26,9 @@ from pathlib import Path
 from typing import Iterable
 
 import numpy as np
-import yaml
 
 from hyst_recorder.bag.reader import bag_parameters, final_statuses, iter_raw_messages
+from hyst_recorder.bag.stream import BagError
 from hyst_common import topics
 from hyst_common.params import ParameterError
 from hyst_common.topics import QosSpec
@@ -49,11 +49,10 @@ def bag_clock_mode(bag: Path) -> str:
     status; "" when neither recorded it.
     """
     try:
-        doc = yaml.safe_load((bag / "params.yaml").read_text()) or {}
-        mode = doc[PLANT]["ros__parameters"]["bench"]["clock_mode"]
+        mode = bag_parameters(bag).get(PLANT, {}).get("bench", {}).get("clock_mode")
         if isinstance(mode, str):
             return mode
-    except (OSError, yaml.YAMLError, KeyError, TypeError):
+    except (BagError, AttributeError):  # unreadable, or bench not a mapping
         pass
     return final_statuses(bag).get(PLANT, {}).get("clock_mode", "")
 
