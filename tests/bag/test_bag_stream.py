@@ -152,6 +152,33 @@ def test_bag_info_and_repair_of_a_killed_writer(tmp_path, capsys):
         repair_bag(bag, force=True)
 
 
+@pytest.mark.parametrize("cut", ["after_chunk", "inside_message_index"])
+def test_repair_of_a_file_cut_between_a_chunk_and_its_indexes(tmp_path, cut):
+    """The ``mcap`` writer writes a chunk, then its message indexes: a writer killed
+    between the two leaves a complete chunk without (or with part of) its indexes."""
+    from mcap.reader import make_reader
+
+    w = write_sensor_bag(tmp_path / "c", 400, chunk_size=4096)
+    w.finish()
+    with open(w.mcap_path, "rb") as f:
+        chunks = sorted(make_reader(f).get_summary().chunk_indexes,
+                        key=lambda c: c.chunk_start_offset)
+    second = chunks[1]
+    chunk_end = second.chunk_start_offset + second.chunk_length
+    end = chunk_end if cut == "after_chunk" else chunk_end + second.message_index_length // 2
+    data = w.mcap_path.read_bytes()[:end]
+    w.mcap_path.write_bytes(data)
+    w.metadata_path.unlink()
+    with pytest.warns(RuntimeWarning, match="ends early"):
+        kept = [m.data for m in iter_raw_messages(tmp_path / "c")]
+    assert needs_repair(tmp_path / "c") and kept
+    report = repair_bag(tmp_path / "c")
+    assert report.repaired and report.messages == len(kept)
+    assert report.dropped_bytes == end - chunk_end
+    with Reader(tmp_path / "c") as r:  # the independent reader takes the repaired bag
+        assert [raw for _, _, raw in r.messages()] == kept
+
+
 def test_bag_info_table_of_a_complete_bag(tmp_path, capsys):
     w = write_sensor_bag(tmp_path / "ok", 50)
     w.finish()

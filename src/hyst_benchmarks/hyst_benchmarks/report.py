@@ -283,21 +283,25 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
     composed = [r["steps_per_s"] for r in out["loop"]
                 if r["launch"] == "composed" and not math.isnan(r["steps_per_s"])]
     if mw and composed:
-        from hyst_benchmarks.mcap_writer import KEEP_THRESHOLD, loop_share
+        from hyst_benchmarks.mcap_writer import KEEP_THRESHOLD, own_writer_bound
         fastest = max(composed)
-        share = loop_share(mw, fastest)
-        verdict = ("keep it" if share > KEEP_THRESHOLD else
-                   "below the threshold: the recorder should use `mcap.writer.Writer`")
-        w("The recorder's own MCAP writer (`hyst_recorder.bag.mcap_file.McapFileWriter`) "
-          "against the `mcap` package's `Writer`, the same file layout, the messages of "
-          f"{mw['steps']:,} bench steps ({mw['messages_per_step']} per step) with the "
-          "recorder's chunk size and zstd, CPU time, median of "
+        bound = own_writer_bound(mw, fastest)
+        verdict = ("no project copy can reach the threshold" if bound <= KEEP_THRESHOLD
+                   else "a copy costs time too: the decision rests on the one measured")
+        w("The recorder writes its bags with the `mcap` package's `Writer` (issue 18: the "
+          "project's own writer it replaced bought 4.2 % of the composed loop rate at 4353 "
+          "steps/s, 6.4 against 16.0 us per step: `python -m hyst_benchmarks.mcap_writer` at "
+          "commit bed3409). The "
+          f"messages of {mw['steps']:,} bench steps ({mw['messages_per_step']} per step) with "
+          "the recorder's chunk size and zstd, CPU time, median of "
           f"{mw['repeats']} alternating repeats (`python -m hyst_benchmarks.mcap_writer`): "
-          f"{mw['own_us_per_step']:.1f} us against {mw['mcap_us_per_step']:.1f} us per step. "
-          f"At the fastest composed rate above ({_f(fastest)} steps/s) the own writer raises "
-          f"the composed loop rate by {100 * share:.1f} % (issue 18 keeps a project copy of "
-          f"a library's job above {100 * KEEP_THRESHOLD:.0f} %): {verdict}. The bag reader's "
-          "own scan (`hyst_recorder.bag.stream.McapScan`) is not in the loop.")
+          f"`mcap.writer.Writer` {mw['mcap_us_per_step']:.1f} us per step, the recorder's "
+          f"`BagWriter.write` (with its counts and file) {mw['bag_writer_us_per_step']:.1f} us. "
+          f"At the fastest composed rate above ({_f(fastest)} steps/s) a project copy of the "
+          f"writer that cost nothing would raise the composed loop rate by at most "
+          f"{100 * bound:.1f} % (issue 18 keeps a project copy of a library's job above "
+          f"{100 * KEEP_THRESHOLD:.0f} %): {verdict}. The bag reader's own scan "
+          "(`hyst_recorder.bag.stream.McapScan`) is not in the loop.")
         w("")
 
     fc = out.get("flow_control")

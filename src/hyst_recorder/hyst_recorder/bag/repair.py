@@ -2,7 +2,10 @@
 
 A recorder that is killed leaves an MCAP file without its summary section
 and indexes, and no ``metadata.yaml``; seeking readers (``ros2 bag info``,
-``rosbags``) refuse it, streaming ones read its complete chunks.
+``rosbags``) refuse it, streaming ones read its complete chunks. (The
+``mcap`` writer writes a chunk and then its message indexes, two writes: the
+file may end after a complete chunk, without or with part of its indexes;
+the walk stops at the first record cut short either way.)
 :func:`repair_bag` rewrites it like ``ros2 bag reindex`` would: every message
 of the complete records (schemas and channel metadata as they were,
 message times and sequence numbers kept) goes into a new MCAP file written
@@ -46,8 +49,9 @@ class RepairReport:
     messages : int
         Messages in the repaired file.
     dropped_bytes : int
-        Bytes of the original after its last complete record (the chunk in
-        progress when the writer died).
+        Bytes of the original after its last complete record (part of the
+        record being written when the writer died: a chunk, or the message
+        indexes of the last complete chunk).
     original : Path or None
         Where the original file was kept.
     """

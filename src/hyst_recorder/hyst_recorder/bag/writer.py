@@ -11,17 +11,25 @@ as a YAML string) and ``topic_type_hash`` (``RIHS01_...``); messages with
 ``log_time`` = receive time and ``publish_time`` = send time; on
 :meth:`BagWriter.finish` a ``rosbag2`` metadata record holding
 ``serialized_metadata`` and the summary section with the chunk and message
-indexes and statistics. The file is written by
-:class:`~hyst_recorder.bag.mcap_file.McapFileWriter` (the layout of the
-``mcap`` package's writer, with a cheaper message path).
+indexes and statistics. The file is written by the ``mcap`` package's
+:class:`mcap.writer.Writer` with its defaults (every index, statistics,
+summary offsets, chunk CRCs), with the well-known names ``mcap-ros2-support``
+writes (:mod:`mcap.well_known`: profile ``ros2``, ``ros2msg``, ``cdr``); the
+messages are already serialized, so its ``mcap.writer.Writer`` is used, not
+``mcap_ros2.writer.Writer``, which serializes. (Issue 18: a project copy of
+the writer bought less than 10 % of the composed loop rate; ``make bench``,
+docs/PERFORMANCE.md.)
 
-Chunks are small (256 KiB by default) and every finished chunk is written to
-the file with one unbuffered write, so a writer that is killed before
-:meth:`BagWriter.finish` leaves a file whose complete chunks any streaming MCAP
-reader still reads. Chunks are compressed with zstd: it packs the float
-vectors of the bench noticeably better than lz4, rosbag2's own compressed
-presets (``zstd_fast``, ``zstd_small``) use it, and at the bench's data rate
-(well under 1 MB/s) its cost is negligible; every MCAP reader supports both.
+Chunks are small (256 KiB by default) and the file has no user-space
+buffer: each record the writer hands over (a finished chunk, then its
+message indexes) reaches the operating system in one ``write``, so a writer
+that is killed before :meth:`BagWriter.finish` leaves a file whose complete
+chunks any streaming MCAP reader still reads (it may end after a chunk,
+without or with part of its message indexes: :mod:`.repair`). Chunks are
+compressed with zstd: it packs the float vectors of the bench noticeably
+better than lz4, rosbag2's own compressed presets (``zstd_fast``,
+``zstd_small``) use it, and at the bench's data rate (well under 1 MB/s) its
+cost is negligible; every MCAP reader supports both.
 """
 
 from __future__ import annotations
@@ -33,10 +41,8 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
-import zstandard  # noqa: F401  (imported lazily otherwise; here, not mid-open)
-from mcap.writer import LIBRARY_IDENTIFIER
-
-from hyst_recorder.bag.mcap_file import McapFileWriter
+from mcap.well_known import Profile, SchemaEncoding
+from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 from hyst_recorder.bag.schemas import message_definition, type_hash
 
 #: rosbag2 metadata version written (the one of ROS 2 Jazzy).
@@ -44,8 +50,9 @@ METADATA_VERSION = 9
 #: Default chunk size: about a quarter second of the bench's topics at 1 kHz.
 DEFAULT_CHUNK_SIZE = 256 * 1024
 _NS_PER_S = 1_000_000_000
-#: BagWriter's compression names -> the MCAP chunk compression field.
-_COMPRESSION = {"zstd": "zstd", "lz4": "lz4", "none": ""}
+#: BagWriter's compression names -> the ``mcap`` writer's chunk compression.
+_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+                "none": CompressionType.NONE}
 #: Longest bag folder name [bytes of UTF-8]: its files (``<name>_0.mcap.orig``) must
 #: stay within the 255 bytes a file name can have.
 MAX_BAG_NAME_BYTES = 200
@@ -173,7 +180,8 @@ class BagWriter:
         Uncompressed chunk size in bytes; a killed writer loses at most the
         chunk in progress.
     compression : {"zstd", "lz4", "none"}, optional
-        Chunk compression.
+        Chunk compression (lz4 needs the ``lz4`` package: without it
+        :meth:`open` raises ``mcap``'s ``UnsupportedCompressionError``).
     custom_data : mapping of str to str, optional
         rosbag2 ``custom_data`` of ``metadata.yaml``; see :meth:`set_custom_data`.
     ros_distro : str, optional
@@ -197,7 +205,7 @@ class BagWriter:
         self._custom = {str(k): str(v) for k, v in (custom_data or {}).items()}
         self._distro = ros_distro or os.environ.get("ROS_DISTRO") or "jazzy"
         self._file: Any = None
-        self._mcap: McapFileWriter | None = None
+        self._mcap: Writer | None = None
         self._state = "new"  # new -> open -> finished
         self._topics: dict[str, TopicInfo] = {}
         self._channel: dict[str, int] = {}
@@ -232,9 +240,9 @@ class BagWriter:
         self._file = _UnbufferedFile(self.mcap_path)
         self._state = "open"
         try:
-            self._mcap = McapFileWriter(self._file, chunk_size=self._chunk_size,
-                                        compression=_COMPRESSION[self._compression])
-            self._mcap.start(profile="ros2", library=f"hyst_recorder {LIBRARY_IDENTIFIER}")
+            self._mcap = Writer(self._file, chunk_size=self._chunk_size,
+                                compression=_COMPRESSION[self._compression])
+            self._mcap.start(profile=Profile.ROS2, library=f"hyst_recorder {LIBRARY_IDENTIFIER}")
         except BaseException:
             # interrupted (SIGINT) before the header was written: still close
             # the file and describe the bag
@@ -250,7 +258,7 @@ class BagWriter:
     def __exit__(self, *exc: Any) -> None:
         self.finish()
 
-    def _require_open(self) -> McapFileWriter:
+    def _require_open(self) -> Writer:
         if self._state != "open" or self._mcap is None:
             raise RuntimeError(f"bag {self.bag_dir} is {self._state}, not open")
         return self._mcap
@@ -285,7 +293,8 @@ class BagWriter:
         if schema_id is None:
             data = (definition if definition is not None
                     else message_definition(topic.type).encode("utf-8"))
-            schema_id = mcap.register_schema(name=topic.type, encoding="ros2msg", data=data)
+            schema_id = mcap.register_schema(name=topic.type, encoding=SchemaEncoding.ROS2,
+                                             data=data)
             self._schema[topic.type] = schema_id
         digest = type_hash(topic.type) if topic_type_hash is None else topic_type_hash
         self._hash[topic.name] = digest
@@ -427,9 +436,11 @@ def _dump(data: Any) -> str:
 class _UnbufferedFile:
     """A write-only file without a user-space buffer.
 
-    The MCAP writer hands over whole records (a finished chunk and its
-    message indexes at once), so each reaches the operating system in one
-    ``write`` and survives the death of the writing process.
+    The ``mcap`` writer hands over whole records (the header, a finished
+    chunk, its message indexes, the summary), so each reaches the operating
+    system in one ``write`` and survives the death of the writing process.
+    (Not an ``io.RawIOBase``: the ``mcap`` writer would wrap one in a
+    ``BufferedWriter``, whose buffer a killed process loses.)
     """
 
     def __init__(self, path: Path) -> None:
