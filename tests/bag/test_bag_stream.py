@@ -193,3 +193,47 @@ def test_bag_info_table_of_a_complete_bag(tmp_path, capsys):
     (tmp_path / "ok" / "metadata.yaml").write_text(yaml.safe_dump(meta))
     assert bag_info.main([str(tmp_path / "ok")]) == 1
     assert "metadata.yaml counts 49 messages, the MCAP file holds 50" in capsys.readouterr().out
+
+
+def test_completeness_of_a_repaired_bag_from_statuses_decoded_once(tmp_path, monkeypatch):
+    """A repaired bench bag's counts come from the plant's final status; a caller that
+    has the bag's statuses (the run summary) passes them and nothing is decoded again."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    from hyst_recorder.bag import completeness, reader
+    from hyst_recorder.bag.completeness import bag_completeness
+
+    w = write_sensor_bag(tmp_path / "r", 40)
+    w.add_topic(TopicInfo(topics.DIAGNOSTICS, topics.BENCH_TOPICS[topics.DIAGNOSTICS], BENCH_QOS))
+    final = DiagnosticStatus(name=topics.PLANT_STATUS, values=[
+        KeyValue(key="state", value="finished"), KeyValue(key="samples", value="50"),
+        KeyValue(key="commands", value="50")])
+    w.write(topics.DIAGNOSTICS, serialize_message(DiagnosticArray(status=[final])), T0, T0)
+    w.set_custom_data("hyst.repaired_from", "r_0.mcap.orig")
+    w.finish()
+    history = reader.status_history(tmp_path / "r")
+    assert history == [(topics.PLANT_STATUS, {"state": "finished", "samples": "50",
+                                              "commands": "50"})]
+    decoded = []
+    monkeypatch.setattr(completeness, "status_history",
+                        lambda bag: decoded.append(bag) or history)
+    given = bag_completeness(tmp_path / "r", history)
+    assert not decoded
+    assert not given.complete and not given.by_recorder
+    assert given.missing[topics.SENSORS] == 10 and given.expected[topics.SENSORS] == 50
+    assert bag_completeness(tmp_path / "r") == given and len(decoded) == 1
+
+
+def test_one_rule_of_complete_for_a_finished_bag():
+    """``hyst.complete`` (the recorder) and bag_completeness (the tools) are one rule."""
+    from hyst_recorder.bag.completeness import finished_completeness
+
+    expected = {topics.SENSORS: 5}
+    assert finished_completeness(topics.STATE_FINISHED, {topics.SENSORS: 0}, expected).complete
+    assert finished_completeness(topics.STATE_FOREIGN, {}, expected).complete
+    for end_state in (None, "interrupted", topics.STATE_RECORDER_TIMEOUT):
+        c = finished_completeness(end_state, {}, expected)
+        assert not c.complete and c.reason and c.by_recorder
+    c = finished_completeness(topics.STATE_FINISHED, {topics.SENSORS: 2, topics.TRUTH: 0},
+                              expected)
+    assert not c.complete and c.missing == {topics.SENSORS: 2} and "lacks 2" in c.reason

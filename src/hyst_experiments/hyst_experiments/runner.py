@@ -30,7 +30,8 @@ machines). A recorder that did not finish its bag (stopped or killed) is
 continued and stopped, and its bag repaired (:mod:`hyst_recorder.bag.repair`);
 a bag that lacks messages gives the state ``incomplete``. Exit codes
 (:data:`hyst_common.topics.STATE_EXIT_CODES`): 0 finished, 1 failure
-(also a plant killed by a signal, named in a line), 2 invalid scenario or
+(also a plant killed by a signal, named in a line, and a bag that cannot be
+read, e.g. a ``metadata.yaml`` that does not parse), 2 invalid scenario or
 parameter, 3 the plant ended in its safe state, 4 a command timed out (also
 a controller killed by a signal: the plant's timeout ends the run), 5
 incomplete (the bag lacks messages; this overrides 0, 3, 4 and 6:
@@ -276,6 +277,18 @@ def _stopped(proc: subprocess.Popen) -> bool:
     return proc.poll() is None and stat.rsplit(")", 1)[-1].split()[0] in ("T", "t")
 
 
+def _with_recorder(plant_code: int, recorder_code: int | None) -> int:
+    """The run's code given the recorder's: a bag that could not be written fails it.
+
+    A plant that finished (0) and a recorder that failed (1) or could not start
+    (2) give 1; a bag that lacks messages or names a stranger is told by the
+    summary (5, 7), so any other recorder code leaves the plant's.
+    """
+    if plant_code == 0 and recorder_code in (EXIT_FAILURE, EXIT_INVALID):
+        return EXIT_FAILURE
+    return plant_code
+
+
 def run_processes(req: RunRequest, params_file: Path, stop: _Stop,
                   domain: DomainReservation | None = None) -> int:
     """Run the three nodes as processes; return the run's exit code.
@@ -366,8 +379,7 @@ def run_processes(req: RunRequest, params_file: Path, stop: _Stop,
         return EXIT_INCOMPLETE  # killed: its bag is repaired and lacks the rest of the run
     if code is None:
         return EXIT_FAILURE
-    if code == 0 and recorder_code in (EXIT_FAILURE, EXIT_INVALID):
-        return EXIT_FAILURE  # (a recorder stopped or incomplete: told by the summary)
+    code = _with_recorder(code, recorder_code)
     if code != EXIT_INVALID and code not in topics.STATE_EXIT_CODES.values():
         print(f"hyst_experiment: the plant exited with {code}", file=sys.stderr)
         return EXIT_FAILURE
@@ -403,10 +415,7 @@ def run_composed(req: RunRequest, params_file: Path, stop: _Stop) -> int:
                 return stop.exit_code
             if not recorder.done:
                 return EXIT_FAILURE
-            # as in process mode: a bag that could not be written fails the run; one
-            # that lacks messages or names a stranger is told by the summary (5, 7)
-            return EXIT_FAILURE if plant.exit_code == 0 and recorder.exit_code in (
-                EXIT_FAILURE, EXIT_INVALID) else plant.exit_code
+            return _with_recorder(plant.exit_code, recorder.exit_code)
         finally:
             for n in reversed(nodes):
                 if hasattr(n, "finish"):
@@ -521,7 +530,13 @@ def main(argv: list[str] | None = None) -> int:
                       f"{e.strerror or e}", file=sys.stderr)
                 code = code or EXIT_FAILURE
     wall = time.monotonic() - t0
-    if req.bag.is_dir() and list(req.bag.glob("*.mcap")) and needs_repair(req.bag):
+    try:
+        cut_short = req.bag.is_dir() and bool(list(req.bag.glob("*.mcap"))) \
+            and needs_repair(req.bag)
+    except BagError as e:  # e.g. a metadata.yaml that does not parse: the bag is kept
+        print(f"hyst_experiment: the bag cannot be read: {e}", file=sys.stderr)
+        return code or EXIT_FAILURE
+    if cut_short:
         # the recorder did not finish its bag (stopped or killed): what it wrote is kept
         try:
             report = repair_bag(req.bag)

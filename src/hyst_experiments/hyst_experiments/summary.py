@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from hyst_recorder.bag.completeness import Completeness, bag_completeness
-from hyst_recorder.bag.reader import final_statuses, read_channel_vectors
+from hyst_recorder.bag.reader import final_statuses, read_channel_vectors, status_history
 from hyst_common import topics
 
 
@@ -127,8 +127,9 @@ def tracking_error(bag: Path, reference: str, output: str) -> tuple[np.ndarray, 
 
 
 def summarize(bag: Path, reference: str, output: str, unit: str) -> RunSummary:
-    """Summary of the run recorded in ``bag``."""
-    statuses = final_statuses(bag)
+    """Summary of the run recorded in ``bag`` (its ``/diagnostics`` decoded once)."""
+    history = status_history(bag)
+    statuses = final_statuses(bag, history)
     status = statuses.get("hyst_plant", {})
     controller = statuses.get("hyst_controller", {})
     t, e = tracking_error(bag, reference, output)
@@ -149,7 +150,7 @@ def summarize(bag: Path, reference: str, output: str, unit: str) -> RunSummary:
     ae = np.abs(e)
     plant_state = status.get("state", "unknown")
     if os.path.lexists(Path(bag) / "metadata.yaml"):
-        completeness = bag_completeness(bag)
+        completeness = bag_completeness(bag, history)
     else:  # read from its MCAP file alone: its recorder did not finish
         completeness = Completeness(False, reason="no metadata.yaml (the recorder did not "
                                                   "finish the bag)")

@@ -97,6 +97,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.time import Time
 
+from hyst_recorder.bag.completeness import finished_completeness
 from hyst_recorder.bag.writer import BagWriter, TopicInfo, bag_name_problem
 from hyst_common import topics
 from hyst_common.console import console_main, node_description
@@ -219,6 +220,7 @@ class RecorderNode(Node):
             self._steady = Clock(clock_type=ClockType.STEADY_TIME)
             self._lock = threading.Lock()
             self._done = False
+            self._complete = False  # what finish() writes as hyst.complete
             self._end_state: str | None = None
             self._expected: dict[str, int] = {}
             self._missing: dict[str, int] = {}
@@ -509,13 +511,14 @@ class RecorderNode(Node):
                 self._end_timer.cancel()
             self._missing = self._short()
             counts = dict(self._writer.counts)
+            # the rule every tool reads the bag with (bag_completeness)
+            self._complete = finished_completeness(self._end_state, self._missing,
+                                                   self._expected).complete
             w = self._writer
             w.set_custom_data("hyst.end_state", self._end_state or "interrupted")
             w.set_custom_data("hyst.expected_counts", json.dumps(self._expected, sort_keys=True))
             w.set_custom_data("hyst.missing_counts", json.dumps(self._missing, sort_keys=True))
-            # complete: the plant announced its counts and every message is here
-            w.set_custom_data("hyst.complete", "true" if not self._missing and self._end_state
-                              not in (None, topics.STATE_RECORDER_TIMEOUT) else "false")
+            w.set_custom_data("hyst.complete", "true" if self._complete else "false")
             if self._watch is not None:
                 self._watch.cancel()
                 w.set_custom_data("hyst.foreign_publishers", json.dumps(self.foreign))
@@ -545,15 +548,16 @@ class RecorderNode(Node):
 
     @property
     def exit_code(self) -> int:
-        """0 when the bag holds every announced message, 7 when a foreign publisher was
-        seen, 5 (incomplete) when messages are missing or the run ended as
-        ``recorder_timeout`` (as ``hyst.complete`` says), 1 when the bag could not be
-        written."""
+        """The recorder's exit code once the bag is finished (:attr:`done`).
+
+        0 when the bag holds every announced message, 7 when a foreign
+        publisher was seen, 5 (incomplete) when ``hyst.complete`` is false
+        (messages missing, or the run ended as ``recorder_timeout``), 1 when
+        the bag could not be written.
+        """
         code = (topics.EXIT_FAILURE if self._write_error
                 else topics.EXIT_FOREIGN if self.foreign else topics.EXIT_FINISHED)
-        # the plant ending the run for a recorder too far behind: the bag says incomplete
-        timed_out = self._end_state == topics.STATE_RECORDER_TIMEOUT
-        return topics.run_exit_code(code, incomplete=bool(self._missing) or timed_out)
+        return topics.run_exit_code(code, incomplete=not self._complete)
 
     def destroy_node(self) -> None:
         """Finish the bag, then destroy the node."""

@@ -18,7 +18,6 @@ lockstep under load (a CPU hog on every core) and with the recorder stopped
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import signal
 import subprocess
@@ -32,6 +31,7 @@ from typing import Callable
 import numpy as np
 
 from hyst_recorder.bag import iter_raw_messages, read_channel_vectors, read_messages, read_metadata
+from hyst_recorder.bag.completeness import bag_completeness
 from hyst_recorder.bag.repair import needs_repair, repair_bag
 from hyst_reliability.processes import BenchProcesses
 from hyst_experiments.scenarios import CONTROLLER, PLANT, RECORDER
@@ -106,22 +106,25 @@ def _readable(bag: Path) -> bool:
 def _lost(bag: Path, controller_killed: bool = False, out: FaultOutcome | None = None) -> int:
     """Messages announced by the plant that the bag lacks; -1 without an announcement.
 
-    With ``out``, its ``lost_by_topic`` is filled in too.
+    The recorder's counts (``hyst.missing_counts``) as
+    :func:`~hyst_recorder.bag.completeness.bag_completeness` reads them; -1
+    when the recorder wrote none. With ``out``, its ``lost_by_topic`` is
+    filled in too.
 
     The recorder expects one ``/controller/internals`` message per command;
     a controller killed between publishing a command and its internals never
     sends the last one, so with ``controller_killed`` one missing internals
     message is not a loss.
     """
-    custom = read_metadata(bag).get("custom_data") or {}
-    if "hyst.missing_counts" not in custom:
+    completeness = bag_completeness(bag)
+    if not completeness.by_recorder:
         return -1
-    missing = json.loads(custom["hyst.missing_counts"])
+    missing = dict(completeness.missing)
     if controller_killed and missing.get(topics.INTERNALS) == 1:
         del missing[topics.INTERNALS]
     if out is not None:
-        out.lost_by_topic = {k: int(v) for k, v in missing.items() if int(v) > 0}
-    return int(sum(missing.values()))
+        out.lost_by_topic = missing
+    return sum(missing.values())
 
 
 def _dt_ns(bag: Path) -> int:

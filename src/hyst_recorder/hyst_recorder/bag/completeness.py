@@ -8,7 +8,9 @@ them; its counts are then taken from the plant's final status in the bag, if
 the bag holds it (:func:`hyst_common.topics.expected_counts`), and the
 bag is incomplete either way: the recorder did not see the run to its end. (A
 repaired bag without ``/bench/sensors`` is not taken for a bench recording.)
-Every tool that reads a bag asks :func:`bag_completeness`.
+Every tool that reads a bag asks :func:`bag_completeness`; the recorder's
+``hyst.complete`` is :func:`finished_completeness` of what it writes, the same
+rule.
 """
 
 from __future__ import annotations
@@ -16,8 +18,9 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Iterable, Mapping
 
-from hyst_recorder.bag.reader import read_messages, read_metadata
+from hyst_recorder.bag.reader import read_metadata, status_history
 from hyst_recorder.bag.stream import BagError
 from hyst_common import topics
 
@@ -42,6 +45,11 @@ class Completeness:
         False for a bag without the bench's counts (not recorded by the
         bench's recorder): ``complete`` then says only that nothing is known
         to be missing.
+    by_recorder : bool
+        True when ``missing`` and ``expected`` are the counts the recorder
+        wrote when it finished the bag (``hyst.missing_counts``); False when
+        it did not finish it (they come from a repaired bag's plant status)
+        or they are not known.
     """
 
     complete: bool
@@ -49,21 +57,56 @@ class Completeness:
     expected: dict = field(default_factory=dict)
     reason: str = ""
     announced: bool = True
+    by_recorder: bool = False
 
     def missing_text(self) -> str:
         """``topic n, topic n`` of the missing messages (empty when none are known)."""
         return ", ".join(f"{t} {n}" for t, n in sorted(self.missing.items()))
 
 
-def _plant_final_counts(bag: Path) -> dict[str, int]:
-    """The counts announced by the plant's final status in the bag (empty without one)."""
+def finished_completeness(end_state: str | None, missing: Mapping[str, int],
+                          expected: Mapping[str, int]) -> Completeness:
+    """Whether a bag its recorder finished is complete: the rule of ``hyst.complete``.
+
+    Parameters
+    ----------
+    end_state : str or None
+        The plant's final state the recorder saw (``hyst.end_state``); None
+        or ``interrupted`` when it finished before one.
+    missing : mapping of str to int
+        Messages the bag lacks per topic (``hyst.missing_counts``).
+    expected : mapping of str to int
+        The counts the plant announced (``hyst.expected_counts``).
+
+    Returns
+    -------
+    Completeness
+        Incomplete when messages are missing, the recording stopped before
+        the plant's final state, or the plant ended the run because the
+        recorder fell behind (``recorder_timeout``).
+    """
+    missing = {str(t): int(n) for t, n in missing.items() if int(n) > 0}
+    expected = {str(t): int(n) for t, n in expected.items()}
+    if missing:
+        return Completeness(False, missing, expected,
+                            f"lacks {sum(missing.values())} messages the plant announced",
+                            by_recorder=True)
+    if end_state in (None, "interrupted"):
+        return Completeness(False, {}, expected,
+                            "recording stopped before the plant's final state", by_recorder=True)
+    if end_state == topics.STATE_RECORDER_TIMEOUT:
+        return Completeness(False, {}, expected,
+                            "the plant ended the run early: the recorder fell behind "
+                            "(recorder_timeout)", by_recorder=True)
+    return Completeness(True, {}, expected, by_recorder=True)
+
+
+def _plant_final_counts(statuses: Iterable[tuple[str, dict[str, str]]]) -> dict[str, int]:
+    """The counts announced by the plant's last final status (empty without one)."""
     final: dict[str, str] = {}
-    for rec in read_messages(bag, topics=[topics.DIAGNOSTICS]):
-        for st in rec.message.status:
-            if st.name == topics.PLANT_STATUS:
-                values = {kv.key: kv.value for kv in st.values}
-                if values.get("state") in topics.FINAL_STATES:
-                    final = values
+    for name, values in statuses:
+        if name == topics.PLANT_STATUS and values.get("state") in topics.FINAL_STATES:
+            final = values
     return topics.expected_counts(final) if final else {}
 
 
@@ -76,15 +119,24 @@ def _recorded_counts(bag: Path, meta: dict) -> dict[str, int]:
     return counts
 
 
-def bag_completeness(bag: Path | str) -> Completeness:
+def bag_completeness(bag: Path | str,
+                     statuses: list[tuple[str, dict[str, str]]] | None = None) -> Completeness:
     """Whether ``bag`` holds every message of its run (see the module docstring).
+
+    Parameters
+    ----------
+    bag : pathlib.Path or str
+        The bag folder.
+    statuses : list of (str, dict), optional
+        The bag's ``/diagnostics`` statuses
+        (:func:`~hyst_recorder.bag.reader.status_history`), when the caller
+        has read them: a repaired bag's are then not decoded again.
 
     Raises
     ------
-    FileNotFoundError
-        When the bag has no ``metadata.yaml`` (repair it first).
     BagError
-        When its ``custom_data`` is not a mapping of strings.
+        When the bag has no ``metadata.yaml`` (repair it first) or its
+        ``custom_data`` is not a mapping of strings.
     """
     bag = Path(bag)
     meta = read_metadata(bag)
@@ -95,31 +147,19 @@ def bag_completeness(bag: Path | str) -> Completeness:
                        "strings (rosbag2's form)")
     if "hyst.missing_counts" in custom:
         try:
-            missing = {str(k): int(v) for k, v in json.loads(custom["hyst.missing_counts"]).items()
-                       if int(v) > 0}
-            expected = {str(k): int(v) for k, v in
-                        json.loads(custom.get("hyst.expected_counts") or "{}").items()}
+            return finished_completeness(
+                custom.get("hyst.end_state", "interrupted"),
+                json.loads(custom["hyst.missing_counts"]),
+                json.loads(custom.get("hyst.expected_counts") or "{}"))
         except (ValueError, TypeError, AttributeError) as e:
             return Completeness(False, reason=f"unreadable hyst.missing_counts: {e}")
-        if missing:
-            return Completeness(False, missing, expected,
-                                f"lacks {sum(missing.values())} messages the plant announced")
-        end_state = custom.get("hyst.end_state", "interrupted")
-        if end_state == "interrupted":
-            return Completeness(False, {}, expected,
-                                "recording stopped before the plant's final state")
-        if end_state == topics.STATE_RECORDER_TIMEOUT:
-            return Completeness(False, {}, expected,
-                                "the plant ended the run early: the recorder fell behind "
-                                "(recorder_timeout)")
-        return Completeness(True, {}, expected)
     counts = _recorded_counts(bag, meta)
     if "hyst.end_state" not in custom and ("hyst.repaired_from" not in custom
                                            or topics.SENSORS not in counts):
         # not a bench recording (a repaired one holds the plant's sensor topic)
         return Completeness(True, announced=False)
     # a bench recorder that did not finish: its bag was repaired
-    expected = _plant_final_counts(bag)
+    expected = _plant_final_counts(status_history(bag) if statuses is None else statuses)
     if not expected:
         return Completeness(False, reason="the recorder did not finish the bag and it lacks "
                                           "the plant's final status (the end of the run)")

@@ -449,10 +449,18 @@ def bag_parameters(bag: Path) -> dict:
     return {node: body.get("ros__parameters", {}) for node, body in doc.items()}
 
 
-def final_statuses(bag: Path) -> dict[str, dict[str, str]]:
-    """The last ``/diagnostics`` key-values of every status name in ``bag``."""
-    last: dict[str, dict[str, str]] = {}
-    for rec in read_messages(bag, topics=[topics.DIAGNOSTICS]):
-        for st in rec.message.status:
-            last[st.name] = {kv.key: kv.value for kv in st.values}
-    return last
+def status_history(bag: Path | str) -> list[tuple[str, dict[str, str]]]:
+    """Every ``/diagnostics`` status in ``bag``, in file order: ``(name, key-values)``."""
+    return [(st.name, {kv.key: kv.value for kv in st.values})
+            for rec in read_messages(bag, topics=[topics.DIAGNOSTICS])
+            for st in rec.message.status]
+
+
+def final_statuses(bag: Path | str, statuses: list[tuple[str, dict[str, str]]] | None = None
+                   ) -> dict[str, dict[str, str]]:
+    """The last ``/diagnostics`` key-values of every status name in ``bag``.
+
+    ``statuses``: the bag's :func:`status_history`, when the caller has read
+    it (the bag is then not read again).
+    """
+    return dict(status_history(bag) if statuses is None else statuses)
