@@ -82,6 +82,7 @@ from hyst_common.topics import DISPLACEMENT, DRIVE_VOLTAGE
 from .hysteresis import (HYSTERESIS_MODELS, PREISACH, HysteresisParams, HysteresisState,
                          PreisachParams, hysteresis_advance, hysteresis_initial_state,
                          hysteresis_output)
+from .hysteresis.preisach import preisach_preset
 from .plant import check_run_timing
 from .sensors import sensor_reading
 from .simulator import SampledPlant
@@ -128,7 +129,8 @@ class StageAmplifierParams:
                 f"'amplifier.command_max_v' = {self.command_max_v!r} V")
 
 
-@parameter_set
+@preisach_preset(saturation_output=40.0, coercive_median=7.95309, coercive_log_sigma=0.304321,
+                 interaction_sigma=23.3455, reversible_gain=85.0717, reversible_field=70.0147)
 class PiezoPreisachParams(PreisachParams):
     """The Preisach density of the piezo preset (fitted by ``hyst_calibrate_preisach``).
 
@@ -137,19 +139,6 @@ class PiezoPreisachParams(PreisachParams):
     Prandtl-Ishlinskii truth; ``docs/models/piezo.md`` prints the fit.
     Attributes as :class:`.hysteresis.PreisachParams`.
     """
-
-    saturation_output: float = param(40.0, "output of the hysteretic part at saturation",
-                                     "", 0.0, 1e6)
-    coercive_median: float = param(7.95309, "median coercive field of the lognormal density",
-                                   "", 1e-9, 1e6)
-    coercive_log_sigma: float = param(0.304321, "standard deviation of ln(coercive field)", "",
-                                      0.01, 3.0)
-    interaction_sigma: float = param(23.3455, "standard deviation of the interaction fields",
-                                     "", 1e-9, 1e6)
-    reversible_gain: float = param(85.0717, "gain of the reversible part c tanh(u / u_s)", "",
-                                   0.0, 1e6)
-    reversible_field: float = param(70.0147, "field scale u_s of the reversible part", "",
-                                    1e-9, 1e9)
 
 
 @parameter_set

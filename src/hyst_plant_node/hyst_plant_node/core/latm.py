@@ -115,9 +115,9 @@ from .amplifier import AmplifierParams, amplifier_decay
 from .backlash import BacklashParams, play
 from .hysteresis.jiles_atherton import (C_KI, C_MU0, C_OFFSET, JilesAthertonParams,
                                         ja_advance_of, ja_constants)
-from .hysteresis.preisach import (GAUSSIAN, LORENTZIAN, S_P, S_V, STATE_SIZE, PreisachParams,
+from .hysteresis.preisach import (LORENTZIAN, S_P, S_V, STATE_SIZE, PreisachParams,
                                   preisach_advance_of, preisach_constants, preisach_output_of,
-                                  quadrature_rule)
+                                  preisach_preset, quadrature_rule)
 from .plant import check_run_timing
 from .sensors import sensor_readings
 from .simulator import SampledPlant
@@ -188,7 +188,15 @@ class LatmSensorParams:
     current_clamp: CurrentClampParams = group(CurrentClampParams)
 
 
-@parameter_set
+@preisach_preset(input_unit="A", output_unit="rad", saturation_output=0.574,
+                 coercive_median=0.01407, coercive_log_sigma=1.318,
+                 interaction_density=LORENTZIAN, interaction_sigma=0.6522,
+                 reversible_gain=0.00659, reversible_field=0.01371, mean_field=0.7773,
+                 eddy_coefficient=0.0,
+                 limits={"saturation_output": (0.0, 10.0), "coercive_median": (1e-6, 10.0),
+                         "interaction_sigma": (1e-6, 10.0), "reversible_gain": (0.0, 10.0),
+                         "reversible_field": (1e-6, 100.0), "mean_field": (-10.0, 10.0),
+                         "eddy_coefficient": (0.0, 1.0)})
 class LatmPreisachParams(PreisachParams):
     """The LATM's Preisach core: input the motor current (A), output ``theta_eq`` (rad).
 
@@ -198,27 +206,9 @@ class LatmPreisachParams(PreisachParams):
     independent (no eddy term: the rotor is the plant's only dynamics, as
     with the JA truth). The fit chose the moving model (mean field) with a
     Lorentzian interaction density: the classical model stayed above 7 % RMS
-    error on the JA truth's loops (15 % at worst) with either density.
+    error on the JA truth's loops (15 % at worst) with either density. The
+    ranges are the LATM's own (amperes and radians of this motor).
     """
-
-    saturation_output: float = param(0.574, "theta_eq of the hysteretic part at saturation",
-                                     "rad", 0.0, 10.0)
-    coercive_median: float = param(0.01407, "median coercive current of the lognormal density",
-                                   "A", 1e-6, 10.0)
-    coercive_log_sigma: float = param(1.318, "standard deviation of ln(coercive current)", "",
-                                      0.01, 3.0)
-    interaction_density: str = param(LORENTZIAN, "shape of the interaction-current "
-                                     "density", choices=(GAUSSIAN, LORENTZIAN))
-    interaction_sigma: float = param(0.6522, "half width of the interaction currents",
-                                     "A", 1e-6, 10.0)
-    reversible_gain: float = param(0.00659, "gain of the reversible part c tanh(i / i_s)",
-                                   "rad", 0.0, 10.0)
-    reversible_field: float = param(0.01371, "current scale i_s of the reversible part", "A",
-                                    1e-6, 100.0)
-    mean_field: float = param(0.7773, "moving-model coefficient a: v = i + a P", "A", -10.0,
-                              10.0)
-    eddy_coefficient: float = param(0.0, "eddy-current coefficient b: v = i + a P - b dP/dt",
-                                    "A s", 0.0, 1.0)
 
 
 @parameter_set

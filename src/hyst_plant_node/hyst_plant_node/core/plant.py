@@ -69,8 +69,8 @@ from .hysteresis.jiles_atherton import (JaCoreParams, ja_constants, ja_core_adva
                                         ja_core_initial_state)
 from .hysteresis.lambert_w import (R_LAST, Y_LAST, LambertWParams, lambert_w_advance,
                                    lambert_w_initial_state)
-from .hysteresis.preisach import (STATE_SIZE, PreisachParams, preisach_advance_of,
-                                  preisach_constants, preisach_output_of, quadrature_rule)
+from .hysteresis.preisach import (STATE_SIZE, PreisachParams, preisach_constants,
+                                  preisach_preset, preisach_run, quadrature_rule)
 from .reluctance import (ActuatorParams, StageParams, integrate_stage, reluctance_force,
                          stage_acceleration, stage_travel)
 from .sensors import SensorParams, lowpass_factor, sensor_readings
@@ -105,7 +105,9 @@ CORE_LAMBERT_W, CORE_JA, CORE_PREISACH = 0, 1, 2
 PREISACH_ROW = 5
 
 
-@parameter_set
+@preisach_preset(input_unit="A", output_unit="A", saturation_output=7.92391,
+                 coercive_median=0.0893429, coercive_log_sigma=0.497658,
+                 interaction_sigma=31.9431, reversible_gain=36.8408, reversible_field=45.9)
 class ReluctancePreisachParams(PreisachParams):
     """Preisach core of the actuators in amperes (fitted by ``hyst_calibrate_preisach``).
 
@@ -115,19 +117,6 @@ class ReluctancePreisachParams(PreisachParams):
     that ``hyst_calibrate_preisach --plant reluctance`` prints. Attributes as
     :class:`.hysteresis.PreisachParams`.
     """
-
-    saturation_output: float = param(7.92391, "output of the hysteretic part at saturation",
-                                     "A", 0.0, 1e6)
-    coercive_median: float = param(0.0893429, "median coercive field of the lognormal density",
-                                   "A", 1e-9, 1e6)
-    coercive_log_sigma: float = param(0.497658, "standard deviation of ln(coercive field)", "",
-                                      0.01, 3.0)
-    interaction_sigma: float = param(31.9431, "standard deviation of the interaction fields",
-                                     "A", 1e-9, 1e6)
-    reversible_gain: float = param(36.8408, "gain of the reversible part c tanh(u / u_s)", "A",
-                                   0.0, 1e6)
-    reversible_field: float = param(45.9, "field scale u_s of the reversible part", "A",
-                                    1e-9, 1e9)
 
 
 @parameter_set
@@ -382,6 +371,9 @@ def preisach_core_advance(x: np.ndarray, r: np.ndarray, c: np.ndarray, nodes: np
                           weights: np.ndarray, y: np.ndarray) -> None:
     """Advance independent Preisach cores over a block of substep currents (in place).
 
+    Each core is :func:`.hysteresis.preisach.preisach_run` on its column of
+    the state block.
+
     Parameters
     ----------
     x : numpy.ndarray, shape (5 + STATE_SIZE, n)
@@ -395,16 +387,11 @@ def preisach_core_advance(x: np.ndarray, r: np.ndarray, c: np.ndarray, nodes: np
     y : numpy.ndarray, shape (S, n)
         Filled with the outputs, A.
     """
-    state = np.empty(STATE_SIZE)
+    last = r.shape[0] - 1
     for j in range(x.shape[1]):
-        for i in range(STATE_SIZE):
-            state[i] = x[PREISACH_ROW + i, j]
-        for s in range(r.shape[0]):
-            preisach_advance_of(state, r[s, j], c, nodes, weights)
-            y[s, j] = preisach_output_of(state, c)
-        for i in range(STATE_SIZE):
-            x[PREISACH_ROW + i, j] = state[i]
-        x[R_LAST, j], x[Y_LAST, j] = r[r.shape[0] - 1, j], y[r.shape[0] - 1, j]
+        preisach_run(x[PREISACH_ROW:PREISACH_ROW + STATE_SIZE, j], r[:, j], c, nodes, weights,
+                     y[:, j])
+        x[R_LAST, j], x[Y_LAST, j] = r[last, j], y[last, j]
 
 
 @kernel

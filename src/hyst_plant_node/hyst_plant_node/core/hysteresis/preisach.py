@@ -87,11 +87,12 @@ from __future__ import annotations
 import functools
 from functools import cached_property
 import math
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
 from hyst_common.jit import kernel
-from hyst_common.params import ParameterError, param, parameter_set
+from hyst_common.params import ParameterError, describe, param, parameter_set
 
 #: Largest number of stored reversal points (the memory bound).
 MEMORY_CAPACITY = 64
@@ -181,6 +182,59 @@ class PreisachParams:
                 f"parameters 'mean_field' = {self.mean_field!r} and 'interaction_sigma' = "
                 f"{self.interaction_sigma!r}: mean_field * 2 max f_u = {kappa:g} must be < 1 "
                 f"(otherwise the effective input can jump)")
+
+
+#: The unit of each field of :class:`PreisachParams` that has a plant's unit: the input's,
+#: the output's or the input's times s (the others are dimensionless or choices).
+_FIELD_UNITS = {"saturation_output": "output", "coercive_median": "input",
+                "interaction_sigma": "input", "reversible_gain": "output",
+                "reversible_field": "input", "mean_field": "input",
+                "eddy_coefficient": "input s"}
+
+
+def preisach_preset(*, input_unit: str = "", output_unit: str = "",
+                    limits: Mapping[str, tuple[float, float]] | None = None,
+                    **defaults: Any) -> Callable[[type], type]:
+    """Class decorator: a plant's Preisach parameter set, :class:`PreisachParams` with its values.
+
+    The decorated class (a subclass of :class:`PreisachParams`, its body a
+    docstring) gets every field of :class:`PreisachParams` with the same
+    description, range and choices, and the plant's defaults, units and,
+    where given, ranges; it is then a :func:`~hyst_common.params.parameter_set`.
+
+    Parameters
+    ----------
+    input_unit, output_unit : str, optional
+        Units of the model's input and output (the fields' units follow:
+        ``eddy_coefficient`` in the input unit times s).
+    limits : mapping of str to (float, float), optional
+        Field name -> ``(low, high)``: a range of the plant's own (default:
+        :class:`PreisachParams`' range).
+    **defaults
+        Field name -> the plant's default (default: :class:`PreisachParams`').
+    """
+    infos = {i.name: i for i in describe(PreisachParams)}
+    unknown = sorted((set(defaults) | set(limits or {})) - set(infos))
+    if unknown:
+        raise TypeError(f"preisach_preset: no field {', '.join(unknown)} in PreisachParams")
+    units = {"input": input_unit, "output": output_unit,
+             "input s": f"{input_unit} s" if input_unit else "s"}
+    annotations = PreisachParams.__dict__["__annotations__"]
+
+    def wrap(cls: type) -> type:
+        if not issubclass(cls, PreisachParams):
+            raise TypeError(f"preisach_preset: {cls.__name__} is no PreisachParams")
+        own = dict(cls.__dict__.get("__annotations__", {}))
+        for name, i in infos.items():
+            low, high = (limits or {}).get(name, (i.low, i.high))
+            setattr(cls, name, param(defaults.get(name, i.default), i.doc,
+                                     units.get(_FIELD_UNITS.get(name, ""), i.unit), low, high,
+                                     i.choices, i.read_only))
+            own[name] = annotations[name]
+        cls.__annotations__ = own
+        return parameter_set(cls)
+
+    return wrap
 
 
 def interaction_peak(p: PreisachParams) -> float:
@@ -408,8 +462,23 @@ def preisach_output_of(x: np.ndarray, c: np.ndarray) -> float:
 
 
 @kernel
-def _preisach_run(x: np.ndarray, u: np.ndarray, c: np.ndarray, nodes: np.ndarray,
-                  weights: np.ndarray, y: np.ndarray) -> None:
+def preisach_run(x: np.ndarray, u: np.ndarray, c: np.ndarray, nodes: np.ndarray,
+                 weights: np.ndarray, y: np.ndarray) -> None:
+    """Advance one Preisach model over successive inputs, in place, and give each output.
+
+    Parameters
+    ----------
+    x : numpy.ndarray, shape (STATE_SIZE,)
+        State (see the module docstring); advanced to the last input.
+    u : numpy.ndarray, shape (N,)
+        Inputs, each reached monotonically from the one before, input unit.
+    c : numpy.ndarray
+        Model constants (:func:`preisach_constants`).
+    nodes, weights : numpy.ndarray
+        Quadrature rule (:func:`quadrature_rule`).
+    y : numpy.ndarray, shape (N,)
+        Filled with the output after each input, output unit.
+    """
     for k in range(u.shape[0]):
         preisach_advance_of(x, u[k], c, nodes, weights)
         y[k] = preisach_output_of(x, c)
@@ -480,7 +549,7 @@ def preisach_sequence(x: np.ndarray, p: PreisachParams, x0: float = 0.0,
     state = preisach_initial_state(p, x0)
     u = np.ascontiguousarray(np.asarray(x, dtype=float).ravel())
     out = np.empty(len(u))
-    _preisach_run(state, u, preisach_constants(p, dt), *quadrature_rule(), out)
+    preisach_run(state, u, preisach_constants(p, dt), *quadrature_rule(), out)
     return out
 
 
@@ -492,8 +561,9 @@ def everett(a: float, b: float, p: PreisachParams) -> float:
 
 __all__ = ["MEMORY_CAPACITY", "STATE_SIZE", "S_U", "S_V", "S_P", "S_DIRECTION", "S_RADIUS",
            "S_COUNT", "S_FORGOTTEN", "S_POINTS", "GAUSSIAN", "LORENTZIAN", "PreisachParams",
+           "preisach_preset",
            "interaction_peak", "quadrature_rule",
            "preisach_constants", "preisach_mass_slopes", "preisach_mass",
-           "preisach_advance_of", "preisach_output_of",
+           "preisach_advance_of", "preisach_output_of", "preisach_run",
            "preisach_demagnetised_state", "preisach_initial_state", "preisach_advance",
            "preisach_output", "preisach_sequence", "everett"]
