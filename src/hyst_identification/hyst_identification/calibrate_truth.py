@@ -56,6 +56,7 @@ from scipy.optimize import least_squares
 from hyst_common.console import console_main
 from hyst_common.params import ParameterError, flatten
 from hyst_experiments.study.engine import add_scheduler_argument, run_tasks
+from hyst_identification.preisach_calibration import preisach_overrides
 from hyst_plant_node.core.hysteresis.jiles_atherton import JilesAthertonParams, ja_sequence
 from hyst_plant_node.core.hysteresis.preisach import preisach_sequence
 from hyst_plant_node.core.latm import LatmEncoderParams, LatmPreisachParams
@@ -188,12 +189,6 @@ def _characterise(job: tuple[float, list[str]]):
                                        1.0)
 
 
-def preisach_overrides(p: LatmPreisachParams) -> list[str]:
-    """Scenario overrides selecting the Preisach truth with the parameters ``p``."""
-    return ["hyst_plant.hysteresis.model=preisach"] + [
-        f"hyst_plant.hysteresis.preisach.{k}={v!r}" for k, v in flatten(p).items()]
-
-
 def check(p: LatmPreisachParams, dispersions_ma: list[float], *, scheduler: str | None = None,
           workers: int | None = None) -> list[dict]:
     """Both truths' characterisation loops at every dispersion (batch path), a task each.
@@ -210,7 +205,8 @@ def check(p: LatmPreisachParams, dispersions_ma: list[float], *, scheduler: str 
     from hyst_identification.characterise import amplitude_overrides
 
     levels = amplitude_overrides(dispersions_ma, [], "staggered", 0.03, 0.4)
-    truths = {"ja": ["hyst_plant.hysteresis.model=ja"], "preisach": preisach_overrides(p)}
+    truths = {"ja": ["hyst_plant.hysteresis.model=ja"],
+              "preisach": preisach_overrides(flatten(p))}
     work = [(d, truths[t] + levels[d]) for t in truths for d in dispersions_ma]
     done = run_tasks(_characterise, work, label="hyst_calibrate_truth", unit="run",
                      scheduler=scheduler, workers=workers)

@@ -35,11 +35,13 @@ import argparse
 import math
 import sys
 from pathlib import Path
+from typing import Any, Mapping
 
 import numpy as np
 import yaml
 
 from hyst_common.console import console_main
+from hyst_common.topics import EXIT_FINISHED, STATE_EXIT_CODES, STATE_SAFE_STOP, run_exit_code
 
 #: The characterisation scenario of the stage.
 SCENARIO = "piezo_stage_characterise"
@@ -89,6 +91,22 @@ def loop_height_width(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     return float(y.max() - y.min()), float(np.max(np.abs(gap)))
 
 
+class FaultedRun(RuntimeError):
+    """A characterisation run that entered the plant's safe state or ended short.
+
+    Attributes
+    ----------
+    exit_code : int
+        The run's exit code (:data:`hyst_common.topics.STATE_EXIT_CODES`):
+        3 (safe stop) for a fault, 5 (incomplete) for a run short of its
+        samples without one.
+    """
+
+    def __init__(self, message: str, exit_code: int) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
 def characterisation_loops(overrides: list[str] | tuple[str, ...] = ()) -> dict:
     """Loop heights and widths of the characterisation run on the batch path.
 
@@ -102,6 +120,11 @@ def characterisation_loops(overrides: list[str] | tuple[str, ...] = ()) -> dict:
     dict
         ``amplitudes_v``, ``heights_m`` and ``widths_m`` (one per amplitude,
         over its last period).
+
+    Raises
+    ------
+    FaultedRun
+        When the run faulted or ended short (its loops cannot be measured).
     """
     from hyst_experiments.batch import run_batch, scenario_cores
     from hyst_experiments.scenarios import CONTROLLER, load_scenario
@@ -113,6 +136,12 @@ def characterisation_loops(overrides: list[str] | tuple[str, ...] = ()) -> dict:
     start = float(ctl["start_s"])
     sim, controller, n = scenario_cores(scenario)
     rec = run_batch(sim, controller, n)
+    if rec.fault or len(rec.t_ns) != n:
+        truth = " ".join(overrides) or "the preset's truth"
+        code = (STATE_EXIT_CODES[STATE_SAFE_STOP] if rec.fault
+                else run_exit_code(EXIT_FINISHED, incomplete=True))
+        raise FaultedRun(f"{SCENARIO} with {truth}: {len(rec.t_ns)} of {n} samples"
+                         + (f", fault {rec.fault}" if rec.fault else ""), code)
     t = rec.t_ns * 1e-9
     x = rec.truth[:, rec.truth_channels.index("hysteresis_input")]
     y = rec.truth[:, rec.truth_channels.index("equilibrium_displacement")]
@@ -167,7 +196,21 @@ def reluctance_loops(values: dict[str, float] | None = None) -> dict:
             "widths_m": widths}
 
 
-def _candidate(values: dict[str, float]) -> list[str]:
+def preisach_overrides(values: Mapping[str, Any]) -> list[str]:
+    """Scenario overrides selecting a plant's Preisach truth with ``values``.
+
+    Parameters
+    ----------
+    values : mapping
+        ``hysteresis.preisach.*`` values by field name (all of them, e.g.
+        :func:`hyst_common.params.flatten` of a parameter set, or some).
+
+    Returns
+    -------
+    list of str
+        ``hyst_plant.hysteresis.model=preisach``, then one
+        ``hyst_plant.hysteresis.preisach.NAME=VALUE`` per value.
+    """
     return ["hyst_plant.hysteresis.model=preisach"] + [
         f"hyst_plant.hysteresis.preisach.{k}={v!r}" for k, v in values.items()]
 
@@ -183,7 +226,7 @@ def candidate_loops(plant: str, values: dict[str, float]) -> dict:
     """Loops of a plant's Preisach truth with ``values`` (``hysteresis.preisach.*``)."""
     if plant == "reluctance":
         return reluctance_loops(values)
-    return characterisation_loops(_candidate(values))
+    return characterisation_loops(preisach_overrides(values))
 
 
 def reference_loops(plant: str) -> dict:
@@ -269,7 +312,9 @@ def main(argv: list[str] | None = None) -> int:
     """Print the loops of both truths and the Preisach parameters.
 
     Exit code 0 within :data:`TOLERANCE`, 1 outside it, 2 when ``--write``
-    cannot write its file (one line on stderr).
+    cannot write its file, and a characterisation run's own code when one
+    faulted (3, safe stop) or ended short (5, incomplete): the codes of
+    :data:`hyst_common.topics.STATE_EXIT_CODES`, one line on stderr.
     """
     from hyst_plant_node.core.hysteretic_stage import PiezoPreisachParams
     from hyst_plant_node.core.plant import ReluctancePreisachParams
@@ -282,10 +327,14 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     defaults = (ReluctancePreisachParams if args.plant == "reluctance" else PiezoPreisachParams)()
     values = {n: float(getattr(defaults, n)) for n in FITTED[args.plant]}
-    reference = reference_loops(args.plant)
-    if args.fit:
-        values = fit(args.plant, reference, values)
-    loops = candidate_loops(args.plant, values)
+    try:
+        reference = reference_loops(args.plant)
+        if args.fit:
+            values = fit(args.plant, reference, values)
+        loops = candidate_loops(args.plant, values)
+    except FaultedRun as e:
+        print(f"hyst_calibrate_preisach: {e}", file=sys.stderr)
+        return e.exit_code
     worst = float(np.max(np.abs(relative_errors(loops, reference))))
     if args.plant == "reluctance":
         print("reluctance actuator core: Preisach against the Lambert-W operator (l1 = 0.02 A, "
