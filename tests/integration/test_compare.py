@@ -121,8 +121,8 @@ def test_quick_run_with_the_committed_tuning(tmp_path):
     out = tmp_path / "out"
     assert compare.main(["--quick", "--only", name, "--out", str(out)]) == 0
     rows = json.loads((out / "results.json").read_text())["cases"]
-    assert {r["plant"] for r in rows} == {"piezo_preisach", "piezo_pi", "piezo_bouc_wen",
-                                          "backlash_sum_example"}
+    assert {r["plant"] for r in rows} == {"piezo_preisach", "piezo_preisach_no_creep",
+                                          "piezo_pi", "piezo_bouc_wen", "backlash_sum_example"}
     for r in rows:
         assert r["status"] == "ok", r["reason"]
         assert r["tuning"] == f"compare_{r['plant']}_phaser"
@@ -167,3 +167,50 @@ def test_cross_class_table_marks_the_own_class():
     assert cells[2] == "8 (1/2)" and cells[3] == "**8 (1/2)**"  # preisach, pi
     phaser = next(line for line in lines if line.startswith("| variable phaser |"))
     assert "**" not in phaser and "150 (2/2)" in phaser
+
+
+def test_the_creep_split_separates_creep_from_the_hysteresis_class():
+    """The no-creep Preisach plant is the default truth without creep; the split's factors."""
+    import importlib
+    from hyst_experiments.scenarios import PLANT, load_scenario
+    report = importlib.import_module("hyst_results.compare.report")
+    default, no_creep, pi = (PLANTS[n] for n in report.CREEP_SPLIT)
+    resolved = {p.name: load_scenario(p.scenario, p.override_list()).resolved[PLANT]
+                for p in (default, no_creep, pi)}
+    creep = {k: v for k, v in resolved[pi.name].items() if k.startswith("creep.")}
+    assert creep and all(resolved[no_creep.name][k] == v for k, v in creep.items())
+    core = {k: v for k, v in resolved[default.name].items() if k.startswith("hysteresis.")}
+    assert core["hysteresis.model"] == "preisach"
+    assert all(resolved[no_creep.name][k] == v for k, v in core.items())
+    assert resolved[default.name]["creep.gains"] != creep["creep.gains"]
+    rmse = {(default.name, "RST-LSSVM"): 1000.0, (no_creep.name, "RST-LSSVM"): 250.0,
+            (pi.name, "RST-LSSVM"): 10.0, (default.name, "variable phaser"): 1400.0,
+            (no_creep.name, "variable phaser"): 200.0, (pi.name, "variable phaser"): 190.0}
+    rows = [{"plant": p, "variant": v, "status": "ok", "rmse": r * 1e-9, "mae": r * 1e-9,
+             "max_error": 2 * r * 1e-9, "tuning": "t", "reference": "ref"}
+            for (p, v), r in rmse.items()]
+    text = "\n".join(report._creep_split_section(report.rankings(rows)))
+    assert "| RST-LSSVM | 10 | 250 | 1000 | 25 | 4 |" in text
+    assert "| variable phaser | 190 | 200 | 1400 | 1.05 | 7 |" in text
+    assert "creep multiplies the mean RMSE by 5.5 (median; 4 to 7)" in text
+    assert "the creep factor is the larger one (further from 1) for 1 of them " \
+           "(variable phaser)." in text
+    assert report._creep_split_section(report.rankings(rows[:2])) == []
+
+
+def test_a_partial_identification_keeps_the_other_plants_and_says_when():
+    """``--identify-plants``: the summary keeps the other plants, the report both runs."""
+    import importlib
+    report = importlib.import_module("hyst_results.compare.report")
+    old = {"date": "2026-01-01 00:00 UTC", "wall_s": 100.0, "quick": False,
+           "plants": {"a": {"x": 1}, "b": {"x": 2}}}
+    new = {"date": "2026-01-02 00:00 UTC", "wall_s": 10.0, "quick": False,
+           "plants": {"b": {"x": 3}}}
+    merged = tune.merged_summary(old, new)
+    assert merged["plants"] == {"a": {"x": 1}, "b": {"x": 3}}
+    assert [(r["date"], r["plants"]) for r in merged["runs"]] == [
+        ("2026-01-01 00:00 UTC", ["a"]), ("2026-01-02 00:00 UTC", ["b"])]
+    again = tune.merged_summary(merged, {**new, "plants": {"a": {"x": 4}}})
+    assert [r["plants"] for r in again["runs"]] == [["b"], ["a"]]
+    text = "\n".join(report._tuning_section({**merged, "plants": {}}))
+    assert "(2026-01-01 00:00 UTC, 100 s: `a`; 2026-01-02 00:00 UTC, 10 s: `b`)" in text

@@ -229,6 +229,11 @@ PLANTS: tuple[PlantCase, ...] = (
               truth="Preisach (lognormal x Gaussian density) plus creep",
               description="piezo stage of the LS-SVM paper, its default truth: Preisach "
                           "hysteresis plus creep (docs/models/piezo.md)", **_PIEZO),
+    PlantCase(name="piezo_preisach_no_creep", overrides={**_NO_CREEP},
+              model_stem="piezo_preisach_no_creep",
+              truth="Preisach (lognormal x Gaussian density), no creep",
+              description="the same stage with the default truth's Preisach hysteresis, no "
+                          "creep (separates creep from the hysteresis class)", **_PIEZO),
     PlantCase(name="piezo_pi", overrides={"hysteresis.model": "prandtl_ishlinskii",
                                           **_NO_CREEP},
               model_stem="piezo_pi", truth="Prandtl-Ishlinskii (10 play operators)",
@@ -293,7 +298,7 @@ _PSEUDO_ON_PIEZO = (
     "resonance, far above the 250 Hz Nyquist frequency) is a static hysteresis behind a "
     "two-sample delay, relative degree 0, so the law's b_hat, lambda and K have no "
     "meaning there")
-_PIEZO_PLANTS = ("piezo_preisach", "piezo_pi", "piezo_bouc_wen")
+_PIEZO_PLANTS = tuple(p.name for p in PLANTS if p.scenario == _PIEZO["scenario"])
 _LSSVM_CLASS = ("LS-SVM inverse on 55 stop operators: Prandtl-Ishlinskii family",
                 ("piezo_pi", "backlash_sum_example"))
 _NO_MODEL = ("no hysteresis model", ())
@@ -313,7 +318,8 @@ MODEL_CLASS: dict[str, tuple[str, tuple[str, ...]]] = {
 OPERATOR_MODEL_CLASS: dict[str, tuple[str, tuple[str, ...]]] = {
     "nn": ("NN on (v, h[v]): model-free", ()),
     "kp": ("Krasnosel'skii-Pokrovskii superposition: Preisach family (PI and backlash sums "
-           "are special cases)", ("piezo_preisach", "piezo_pi", "backlash_sum_example")),
+           "are special cases)", ("piezo_preisach", "piezo_preisach_no_creep", "piezo_pi",
+                                  "backlash_sum_example")),
 }
 #: Where a method's assumptions do not hold: variant -> plant -> why it is not run.
 METHOD_LIMITS: dict[str, dict[str, str]] = {

@@ -15,12 +15,12 @@ from hyst_results.compare.cases import MODEL_CLASS, OPERATOR_MODEL_CLASS, PLANTS
 PAPER_FIGURES: tuple[tuple[str, str, str, str, tuple[tuple[str, str], ...]], ...] = (
     ("LS-SVM paper (Baziyad et al. 2022)", "RST-LSSVM", "tracking RMSE, piezo stage",
      "0.0186 um (data D-G mean 0.0198 um, H-K mean 0.0173 um)",
-     (("piezo_preisach", "RST-LSSVM"), ("piezo_pi", "RST-LSSVM"),
-      ("piezo_bouc_wen", "RST-LSSVM"))),
+     (("piezo_preisach", "RST-LSSVM"), ("piezo_preisach_no_creep", "RST-LSSVM"),
+      ("piezo_pi", "RST-LSSVM"), ("piezo_bouc_wen", "RST-LSSVM"))),
     ("LS-SVM paper (Baziyad et al. 2022)", "PID-LSSVM", "tracking RMSE, piezo stage",
      "0.0238 um (data D-G mean 0.0232 um, H-K mean 0.0244 um)",
-     (("piezo_preisach", "PID-LSSVM"), ("piezo_pi", "PID-LSSVM"),
-      ("piezo_bouc_wen", "PID-LSSVM"))),
+     (("piezo_preisach", "PID-LSSVM"), ("piezo_preisach_no_creep", "PID-LSSVM"),
+      ("piezo_pi", "PID-LSSVM"), ("piezo_bouc_wen", "PID-LSSVM"))),
     ("hysteretic-operator paper", "NN on (v, h[v]), 12 hidden", "model validation, piezo "
      "PZT-753.21C, normalised", "max error 0.0267, MSE 0.01027", ()),
     ("hysteretic-operator paper", "KP model, 210 operators", "model validation, same data",
@@ -118,9 +118,16 @@ def _tuning_section(summary: dict[str, Any]) -> list[str]:
     if not summary:
         return ["## Identification and tuning", "", "No `hyst_compare --identify` summary "
                 "(`models/compare_identification.json`).", ""]
+    runs = summary.get("runs") or [{"date": summary["date"], "wall_s": summary["wall_s"],
+                                     "quick": summary.get("quick", False), "plants": []}]
+
+    def run_text(r: dict) -> str:
+        plants = (": " + ", ".join(f"`{p}`" for p in r["plants"])) if len(runs) > 1 else ""
+        return (f"{r['date']}, {r['wall_s']:.0f} s"
+                + (", reduced `--quick` settings" if r.get("quick") else "") + plants)
+
     lines = ["## Identification and tuning", "",
-             f"`hyst_compare --identify` ({summary['date']}, {summary['wall_s']:.0f} s"
-             + (", reduced `--quick` settings" if summary.get("quick") else "") + "): per "
+             "`hyst_compare --identify` (" + "; ".join(run_text(r) for r in runs) + "): per "
              "plant, the model files are identified on open-loop runs of that plant and the "
              "gains chosen on its tuning reference (lowest RMSE over the grid).", "",
              "| plant | controller | tuned file | identification | chosen (tuning RMSE) |",
@@ -218,7 +225,9 @@ def _cross_class_section(results: dict[str, Any], ranks: dict[str, list]) -> lis
              "in the compensator's own model class (the control case, where it meets its own "
              "model); `piezo_preisach` is the stage's default truth, outside every "
              "compensator's class (of the operator models below, identified but not run as "
-             "compensators, the KP model is of the Preisach family).", "",
+             "compensators, the KP model is of the Preisach family), and "
+             "`piezo_preisach_no_creep` the same Preisach core without its creep (the split "
+             "below).", "",
              "| compensator | its model class | " + " | ".join(
                  f"`{p.name}`: {p.truth} ({p.scale_unit})" for p in plants) + " |",
              "| --- | --- | " + " | ".join("---" for _ in plants) + " |"]
@@ -256,6 +265,65 @@ def _cross_class_section(results: dict[str, Any], ranks: dict[str, list]) -> lis
                 cell = "-" if d is None else f"{d[key]['max_error']:.4f}"
                 cells.append(f"**{cell}**" if p.name in own and d is not None else cell)
             lines.append(f"| {key.upper()} | {cls} | " + " | ".join(cells) + " |")
+    return lines + [""] + _creep_split_section(ranks)
+
+
+#: The creep and hysteresis-class split: the default truth (Preisach plus creep), the
+#: same Preisach core without creep, and the Prandtl-Ishlinskii control case (no creep).
+CREEP_SPLIT = ("piezo_preisach", "piezo_preisach_no_creep", "piezo_pi")
+
+
+def _creep_split_section(ranks: dict[str, list]) -> list[str]:
+    """How much of each compensator's error on the default truth is creep, how much class.
+
+    Per compensator that ran without a failed case on the three plants of
+    :data:`CREEP_SPLIT`: its mean RMSE on each, the creep factor (Preisach
+    plus creep over Preisach alone) and the class factor (Preisach alone
+    over Prandtl-Ishlinskii); their product is the whole change from the
+    control case to the default truth.
+    """
+    with_creep, no_creep, pi = CREEP_SPLIT
+    if not all(p in ranks for p in CREEP_SPLIT):
+        return []
+    plants = {p.name: p for p in PLANTS}
+    scale, unit = plants[pi].scale, plants[pi].scale_unit
+
+    def rmse(plant: str, variant: str) -> float | None:
+        e = next((e for e in ranks[plant] if e["variant"] == variant), None)
+        return e["mean_rmse"] if e is not None and e["failed"] == 0 else None
+
+    rows = []
+    for name in MODEL_CLASS:
+        e = [rmse(p, name) for p in CREEP_SPLIT]
+        if all(v is not None and v > 0.0 for v in e):
+            rows.append((name, *e, e[0] / e[1], e[1] / e[2]))
+    if not rows:
+        return []
+    creep = np.array([r[4] for r in rows])
+    cls = np.array([r[5] for r in rows])
+    creep_first = [r[0] for r in rows if abs(math.log(r[4])) > abs(math.log(r[5]))]
+    lines = ["### Creep or hysteresis class", "",
+             f"`{with_creep}` differs from the control case `{pi}` in two ways at once: its "
+             f"hysteresis class (Preisach instead of Prandtl-Ishlinskii) and creep (on instead "
+             f"of off). `{no_creep}` is the same calibrated Preisach core with creep off as in "
+             f"the control cases, so the change from `{pi}` to `{with_creep}` splits into a "
+             f"class factor (`{no_creep}` over `{pi}`) and a creep factor (`{with_creep}` over "
+             f"`{no_creep}`), their product; each plant with its own identification and tuning. "
+             f"Over the {len(rows)} compensators that ran without a failed case on all three, "
+             f"creep multiplies the mean RMSE by {np.median(creep):.3g} (median; "
+             f"{creep.min():.3g} to {creep.max():.3g}) and the Preisach class, against "
+             f"Prandtl-Ishlinskii, by {np.median(cls):.3g} (median; {cls.min():.3g} to "
+             f"{cls.max():.3g}); the creep factor is the larger one (further from 1) for "
+             + (f"{len(creep_first)} of them" if creep_first else "none of them")
+             + (f" ({', '.join(creep_first)})" if 0 < len(creep_first) < len(rows) else "")
+             + ". A factor below 1: the compensator, identified and tuned on that plant, "
+             "did better there.", "",
+             f"| compensator | `{pi}` ({unit}) | `{no_creep}` ({unit}) | `{with_creep}` ({unit}) "
+             f"| class factor | creep factor |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    for name, e_c, e_p, e_pi, f_creep, f_cls in rows:
+        lines.append(f"| {name} | {_fmt(e_pi, scale)} | {_fmt(e_p, scale)} | "
+                     f"{_fmt(e_c, scale)} | {f_cls:.3g} | {f_creep:.3g} |")
     return lines + [""]
 
 

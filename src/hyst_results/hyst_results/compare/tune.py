@@ -25,7 +25,9 @@ tuning reference (which is none of its test references):
 
 The tuned values go into ``config/compare_<plant>_<controller>.yaml``
 (complete scenarios: the plant preset, the tuned controller, the tuning
-reference) and a summary into ``models/compare_identification.json``.
+reference) and a summary into ``models/compare_identification.json`` (its
+``runs``: when each plant was identified, and the wall time of that run; a
+run of some plants, ``--identify-plants``, keeps the others' entries).
 The scenarios name their model files as ``package://hyst_bringup/models/...``,
 so run ``make setup`` before the comparison (``make compare`` does all).
 """
@@ -297,12 +299,33 @@ def identify_all(folder: Path, *, config: Path = SOURCE_CONFIG, models: Path = S
             bar.advance(f"{plant.name} operator models")
             summary["plants"][plant.name] = per
     summary["wall_s"] = time.perf_counter() - t0
-    if plants:  # a partial run keeps the other plants of the last summary
-        previous = load_summary(models).get("plants", {})
-        summary["plants"] = {**{k: v for k, v in previous.items() if k not in plants},
-                             **summary["plants"]}
+    if plants:  # a partial run keeps the other plants of the last summary, and their run
+        summary = merged_summary(load_summary(models), summary)
+    else:
+        summary["runs"] = [_run_of(summary)]
     (models / SUMMARY_FILE).write_text(json.dumps(summary, indent=1, default=str) + "\n")
     return summary
+
+
+def _run_of(summary: dict[str, Any]) -> dict[str, Any]:
+    """The ``runs`` entry of a summary written by one run (its date, time and plants)."""
+    return {"date": summary["date"], "wall_s": summary["wall_s"],
+            "quick": summary.get("quick", False), "plants": list(summary["plants"])}
+
+
+def merged_summary(previous: dict[str, Any], summary: dict[str, Any]) -> dict[str, Any]:
+    """The summary of a run of some plants over the last one: its plants replace theirs.
+
+    The ``runs`` list says when each plant was identified: the earlier runs
+    with the plants still theirs (those of a summary without ``runs`` taken
+    as one run at its date), then this one.
+    """
+    new = list(summary["plants"])
+    kept = {k: v for k, v in previous.get("plants", {}).items() if k not in new}
+    earlier = previous.get("runs") or ([_run_of(previous)] if previous.get("plants") else [])
+    earlier = [{**r, "plants": [k for k in r["plants"] if k in kept]} for r in earlier]
+    return {**summary, "plants": {**kept, **summary["plants"]},
+            "runs": [r for r in earlier if r["plants"]] + [_run_of(summary)]}
 
 
 def _variants_of(controller: str) -> list[Variant]:
