@@ -31,6 +31,15 @@ def test_encoded_message_deserialises_to_the_vector(names):
         assert stamp == t_ns and decoded.tobytes() == values.tobytes()  # bit for bit
 
 
+def test_decode_picks_channels_into_one_new_array():
+    codec = VectorCodec(("a", "b", "c"))
+    data = codec.encode(9, [1.5, -2.0, 3.25])
+    stamp, picked = codec.decode(data, (2, 0))
+    assert stamp == 9 and picked.dtype == np.float64 and picked.tolist() == [3.25, 1.5]
+    _, again = codec.decode(data, (2, 0))
+    assert again is not picked  # a new array per message: a core may keep it
+
+
 def test_decode_rejects_another_layout_and_reads_rclpy_bytes_or_declines():
     codec = VectorCodec(("amp1_voltage", "amp2_voltage"))
     assert codec.decode(VectorCodec(("amp2_voltage", "amp1_voltage")).encode(5, [1.0, 2.0])) \

@@ -29,6 +29,25 @@ _CDR_LE = b"\x00\x01"
 _BLOCK_ROWS = 65536
 
 
+def write_stamp(buf: bytearray, t_ns: int) -> None:
+    """Write the header stamp ``t_ns`` [ns] of a serialised message into ``buf``, in place.
+
+    The stamp (``builtin_interfaces/Time``) of every stamped bench message
+    (a ``JointState``'s ``header.stamp``, a ``rosgraph_msgs/Clock``'s
+    ``clock``) is the first field of its CDR payload, right after the 4-byte
+    encapsulation header.
+
+    Parameters
+    ----------
+    buf : bytearray
+        One serialised message in little-endian CDR.
+    t_ns : int
+        The time, ns.
+    """
+    sec, nanosec = split_ns(t_ns)
+    _STAMP.pack_into(buf, 4, sec, nanosec)
+
+
 def _align(p: int, n: int) -> int:
     """Offset ``p`` (from the message start, 4-byte encapsulation header
     included) aligned to ``n`` bytes of the CDR payload."""
@@ -163,7 +182,7 @@ class VectorCodec:
         self._template = bytes(tpl)
         self._at = at
         self._end = at + 8 * n
-        self._fmt = f"<{n}d"
+        self._values_struct = struct.Struct(f"<{n}d")
         self._buf = bytearray(self._template)
         self._values = np.frombuffer(self._buf, dtype="<f8", count=n, offset=at)
         layout = joint_state_layout(self._template)
@@ -203,17 +222,18 @@ class VectorCodec:
 
     def encode(self, t_ns: int, values: Sequence[float]) -> bytes:
         """Serialised ``JointState`` stamped ``t_ns`` with ``values`` [SI] in channel order."""
-        sec, nanosec = split_ns(t_ns)
-        _STAMP.pack_into(self._buf, 4, sec, nanosec)
+        write_stamp(self._buf, t_ns)
         self._values[:] = values
         return bytes(self._buf)
 
-    def decode(self, data: bytes) -> tuple[int, np.ndarray] | None:
+    def decode(self, data: bytes, pick: Sequence[int] | None = None
+               ) -> tuple[int, np.ndarray] | None:
         """``(t_ns, values)`` of a serialised message of this layout, None for another layout.
 
-        ``values`` is a new float64 array in channel order. A message whose
-        padding is not zero (Fast CDR leaves it uninitialised) is compared on
-        its layout bytes only.
+        ``values`` is a new float64 array: the channels in channel order, or
+        the channels ``pick`` (indices into :attr:`names`) in that order. A
+        message whose padding is not zero (Fast CDR leaves it uninitialised)
+        is compared on its layout bytes only.
         """
         tpl = self._template
         if len(data) != len(tpl):
@@ -224,8 +244,10 @@ class VectorCodec:
             if not np.array_equal(row, self._layout_bytes):
                 return None
         sec, nanosec = _STAMP.unpack_from(data, 4)
-        return (join_ns(sec, nanosec),
-                np.array(struct.unpack_from(self._fmt, data, self._at), dtype=float))
+        values = self._values_struct.unpack_from(data, self._at)
+        if pick is not None:
+            values = [values[i] for i in pick]
+        return join_ns(sec, nanosec), np.array(values, dtype=float)
 
     def decode_rows(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """Stamps and values of many messages of this layout at once, None if one differs.
@@ -286,5 +308,5 @@ def decode_uniform_joint_states(payload: bytearray, lengths: list[int]
     return decoded[0], codec.names, decoded[1]
 
 
-__all__ = ["joint_state_layout", "joint_state_cdr", "VectorCodec",
+__all__ = ["write_stamp", "joint_state_layout", "joint_state_cdr", "VectorCodec",
            "decode_uniform_joint_states"]

@@ -35,7 +35,7 @@ import rclpy
 
 from hyst_common.console import ROS_ARGS_HELP
 from hyst_common.domains import bench_dds_environment
-from hyst_common.joint_state_cdr import _STAMP, VectorCodec  # noqa: F401  (the nodes' codec)
+from hyst_common.joint_state_cdr import VectorCodec, write_stamp  # noqa: F401  (the nodes' codec)
 from hyst_common.params import ParameterError, ParamInfo, build, describe
 from hyst_common.publishers import Endpoint, PublisherCheck, max_publishers
 from hyst_common.stamps import join_ns, split_ns
@@ -159,8 +159,7 @@ class ClockCodec:
 
     def encode(self, t_ns: int) -> bytes:
         """Serialised clock message for the time ``t_ns``."""
-        sec, nanosec = split_ns(t_ns)
-        _STAMP.pack_into(self._buf, 4, sec, nanosec)
+        write_stamp(self._buf, t_ns)
         return bytes(self._buf)
 
 

@@ -144,7 +144,7 @@ class ControllerNode(Node):
         # the layout of the incoming samples (the plant's channel list, which may hold
         # more channels than this controller reads), learnt from the first sample
         self._sensor_codec: VectorCodec | None = None
-        self._sensor_pick: np.ndarray | None = None
+        self._sensor_pick: tuple[int, ...] | None = None
         self._command_codec = VectorCodec(self.core.command_channels)
         self._internals_codec = VectorCodec(self.core.internal_channels)
         self._sensor_index: np.ndarray | None = None
@@ -246,14 +246,14 @@ class ControllerNode(Node):
             self.foreign_samples += 1
             self._latch_foreign(f"a sample came while {self._sub.get_publisher_count()} "
                                 f"publishers were matched on {topics.SENSORS}")
-        decoded = self._sensor_codec.decode(data) if self._sensor_codec is not None else None
+        decoded = (self._sensor_codec.decode(data, self._sensor_pick)
+                   if self._sensor_codec is not None else None)
         if decoded is None:
             msg = deserialize_message(data, JointState)
             self._learn_sensor_layout(msg)
             self._on_sensors(msg)
             return
-        t_ns, y = decoded
-        y = y[self._sensor_pick]
+        t_ns, y = decoded  # one new array: this controller's channels, in its order
         if not math.isfinite(float(y.sum())):  # NaN or infinity somewhere
             self.get_logger().error(f"sensor sample holds a non-finite value: {y.tolist()}",
                                     throttle_duration_sec=1.0)
@@ -267,7 +267,7 @@ class ControllerNode(Node):
                 or not set(self.core.sensor_channels) <= set(names):
             return
         self._sensor_codec = VectorCodec(names, msg.header.frame_id)
-        self._sensor_pick = np.array([names.index(c) for c in self.core.sensor_channels])
+        self._sensor_pick = tuple(names.index(c) for c in self.core.sensor_channels)
 
     def _on_sensors(self, msg: JointState) -> None:
         """Handle a deserialised sensor message (the codec's fallback path)."""

@@ -194,14 +194,13 @@ class PlantNode(Node):
         self.schedule = TickSchedule(period_s, self.bench.spin_s,
                                      1 if self._lockstep else self._n_samples + 1)
         self._published_t_ns = -1       # stamp of the newest published sample
-        self._published_wall = 0.0      # monotonic time it was published
+        self._published_wall = 0.0      # monotonic time it was published (RTT, timeout)
         self.state = topics.STATE_RUNNING
         self.fault: str | None = None
         self.done = False
         self._command_index: np.ndarray | None = None
         self._latest: tuple[int, np.ndarray] | None = None  # wallclock: (stamp, u)
         self._next_ignored_warning = 0.0  # monotonic time the next warning may be logged
-        self._last_publish_wall = 0.0
         self._loop_start_wall = 0.0
         self._loop_wall_s = 0.0
         self._thread: threading.Thread | None = None
@@ -301,7 +300,6 @@ class PlantNode(Node):
         self._pub_sensors.publish(sensors)
         self._pub_truth.publish(self._truth_codec.encode(t_ns, self.sim.truth()))
         self.samples_published += 1
-        self._last_publish_wall = time.monotonic()
         if self._lockstep and self.sim.k % self._diag_every == 0:
             self._publish_status(DiagnosticStatus.OK, "running")
 
@@ -439,7 +437,7 @@ class PlantNode(Node):
                               f"(bench.recorder_window={self._window}, "
                               f"bench.recorder_timeout_s={self.bench.recorder_timeout_s:g} s)")
                 return
-            waited = time.monotonic() - self._last_publish_wall
+            waited = time.monotonic() - self._published_wall
             if waited > self.bench.command_timeout_s:
                 self._end(topics.STATE_TIMEOUT,
                           f"no command for sample t={self.sim.t_ns * 1e-9:.6f} s within "
