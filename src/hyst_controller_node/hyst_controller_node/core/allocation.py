@@ -9,7 +9,10 @@ split is continuous and always gives ``F1 - F2 = F_d``.
 
 from __future__ import annotations
 
+from hyst_common.jit import kernel
 
+
+@kernel
 def split_force(f_d: float, f_bias: float) -> tuple[float, float]:
     """Split a net force demand into two non-negative actuator forces.
 

@@ -22,12 +22,15 @@ import math
 from collections.abc import Sequence
 from typing import Protocol
 
+from hyst_common.jit import kernel
+
 from .mnn import MnnCompensator, MnnParams
 
 #: Names of the available current compensators (``compensation`` parameter).
 COMPENSATION_KINDS: tuple[str, ...] = ("none", "mnn")
 
 
+@kernel
 def current_for_force(f: float, gap: float, k_hat: float) -> float:
     """Coil current that makes force ``f`` at gap ``gap`` (hysteresis ignored).
 
@@ -50,6 +53,7 @@ def current_for_force(f: float, gap: float, k_hat: float) -> float:
     return gap * math.sqrt(f / k_hat)
 
 
+@kernel
 def voltage_for_current(i: float, g_hat: float, u_max: float) -> float:
     """Amplifier command voltage for a current, saturated to ``+-u_max``.
 

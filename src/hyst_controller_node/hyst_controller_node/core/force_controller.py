@@ -24,14 +24,16 @@ higher-order reversal curves inside them, as in liu2014 fig. 6/7.
 
 from __future__ import annotations
 
-import bisect
+import numpy as np
 
+from hyst_common.jit import kernel
 from hyst_common.params import ParameterError, group, param, parameter_set
 from hyst_common.topics import AMP1_VOLTAGE, LOAD_CELL_FORCE
 
 from .current_compensation import (COMPENSATION_KINDS, current_for_force, make_compensator,
                       voltage_for_current)
 from .mnn import MnnParams
+from .setpoint import bisect_right
 
 _DEFAULT_TIMES_S = (0.0, 4.0, 6.0, 7.0, 9.0, 10.4, 11.2, 11.6, 13.4, 14.0, 16.0)
 _DEFAULT_FORCES_N = (0.0, 200.0, 100.0, 150.0, 50.0, 120.0, 80.0, 100.0, 30.0, 60.0, 0.0)
@@ -118,6 +120,20 @@ def check_reference(ref: ReferenceProfileParams, prefix: str = "") -> None:
                 f"({ref.times_s[k]!r}) <= element {k - 1} ({ref.times_s[k - 1]!r})")
 
 
+@kernel
+def reference_force_at(t: float, times: np.ndarray, forces: np.ndarray) -> float:
+    """:func:`reference_force` over float arrays (the kernel the controller calls)."""
+    n = times.shape[0]
+    k = bisect_right(times, t, n)
+    if k == 0:
+        return forces[0]
+    if k == n:
+        return forces[n - 1]
+    t0, t1 = times[k - 1], times[k]
+    f0, f1 = forces[k - 1], forces[k]
+    return f0 + (f1 - f0) * (t - t0) / (t1 - t0)
+
+
 def reference_force(t: float, times: tuple[float, ...], forces: tuple[float, ...]) -> float:
     """Piecewise-linear interpolation, held constant outside the breakpoints.
 
@@ -133,14 +149,8 @@ def reference_force(t: float, times: tuple[float, ...], forces: tuple[float, ...
     float
         Reference force [N].
     """
-    k = bisect.bisect_right(times, t)
-    if k == 0:
-        return forces[0]
-    if k == len(times):
-        return forces[-1]
-    t0, t1 = times[k - 1], times[k]
-    f0, f1 = forces[k - 1], forces[k]
-    return f0 + (f1 - f0) * (t - t0) / (t1 - t0)
+    return reference_force_at(float(t), np.asarray(times, dtype=float),
+                              np.asarray(forces, dtype=float))
 
 
 #: Names of the internals vector of :class:`ForceController`, in order:
@@ -152,6 +162,26 @@ FORCE_INTERNAL_CHANNELS: tuple[str, ...] = (
     "ref_force", "measured_force", "force_error", "current_demand",
     "current_compensation", "voltage", "force_demand", "mnn_w_norm", "mnn_v_norm",
 )
+
+
+#: Where :func:`force_law` writes in the internals vector (:data:`FORCE_INTERNAL_CHANNELS`).
+(W_REF, W_MEASURED, W_ERROR, W_CURRENT, W_COMPENSATION, W_VOLTAGE, W_DEMAND, W_W_NORM,
+ W_V_NORM) = range(len(FORCE_INTERNAL_CHANNELS))
+
+
+@kernel
+def force_law(t: float, f_meas: float, times: np.ndarray, forces: np.ndarray, lead: float,
+              gap: float, k_hat: float, w: np.ndarray) -> None:
+    """Reference, demand and nonlinear current compensation of one sample, into ``w``.
+
+    Writes ``ref_force``, ``measured_force``, ``force_error``,
+    ``current_demand`` and ``force_demand`` of the internals ``w``.
+    """
+    f_ref = reference_force_at(t, times, forces)
+    f_d = reference_force_at(t + lead, times, forces) if lead > 0.0 else f_ref
+    w[W_REF], w[W_MEASURED], w[W_ERROR] = f_ref, f_meas, f_ref - f_meas
+    w[W_CURRENT] = current_for_force(f_d, gap, k_hat)
+    w[W_DEMAND] = f_d
 
 
 class ForceController:
@@ -175,6 +205,11 @@ class ForceController:
     def __init__(self, params: ForceControllerParams) -> None:
         self.params = params
         self._comp = None
+        self._w = np.zeros(len(FORCE_INTERNAL_CHANNELS))
+        # the compensator's inputs: views of the internals force_law writes
+        self._f_demand = self._w[W_DEMAND:W_DEMAND + 1]
+        self._f_measured = self._w[W_MEASURED:W_MEASURED + 1]
+        self._i_demand = self._w[W_CURRENT:W_CURRENT + 1]
         self.set_params(params)
 
     def set_params(self, params: ForceControllerParams) -> None:
@@ -190,8 +225,8 @@ class ForceController:
             self._comp.set_params(params.mnn, i_max)
         self.params = params
         self._lead = params.reference.lead_s
-        self._times = params.reference.times_s
-        self._forces = params.reference.forces_n
+        self._times = np.array(params.reference.times_s, dtype=float)
+        self._forces = np.array(params.reference.forces_n, dtype=float)
         self._gap = params.model.gap_m
         self._k_hat = params.model.force_constant
         self._g_hat = params.model.transconductance_a_v
@@ -218,12 +253,11 @@ class ForceController:
         internals : tuple of float
             :attr:`internal_channels` values [SI].
         """
-        f_meas = float(y[0])
-        f_ref = reference_force(t, self._times, self._forces)
-        f_d = reference_force(t + self._lead, self._times, self._forces) \
-            if self._lead > 0.0 else f_ref
-        i_d = current_for_force(f_d, self._gap, self._k_hat)
-        i_c, = self._comp.step(t, (f_d,), (f_meas,), (i_d,))
-        u = voltage_for_current(i_d + i_c, self._g_hat, self._u_max)
-        (w_norm, v_norm), = self._comp.norms()
-        return (u,), (f_ref, f_meas, f_ref - f_meas, i_d, i_c, u, f_d, w_norm, v_norm)
+        w = self._w
+        force_law(t, float(y[0]), self._times, self._forces, self._lead, self._gap,
+                  self._k_hat, w)
+        i_c, = self._comp.step(t, self._f_demand, self._f_measured, self._i_demand)
+        u = voltage_for_current(w[W_CURRENT] + i_c, self._g_hat, self._u_max)
+        w[W_COMPENSATION], w[W_VOLTAGE] = i_c, u
+        (w[W_W_NORM], w[W_V_NORM]), = self._comp.norms()
+        return (u,), tuple(w.tolist())

@@ -22,6 +22,7 @@ import math
 
 import numpy as np
 
+from hyst_common.jit import kernel
 from hyst_common.params import ParameterError, group, param, parameter_set
 from hyst_common.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
 
@@ -29,6 +30,7 @@ from hyst_common.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
 _BOUNDARY_EPS = 1e-9
 
 
+@kernel
 def segment_index(x: float) -> int:
     """Index of the segment that a time ``x``, counted in segment lengths, falls in.
 

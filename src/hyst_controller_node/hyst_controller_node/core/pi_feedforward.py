@@ -40,6 +40,9 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from hyst_common.jit import kernel
 from hyst_common.params import ParameterError, group, param, parameter_set
 from hyst_common.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
 
@@ -100,16 +103,70 @@ class LatmReferenceParams:
 
 def latm_reference(t: float, p: LatmReferenceParams) -> float:
     """Reference angle at time ``t``, rad (0 before the start and after the end)."""
-    tau = t - p.start_s
+    return latm_reference_at(float(t), *reference_arguments(p))
+
+
+def reference_arguments(p: LatmReferenceParams) -> tuple:
+    """The arguments of :func:`latm_reference_at` after ``t`` (built once per parameter set)."""
+    return (p.kind == "steps", p.start_s, p.hold_s, p.frequency_hz, p.periods_per_amplitude,
+            np.array(p.step_levels_rad, dtype=float), np.array(p.amplitudes_rad, dtype=float))
+
+
+@kernel
+def latm_reference_at(t: float, steps: bool, start_s: float, hold_s: float,
+                      frequency_hz: float, periods_per_amplitude: int, step_levels: np.ndarray,
+                      amplitudes: np.ndarray) -> float:
+    """:func:`latm_reference` over floats and float arrays (the kernel the controller calls)."""
+    tau = t - start_s
     if tau < 0.0:
         return 0.0
-    if p.kind == "steps":
-        j = segment_index(tau / p.hold_s)
-        return p.step_levels_rad[j] if j < len(p.step_levels_rad) else 0.0
-    j = segment_index(tau * p.frequency_hz / p.periods_per_amplitude)
-    if j >= len(p.amplitudes_rad):
+    if steps:
+        j = segment_index(tau / hold_s)
+        return step_levels[j] if j < step_levels.shape[0] else 0.0
+    j = segment_index(tau * frequency_hz / periods_per_amplitude)
+    if j >= amplitudes.shape[0]:
         return 0.0
-    return p.amplitudes_rad[j] * math.sin(2.0 * math.pi * p.frequency_hz * tau)
+    return amplitudes[j] * math.sin(2.0 * math.pi * frequency_hz * tau)
+
+
+@kernel
+def latm_pi_law(ref: float, theta: float, i_ff: float, integral: float, kp: float,
+                ki_dt: float, inv_g: float, u_max: float
+                ) -> tuple[float, float, float, float, float, float]:
+    """The PI with clamping anti-windup of one sample (module docstring).
+
+    Parameters
+    ----------
+    ref, theta : float
+        Reference and measured angle, rad.
+    i_ff : float
+        Feedforward current, A.
+    integral : float
+        Integrator before this sample, A.
+    kp, ki_dt : float
+        ``kp_factor kp`` [A/rad] and ``ki dt`` [A/rad].
+    inv_g, u_max : float
+        ``1 / g_hat`` [V/A] and the command limit [V].
+
+    Returns
+    -------
+    u, e, i_pi, integral, demand, saturated : float
+        Command [V], error [rad], PI current [A], the integrator after this
+        sample [A], the current demand [A] and 1.0 if the command saturated.
+    """
+    e = ref - theta
+    new_integral = integral + ki_dt * e
+    i_pi = kp * e + new_integral
+    demand = i_ff + i_pi
+    u = demand * inv_g
+    saturated = 0.0
+    if u > u_max or u < -u_max:
+        saturated = 1.0
+        u = u_max if u > 0.0 else -u_max
+        if e * u > 0.0:  # clamping: no integration further into saturation
+            new_integral = integral
+            i_pi = kp * e + new_integral
+    return u, e, i_pi, new_integral, demand, saturated
 
 
 @parameter_set
@@ -205,6 +262,7 @@ class LatmPiController:
         self._ki_dt = p.pi.ki * p.sample_time_s
         self._inv_g = 1.0 / p.model.transconductance_a_per_v
         self._u_max = p.model.voltage_limit_v
+        self._reference = reference_arguments(p.reference)
 
     def set_params(self, params: LatmPiParams) -> None:
         """Take a new parameter set; the state is kept, a changed model file is reloaded."""
@@ -239,26 +297,17 @@ class LatmPiController:
         internals : tuple of float
             :data:`LATM_PI_INTERNAL_CHANNELS` values (rad, rad, A, A, A, A, V, 0/1).
         """
-        ref = latm_reference(t, self.params.reference)
-        e = ref - float(y[0])
+        ref = latm_reference_at(t, *self._reference)
         ff = self.feedforward
         i_ff = 0.0 if ff is None else ff.step(ref)
-        integral = self.integral + self._ki_dt * e
-        i_pi = self._kp * e + integral
-        demand = i_ff + i_pi
-        u = demand * self._inv_g
-        saturated = 0.0
-        u_max = self._u_max
-        if u > u_max or u < -u_max:
-            saturated = 1.0
-            u = u_max if u > 0.0 else -u_max
-            if e * u > 0.0:  # clamping: no integration further into saturation
-                integral = self.integral
-                i_pi = self._kp * e + integral
+        u, e, i_pi, integral, demand, saturated = latm_pi_law(
+            ref, float(y[0]), i_ff, self.integral, self._kp, self._ki_dt, self._inv_g,
+            self._u_max)
         self.integral = integral
         return (u,), (ref, e, i_ff, i_pi, integral, demand, u, saturated)
 
 
 __all__ = ["PAPER_KP_A_PER_RAD", "PAPER_KI_A_PER_RAD_S", "DEFAULT_STEP_LEVELS_DEG",
-           "LatmReferenceParams", "latm_reference", "LatmPiGains", "AmplifierModelParams",
+           "LatmReferenceParams", "latm_reference", "reference_arguments", "latm_reference_at",
+           "latm_pi_law", "LatmPiGains", "AmplifierModelParams",
            "LatmPiParams", "make_feedforward", "LATM_PI_INTERNAL_CHANNELS", "LatmPiController"]

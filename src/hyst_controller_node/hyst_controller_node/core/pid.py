@@ -23,6 +23,8 @@ from __future__ import annotations
 import math
 from typing import Protocol
 
+from hyst_common.jit import kernel
+
 PidState = tuple[float, float, float]
 """``(integral, derivative, previous error)`` of the PID law."""
 
@@ -72,7 +74,16 @@ def pid_step(x: PidState, e: float, p: PidGains, dt: float) -> tuple[PidState, f
         Output of this sample.
     """
     integral, deriv, e_prev = x
-    two_tau = 1.0 / (math.pi * p.derivative_filter_hz)
-    integral = integral + p.ki * dt * e
-    deriv = ((two_tau - dt) * deriv + 2.0 * p.kd * (e - e_prev)) / (two_tau + dt)
-    return (integral, deriv, e), p.kp * e + integral + deriv
+    integral, deriv, u = pid_law(integral, deriv, e_prev, e, p.kp, p.ki, p.kd,
+                                 p.derivative_filter_hz, dt)
+    return (integral, deriv, e), u
+
+
+@kernel
+def pid_law(integral: float, deriv: float, e_prev: float, e: float, kp: float, ki: float,
+            kd: float, derivative_filter_hz: float, dt: float) -> tuple[float, float, float]:
+    """The law of :func:`pid_step` over floats: the next ``(I, D)`` and the output ``u``."""
+    two_tau = 1.0 / (math.pi * derivative_filter_hz)
+    integral = integral + ki * dt * e
+    deriv = ((two_tau - dt) * deriv + 2.0 * kd * (e - e_prev)) / (two_tau + dt)
+    return integral, deriv, kp * e + integral + deriv

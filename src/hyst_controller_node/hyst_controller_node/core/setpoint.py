@@ -22,12 +22,12 @@ exactly ``x_start_m + distance_m``.
 
 from __future__ import annotations
 
-import bisect
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from hyst_common.jit import kernel
 from hyst_common.params import ParameterError, param, parameter_set
 
 #: Shortest move the planner accepts besides none [m]: below it the peak
@@ -99,6 +99,26 @@ class SetpointPlan:
     origin_v: tuple[float, ...]
     origin_a: tuple[float, ...]
     jerk: tuple[float, ...]
+    table: np.ndarray = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        """Build :attr:`table`, the plan as the kernels read it (:data:`PLAN_ROWS`)."""
+        if self.table is None:
+            t = np.full((len(PLAN_ROWS), 9), np.inf)
+            t[PLAN_TIMES, :8] = self.times_s
+            for row, values in ((PLAN_T, self.origin_t), (PLAN_X, self.origin_x),
+                                (PLAN_V, self.origin_v), (PLAN_A, self.origin_a),
+                                (PLAN_J, self.jerk)):
+                t[row] = values
+            t.setflags(write=False)
+            object.__setattr__(self, "table", t)
+
+
+#: Rows of :attr:`SetpointPlan.table`: the eight boundaries (a ninth column of
+#: ``inf``), then per evaluation interval its start time and state and its jerk.
+PLAN_ROWS: tuple[str, ...] = ("times_s", "origin_t", "origin_x", "origin_v", "origin_a",
+                              "jerk")
+PLAN_TIMES, PLAN_T, PLAN_X, PLAN_V, PLAN_A, PLAN_J = range(len(PLAN_ROWS))
 
 
 def _peak_velocity(d: float, v_max: float, a_max: float, j_max: float) -> float:
@@ -170,8 +190,37 @@ def plan_setpoint(p: SetpointParams) -> SetpointPlan:
     )
 
 
+@kernel
+def bisect_right(a: np.ndarray, x: float, n: int) -> int:
+    """Python's ``bisect.bisect_right(a[:n], x)``, the same steps (a sorted float array)."""
+    lo, hi = 0, n
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if x < a[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+@kernel
+def setpoint_at(t: float, table: np.ndarray) -> tuple[float, float, float, float]:
+    """:func:`setpoint` of a plan's :attr:`~SetpointPlan.table` (the kernel the controller calls)."""
+    k = bisect_right(table[PLAN_TIMES], t, 8)
+    if k == 0 or k == 8:  # before or after the move: at rest
+        return table[PLAN_X, k], 0.0, 0.0, 0.0
+    dt = t - table[PLAN_T, k]
+    v0 = table[PLAN_V, k]
+    a0 = table[PLAN_A, k]
+    jk = table[PLAN_J, k]
+    x = table[PLAN_X, k] + dt * (v0 + dt * (a0 / 2.0 + dt * jk / 6.0))
+    v = v0 + dt * (a0 + dt * jk / 2.0)
+    a = a0 + dt * jk
+    return x, v, a, jk
+
+
 def setpoint(t: float, plan: SetpointPlan) -> tuple[float, float, float, float]:
-    """Setpoint at one time (scalar, plain math).
+    """Setpoint at one time (scalar; the kernel :func:`setpoint_at`).
 
     Parameters
     ----------
@@ -186,17 +235,7 @@ def setpoint(t: float, plan: SetpointPlan) -> tuple[float, float, float, float]:
         Position [m], velocity [m/s], acceleration [m/s^2] and jerk [m/s^3].
         At a boundary the jerk of the segment that starts there is returned.
     """
-    k = bisect.bisect_right(plan.times_s, t)
-    if k == 0 or k == 8:  # before or after the move: at rest
-        return plan.origin_x[k], 0.0, 0.0, 0.0
-    dt = t - plan.origin_t[k]
-    v0 = plan.origin_v[k]
-    a0 = plan.origin_a[k]
-    jk = plan.jerk[k]
-    x = plan.origin_x[k] + dt * (v0 + dt * (a0 / 2.0 + dt * jk / 6.0))
-    v = v0 + dt * (a0 + dt * jk / 2.0)
-    a = a0 + dt * jk
-    return x, v, a, jk
+    return setpoint_at(float(t), plan.table)
 
 
 def setpoint_array(t: np.ndarray, plan: SetpointPlan

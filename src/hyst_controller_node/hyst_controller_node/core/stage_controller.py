@@ -60,6 +60,9 @@ ends of the stroke; these gains (``kp = 4.5e5 N/m``) would then be unstable ther
 
 from __future__ import annotations
 
+import numpy as np
+
+from hyst_common.jit import kernel
 from hyst_common.params import ParameterError, group, param, parameter_set
 from hyst_common.topics import (ACCELEROMETER, AMP1_VOLTAGE, AMP2_VOLTAGE,
                                     ENCODER_POSITION)
@@ -68,8 +71,8 @@ from .allocation import split_force
 from .current_compensation import (COMPENSATION_KINDS, current_for_force, make_compensator,
                       voltage_for_current)
 from .mnn import MnnParams
-from .pid import PID_ZERO_STATE, max_derivative_filter_hz, pid_step
-from .setpoint import SetpointParams, plan_setpoint, setpoint
+from .pid import max_derivative_filter_hz, pid_law
+from .setpoint import SetpointParams, plan_setpoint, setpoint_at
 
 
 @parameter_set
@@ -167,6 +170,86 @@ STAGE_INTERNAL_CHANNELS: tuple[str, ...] = (
 )
 
 
+#: Entries of the constants array of :func:`stage_law` (built once per parameter set).
+STAGE_CONSTANTS: tuple[str, ...] = (
+    "sample_time_s", "kp", "ki", "kd", "derivative_filter_hz", "feedforward", "lead_s",
+    "bias_force_n", "force_constant", "mass_kg", "gap1_0_m", "gap2_0_m", "min_gap_m")
+(C_DT, C_KP, C_KI, C_KD, C_FD, C_FF, C_LEAD, C_F0, C_K_HAT, C_M_HAT, C_GAP1, C_GAP2,
+ C_MIN_GAP) = range(len(STAGE_CONSTANTS))
+#: Where :func:`stage_law` writes the compensator's inputs in the internals vector.
+F_DEMAND, F_MEASURED, I_DEMAND = slice(6, 8), slice(11, 13), slice(13, 15)
+
+
+def stage_constants(params: StageControllerParams) -> np.ndarray:
+    """The constants array of :func:`stage_law` (:data:`STAGE_CONSTANTS`), read-only."""
+    m, pid = params.model, params.pid
+    c = np.array([params.sample_time_s, pid.kp, pid.ki, pid.kd, pid.derivative_filter_hz,
+                  params.feedforward.gain * m.mass_kg, params.feedforward.lead_s,
+                  params.allocation.bias_force_n, m.force_constant, m.mass_kg, m.gap1_0_m,
+                  m.gap2_0_m, params.limits.min_gap_m], dtype=float)
+    c.setflags(write=False)
+    return c
+
+
+@kernel
+def _larger(a: float, b: float) -> float:
+    """Python's ``max(a, b)``: ``b`` only if it is larger."""
+    return b if b > a else a
+
+
+@kernel
+def stage_law(t: float, x: float, acc: float, plan: np.ndarray, c: np.ndarray,
+              pid: np.ndarray, w: np.ndarray) -> None:
+    """Steps 1-4 of the loop (module docstring): setpoint, PID, split, gaps, currents.
+
+    Parameters
+    ----------
+    t : float
+        Sample time [s].
+    x, acc : float
+        Measured position [m] and acceleration [m/s^2].
+    plan : numpy.ndarray
+        The move's :attr:`~.setpoint.SetpointPlan.table`.
+    c : numpy.ndarray
+        :func:`stage_constants`.
+    pid : numpy.ndarray, shape (3,)
+        PID state ``(I, D, e_prev)``, advanced in place.
+    w : numpy.ndarray, shape (23,)
+        Internals (:data:`STAGE_INTERNAL_CHANNELS`): entries 0-14 written.
+    """
+    r, v_r, a_r, _ = setpoint_at(t, plan)
+    lead = c[C_LEAD]
+    if lead > 0.0:
+        r_lead, _, a_ff, _ = setpoint_at(t + lead, plan)
+    else:
+        r_lead, a_ff = r, a_r
+    e = r - x
+    integral, deriv, f_fb = pid_law(pid[0], pid[1], pid[2], e, c[C_KP], c[C_KI], c[C_KD],
+                                    c[C_FD], c[C_DT])
+    pid[0], pid[1], pid[2] = integral, deriv, e
+    f_d = c[C_FF] * a_ff + f_fb
+    f1, f2 = split_force(f_d, c[C_F0])
+    x_pred = x + (r_lead - r)
+    gap1 = _larger(c[C_GAP1] - x_pred, c[C_MIN_GAP])
+    gap2 = _larger(c[C_GAP2] + x_pred, c[C_MIN_GAP])
+    f_meas = c[C_M_HAT] * acc
+    f1_meas, f2_meas = split_force(f_meas, c[C_F0])
+    w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7] = r, v_r, a_r, e, f_fb, f_d, f1, f2
+    w[8], w[9], w[10], w[11], w[12] = gap1, gap2, f_meas, f1_meas, f2_meas
+    w[13] = current_for_force(f1, gap1, c[C_K_HAT])
+    w[14] = current_for_force(f2, gap2, c[C_K_HAT])
+
+
+@kernel
+def stage_voltages(w: np.ndarray, ic1: float, ic2: float, g_hat: float,
+                   u_max: float) -> tuple[float, float]:
+    """Steps 5-6: the compensation currents and the commands into ``w`` (entries 15-18)."""
+    u1 = voltage_for_current(w[13] + ic1, g_hat, u_max)
+    u2 = voltage_for_current(w[14] + ic2, g_hat, u_max)
+    w[15], w[16], w[17], w[18] = ic1, ic2, u1, u2
+    return u1, u2
+
+
 class StageController:
     """Stateful driver of the stage position loop (ROS node and batch loop).
 
@@ -198,8 +281,11 @@ class StageController:
     def __init__(self, params: StageControllerParams) -> None:
         self.params = params
         self._comp = None
+        self._pid = np.zeros(3)  # (I, D, e_prev)
+        self._w = np.zeros(len(STAGE_INTERNAL_CHANNELS))
+        self._f_demand, self._f_measured, self._i_demand = (
+            self._w[F_DEMAND], self._w[F_MEASURED], self._w[I_DEMAND])
         self.set_params(params)
-        self._pid_state = PID_ZERO_STATE
 
     def set_params(self, params: StageControllerParams) -> None:
         """Take a new parameter set (a runtime change); the loop state is kept.
@@ -215,20 +301,14 @@ class StageController:
             self._comp.set_params(params.mnn, i_max)
         self.params = params
         self.plan = plan_setpoint(params.setpoint)
-        self._dt = params.sample_time_s
-        self._gains = params.pid
-        self._ff = params.feedforward.gain * params.model.mass_kg
-        self._lead = params.feedforward.lead_s
-        self._f0 = params.allocation.bias_force_n
-        m = params.model
-        self._k_hat, self._g_hat, self._m_hat = m.force_constant, m.transconductance_a_v, m.mass_kg
-        self._gap1_0, self._gap2_0 = m.gap1_0_m, m.gap2_0_m
+        self._plan_table = self.plan.table
+        self._constants = stage_constants(params)
+        self._g_hat = params.model.transconductance_a_v
         self._u_max = params.limits.voltage_v
-        self._min_gap = params.limits.min_gap_m
 
     def reset(self) -> None:
         """Back to the initial state (PID state and compensators)."""
-        self._pid_state = PID_ZERO_STATE
+        self._pid.fill(0.0)
         self._comp.reset()
 
     def step(self, t: float, y) -> tuple[tuple[float, float], tuple[float, ...]]:
@@ -248,28 +328,9 @@ class StageController:
         internals : tuple of float
             :attr:`internal_channels` values [SI].
         """
-        x = float(y[0])
-        acc = float(y[1])
-        r, v_r, a_r, _ = setpoint(t, self.plan)
-        if self._lead > 0.0:
-            r_lead, _, a_ff, _ = setpoint(t + self._lead, self.plan)
-        else:
-            r_lead, a_ff = r, a_r
-        e = r - x
-        self._pid_state, f_fb = pid_step(self._pid_state, e, self._gains, self._dt)
-        f_d = self._ff * a_ff + f_fb
-        f1, f2 = split_force(f_d, self._f0)
-        x_pred = x + (r_lead - r)
-        gap1 = max(self._gap1_0 - x_pred, self._min_gap)
-        gap2 = max(self._gap2_0 + x_pred, self._min_gap)
-        i1 = current_for_force(f1, gap1, self._k_hat)
-        i2 = current_for_force(f2, gap2, self._k_hat)
-        f_meas = self._m_hat * acc
-        f1_meas, f2_meas = split_force(f_meas, self._f0)
-        ic1, ic2 = self._comp.step(t, (f1, f2), (f1_meas, f2_meas), (i1, i2))
-        u1 = voltage_for_current(i1 + ic1, self._g_hat, self._u_max)
-        u2 = voltage_for_current(i2 + ic2, self._g_hat, self._u_max)
-        (w1, v1), (w2, v2) = self._comp.norms()
-        return (u1, u2), (r, v_r, a_r, e, f_fb, f_d, f1, f2, gap1, gap2,
-                          f_meas, f1_meas, f2_meas, i1, i2, ic1, ic2, u1, u2,
-                          w1, v1, w2, v2)
+        w = self._w
+        stage_law(t, float(y[0]), float(y[1]), self._plan_table, self._constants, self._pid, w)
+        ic1, ic2 = self._comp.step(t, self._f_demand, self._f_measured, self._i_demand)
+        u = stage_voltages(w, ic1, ic2, self._g_hat, self._u_max)
+        (w[19], w[20]), (w[21], w[22]) = self._comp.norms()
+        return u, tuple(w.tolist())

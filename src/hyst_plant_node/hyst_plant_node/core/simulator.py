@@ -180,7 +180,10 @@ class SampledPlant(ABC):
                           f"for ({', '.join(names)})")
         limit = self._voltage_limit
         values = command.tolist()
-        if all([-limit <= v <= limit for v in values]):  # the usual case (nan fails it)
+        for v in values:  # a plain loop: no comprehension frame per sample
+            if not -limit <= v <= limit:  # nan fails it
+                break
+        else:  # the usual case
             return command, ""
         for name, value in zip(names, values):
             if not math.isfinite(value):
