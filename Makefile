@@ -23,8 +23,11 @@ test: setup
 test-all: setup
 	@$(ENV) python -m pytest tests $(PYTEST_ARGS)
 
-# Every benchmark side by side in one run; writes docs/PERFORMANCE.md (about
-# 5 min on 2 cores; BENCH_ARGS=--quick for a short smoke run).
+# Every benchmark side by side in one run; writes docs/PERFORMANCE.md. It takes
+# about 30 min on 2 idle cores: the study engine's row runs the full LATM matrix
+# (516 cases) directly and on Dask, about 17 min, the other sections about 13 min
+# (792 s at load 6-12); much longer on a loaded machine. BENCH_ARGS=--quick for a
+# short smoke run (the quick matrix).
 BENCH_ARGS ?=
 bench: setup
 	@$(ENV) HYST_BENCHMARK_COMMAND="make bench $(BENCH_ARGS)" hyst_benchmark $(BENCH_ARGS)

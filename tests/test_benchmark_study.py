@@ -5,13 +5,56 @@ from __future__ import annotations
 import pytest
 
 from hyst_benchmarks import study_engine
+from hyst_benchmarks.report import study_engine_lines
+from hyst_experiments.study.spec import load_study
 
 
-@pytest.mark.slow  # the quick matrix twice, about a minute and a half on 2 cores
+def test_the_slices_deal_every_case_once():
+    parts = study_engine.deal(10, 4)
+    assert parts == [[0, 4, 8], [1, 5, 9], [2, 6], [3, 7]]
+    assert study_engine.deal(3, 8) == [[0], [1], [2]]
+
+
+def test_cpu_between_counts_new_processes_from_their_start():
+    assert study_engine.cpu_between({1: 2.0, 2: 5.0}, {1: 3.5, 3: 1.0}) == 2.5
+
+
+def test_environment_is_restored():
+    import os
+    os.environ.pop("HYST_TEST_ENV_A", None)
+    os.environ["HYST_TEST_ENV_B"] = "b"
+    with study_engine.environment({"HYST_TEST_ENV_A": 1, "HYST_TEST_ENV_B": "x"}):
+        assert os.environ["HYST_TEST_ENV_A"] == "1" and os.environ["HYST_TEST_ENV_B"] == "x"
+    assert "HYST_TEST_ENV_A" not in os.environ and os.environ.pop("HYST_TEST_ENV_B") == "b"
+
+
+def _times(slices: list[float], start: float, stop: float, cpu: float) -> study_engine.PathTimes:
+    return study_engine.PathTimes(start_wall=start, stop_wall=stop, slice_wall=slices,
+                                  start_cpu=0.0, stop_cpu=0.0, slice_cpu=[cpu])
+
+
+def test_the_row_sums_both_paths_with_their_start_and_stop_and_renders_side_by_side():
+    direct = _times([100.0, 50.0], 0.0, 0.5, 290.0)
+    engine = _times([104.0, 49.0], 1.5, 2.0, 300.0)
+    row = study_engine.overhead_row("latm_matrix", 10, 2, direct, engine, True, (3.0, 4.5))
+    assert row["direct_s"] == 150.5 and row["engine_s"] == 156.5
+    assert row["value"] == round(100 * (156.5 / 150.5 - 1), 1) and row["target_met"]
+    assert row["slice_overhead_pct"] == [4.0, -2.0] and row["cpu_overhead_pct"] == 3.4
+    assert row["engine_start_stop_s"] == 3.5 and row["load_average"] == [3.0, 4.5]
+    text = "\n".join(study_engine_lines([row]))
+    assert "| direct | 150.5 | 0.5 | 290.0 |" in text and "| engine | 156.5 | 3.5 | 300.0 |" in text
+    assert "+4.0, -2.0 %" in text and "load average 3.0 -> 4.5" in text and "met" in text
+    assert not study_engine.overhead_row("latm_matrix", 10, 2, direct, engine, False,
+                                         (3.0, 4.5))["target_met"]  # different rows
+
+
+@pytest.mark.slow  # the quick matrix twice, about a minute on 2 cores
 def test_the_overhead_row_compares_identical_rows():
-    (row,) = study_engine.measure(quick=True)
-    assert row["rows_identical"] and row["cases"] == 24 and row["processes"] >= 1
+    (row,) = study_engine.measure(quick=True, slices=4)
+    assert row["rows_identical"] and row["cases"] == len(load_study("latm_matrix_quick").cases)
+    assert row["slices"] == 4 and len(row["slice_overhead_pct"]) == 4 and row["processes"] >= 1
     assert row["direct_s"] > 0 and row["engine_s"] > 0
+    assert row["direct_cpu_s"] > 0 and row["engine_cpu_s"] > 0
     assert row["value"] == round(100 * (row["engine_s"] / row["direct_s"] - 1), 1)
     assert row["target"] == 10.0
     assert row["target_met"] == (row["value"] <= 10.0)

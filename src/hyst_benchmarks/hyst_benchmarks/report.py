@@ -200,6 +200,37 @@ def _training_target(n: dict[str, Any]) -> str:
             f"the target)")
 
 
+def study_engine_lines(rows: list[dict[str, Any]]) -> list[str]:
+    """Section 7's body: the rows of :func:`hyst_benchmarks.study_engine.measure`."""
+    L: list[str] = []
+    w = L.append
+    w("`hyst_benchmark_study`: the cases of the LATM matrix called directly (a pool of a "
+      "process per core calling `run_case`) and on the engine (`run_study` on a "
+      "`LocalCluster` of a worker per core), in slices the two paths take turns on so both "
+      "see the same load; start and stop (pool, cluster) included.")
+    w("")
+    for r in rows:
+        w(f"{r['cases']} cases, {r['slices']} slices, {r['processes']} processes each way; "
+          f"load average {r['load_average'][0]:.1f} -> {r['load_average'][1]:.1f}.")
+        w("")
+        w("| path | wall [s] | of which start and stop [s] | CPU [s] |")
+        w("|---|---:|---:|---:|")
+        w(f"| direct | {r['direct_s']:.1f} | {r['direct_start_stop_s']:.1f} "
+          f"| {r['direct_cpu_s']:.1f} |")
+        w(f"| engine | {r['engine_s']:.1f} | {r['engine_start_stop_s']:.1f} "
+          f"| {r['engine_cpu_s']:.1f} |")
+        w(f"| overhead | {r['value']:+.1f} % | | {r['cpu_overhead_pct']:+.1f} % |")
+        w("")
+        w(f"- {r['figure']}: {r['value']:.1f} {r['unit']}; target <= {r['target']:g} %: "
+          f"{_met(r['target_met'])}; rows "
+          f"{'identical, bit for bit' if r['rows_identical'] else '**DIFFERENT**'}")
+        w(f"- per slice (engine / direct - 1): "
+          f"{', '.join(f'{v:+.1f}' for v in r['slice_overhead_pct'])} % (standard "
+          f"deviation {r['slice_spread_pct']:.1f} %)")
+    w("")
+    return L
+
+
 def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: tuple,
            wall_s: float) -> str:
     """The Markdown report."""
@@ -426,10 +457,7 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
     if "study_engine" in out:
         w("## 7. The study engine's overhead (Dask distributed against direct calls)")
         w("")
-        for r in out["study_engine"]:
-            w(f"- {r['figure']}: {r['value']:.1f} {r['unit']}; target <= {r['target']:g} %: "
-              f"{_met(r['target_met'])} ({r['note']})")
-        w("")
+        L.extend(study_engine_lines(out["study_engine"]))
     w("## Notes")
     w("")
     w("- EventsExecutor (rclpy 7.1.6): `EventsExecutor.spin()` in a process of its own never "

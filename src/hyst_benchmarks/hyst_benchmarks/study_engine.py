@@ -1,139 +1,259 @@
 """``hyst_benchmark_study``: the study engine's overhead on the LATM matrix.
 
 Runs the cases of the shipped study ``latm_matrix`` (``--quick``:
-``latm_matrix_quick``) twice, one process per core each time:
+``latm_matrix_quick``) two ways, one process per core each way:
 
-* directly: one child process per core (``python -m
-  hyst_benchmarks.study_engine --child``) takes the next case from this
-  process over its stdin as soon as it is free and calls
-  :func:`hyst_experiments.study.cases.run_case` on it (what the engine's
-  workers call), its row back as JSON;
+* directly: a :class:`multiprocessing.pool.Pool` of a process per core
+  (spawned, with the environment Dask's nanny gives its workers: one
+  OpenMP/BLAS thread each) calls
+  :func:`hyst_experiments.study.cases.run_case` on each case (what the
+  engine's workers call), the next case as soon as a process is free;
 * on the engine: ``hyst_study``'s path (:func:`hyst_experiments.study.run.run_study`
   on a :class:`distributed.LocalCluster` of a single-threaded worker per
-  core, into a fresh table: the cluster's start, the task traffic, the
-  journal and the Parquet/CSV writes included).
+  core: the task traffic, the journal and the Parquet/CSV writes included).
 
-Both in the study's order, both from a cold start (the children's and
-the workers' imports included). The overhead is ``engine wall / direct
-wall - 1``, target at most :data:`OVERHEAD_TARGET`; the two tables must
-hold the same rows, bit for bit.
+On a shared machine the load changes during a run, so the two paths take
+turns: the cases are dealt into ``slices`` slices (every ``slices``-th
+case, so each slice is a sample of the whole matrix), and each slice runs
+directly and on the engine back to back, the path that goes first
+alternating from slice to slice. The engine's slices go into one study
+folder, each run resuming the table of the last one, so at the end it
+holds the whole study's table as one ``hyst_study`` run would.
+
+Both paths start cold (their processes' imports fall in their first
+slice) and their start and shut-down (the pool's, the cluster's) are
+counted. The overhead is ``engine wall / direct wall - 1`` over all
+slices, target at most :data:`OVERHEAD_TARGET`, with each slice's ratio
+and their spread; the CPU time of both paths (this process, its threads
+and every child process) is a cross-check the load hardly moves. The
+engine's table must hold the direct rows, bit for bit.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import dataclasses
+import functools
 import json
+import multiprocessing
 import os
-import queue
-import subprocess
+import statistics
 import sys
 import tempfile
-import threading
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, Iterator
 
 from hyst_common.console import console_main
+from hyst_experiments.study.engine import positive_int
 
 #: Issue 19's target: the engine costs at most 10 % over the direct calls.
 OVERHEAD_TARGET = 0.10
 
+#: Slices of the matrix the two paths take turns on (``--slices``).
+DEFAULT_SLICES = 8
 
-def _child(study_name: str) -> int:
-    """A direct worker: case indices on stdin, one JSON row per line on stdout."""
+
+def cpu_seconds() -> dict[int, float]:
+    """CPU time (user + system) of this process and of each live child process, by pid."""
+    import psutil
+    me = psutil.Process()
+    seconds = {}
+    for proc in [me, *me.children(recursive=True)]:
+        with contextlib.suppress(psutil.Error):
+            t = proc.cpu_times()
+            seconds[proc.pid] = t.user + t.system
+    return seconds
+
+
+def cpu_between(before: dict[int, float], after: dict[int, float]) -> float:
+    """CPU seconds spent between two :func:`cpu_seconds` (a process gone since counts
+    until ``before``, a new one from its start)."""
+    return sum(t - before.get(pid, 0.0) for pid, t in after.items())
+
+
+@contextlib.contextmanager
+def environment(values: dict[str, Any]) -> Iterator[None]:
+    """``os.environ`` updated with ``values`` inside the block, as it was after it."""
+    saved = {k: os.environ.get(k) for k in values}
+    os.environ.update({k: str(v) for k, v in values.items()})
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+@dataclass
+class PathTimes:
+    """Wall and CPU seconds one path took: its start and stop, and each slice."""
+
+    start_wall: float = 0.0
+    start_cpu: float = 0.0
+    stop_wall: float = 0.0
+    stop_cpu: float = 0.0
+    slice_wall: list[float] = field(default_factory=list)
+    slice_cpu: list[float] = field(default_factory=list)
+
+    @property
+    def wall(self) -> float:
+        return self.start_wall + sum(self.slice_wall) + self.stop_wall
+
+    @property
+    def cpu(self) -> float:
+        return self.start_cpu + sum(self.slice_cpu) + self.stop_cpu
+
+
+@contextlib.contextmanager
+def timed(times: PathTimes, phase: str) -> Iterator[None]:
+    """Add the wall and CPU time of the block to ``times`` (``start``, ``slice`` or ``stop``)."""
+    w0, c0 = time.monotonic(), cpu_seconds()
+    yield
+    wall, cpu = time.monotonic() - w0, cpu_between(c0, cpu_seconds())
+    if phase == "slice":
+        times.slice_wall.append(wall)
+        times.slice_cpu.append(cpu)
+    else:
+        setattr(times, f"{phase}_wall", getattr(times, f"{phase}_wall") + wall)
+        setattr(times, f"{phase}_cpu", getattr(times, f"{phase}_cpu") + cpu)
+
+
+def deal(n: int, slices: int) -> list[list[int]]:
+    """Case indices ``0..n-1`` dealt into ``slices`` slices (every ``slices``-th one)."""
+    return [list(range(k, n, slices)) for k in range(min(slices, n))]
+
+
+def measure(quick: bool = False, processes: int | None = None,
+            slices: int = DEFAULT_SLICES,
+            log: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
+    """The engine's overhead as rows (``figure``, ``value``, ``unit``, ``target``,
+    ``target_met``, ``note``) for ``docs/PERFORMANCE.md``.
+
+    Parameters
+    ----------
+    quick : bool, optional
+        The quick matrix (a smoke run) instead of the full one.
+    processes : int, optional
+        Processes each way (default: one per core).
+    slices : int, optional
+        Slices the two paths take turns on.
+    log : callable, optional
+        Called with a line of progress after each slice.
+    """
+    import dask
+
     from hyst_experiments.study.cases import run_case
-    from hyst_experiments.study.spec import load_study
-    from hyst_experiments.study.table import plain
-    study = load_study(study_name)
-    print("ready", flush=True)
-    for line in sys.stdin:
-        row = run_case(study.cases[int(line)], study.metrics, study.graph)
-        print(json.dumps({k: plain(v) for k, v in row.items()}), flush=True)
-    return 0
-
-
-def run_direct(study_name: str, n_cases: int, processes: int) -> tuple[float, list[dict]]:
-    """Wall time and rows of every case called directly in ``processes`` children."""
-    todo: queue.Queue[int] = queue.Queue()
-    for j in range(n_cases):
-        todo.put(j)
-    rows: list[dict | None] = [None] * n_cases
-    errors: list[str] = []
-
-    def drive() -> None:
-        proc = subprocess.Popen([sys.executable, "-m", "hyst_benchmarks.study_engine",
-                                 "--child", study_name], stdin=subprocess.PIPE,
-                                stdout=subprocess.PIPE, text=True)
-        try:
-            if proc.stdout.readline().strip() != "ready":
-                errors.append("a child did not start")
-                return
-            while True:
-                try:
-                    j = todo.get_nowait()
-                except queue.Empty:
-                    return
-                proc.stdin.write(f"{j}\n")
-                proc.stdin.flush()
-                line = proc.stdout.readline()
-                if not line:
-                    errors.append(f"a child died on case {j}")
-                    return
-                rows[j] = json.loads(line)
-        finally:
-            proc.stdin.close()
-            proc.wait()
-
-    t0 = time.monotonic()
-    threads = [threading.Thread(target=drive) for _ in range(processes)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    wall = time.monotonic() - t0
-    if errors or any(r is None for r in rows):
-        raise RuntimeError(f"direct run incomplete: {errors}")
-    return wall, rows
-
-
-def run_engine(study_name: str, processes: int) -> tuple[float, list[dict]]:
-    """Wall time and rows of the study on a fresh local cluster of ``processes`` workers."""
     from hyst_experiments.study.engine import dask_client
     from hyst_experiments.study.run import run_study
     from hyst_experiments.study.spec import load_study
-    study = load_study(study_name)
-    with tempfile.TemporaryDirectory(prefix="hyst_benchmark_study_") as tmp:
-        t0 = time.monotonic()
-        with dask_client(workers=processes) as client:
-            outcome = run_study(study, Path(tmp) / "study", client, progress=False)
-        wall = time.monotonic() - t0
-    if outcome.failures:
-        raise RuntimeError(f"{len(outcome.failures)} cases failed on the engine")
-    return wall, outcome.rows
+    from hyst_experiments.study.table import plain, same_rows
 
-
-def measure(quick: bool = False, processes: int | None = None) -> list[dict[str, Any]]:
-    """The engine's overhead as rows (``figure``, ``value``, ``unit``, ``target``,
-    ``target_met``, ``note``) for ``docs/PERFORMANCE.md``."""
-    from hyst_experiments.study.spec import load_study
-    from hyst_experiments.study.table import same_rows
     name = "latm_matrix_quick" if quick else "latm_matrix"
-    n = len(load_study(name).cases)
+    study = load_study(name)
+    cases = study.cases
     processes = processes or os.cpu_count() or 1
+    parts = deal(len(cases), slices)
+    direct, engine = PathTimes(), PathTimes()
+    direct_rows: dict[int, dict[str, Any]] = {}
     load0 = os.getloadavg()[0]
-    direct_s, direct_rows = run_direct(name, n, processes)
-    engine_s, engine_rows = run_engine(name, processes)
+    with tempfile.TemporaryDirectory(prefix="hyst_benchmark_study_") as tmp:
+        out, bags = Path(tmp) / "study", Path(tmp) / "direct_bags"
+        done: list[int] = []
+        outcome = None
+        with timed(engine, "start"):
+            engine_stack = contextlib.ExitStack()
+            client = engine_stack.enter_context(dask_client(workers=processes))
+        # the pool's processes start here with the environment the engine's workers
+        # get from their nanny (one thread each for OpenMP and BLAS)
+        with timed(direct, "start"), \
+                environment(dask.config.get("distributed.nanny.pre-spawn-environ")):
+            pool = multiprocessing.get_context("spawn").Pool(processes)
+        call = functools.partial(run_case, metrics=study.metrics, graph=study.graph,
+                                 bags_dir=bags)
+
+        def run_direct(part: list[int]) -> None:
+            for j, row in zip(part, pool.imap(call, [cases[j] for j in part])):
+                direct_rows[j] = {k: plain(v) for k, v in row.items()}
+
+        def run_engine(part: list[int]) -> None:
+            nonlocal outcome
+            done.extend(part)
+            sub = dataclasses.replace(study, cases=tuple(cases[j] for j in sorted(done)))
+            outcome = run_study(sub, out, client, progress=False)
+            if outcome.failures:
+                raise RuntimeError(f"{len(outcome.failures)} cases failed on the engine: "
+                                   f"{outcome.failures[0]['error']}")
+
+        try:
+            for k, part in enumerate(parts):
+                turns = [(direct, run_direct), (engine, run_engine)]
+                for times, run in (turns if k % 2 == 0 else turns[::-1]):
+                    with timed(times, "slice"):
+                        run(part)
+                if log:
+                    log(f"slice {k + 1}/{len(parts)} ({len(part)} cases): direct "
+                        f"{direct.slice_wall[-1]:.1f} s, engine {engine.slice_wall[-1]:.1f} s, "
+                        f"load {os.getloadavg()[0]:.1f}")
+        finally:
+            with timed(direct, "stop"):
+                pool.close()
+                pool.join()
+            with timed(engine, "stop"):
+                engine_stack.close()
     load1 = os.getloadavg()[0]
-    overhead = engine_s / direct_s - 1.0
-    same = same_rows(engine_rows, direct_rows)
-    note = (f"`{name}`: {n} cases, {processes} processes each way; direct {direct_s:.1f} s, "
-            f"engine {engine_s:.1f} s; rows {'identical' if same else 'DIFFERENT'}; load "
-            f"average {load0:.1f} -> {load1:.1f}")
-    return [{"figure": "study engine overhead on the LATM matrix (Dask against direct calls)",
-             "value": round(100 * overhead, 1), "unit": "%",
-             "target": 100 * OVERHEAD_TARGET, "target_met": overhead <= OVERHEAD_TARGET and same,
-             "note": note, "direct_s": direct_s, "engine_s": engine_s, "cases": n,
-             "processes": processes, "rows_identical": same}]
+    same = outcome is not None and same_rows(outcome.rows,
+                                             [direct_rows[j] for j in range(len(cases))])
+    return [overhead_row(name, len(cases), processes, direct, engine, same, (load0, load1))]
+
+
+def overhead_row(study: str, cases: int, processes: int, direct: PathTimes, engine: PathTimes,
+                 same: bool, load: tuple[float, float]) -> dict[str, Any]:
+    """The figures of a measurement (``figure``, ``value`` in %, ``unit``, ``target``,
+    ``target_met``, ``note`` and the times of both paths).
+
+    Parameters
+    ----------
+    study : str
+        The study measured.
+    cases, processes : int
+        Its cases; processes each way.
+    direct, engine : PathTimes
+        The times of both paths, a slice each in the same order.
+    same : bool
+        Whether the engine's table held the direct rows, bit for bit.
+    load : tuple of float
+        The load average (1 min) before and after.
+    """
+    overhead = engine.wall / direct.wall - 1.0
+    cpu_overhead = engine.cpu / direct.cpu - 1.0
+    ratios = [e / d - 1.0 for e, d in zip(engine.slice_wall, direct.slice_wall)]
+    spread = statistics.stdev(ratios) if len(ratios) > 1 else 0.0
+    note = (f"`{study}`: {cases} cases in {len(ratios)} slices taking turns, "
+            f"{processes} processes each way; wall: direct {direct.wall:.1f} s, engine "
+            f"{engine.wall:.1f} s (start and stop {direct.start_wall + direct.stop_wall:.1f} s "
+            f"and {engine.start_wall + engine.stop_wall:.1f} s); per slice "
+            f"{', '.join(f'{100 * r:+.1f}' for r in ratios)} % (mean "
+            f"{100 * statistics.fmean(ratios):+.1f} %, standard deviation {100 * spread:.1f} %); "
+            f"CPU: direct {direct.cpu:.1f} s, engine {engine.cpu:.1f} s "
+            f"({100 * cpu_overhead:+.1f} %); rows {'identical' if same else 'DIFFERENT'}; "
+            f"load average {load[0]:.1f} -> {load[1]:.1f}")
+    return {"figure": "study engine overhead on the LATM matrix (Dask against direct calls)",
+            "value": round(100 * overhead, 1), "unit": "%",
+            "target": 100 * OVERHEAD_TARGET, "target_met": overhead <= OVERHEAD_TARGET and same,
+            "note": note, "direct_s": direct.wall, "engine_s": engine.wall,
+            "direct_start_stop_s": direct.start_wall + direct.stop_wall,
+            "engine_start_stop_s": engine.start_wall + engine.stop_wall,
+            "direct_cpu_s": direct.cpu, "engine_cpu_s": engine.cpu,
+            "cpu_overhead_pct": round(100 * cpu_overhead, 1),
+            "slice_overhead_pct": [round(100 * r, 1) for r in ratios],
+            "slice_spread_pct": round(100 * spread, 1),
+            "slices": len(ratios), "cases": cases, "processes": processes,
+            "load_average": [round(load[0], 2), round(load[1], 2)], "rows_identical": same}
 
 
 @console_main
@@ -141,13 +261,15 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``hyst_benchmark_study``."""
     p = argparse.ArgumentParser(prog="hyst_benchmark_study", description=__doc__.split("\n\n")[0])
     p.add_argument("--quick", action="store_true", help="the quick matrix (a smoke run)")
-    p.add_argument("--processes", type=int, help="processes each way (default: one per core)")
+    p.add_argument("--processes", type=positive_int,
+                   help="processes each way (default: one per core)")
+    p.add_argument("--slices", type=positive_int, default=DEFAULT_SLICES,
+                   help=f"slices the two paths take turns on (default {DEFAULT_SLICES})")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
-    p.add_argument("--child", metavar="STUDY", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
-    if args.child:
-        return _child(args.child)
-    rows = measure(args.quick, args.processes)
+    rows = measure(args.quick, args.processes, args.slices,
+                   log=lambda line: print(f"hyst_benchmark_study: {line}", file=sys.stderr,
+                                          flush=True))
     if args.json:
         print(json.dumps(rows, indent=1))
     else:

@@ -180,7 +180,8 @@ def run_tasks(fn: Callable[..., Any], items: Sequence[Any], *, label: str,
         return map_tasks(c, fn, items, label=label, **kw)
 
 
-def _positive(text: str) -> int:
+def positive_int(text: str) -> int:
+    """An argparse type: a positive integer (a one-line error otherwise)."""
     import argparse
     try:
         n = int(text)
@@ -196,9 +197,9 @@ def add_scheduler_argument(parser: Any) -> None:
     parser.add_argument("--scheduler", metavar="ADDRESS",
                         help="Dask scheduler of an existing cluster, e.g. tcp://HOST:8786 "
                              f"(default ${SCHEDULER_ENV}, else a local cluster)")
-    parser.add_argument("--workers", type=_positive, metavar="N",
+    parser.add_argument("--workers", type=positive_int, metavar="N",
                         help="worker processes of the local cluster (default: one per core)")
 
 
 __all__ = ["SCHEDULER_ENV", "TaskFailure", "add_scheduler_argument", "dask_client",
-           "map_tasks", "run_tasks", "scheduler_address"]
+           "map_tasks", "positive_int", "run_tasks", "scheduler_address"]
