@@ -43,8 +43,8 @@ def _fake_runs(monkeypatch, exit_code: int, summary: dict | None):
     program = ("import json, sys; print('the run said why', file=sys.stderr); "
                f"print({json.dumps(json.dumps(summary)) if summary else repr('')}); "
                f"sys.exit({exit_code})")
-    monkeypatch.setattr(characterise, "_command",
-                        lambda bags, d, overrides: [sys.executable, "-c", program])
+    monkeypatch.setattr(characterise, "graph_command",
+                        lambda scenario, overrides, bags, name: [sys.executable, "-c", program])
 
 
 def test_characterise_keeps_the_stderr_of_a_failed_run(tmp_path, monkeypatch, capsys):

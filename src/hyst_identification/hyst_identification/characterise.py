@@ -6,8 +6,9 @@ the paper's 11 data sets), in composed mode on the events executor (the
 fastest graph mode, bit-identical to process mode), writing the bags
 ``<bags-dir>/<name>/d<width in mA>mA``. The runs are tasks on the Dask engine
 (:mod:`hyst_experiments.study.engine`: a local cluster of ``--workers``
-processes, default one per core, or ``--scheduler``), each on a ROS domain
-it reserves for itself (:mod:`hyst_common.domains`). The plant's ``duration_s`` is set to the signal's length unless
+processes, default one per core, or ``--scheduler``), each the graph run
+of the studies (:func:`hyst_experiments.study.cases.run_graph_command`:
+discovery off, on a ROS domain it reserves for itself, :mod:`hyst_common.domains`). The plant's ``duration_s`` is set to the signal's length unless
 ``--set hyst_plant.duration_s=...`` is given. Then it exports the data set
 (:mod:`hyst_identification.dataset`) to
 ``<bags-dir>/<name>/dataset.npz`` and, with ``--report DIR``, writes
@@ -44,12 +45,12 @@ import argparse
 import json
 import math
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 from hyst_experiments.scenarios import CONTROLLER, bags_root, load_scenario
+from hyst_experiments.study.cases import graph_command, run_graph_command
 from hyst_experiments.study.engine import add_scheduler_argument, run_tasks
 from hyst_controller_node.core.latm_open_loop import OpenLoopSineParams
 from hyst_common.console import console_main
@@ -185,13 +186,6 @@ def signal_duration_s(overrides: list[str]) -> float:
     return p.start_s + p.signal_duration_s
 
 
-def _command(bags: Path, dispersion_ma: float, overrides: list[str]) -> list[str]:
-    sets = [f"hyst_plant.backlash.width_a={dispersion_ma * 1e-3!r}", *overrides]
-    return [sys.executable, "-m", "hyst_experiments.runner", SCENARIO, "--launch", "composed",
-            "--executor", "events", "--bags-dir", str(bags), "--run-name",
-            run_name(dispersion_ma), "--json"] + [a for s in sets for a in ("--set", s)]
-
-
 def check_run(summary: dict, n_samples: int) -> str:
     """Why a finished run's bag is not a clean characterisation ("" when it is).
 
@@ -213,18 +207,10 @@ def stderr_log(bags: Path, dispersion_ma: float) -> Path:
     return bags / f"{run_name(dispersion_ma)}.stderr.log"
 
 
-def _run_command(job: tuple[list[str], str]) -> tuple[int, str]:
-    """Run one graph run's command (a task), its stderr into its log: (exit code, stdout).
-
-    The run gets the worker's environment without ``ROS_DOMAIN_ID``: each
-    hyst_experiment reserves a domain of its own (:mod:`hyst_common.domains`),
-    so parallel runs and other graphs never see each other.
-    """
+def _run_command(job: tuple[list[str], str]) -> tuple[int, dict | None]:
+    """One graph run (a task): :func:`hyst_experiments.study.cases.run_graph_command`."""
     cmd, log = job
-    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
-    with open(log, "w") as fh:
-        proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=fh, text=True)
-    return proc.returncode, proc.stdout
+    return run_graph_command(cmd, Path(log))
 
 
 def run_all(bags: Path, dispersions_ma: list[float], overrides: list[str],
@@ -243,16 +229,16 @@ def run_all(bags: Path, dispersions_ma: list[float], overrides: list[str],
     results: dict[float, dict] = {}
     n_samples = round(signal_duration_s(overrides) / load_scenario(
         SCENARIO, overrides).resolved["hyst_plant"]["sample_time_s"])
-    jobs = [(_command(bags, d, overrides + per_run.get(d, [])), str(stderr_log(bags, d)))
+    jobs = [(graph_command(SCENARIO, [f"hyst_plant.backlash.width_a={d * 1e-3!r}", *overrides,
+                                      *per_run.get(d, [])], bags, run_name(d)),
+             str(stderr_log(bags, d)))
             for d in dispersions_ma]
 
-    def finished(j: int, outcome: tuple[int, str]) -> None:
+    def finished(j: int, outcome: tuple[int, dict | None]) -> None:
         d = dispersions_ma[j]
-        code, out = outcome
-        try:
-            results[d] = json.loads(out)
-        except json.JSONDecodeError:
-            results[d] = {"exit_code": code, "state": "no summary"}
+        code, summary = outcome
+        results[d] = summary if summary is not None else {"exit_code": code,
+                                                          "state": "no summary"}
         log = stderr_log(bags, d)
         why = check_run(results[d], n_samples)
         if why:

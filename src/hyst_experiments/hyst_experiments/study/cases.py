@@ -23,12 +23,40 @@ from hyst_experiments.study.metrics import CaseSignals, resolve_metrics
 from hyst_experiments.study.spec import Case
 
 
+def graph_command(scenario: str, overrides: list[str], bags_dir: Path, name: str,
+                  extra_args: list[str] = ()) -> list[str]:
+    """The command of a graph run: ``hyst_experiment`` composed, on the events
+    executor, its bag ``bags_dir/name`` and its JSON summary on stdout."""
+    return ["hyst_experiment", scenario, *[a for o in overrides for a in ("--set", o)],
+            *extra_args, "--launch", "composed", "--executor", "events",
+            "--bags-dir", str(bags_dir), "--run-name", name, "--json"]
+
+
+def run_graph_command(cmd: list[str], log: Path) -> tuple[int, dict[str, Any] | None]:
+    """Run a graph run's command (:func:`graph_command`); its exit code and JSON summary.
+
+    The three nodes share one process with discovery off, so no other run on
+    the machine reaches them (the runner reserves a domain for each run). The
+    run's stderr goes to ``log`` (kept: the caller removes it when the run is
+    clean); the summary is None when the run printed none.
+    """
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
+    log.parent.mkdir(parents=True, exist_ok=True)
+    with open(log, "w") as fh:
+        proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=fh, text=True)
+    start = proc.stdout.find("{\n")  # the summary, after any line a node printed
+    start = start if start >= 0 else proc.stdout.find("{")
+    try:
+        summary = json.loads(proc.stdout[start:]) if start >= 0 else None
+    except json.JSONDecodeError:
+        summary = None
+    return proc.returncode, summary if isinstance(summary, dict) else None
+
+
 def run_graph(scenario: str, overrides: list[str], bags_dir: Path, name: str,
               extra_args: list[str] = ()) -> Path:
     """Run a scenario through the node graph (composed, lockstep) and return its bag.
-
-    The three nodes share one process with discovery off, so no other run on
-    the machine reaches them (the runner reserves a domain for each run).
 
     Raises
     ------
@@ -36,22 +64,15 @@ def run_graph(scenario: str, overrides: list[str], bags_dir: Path, name: str,
         When the run does not end ``finished``; names the command and the
         log kept beside the bag.
     """
-    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
-    cmd = ["hyst_experiment", scenario, *[a for o in overrides for a in ("--set", o)],
-           *extra_args, "--launch", "composed", "--executor", "events",
-           "--bags-dir", str(bags_dir), "--run-name", name, "--json"]
-    proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    cmd = graph_command(scenario, overrides, bags_dir, name, extra_args)
     log = bags_dir / f"{name}.stderr.log"  # kept beside the bag when the run failed
-    start = proc.stdout.find("{\n")
-    state = json.loads(proc.stdout[start:]).get("state") if start >= 0 else None
-    if proc.returncode != 0 or state != "finished":
-        bags_dir.mkdir(parents=True, exist_ok=True)
-        log.write_text(proc.stderr)
-        why = (f"exited with {proc.returncode}" if proc.returncode != 0 else
-               f"no summary on stdout ({proc.stdout[-200:]!r})" if state is None else
-               f"ended in state {state}")
+    code, summary = run_graph_command(cmd, log)
+    state = summary.get("state") if summary else None
+    if code != 0 or state != "finished":
+        why = (f"exited with {code}" if code != 0 else
+               "no summary on stdout" if state is None else f"ended in state {state}")
         raise RuntimeError(f"{name}: {' '.join(cmd)} {why}; its stderr: {log}")
+    log.unlink()
     return bags_dir / name
 
 
@@ -98,4 +119,4 @@ def run_case(case: Case, metrics: str, graph: bool = False,
     return row
 
 
-__all__ = ["run_case", "run_graph"]
+__all__ = ["graph_command", "run_case", "run_graph", "run_graph_command"]
