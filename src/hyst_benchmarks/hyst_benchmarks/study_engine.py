@@ -199,6 +199,9 @@ def measure(quick: bool = False, processes: int | None = None,
                     log(f"slice {k + 1}/{len(parts)} ({len(part)} cases): direct "
                         f"{direct.slice_wall[-1]:.1f} s, engine {engine.slice_wall[-1]:.1f} s, "
                         f"load {os.getloadavg()[0]:.1f}")
+        except BaseException:
+            pool.terminate()  # not the cases still queued
+            raise
         finally:
             with timed(direct, "stop"):
                 pool.close()
