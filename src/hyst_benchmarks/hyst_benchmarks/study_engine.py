@@ -196,9 +196,10 @@ def measure(quick: bool = False, processes: int | None = None,
                     with timed(times, "slice"):
                         run(part)
                 if log:
-                    log(f"slice {k + 1}/{len(parts)} ({len(part)} cases): direct "
-                        f"{direct.slice_wall[-1]:.1f} s, engine {engine.slice_wall[-1]:.1f} s, "
-                        f"load {os.getloadavg()[0]:.1f}")
+                    log(f"slice {k + 1}/{len(parts)} ({len(part)} cases): wall direct "
+                        f"{direct.slice_wall[-1]:.1f} s, engine {engine.slice_wall[-1]:.1f} s; "
+                        f"CPU direct {direct.slice_cpu[-1]:.1f} s, engine "
+                        f"{engine.slice_cpu[-1]:.1f} s; load {os.getloadavg()[0]:.1f}")
         except BaseException:
             pool.terminate()  # not the cases still queued
             raise
