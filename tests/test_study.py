@@ -151,6 +151,20 @@ def _kill(proc: subprocess.Popen) -> None:
     proc.wait(timeout=30)
 
 
+def _profiled_and_settings(dask_worker):
+    import dask
+    from hyst_experiments.study.engine import LOCAL_CLUSTER_CONFIG
+    return ("profile" in dask_worker.periodic_callbacks,
+            {k: dask.config.get(k) for k in LOCAL_CLUSTER_CONFIG})
+
+
+def test_the_local_cluster_runs_with_its_rarer_book_keeping():
+    from hyst_experiments.study.engine import LOCAL_CLUSTER_CONFIG, dask_client
+    with dask_client(workers=1) as client:
+        (outcome,) = client.run(_profiled_and_settings).values()
+    assert outcome == (False, LOCAL_CLUSTER_CONFIG)  # no profiler sampling every 10 ms
+
+
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory):
     """``tcp://127.0.0.1:PORT``, a scheduler and two single-threaded workers."""

@@ -129,7 +129,7 @@ def deal(n: int, slices: int) -> list[list[int]]:
 
 
 def measure(quick: bool = False, processes: int | None = None,
-            slices: int = DEFAULT_SLICES,
+            slices: int = DEFAULT_SLICES, first: int | None = None,
             log: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
     """The engine's overhead as rows (``figure``, ``value``, ``unit``, ``target``,
     ``target_met``, ``note``) for ``docs/PERFORMANCE.md``.
@@ -142,6 +142,9 @@ def measure(quick: bool = False, processes: int | None = None,
         Processes each way (default: one per core).
     slices : int, optional
         Slices the two paths take turns on.
+    first : int, optional
+        Run only the first ``first`` slices (a sample of the matrix, every
+        ``slices``-th case, for a busy machine); default all.
     log : callable, optional
         Called with a line of progress after each slice.
     """
@@ -157,7 +160,7 @@ def measure(quick: bool = False, processes: int | None = None,
     study = load_study(name)
     cases = study.cases
     processes = processes or os.cpu_count() or 1
-    parts = deal(len(cases), slices)
+    parts = deal(len(cases), slices)[:first]
     direct, engine = PathTimes(), PathTimes()
     direct_rows: dict[int, dict[str, Any]] = {}
     load0 = os.getloadavg()[0]
@@ -210,9 +213,12 @@ def measure(quick: bool = False, processes: int | None = None,
             with timed(engine, "stop"):
                 engine_stack.close()
     load1 = os.getloadavg()[0]
-    same = outcome is not None and same_rows(outcome.rows,
-                                             [direct_rows[j] for j in range(len(cases))])
-    return [overhead_row(name, len(cases), processes, direct, engine, same, (load0, load1))]
+    ran = sorted(j for part in parts for j in part)
+    same = outcome is not None and same_rows(outcome.rows, [direct_rows[j] for j in ran])
+    row = overhead_row(name, len(ran), processes, direct, engine, same, (load0, load1))
+    if len(ran) < len(cases):
+        row["note"] += f"; {len(parts)} of {slices} slices: {len(ran)} of {len(cases)} cases"
+    return [row]
 
 
 def overhead_row(study: str, cases: int, processes: int, direct: PathTimes, engine: PathTimes,
@@ -269,9 +275,11 @@ def main(argv: list[str] | None = None) -> int:
                    help="processes each way (default: one per core)")
     p.add_argument("--slices", type=positive_int, default=DEFAULT_SLICES,
                    help=f"slices the two paths take turns on (default {DEFAULT_SLICES})")
+    p.add_argument("--first", type=positive_int, metavar="N",
+                   help="run only the first N slices (a sample of the matrix; default all)")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
     args = p.parse_args(argv)
-    rows = measure(args.quick, args.processes, args.slices,
+    rows = measure(args.quick, args.processes, args.slices, args.first,
                    log=lambda line: print(f"hyst_benchmark_study: {line}", file=sys.stderr,
                                           flush=True))
     if args.json:

@@ -45,6 +45,22 @@ def scheduler_address(scheduler: str | None) -> str | None:
     return scheduler or os.environ.get(SCHEDULER_ENV) or None
 
 
+#: Dask settings of the local cluster: its periodic book-keeping made rarer (the
+#: workers' profiler, every server's event-loop tick, the memory and system
+#: monitors, work stealing). With Dask's defaults an idle cluster's
+#: book-keeping takes CPU time the cases lose on a busy machine
+#: (``hyst_benchmark_study`` measures the overhead, docs/PERFORMANCE.md). The
+#: profiler and the system monitor only feed the diagnostics page; the memory
+#: limit is still enforced, checked every second.
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "10s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.scheduler.work-stealing-interval": "1s",
+}
+
+
 @contextlib.contextmanager
 def dask_client(scheduler: str | None = None, workers: int | None = None
                 ) -> Iterator["Client"]:
@@ -58,6 +74,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None
     workers : int, optional
         Worker processes of the local cluster (default: one per core).
     """
+    import dask
     from distributed import Client, LocalCluster
 
     address = scheduler_address(scheduler)
@@ -66,9 +83,10 @@ def dask_client(scheduler: str | None = None, workers: int | None = None
             yield client
         return
     n = workers or os.cpu_count() or 1
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                      # a free port for the diagnostics page (8787 may be another cluster's)
-                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
+    with dask.config.set(LOCAL_CLUSTER_CONFIG), \
+            LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                         # a free port for the diagnostics page (8787 may be another cluster's)
+                         dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
         yield client
 
@@ -201,5 +219,5 @@ def add_scheduler_argument(parser: Any) -> None:
                         help="worker processes of the local cluster (default: one per core)")
 
 
-__all__ = ["SCHEDULER_ENV", "TaskFailure", "add_scheduler_argument", "dask_client",
+__all__ = ["LOCAL_CLUSTER_CONFIG", "SCHEDULER_ENV", "TaskFailure", "add_scheduler_argument", "dask_client",
            "map_tasks", "positive_int", "run_tasks", "scheduler_address"]
