@@ -8,8 +8,9 @@ fastest graph mode, bit-identical to process mode), writing the bags
 (:mod:`hyst_experiments.study.engine`: a local cluster of ``--workers``
 processes, default one per core, or ``--scheduler``), each the graph run
 of the studies (:func:`hyst_experiments.study.cases.run_graph_command`:
-discovery off, on a ROS domain it reserves for itself, :mod:`hyst_common.domains`). The plant's ``duration_s`` is set to the signal's length unless
-``--set hyst_plant.duration_s=...`` is given. Then it exports the data set
+discovery off, on a ROS domain it reserves for itself,
+:mod:`hyst_common.domains`). The plant's ``duration_s`` is set to the
+signal's length unless ``--set hyst_plant.duration_s=...`` is given. Then it exports the data set
 (:mod:`hyst_identification.dataset`) to
 ``<bags-dir>/<name>/dataset.npz`` and, with ``--report DIR``, writes
 ``DIR/<name>.md`` and its figure (loops at 0, 25 and 50 mA as in the
