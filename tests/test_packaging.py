@@ -81,6 +81,7 @@ DEPENDENCY_KEYS = {
     "mcap_ros2": "mcap-ros2-support", "lz4": "mcap-ros2-support",
     "zstandard": "mcap-ros2-support", "numba": "python3-numba-pip", "tqdm": "python3-tqdm",
     "distributed": "python3-distributed", "pyarrow": "python3-pyarrow",
+    "dask": "python3-distributed", "psutil": "python3-psutil",
 }
 #: Run-time dependencies no import shows: ``ros2 launch`` runs hyst_bringup's launch file.
 EXTRA_DEPENDS = {"hyst_bringup": {"ros2launch"}}

@@ -15,6 +15,8 @@
   <exec_depend>hyst_identification</exec_depend>
   <exec_depend>hyst_results</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
+  <exec_depend>python3-psutil</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

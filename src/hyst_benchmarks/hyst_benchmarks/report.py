@@ -210,7 +210,9 @@ def study_engine_lines(rows: list[dict[str, Any]]) -> list[str]:
       "see the same load; start and stop (pool, cluster) included.")
     w("")
     for r in rows:
-        w(f"{r['cases']} cases, {r['slices']} slices, {r['processes']} processes each way; "
+        of = r.get("matrix_cases", r["cases"])
+        w(f"{r['cases']} cases{f' of {of}' if of != r['cases'] else ''}, {r['slices']} slices, "
+          f"{r['processes']} processes each way; "
           f"load average {r['load_average'][0]:.1f} -> {r['load_average'][1]:.1f}.")
         w("")
         w("| path | wall [s] | of which start and stop [s] | CPU [s] |")

@@ -216,6 +216,7 @@ def measure(quick: bool = False, processes: int | None = None,
     ran = sorted(j for part in parts for j in part)
     same = outcome is not None and same_rows(outcome.rows, [direct_rows[j] for j in ran])
     row = overhead_row(name, len(ran), processes, direct, engine, same, (load0, load1))
+    row["matrix_cases"] = len(cases)
     if len(ran) < len(cases):
         row["note"] += f"; {len(parts)} of {slices} slices: {len(ran)} of {len(cases)} cases"
     return [row]
