@@ -19,6 +19,20 @@ def test_cpu_between_counts_new_processes_from_their_start():
     assert study_engine.cpu_between({1: 2.0, 2: 5.0}, {1: 3.5, 3: 1.0}) == 2.5
 
 
+def test_cpu_seconds_counts_this_process_and_only_the_given_processes():
+    import os
+    import subprocess
+    import sys
+    other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        assert set(study_engine.cpu_seconds()) == {os.getpid()}
+        assert set(study_engine.cpu_seconds([other.pid])) == {os.getpid(), other.pid}
+        assert other.pid in study_engine.child_pids()
+    finally:
+        other.kill()
+        other.wait()
+
+
 def test_environment_is_restored():
     import os
     os.environ.pop("HYST_TEST_ENV_A", None)

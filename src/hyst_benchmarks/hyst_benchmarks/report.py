@@ -207,7 +207,9 @@ def study_engine_lines(rows: list[dict[str, Any]]) -> list[str]:
     w("`hyst_benchmark_study`: the cases of the LATM matrix called directly (a pool of a "
       "process per core calling `run_case`) and on the engine (`run_study` on a "
       "`LocalCluster` of a worker per core), in slices the two paths take turns on so both "
-      "see the same load; start and stop (pool, cluster) included.")
+      "see the same load; start and stop (pool, cluster) included. Each path's CPU time is "
+      "this process's and its own processes' (the pool's workers; the cluster's workers), "
+      "the other path's idle processes running meanwhile.")
     w("")
     for r in rows:
         of = r.get("matrix_cases", r["cases"])

@@ -24,9 +24,12 @@ Both paths start cold (their processes' imports fall in their first
 slice) and their start and shut-down (the pool's, the cluster's) are
 counted. The overhead is ``engine wall / direct wall - 1`` over all
 slices, target at most :data:`OVERHEAD_TARGET`, with each slice's ratio
-and their spread; the CPU time of both paths (this process, its threads
-and every child process) is a cross-check the load hardly moves. The
-engine's table must hold the direct rows, bit for bit.
+and their spread; the CPU time of both paths is a cross-check the load
+hardly moves: each path is charged this process (its threads, the
+cluster's scheduler and nannies among them) and its own processes only
+(the pool's workers; the cluster's workers, with their children), while
+the other path's idle processes run meanwhile. The engine's table must
+hold the direct rows, bit for bit.
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Callable, Iterable, Iterator
 
 from hyst_common.console import console_main
 from hyst_experiments.study.engine import positive_int
@@ -56,16 +59,27 @@ OVERHEAD_TARGET = 0.10
 DEFAULT_SLICES = 8
 
 
-def cpu_seconds() -> dict[int, float]:
-    """CPU time (user + system) of this process and of each live child process, by pid."""
+def cpu_seconds(pids: Iterable[int] = ()) -> dict[int, float]:
+    """CPU time (user + system) by pid of this process and of the processes ``pids``
+    with their live descendants (a process gone is left out)."""
     import psutil
-    me = psutil.Process()
+    procs = [psutil.Process()]
+    for pid in pids:
+        with contextlib.suppress(psutil.Error):
+            proc = psutil.Process(pid)
+            procs += [proc, *proc.children(recursive=True)]
     seconds = {}
-    for proc in [me, *me.children(recursive=True)]:
+    for proc in procs:
         with contextlib.suppress(psutil.Error):
             t = proc.cpu_times()
             seconds[proc.pid] = t.user + t.system
     return seconds
+
+
+def child_pids() -> set[int]:
+    """The pids of this process's live descendants."""
+    import psutil
+    return {proc.pid for proc in psutil.Process().children(recursive=True)}
 
 
 def cpu_between(before: dict[int, float], after: dict[int, float]) -> float:
@@ -91,7 +105,11 @@ def environment(values: dict[str, Any]) -> Iterator[None]:
 
 @dataclass
 class PathTimes:
-    """Wall and CPU seconds one path took: its start and stop, and each slice."""
+    """Wall and CPU seconds one path took: its start and stop, and each slice.
+
+    ``pids`` are the path's own processes (filled when they start): its CPU
+    time is theirs (with their descendants) and this process's.
+    """
 
     start_wall: float = 0.0
     start_cpu: float = 0.0
@@ -99,6 +117,7 @@ class PathTimes:
     stop_cpu: float = 0.0
     slice_wall: list[float] = field(default_factory=list)
     slice_cpu: list[float] = field(default_factory=list)
+    pids: set[int] = field(default_factory=set)
 
     @property
     def wall(self) -> float:
@@ -111,10 +130,12 @@ class PathTimes:
 
 @contextlib.contextmanager
 def timed(times: PathTimes, phase: str) -> Iterator[None]:
-    """Add the wall and CPU time of the block to ``times`` (``start``, ``slice`` or ``stop``)."""
-    w0, c0 = time.monotonic(), cpu_seconds()
+    """Add the wall and CPU time of the block to ``times`` (``start``, ``slice`` or ``stop``):
+    the CPU time of this process and of ``times.pids`` (as they are at the block's end)."""
+    w0, c0 = time.monotonic(), cpu_seconds(times.pids)
     yield
-    wall, cpu = time.monotonic() - w0, cpu_between(c0, cpu_seconds())
+    wall = time.monotonic() - w0
+    cpu = cpu_between(c0, cpu_seconds(times.pids))
     if phase == "slice":
         times.slice_wall.append(wall)
         times.slice_cpu.append(cpu)
@@ -171,11 +192,14 @@ def measure(quick: bool = False, processes: int | None = None,
         with timed(engine, "start"):
             engine_stack = contextlib.ExitStack()
             client = engine_stack.enter_context(dask_client(workers=processes))
+            engine.pids.update(client.run(os.getpid).values())  # the nannies run here
         # the pool's processes start here with the environment the engine's workers
         # get from their nanny (one thread each for OpenMP and BLAS)
         with timed(direct, "start"), \
                 environment(dask.config.get("distributed.nanny.pre-spawn-environ")):
+            before = child_pids()
             pool = multiprocessing.get_context("spawn").Pool(processes)
+            direct.pids.update(child_pids() - before - engine.pids)
         call = functools.partial(run_case, metrics=study.metrics, graph=study.graph,
                                  bags_dir=bags)
 
@@ -251,7 +275,8 @@ def overhead_row(study: str, cases: int, processes: int, direct: PathTimes, engi
             f"{', '.join(f'{100 * r:+.1f}' for r in ratios)} % (mean "
             f"{100 * statistics.fmean(ratios):+.1f} %, standard deviation {100 * spread:.1f} %); "
             f"CPU: direct {direct.cpu:.1f} s, engine {engine.cpu:.1f} s "
-            f"({100 * cpu_overhead:+.1f} %); rows {'identical' if same else 'DIFFERENT'}; "
+            f"({100 * cpu_overhead:+.1f} %; each path's own processes and this one, the "
+            f"other path's idle processes running meanwhile); rows {'identical' if same else 'DIFFERENT'}; "
             f"load average {load[0]:.1f} -> {load[1]:.1f}")
     return {"figure": "study engine overhead on the LATM matrix (Dask against direct calls)",
             "value": round(100 * overhead, 1), "unit": "%",
