@@ -72,3 +72,34 @@ def test_the_overhead_row_compares_identical_rows():
     assert row["value"] == round(100 * (row["engine_s"] / row["direct_s"] - 1), 1)
     assert row["target"] == 10.0
     assert row["target_met"] == (row["value"] <= 10.0)
+
+
+def test_a_pool_that_fails_to_start_leaves_no_cluster_open(monkeypatch):
+    import contextlib
+    import multiprocessing
+
+    import distributed  # noqa: F401  (its settings in dask.config, as dask_client imports it)
+
+    from hyst_experiments.study import engine
+    closed = []
+
+    class FakeClient:
+        def run(self, fn):
+            return {}
+
+    @contextlib.contextmanager
+    def fake_client(workers=None):
+        try:
+            yield FakeClient()
+        finally:
+            closed.append(workers)
+
+    class NoPool:
+        def Pool(self, processes):
+            raise OSError("no processes")
+
+    monkeypatch.setattr(engine, "dask_client", fake_client)
+    monkeypatch.setattr(multiprocessing, "get_context", lambda method: NoPool())
+    with pytest.raises(OSError, match="no processes"):
+        study_engine.measure(quick=True, processes=2, slices=4)
+    assert closed == [2]

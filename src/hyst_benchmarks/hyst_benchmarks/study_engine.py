@@ -189,34 +189,37 @@ def measure(quick: bool = False, processes: int | None = None,
         out, bags = Path(tmp) / "study", Path(tmp) / "direct_bags"
         done: list[int] = []
         outcome = None
-        with timed(engine, "start"):
-            engine_stack = contextlib.ExitStack()
-            client = engine_stack.enter_context(dask_client(workers=processes))
-            engine.pids.update(client.run(os.getpid).values())  # the nannies run here
-        # the pool's processes start here with the environment the engine's workers
-        # get from their nanny (one thread each for OpenMP and BLAS)
-        with timed(direct, "start"), \
-                environment(dask.config.get("distributed.nanny.pre-spawn-environ")):
-            before = child_pids()
-            pool = multiprocessing.get_context("spawn").Pool(processes)
-            direct.pids.update(child_pids() - before - engine.pids)
-        call = functools.partial(run_case, metrics=study.metrics, graph=study.graph,
-                                 bags_dir=bags)
+        # the cluster and the pool in one stack: whatever raises (a Pool() that fails,
+        # a Ctrl-C during the spawn, a failed case), the pool is terminated (not the
+        # cases still queued) and the cluster closed
+        with contextlib.ExitStack() as stack:
+            with timed(engine, "start"):
+                client = stack.enter_context(dask_client(workers=processes))
+                engine.pids.update(client.run(os.getpid).values())  # the nannies run here
+            # the pool's processes start here with the environment the engine's workers
+            # get from their nanny (one thread each for OpenMP and BLAS)
+            with timed(direct, "start"), \
+                    environment(dask.config.get("distributed.nanny.pre-spawn-environ")):
+                before = child_pids()
+                pool = multiprocessing.get_context("spawn").Pool(processes)
+                stack.callback(pool.terminate)
+                direct.pids.update(child_pids() - before - engine.pids)
+            call = functools.partial(run_case, metrics=study.metrics, graph=study.graph,
+                                     bags_dir=bags)
 
-        def run_direct(part: list[int]) -> None:
-            for j, row in zip(part, pool.imap(call, [cases[j] for j in part])):
-                direct_rows[j] = {k: plain(v) for k, v in row.items()}
+            def run_direct(part: list[int]) -> None:
+                for j, row in zip(part, pool.imap(call, [cases[j] for j in part])):
+                    direct_rows[j] = {k: plain(v) for k, v in row.items()}
 
-        def run_engine(part: list[int]) -> None:
-            nonlocal outcome
-            done.extend(part)
-            sub = dataclasses.replace(study, cases=tuple(cases[j] for j in sorted(done)))
-            outcome = run_study(sub, out, client, progress=False)
-            if outcome.failures:
-                raise RuntimeError(f"{len(outcome.failures)} cases failed on the engine: "
-                                   f"{outcome.failures[0]['error']}")
+            def run_engine(part: list[int]) -> None:
+                nonlocal outcome
+                done.extend(part)
+                sub = dataclasses.replace(study, cases=tuple(cases[j] for j in sorted(done)))
+                outcome = run_study(sub, out, client, progress=False)
+                if outcome.failures:
+                    raise RuntimeError(f"{len(outcome.failures)} cases failed on the engine: "
+                                       f"{outcome.failures[0]['error']}")
 
-        try:
             for k, part in enumerate(parts):
                 turns = [(direct, run_direct), (engine, run_engine)]
                 for times, run in (turns if k % 2 == 0 else turns[::-1]):
@@ -227,15 +230,11 @@ def measure(quick: bool = False, processes: int | None = None,
                         f"{direct.slice_wall[-1]:.1f} s, engine {engine.slice_wall[-1]:.1f} s; "
                         f"CPU direct {direct.slice_cpu[-1]:.1f} s, engine "
                         f"{engine.slice_cpu[-1]:.1f} s; load {os.getloadavg()[0]:.1f}")
-        except BaseException:
-            pool.terminate()  # not the cases still queued
-            raise
-        finally:
             with timed(direct, "stop"):
                 pool.close()
                 pool.join()
             with timed(engine, "stop"):
-                engine_stack.close()
+                stack.close()  # the pool's terminate (a no-op now), then the cluster
     load1 = os.getloadavg()[0]
     ran = sorted(j for part in parts for j in part)
     same = outcome is not None and same_rows(outcome.rows, [direct_rows[j] for j in ran])
