@@ -103,3 +103,30 @@ def test_a_pool_that_fails_to_start_leaves_no_cluster_open(monkeypatch):
     with pytest.raises(OSError, match="no processes"):
         study_engine.measure(quick=True, processes=2, slices=4)
     assert closed == [2]
+
+
+def _failed_case() -> study_engine.CaseFailed:
+    return study_engine.CaseFailed("directly", 3, "latm_bench", {"hyst_plant.seed": 2},
+                                   "ValueError: bad")
+
+
+def test_a_failed_case_is_one_line_naming_it_and_exit_1(monkeypatch, capsys):
+    def fail(*args, **kw):
+        raise _failed_case()
+
+    monkeypatch.setattr(study_engine, "measure", fail)
+    assert study_engine.main(["--quick"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ['hyst_benchmark_study: case 3 (latm_bench, {"hyst_plant.seed": 2}) failed '
+                   'directly: ValueError: bad']
+
+
+def test_hyst_benchmark_keeps_the_other_figures_and_exits_1_when_a_case_failed(
+        monkeypatch, tmp_path, capsys):
+    from hyst_benchmarks import report
+    monkeypatch.setattr(report, "run_all",
+                        lambda quick, log: {"study_engine_failed": str(_failed_case())})
+    monkeypatch.setattr(report, "render", lambda out, *a: "report\n")
+    assert report.main(["--quick", "--output", str(tmp_path / "PERFORMANCE.md")]) == 1
+    assert (tmp_path / "PERFORMANCE.md").read_text() == "report\n"
+    assert "case 3 (latm_bench" in capsys.readouterr().err

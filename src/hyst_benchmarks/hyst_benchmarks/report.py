@@ -20,6 +20,10 @@ One run measures, on this machine and in this order:
 and writes a Markdown report whose header names the command, the date and
 the machine (cores, CPU model, load average at the start and at the end).
 ``--quick`` makes every measurement short (a smoke run, figures noisy).
+
+Exit codes: 0 the report written; 1 the report written without the study
+engine's overhead, a case of the matrix having failed (section 7 and a
+line on stderr name it).
 """
 
 from __future__ import annotations
@@ -159,7 +163,11 @@ def run_all(quick: bool, log=print) -> dict[str, Any]:
          for scenario, dt in (loop.RELUCTANCE, loop.LATM)]
     log("study engine overhead (the LATM matrix, direct and on Dask) ...")
     from hyst_benchmarks import study_engine
-    out["study_engine"] = study_engine.measure(quick)
+    try:
+        out["study_engine"] = study_engine.measure(quick)
+    except study_engine.CaseFailed as exc:  # the other figures are kept, the section says why
+        log(f"study engine overhead not measured: {exc}")
+        out["study_engine_failed"] = str(exc)
     out["latest"] = latest_results()
     return out
 
@@ -462,10 +470,14 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
           f"{int(n.get('samples', 0)):,} samples, peak memory "
           f"{_f(n.get('train_peak_rss_mib'), '.0f')} MiB; {_training_target(n)}")
     w("")
-    if "study_engine" in out:
+    if "study_engine" in out or "study_engine_failed" in out:
         w("## 7. The study engine's overhead (Dask distributed against direct calls)")
         w("")
-        L.extend(study_engine_lines(out["study_engine"]))
+        if "study_engine" in out:
+            L.extend(study_engine_lines(out["study_engine"]))
+        else:
+            w(f"Not measured: {out['study_engine_failed']}.")
+            w("")
     w("## Notes")
     w("")
     w("- EventsExecutor (rclpy 7.1.6): `EventsExecutor.spin()` in a process of its own never "
@@ -495,8 +507,17 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
 
 @console_main
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``hyst_benchmark``."""
-    p = argparse.ArgumentParser(prog="hyst_benchmark", description=__doc__.split("\n\n")[0])
+    """Entry point of ``hyst_benchmark``.
+
+    Returns
+    -------
+    int
+        0 the report written; 1 written without the study engine's overhead
+        (a case failed; a line on stderr names it).
+    """
+    p = argparse.ArgumentParser(prog="hyst_benchmark", description=__doc__.split("\n\n")[0],
+                                epilog="exit codes: 0 the report written; 1 written without "
+                                       "the study engine's overhead (a case failed)")
     p.add_argument("--quick", action="store_true", help="short measurements (a smoke run)")
     p.add_argument("--output", type=Path, default=Path("docs/PERFORMANCE.md"))
     p.add_argument("--json", type=Path, help="also write the raw figures as JSON")
@@ -515,6 +536,10 @@ def main(argv: list[str] | None = None) -> int:
     if a.json:
         a.json.write_text(json.dumps({"machine": m0, **out}, indent=1, default=str))
     print(text)
+    if "study_engine_failed" in out:
+        print(f"hyst_benchmark: study engine overhead not measured: "
+              f"{out['study_engine_failed']}", file=sys.stderr)
+        return 1
     return 0
 
 

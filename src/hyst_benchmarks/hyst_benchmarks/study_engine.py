@@ -30,6 +30,9 @@ cluster's scheduler and nannies among them) and its own processes only
 (the pool's workers; the cluster's workers, with their children), while
 the other path's idle processes run meanwhile. The engine's table must
 hold the direct rows, bit for bit.
+
+Exit codes: 0 the target met; 1 the target not met, or a case failed on
+either path (one line naming the case, no figures).
 """
 
 from __future__ import annotations
@@ -57,6 +60,15 @@ OVERHEAD_TARGET = 0.10
 
 #: Slices of the matrix the two paths take turns on (``--slices``).
 DEFAULT_SLICES = 8
+
+
+class CaseFailed(RuntimeError):
+    """A case of the matrix failed on one path; the message names the case and the error."""
+
+    def __init__(self, path: str, index: int, scenario: str, values: dict[str, Any],
+                 error: str) -> None:
+        super().__init__(f"case {index} ({scenario}, {json.dumps(values, default=str)}) "
+                         f"failed {path}: {error}")
 
 
 def cpu_seconds(pids: Iterable[int] = ()) -> dict[int, float]:
@@ -168,6 +180,11 @@ def measure(quick: bool = False, processes: int | None = None,
         ``slices``-th case, for a busy machine); default all.
     log : callable, optional
         Called with a line of progress after each slice.
+
+    Raises
+    ------
+    CaseFailed
+        A case failed on either path (the pool and the cluster are closed).
     """
     import dask
 
@@ -208,7 +225,14 @@ def measure(quick: bool = False, processes: int | None = None,
                                      bags_dir=bags)
 
             def run_direct(part: list[int]) -> None:
-                for j, row in zip(part, pool.imap(call, [cases[j] for j in part])):
+                rows = pool.imap(call, [cases[j] for j in part])
+                for j in part:  # imap hands the rows back in the cases' order
+                    try:
+                        row = next(rows)
+                    except Exception as exc:
+                        raise CaseFailed("directly", cases[j].index, cases[j].scenario,
+                                         dict(cases[j].values),
+                                         f"{type(exc).__name__}: {exc}") from exc
                     direct_rows[j] = {k: plain(v) for k, v in row.items()}
 
             def run_engine(part: list[int]) -> None:
@@ -217,8 +241,11 @@ def measure(quick: bool = False, processes: int | None = None,
                 sub = dataclasses.replace(study, cases=tuple(cases[j] for j in sorted(done)))
                 outcome = run_study(sub, out, client, progress=False)
                 if outcome.failures:
-                    raise RuntimeError(f"{len(outcome.failures)} cases failed on the engine: "
-                                       f"{outcome.failures[0]['error']}")
+                    f = outcome.failures[0]
+                    more = len(outcome.failures) - 1
+                    raise CaseFailed("on the engine", f["case_index"], f["scenario"],
+                                     f["values"], f["error"]
+                                     + (f" ({more} more cases failed)" if more else ""))
 
             for k, part in enumerate(parts):
                 turns = [(direct, run_direct), (engine, run_engine)]
@@ -293,8 +320,17 @@ def overhead_row(study: str, cases: int, processes: int, direct: PathTimes, engi
 
 @console_main
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``hyst_benchmark_study``."""
-    p = argparse.ArgumentParser(prog="hyst_benchmark_study", description=__doc__.split("\n\n")[0])
+    """Entry point of ``hyst_benchmark_study``.
+
+    Returns
+    -------
+    int
+        0 the target met; 1 the target not met, or a case failed (one line
+        naming it on stderr).
+    """
+    p = argparse.ArgumentParser(prog="hyst_benchmark_study", description=__doc__.split("\n\n")[0],
+                                epilog="exit codes: 0 the target met; 1 the target not met, "
+                                       "or a case failed on either path (one line naming it)")
     p.add_argument("--quick", action="store_true", help="the quick matrix (a smoke run)")
     p.add_argument("--processes", type=positive_int,
                    help="processes each way (default: one per core)")
@@ -304,9 +340,13 @@ def main(argv: list[str] | None = None) -> int:
                    help="run only the first N slices (a sample of the matrix; default all)")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
     args = p.parse_args(argv)
-    rows = measure(args.quick, args.processes, args.slices, args.first,
-                   log=lambda line: print(f"hyst_benchmark_study: {line}", file=sys.stderr,
-                                          flush=True))
+    try:
+        rows = measure(args.quick, args.processes, args.slices, args.first,
+                       log=lambda line: print(f"hyst_benchmark_study: {line}", file=sys.stderr,
+                                              flush=True))
+    except CaseFailed as exc:
+        print(f"hyst_benchmark_study: {exc}", file=sys.stderr)
+        return 1
     if args.json:
         print(json.dumps(rows, indent=1))
     else:
