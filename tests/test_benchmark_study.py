@@ -71,7 +71,9 @@ def test_the_overhead_row_compares_identical_rows():
     assert row["direct_cpu_s"] > 0 and row["engine_cpu_s"] > 0
     assert row["value"] == round(100 * (row["engine_s"] / row["direct_s"] - 1), 1)
     assert row["target"] == 10.0
-    assert row["target_met"] == (row["value"] <= 10.0)
+    # against the unrounded figures (the value is rounded to 0.1 %)
+    assert row["target_met"] == (row["engine_s"] / row["direct_s"] - 1
+                                 <= study_engine.OVERHEAD_TARGET and row["rows_identical"])
 
 
 def test_a_pool_that_fails_to_start_leaves_no_cluster_open(monkeypatch):
