@@ -38,3 +38,31 @@ def test_report_has_a_row_per_fault_and_suite_and_the_totals():
         in text
     assert "| 1 (1 of 1 trials) |" in text and "| 0 (0 of 1 trials) |" in text
     assert "failed: test_x (1x)" in text
+
+
+def test_a_bag_with_unreadable_recorder_counts_is_a_failed_check_not_unannounced(tmp_path):
+    """A corrupt ``hyst.missing_counts`` is said (check and detail), not taken for a bag
+    without an announcement."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bag"))
+    from test_bag_roundtrip import write_sensor_bag
+
+    from hyst_recorder.bag.completeness import bag_completeness
+    from hyst_reliability.faults import COUNTS_READABLE, _lost
+
+    w = write_sensor_bag(tmp_path / "b", 10)
+    w.set_custom_data("hyst.end_state", "finished")
+    w.set_custom_data("hyst.missing_counts", "{not json")
+    w.finish()
+    c = bag_completeness(tmp_path / "b")
+    assert not c.complete and c.by_recorder and not c.counts_readable
+    assert c.reason.startswith("unreadable hyst.missing_counts")
+    out = FaultOutcome("x", checks={"ok": True})
+    assert _lost(tmp_path / "b", out=out) == -1
+    assert out.checks[COUNTS_READABLE] is False and not out.survived
+    assert out.detail.startswith("unreadable hyst.missing_counts")
+    t = Tally("x")
+    t.add(out)
+    assert dict(t.failures) == {COUNTS_READABLE: 1}

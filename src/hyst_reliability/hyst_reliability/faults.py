@@ -67,7 +67,9 @@ class FaultOutcome:
         Figures of the run (latencies, counts).
     lost : int
         Messages the plant announced that the bag lacks (recorder's
-        ``hyst.missing_counts``); -1 when the bag carries no announcement.
+        ``hyst.missing_counts``); -1 when not known: the bag carries no
+        announcement, or its recorder's counts are unreadable (then the check
+        :data:`COUNTS_READABLE` fails and ``detail`` says why).
     lost_by_topic : dict of str to int
         The same, per topic (only topics that lost any).
     detail : str
@@ -103,13 +105,20 @@ def _readable(bag: Path) -> bool:
         return False
 
 
+#: The check a fault run fails when its recorder finished the bag but its counts
+#: (``hyst.missing_counts``) are unreadable: what the bag lacks is not known.
+COUNTS_READABLE = "recorder's counts readable"
+
+
 def _lost(bag: Path, controller_killed: bool = False, out: FaultOutcome | None = None) -> int:
-    """Messages announced by the plant that the bag lacks; -1 without an announcement.
+    """Messages announced by the plant that the bag lacks; -1 when not known.
 
     The recorder's counts (``hyst.missing_counts``) as
     :func:`~hyst_recorder.bag.completeness.bag_completeness` reads them; -1
-    when the recorder wrote none. With ``out``, its ``lost_by_topic`` is
-    filled in too.
+    when the recorder wrote none or they are unreadable. With ``out``, its
+    ``lost_by_topic`` is filled in too, and unreadable counts fail its check
+    :data:`COUNTS_READABLE` with the reason in its ``detail`` (a corrupt
+    bag, not one without an announcement).
 
     The recorder expects one ``/controller/internals`` message per command;
     a controller killed between publishing a command and its internals never
@@ -117,6 +126,11 @@ def _lost(bag: Path, controller_killed: bool = False, out: FaultOutcome | None =
     message is not a loss.
     """
     completeness = bag_completeness(bag)
+    if not completeness.counts_readable:
+        if out is not None:
+            out.checks[COUNTS_READABLE] = False
+            out.detail = "; ".join(filter(None, [out.detail, completeness.reason]))
+        return -1
     if not completeness.by_recorder:
         return -1
     missing = dict(completeness.missing)

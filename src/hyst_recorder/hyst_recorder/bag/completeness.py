@@ -46,10 +46,14 @@ class Completeness:
         bench's recorder): ``complete`` then says only that nothing is known
         to be missing.
     by_recorder : bool
-        True when ``missing`` and ``expected`` are the counts the recorder
-        wrote when it finished the bag (``hyst.missing_counts``); False when
-        it did not finish it (they come from a repaired bag's plant status)
-        or they are not known.
+        True when the recorder finished the bag (it wrote
+        ``hyst.missing_counts``): ``missing`` and ``expected`` are its counts
+        (not known when ``counts_readable`` is False); False when it did not
+        finish it (they come from a repaired bag's plant status) or they are
+        not known.
+    counts_readable : bool
+        False when the recorder's counts in ``metadata.yaml`` cannot be read
+        (a corrupt bag; ``reason`` says why): what the bag lacks is not known.
     """
 
     complete: bool
@@ -58,6 +62,7 @@ class Completeness:
     reason: str = ""
     announced: bool = True
     by_recorder: bool = False
+    counts_readable: bool = True
 
     def missing_text(self) -> str:
         """``topic n, topic n`` of the missing messages (empty when none are known)."""
@@ -152,7 +157,8 @@ def bag_completeness(bag: Path | str,
                 json.loads(custom["hyst.missing_counts"]),
                 json.loads(custom.get("hyst.expected_counts") or "{}"))
         except (ValueError, TypeError, AttributeError) as e:
-            return Completeness(False, reason=f"unreadable hyst.missing_counts: {e}")
+            return Completeness(False, reason=f"unreadable hyst.missing_counts: {e}",
+                                by_recorder=True, counts_readable=False)
     counts = _recorded_counts(bag, meta)
     if "hyst.end_state" not in custom and ("hyst.repaired_from" not in custom
                                            or topics.SENSORS not in counts):
