@@ -43,7 +43,9 @@ message is also the recorder's "ready": the plant starts no run before it.
 
 A bag that lacks messages the plant announced says so in its metadata:
 ``hyst.complete: 'false'`` with the per-topic ``hyst.missing_counts`` (and
-``hyst.expected_counts``); the node then exits with 5 (incomplete).
+``hyst.expected_counts``); the node then exits with 5 (incomplete), as it
+does when it finishes the bag before the plant's final state (the rest of
+the run is not in it; stopped by a signal, it exits 128 + the signal).
 
 Cost: the bench publishes five messages per sample, and rclpy's
 ``SingleThreadedExecutor`` rebuilds its wait set for every message it
@@ -552,8 +554,9 @@ class RecorderNode(Node):
 
         0 when the bag holds every announced message, 7 when a foreign
         publisher was seen, 5 (incomplete) when ``hyst.complete`` is false
-        (messages missing, or the run ended as ``recorder_timeout``), 1 when
-        the bag could not be written.
+        (messages missing, the bag finished before the plant's final state,
+        or the run ended as ``recorder_timeout``), 1 when the bag could not
+        be written.
         """
         code = (topics.EXIT_FAILURE if self._write_error
                 else topics.EXIT_FOREIGN if self.foreign else topics.EXIT_FINISHED)
@@ -572,8 +575,9 @@ def main(args: list[str] | None = None) -> int:
     Returns
     -------
     int
-        0 when the bag holds every announced message, 5 when messages are
-        missing (incomplete), 7 when a foreign publisher was seen (named in the
+        0 when the bag holds every announced message, 5 (incomplete) when
+        messages are missing or the bag was finished before the plant's final
+        state, 7 when a foreign publisher was seen (named in the
         bag), 1 when the bag could not be written, 2 for an invalid parameter or
         an existing bag directory, 128 + the signal when stopped by SIGHUP (129),
         SIGINT (130) or SIGTERM (143); the bag is finished then too.
