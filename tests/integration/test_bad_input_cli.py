@@ -172,22 +172,23 @@ def test_full_bags_folder_fails_with_one_line_and_no_half_written_files(tmp_path
         assert left["f_0.mcap"] > 0  # the chunks written are kept for --repair
 
 
-def test_a_bag_left_with_a_corrupt_metadata_yaml_gets_one_line_and_exit_1(tmp_path, capsys,
-                                                                          monkeypatch):
+@pytest.mark.parametrize("run_code, code", [(0, 1), (3, 1), (5, 1), (7, 7), (143, 143)])
+def test_a_bag_left_with_a_corrupt_metadata_yaml_gets_one_line_and_exit_1(
+        tmp_path, capsys, monkeypatch, run_code, code):
     """The run's bag cannot be read (its ``metadata.yaml`` does not parse): one line naming
-    the file, exit 1 (failure), the bag kept as it is."""
+    the file, exit 1 (failure) over 0, 3, 5 (7 and the signals stand), the bag kept as it is."""
     def run_leaving_a_corrupt_bag(req, params_file, stop):
         req.bag.mkdir()
         (req.bag / f"{req.bag.name}_0.mcap").write_bytes(b"\x89MCAP0\r\n")
         (req.bag / "metadata.yaml").write_text("rosbag2_bagfile_information: [\n")
-        return 0
+        return run_code
 
     monkeypatch.setattr(experiment, "run_composed", run_leaving_a_corrupt_bag)
-    code = experiment.main(["reluctance_stage_move", "--launch", "composed", "--run-name", "c",
-                            "--bags-dir", str(tmp_path / "bags")])
+    got = experiment.main(["reluctance_stage_move", "--launch", "composed", "--run-name", "c",
+                           "--bags-dir", str(tmp_path / "bags")])
     out = capsys.readouterr()
     lines = out.err.strip().splitlines()
-    assert code == 1 and len(lines) == 1 and not out.out, out
+    assert got == code and len(lines) == 1 and not out.out, out
     assert "metadata.yaml" in lines[0] and "not valid YAML" in lines[0], lines[0]
     bag = tmp_path / "bags" / "c"
     assert sorted(p.name for p in bag.iterdir()) == ["c_0.mcap", "metadata.yaml", "params.yaml"]

@@ -31,7 +31,8 @@ continued and stopped, and its bag repaired (:mod:`hyst_recorder.bag.repair`);
 a bag that lacks messages gives the state ``incomplete``. Exit codes
 (:data:`hyst_common.topics.STATE_EXIT_CODES`): 0 finished, 1 failure
 (also a plant killed by a signal, named in a line, and a bag that cannot be
-read, e.g. a ``metadata.yaml`` that does not parse), 2 invalid scenario or
+read, e.g. a ``metadata.yaml`` that does not parse: it fails a run that
+ended 0, 3, 4, 5 or 6, while 2, 7 and the signals stand), 2 invalid scenario or
 parameter, 3 the plant ended in its safe state, 4 a command timed out (also
 a controller killed by a signal: the plant's timeout ends the run), 5
 incomplete (the bag lacks messages; this overrides 0, 3, 4 and 6:
@@ -289,6 +290,15 @@ def _with_recorder(plant_code: int, recorder_code: int | None) -> int:
     return plant_code
 
 
+def _unreadable_bag(code: int) -> int:
+    """The run's code when its bag cannot be read: a failure (1), over 0, 3, 4, 5 and 6.
+
+    2 (invalid), 7 (a foreign publisher, which overrides every code but 2 and
+    the signals) and 128 + a signal stand, as the module docstring says.
+    """
+    return code if code in (EXIT_INVALID, EXIT_FOREIGN) or code > 128 else EXIT_FAILURE
+
+
 def run_processes(req: RunRequest, params_file: Path, stop: _Stop,
                   domain: DomainReservation | None = None) -> int:
     """Run the three nodes as processes; return the run's exit code.
@@ -535,7 +545,7 @@ def main(argv: list[str] | None = None) -> int:
             and needs_repair(req.bag)
     except BagError as e:  # e.g. a metadata.yaml that does not parse: the bag is kept
         print(f"hyst_experiment: the bag cannot be read: {e}", file=sys.stderr)
-        return code or EXIT_FAILURE
+        return _unreadable_bag(code)
     if cut_short:
         # the recorder did not finish its bag (stopped or killed): what it wrote is kept
         try:
@@ -565,7 +575,7 @@ def main(argv: list[str] | None = None) -> int:
         timing = run_timing(req.bag)
     except BagError as e:  # the bag is kept; it is what it is
         print(f"hyst_experiment: the bag cannot be summarised: {e}", file=sys.stderr)
-        return code or EXIT_FAILURE
+        return _unreadable_bag(code)
     except KeyError as e:  # e.g. stopped before the first sample: the bag is kept
         print(f"hyst_experiment: the bag {req.bag} has no tracking samples to summarise "
               f"({e.args[0]})", file=sys.stderr)
