@@ -289,3 +289,17 @@ def test_a_graph_study_records_a_bag_per_case_with_the_batch_paths_rows(tmp_path
     batch = parse_study(part, tmp_path / "batch.yaml")
     assert same_rows([{k: v for k, v in row.items() if v is not None}],
                      [run_case(batch.cases[0], batch.metrics)])
+
+
+def test_the_graph_summary_is_read_with_lines_before_and_after_it(tmp_path):
+    import sys
+
+    from hyst_experiments.study.cases import run_graph_command
+    script = ("import json; print('a node line {x}'); "
+              "print(json.dumps({'state': 'finished', 'n': [1, 2]}, indent=2)); "
+              "print('a line after the summary')")
+    code, summary = run_graph_command([sys.executable, "-c", script], tmp_path / "run.log")
+    assert code == 0 and summary == {"state": "finished", "n": [1, 2]}
+    code, summary = run_graph_command([sys.executable, "-c", "print('no summary')"],
+                                      tmp_path / "run.log")
+    assert summary is None

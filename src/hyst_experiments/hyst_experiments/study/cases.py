@@ -38,7 +38,8 @@ def run_graph_command(cmd: list[str], log: Path) -> tuple[int, dict[str, Any] | 
     The three nodes share one process with discovery off, so no other run on
     the machine reaches them (the runner reserves a domain for each run). The
     run's stderr goes to ``log`` (kept: the caller removes it when the run is
-    clean); the summary is None when the run printed none.
+    clean); the summary is None when the run printed none. Lines before and
+    after the summary (a node's) are left out.
     """
     env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
@@ -48,7 +49,7 @@ def run_graph_command(cmd: list[str], log: Path) -> tuple[int, dict[str, Any] | 
     start = proc.stdout.find("{\n")  # the summary, after any line a node printed
     start = start if start >= 0 else proc.stdout.find("{")
     try:
-        summary = json.loads(proc.stdout[start:]) if start >= 0 else None
+        summary = json.JSONDecoder().raw_decode(proc.stdout, start)[0] if start >= 0 else None
     except json.JSONDecodeError:
         summary = None
     return proc.returncode, summary if isinstance(summary, dict) else None
