@@ -214,3 +214,17 @@ def test_a_partial_identification_keeps_the_other_plants_and_says_when():
     assert [r["plants"] for r in again["runs"]] == [["b"], ["a"]]
     text = "\n".join(report._tuning_section({**merged, "plants": {}}))
     assert "(2026-01-01 00:00 UTC, 100 s: `a`; 2026-01-02 00:00 UTC, 10 s: `b`)" in text
+
+
+def test_an_older_summary_without_date_or_time_merges_and_renders_as_unknown():
+    """A summary written before ``date``/``wall_s`` existed: no KeyError, said unknown."""
+    import importlib
+    report = importlib.import_module("hyst_results.compare.report")
+    old = {"plants": {"a": {"x": 1}}}
+    new = {"date": "2026-01-02 00:00 UTC", "wall_s": 10.0, "plants": {"b": {"x": 3}}}
+    merged = tune.merged_summary(old, new)
+    assert merged["runs"][0] == {"date": "unknown", "wall_s": "unknown", "quick": False,
+                                 "plants": ["a"]}
+    text = "\n".join(report._tuning_section({**merged, "plants": {}}))
+    assert "(unknown, time unknown: `a`; 2026-01-02 00:00 UTC, 10 s: `b`)" in text
+    assert "(unknown, time unknown)" in "\n".join(report._tuning_section(old))

@@ -118,12 +118,15 @@ def _tuning_section(summary: dict[str, Any]) -> list[str]:
     if not summary:
         return ["## Identification and tuning", "", "No `hyst_compare --identify` summary "
                 "(`models/compare_identification.json`).", ""]
-    runs = summary.get("runs") or [{"date": summary["date"], "wall_s": summary["wall_s"],
+    runs = summary.get("runs") or [{"date": summary.get("date", "unknown"),
+                                     "wall_s": summary.get("wall_s", "unknown"),
                                      "quick": summary.get("quick", False), "plants": []}]
 
     def run_text(r: dict) -> str:
         plants = (": " + ", ".join(f"`{p}`" for p in r["plants"])) if len(runs) > 1 else ""
-        return (f"{r['date']}, {r['wall_s']:.0f} s"
+        wall = r.get("wall_s", "unknown")
+        return (f"{r.get('date', 'unknown')}, "
+                + (f"{wall:.0f} s" if isinstance(wall, (int, float)) else f"time {wall}")
                 + (", reduced `--quick` settings" if r.get("quick") else "") + plants)
 
     lines = ["## Identification and tuning", "",

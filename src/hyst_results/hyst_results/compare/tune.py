@@ -308,8 +308,9 @@ def identify_all(folder: Path, *, config: Path = SOURCE_CONFIG, models: Path = S
 
 
 def _run_of(summary: dict[str, Any]) -> dict[str, Any]:
-    """The ``runs`` entry of a summary written by one run (its date, time and plants)."""
-    return {"date": summary["date"], "wall_s": summary["wall_s"],
+    """The ``runs`` entry of a summary written by one run (its date, time and plants;
+    ``unknown`` for a date or time an older summary lacks)."""
+    return {"date": summary.get("date", "unknown"), "wall_s": summary.get("wall_s", "unknown"),
             "quick": summary.get("quick", False), "plants": list(summary["plants"])}
 
 
