@@ -196,6 +196,15 @@ def test_the_creep_split_separates_creep_from_the_hysteresis_class():
     assert "the creep factor is the larger one (further from 1) for 1 of them " \
            "(variable phaser)." in text
     assert report._creep_split_section(report.rankings(rows[:2])) == []
+    assert "Left out" not in text
+    failed = [{**r, "status": "failed"} if (r["plant"], r["variant"]) == (pi.name, "RST-LSSVM")
+              else r for r in rows]
+    zero = [{**r, "rmse": 0.0} if (r["plant"], r["variant"]) == (no_creep.name, "RST-LSSVM")
+            else r for r in rows]
+    for changed, why in ((failed, f"1 failed case(s) on `{pi.name}`"),
+                         (zero, f"zero RMSE on `{no_creep.name}`")):
+        text = "\n".join(report._creep_split_section(report.rankings(changed)))
+        assert f"Left out: RST-LSSVM ({why})" in text and "| RST-LSSVM |" not in text
 
 
 def test_a_partial_identification_keeps_the_other_plants_and_says_when():

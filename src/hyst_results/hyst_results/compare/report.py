@@ -283,7 +283,8 @@ def _creep_split_section(ranks: dict[str, list]) -> list[str]:
     :data:`CREEP_SPLIT`: its mean RMSE on each, the creep factor (Preisach
     plus creep over Preisach alone) and the class factor (Preisach alone
     over Prandtl-Ishlinskii); their product is the whole change from the
-    control case to the default truth.
+    control case to the default truth. One left out for a failed case, a
+    zero RMSE or no result on one of them is named in the text, with why.
     """
     with_creep, no_creep, pi = CREEP_SPLIT
     if not all(p in ranks for p in CREEP_SPLIT):
@@ -291,15 +292,26 @@ def _creep_split_section(ranks: dict[str, list]) -> list[str]:
     plants = {p.name: p for p in PLANTS}
     scale, unit = plants[pi].scale, plants[pi].scale_unit
 
-    def rmse(plant: str, variant: str) -> float | None:
+    def rmse(plant: str, variant: str) -> tuple[float | None, str]:
+        """Its mean RMSE on ``plant``, or None and why it is left out."""
         e = next((e for e in ranks[plant] if e["variant"] == variant), None)
-        return e["mean_rmse"] if e is not None and e["failed"] == 0 else None
+        if e is None:  # not run, refused or untuned there
+            return None, f"no result on `{plant}`"
+        if e["failed"]:
+            return None, f"{e['failed']} failed case(s) on `{plant}`"
+        if not e["mean_rmse"] > 0.0:
+            return None, f"zero RMSE on `{plant}`"
+        return e["mean_rmse"], ""
 
-    rows = []
+    rows, dropped = [], []
     for name in MODEL_CLASS:
-        e = [rmse(p, name) for p in CREEP_SPLIT]
-        if all(v is not None and v > 0.0 for v in e):
+        got = [rmse(p, name) for p in CREEP_SPLIT]
+        e = [v for v, _ in got]
+        if all(v is not None for v in e):
             rows.append((name, *e, e[0] / e[1], e[1] / e[2]))
+        elif any(why != f"no result on `{p}`" for (_, why), p in zip(got, CREEP_SPLIT)):
+            # left out for a reason on some plant (one not run on any is not named)
+            dropped.append(f"{name} ({', '.join(why for _, why in got if why)})")
     if not rows:
         return []
     creep = np.array([r[4] for r in rows])
@@ -320,7 +332,8 @@ def _creep_split_section(ranks: dict[str, list]) -> list[str]:
              + (f"{len(creep_first)} of them" if creep_first else "none of them")
              + (f" ({', '.join(creep_first)})" if 0 < len(creep_first) < len(rows) else "")
              + ". A factor below 1: the compensator, identified and tuned on that plant, "
-             "did better there.", "",
+             "did better there."
+             + (f" Left out: {'; '.join(dropped)}." if dropped else ""), "",
              f"| compensator | `{pi}` ({unit}) | `{no_creep}` ({unit}) | `{with_creep}` ({unit}) "
              f"| class factor | creep factor |",
              "| --- | --- | --- | --- | --- | --- |"]
