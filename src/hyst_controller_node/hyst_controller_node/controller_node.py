@@ -114,8 +114,9 @@ class ControllerNode(Node):
         model = CONTROLLERS[self.node_params.controller]
         self.params = declare_parameter_set(self, model.params)
         self.core = model.driver(self.params)
-        # load the core's compiled kernels now, not on the first sample (a wall-clock run
-        # cannot wait for them): one step of a throwaway driver, the core's state untouched
+        # load the kernels of the first step now, not on the first sample (a wall-clock run
+        # cannot wait for them): a single step at t=0 with zero inputs of a throwaway
+        # driver, the core's state untouched
         model.driver(self.params).step(0.0, [0.0] * len(self.core.sensor_channels))
         self._core_step = self.core.step  # sequences of floats out (the codecs take any)
         watch_parameter_set(self, model.params, self._apply_params)
