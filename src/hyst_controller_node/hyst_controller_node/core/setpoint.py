@@ -99,19 +99,18 @@ class SetpointPlan:
     origin_v: tuple[float, ...]
     origin_a: tuple[float, ...]
     jerk: tuple[float, ...]
-    table: np.ndarray = field(default=None, compare=False, repr=False)
+    table: np.ndarray = field(init=False, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         """Build :attr:`table`, the plan as the kernels read it (:data:`PLAN_ROWS`)."""
-        if self.table is None:
-            t = np.full((len(PLAN_ROWS), 9), np.inf)
-            t[PLAN_TIMES, :8] = self.times_s
-            for row, values in ((PLAN_T, self.origin_t), (PLAN_X, self.origin_x),
-                                (PLAN_V, self.origin_v), (PLAN_A, self.origin_a),
-                                (PLAN_J, self.jerk)):
-                t[row] = values
-            t.setflags(write=False)
-            object.__setattr__(self, "table", t)
+        t = np.full((len(PLAN_ROWS), 9), np.inf)
+        t[PLAN_TIMES, :8] = self.times_s
+        for row, values in ((PLAN_T, self.origin_t), (PLAN_X, self.origin_x),
+                            (PLAN_V, self.origin_v), (PLAN_A, self.origin_a),
+                            (PLAN_J, self.jerk)):
+            t[row] = values
+        t.setflags(write=False)
+        object.__setattr__(self, "table", t)
 
 
 #: Rows of :attr:`SetpointPlan.table`: the eight boundaries (a ninth column of
