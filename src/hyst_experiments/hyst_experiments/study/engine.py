@@ -51,7 +51,8 @@ def scheduler_address(scheduler: str | None) -> str | None:
 #: book-keeping takes CPU time the cases lose on a busy machine
 #: (``hyst_benchmark_study`` measures the overhead, docs/PERFORMANCE.md). The
 #: profiler and the system monitor only feed the diagnostics page; the memory
-#: limit is still enforced, checked every second.
+#: limit is still enforced, checked every second: a worker may overshoot its
+#: memory limit for up to 1 s before its nanny acts.
 LOCAL_CLUSTER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
