@@ -23,11 +23,10 @@ test: setup
 test-all: setup
 	@$(ENV) python -m pytest tests $(PYTEST_ARGS)
 
-# Every benchmark side by side in one run; writes docs/PERFORMANCE.md. It takes
-# about 30 min on 2 idle cores: the study engine's row runs the full LATM matrix
-# (516 cases) directly and on Dask, about 17 min, the other sections about 13 min
-# (792 s at load 6-12); much longer on a loaded machine. BENCH_ARGS=--quick for a
-# short smoke run (the quick matrix).
+# Every benchmark side by side in one run; writes docs/PERFORMANCE.md. The study
+# engine's row runs the full LATM matrix twice (directly and on Dask); see the
+# header of docs/PERFORMANCE.md for the last run's duration. BENCH_ARGS=--quick
+# for a short smoke run (the quick matrix).
 BENCH_ARGS ?=
 bench: setup
 	@$(ENV) HYST_BENCHMARK_COMMAND="make bench $(BENCH_ARGS)" hyst_benchmark $(BENCH_ARGS)
