@@ -302,7 +302,8 @@ def overhead_row(study: str, cases: int, processes: int, direct: PathTimes, engi
             f"{100 * statistics.fmean(ratios):+.1f} %, standard deviation {100 * spread:.1f} %); "
             f"CPU: direct {direct.cpu:.1f} s, engine {engine.cpu:.1f} s "
             f"({100 * cpu_overhead:+.1f} %; each path's own processes and this one, the "
-            f"other path's idle processes running meanwhile); rows {'identical' if same else 'DIFFERENT'}; "
+            f"other path's idle processes running meanwhile); "
+            f"rows {'identical' if same else 'DIFFERENT'}; "
             f"load average {load[0]:.1f} -> {load[1]:.1f}")
     return {"figure": "study engine overhead on the LATM matrix (Dask against direct calls)",
             "value": round(100 * overhead, 1), "unit": "%",
