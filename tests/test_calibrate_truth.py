@@ -1,8 +1,9 @@
 """``hyst_calibrate_truth``: the LATM's Preisach truth keeps the JA truth's loop sizes.
 
 The committed defaults of :class:`LatmPreisachParams` are the calibration's
-printed fit: on the cores alone their loop heights and widths stay within
-the issue's 10 % of the JA truth's at the fit's amplitudes (the full check
+printed fit: on the cores alone, at the amplitudes the characterisation's
+loops leave behind the backlash, their loop heights and widths stay within
+the issue's 10 % of the JA truth's, less the sensors' quantisation (the full check
 through the characterisation runs is the command's, recorded in
 ``docs/models/latm_preisach.md``); bad arguments exit with 2.
 """
@@ -13,8 +14,8 @@ import subprocess
 
 import numpy as np
 
-from hyst_identification.calibrate_truth import (FIT_AMPLITUDES_A, TOLERANCE, core_loops,
-                                                 ja_targets)
+from hyst_identification.calibrate_truth import (budgets, characterisation_loops, ja_targets,
+                                                 measured_loops)
 from hyst_plant_node.core.hysteresis.jiles_atherton import JilesAthertonParams
 from hyst_plant_node.core.hysteresis.preisach import preisach_sequence
 from hyst_plant_node.core.latm import LatmPlantParams, LatmPreisachParams
@@ -23,15 +24,18 @@ from hyst_plant_node.core.latm import LatmPlantParams, LatmPreisachParams
 def test_the_default_preisach_truth_has_the_ja_truths_loops_within_10_percent():
     assert LatmPlantParams().hysteresis.model == "preisach"
     p = LatmPreisachParams()
-    h_ja, w_ja = ja_targets(JilesAthertonParams())
-    h, w = core_loops(lambda i: preisach_sequence(i, p))
-    assert len(h) == len(FIT_AMPLITUDES_A)
-    assert np.max(np.abs(h / h_ja - 1.0)) <= TOLERANCE
-    assert np.max(np.abs(w / w_ja - 1.0)) <= TOLERANCE
+    loops = characterisation_loops()
+    assert len(loops) == 55  # 11 dispersions, 5 levels each
+    h_ja, w_ja = ja_targets(JilesAthertonParams(), loops)
+    b_h, b_w = budgets(h_ja, w_ja)
+    h, w = measured_loops(lambda i: preisach_sequence(i, p), loops)
+    assert np.all(np.abs(h / h_ja - 1.0) <= b_h)
+    assert np.all(np.abs(w / w_ja - 1.0) <= b_w)
     # ... and the check can fail: the Preisach truth with a third less coercivity does
-    h_soft, w_soft = core_loops(lambda i: preisach_sequence(
-        i, LatmPreisachParams(**{**_values(p), "coercive_median": p.coercive_median / 1.5})))
-    assert np.max(np.abs(w_soft / w_ja - 1.0)) > TOLERANCE
+    h_soft, w_soft = measured_loops(lambda i: preisach_sequence(
+        i, LatmPreisachParams(**{**_values(p), "coercive_median": p.coercive_median / 1.5})),
+        loops)
+    assert np.any(np.abs(w_soft / w_ja - 1.0) > b_w)
 
 
 def _values(p: LatmPreisachParams) -> dict:

@@ -9,25 +9,28 @@ chosen by looking at a compensator's result.
 
 Fit (``--fit``, the default)
     The cores alone (motor current in, ``theta_eq`` out, from the
-    demagnetised state): for :data:`FIT_AMPLITUDES_A` (geometric, 8 mA to
-    0.5 A: the loops the characterisation's amplitudes leave behind the
-    backlash, ``A - w/2``, over 0-50 mA) a sine of two periods, the last
-    period's height (peak to peak) and width (the current between the
-    rising and the falling branch at ``theta_eq = 0``). The model is the
-    moving Preisach model with a Lorentzian interaction density (the
-    classical model with either density stays above 7 % RMS error, 15 % at
-    worst, on these loops; the mean field lets the loop widths grow with the
-    amplitude as steeply as the JA truth's). Its seven parameters (the
-    density, the reversible part and the mean field, :data:`FITTED`)
-    minimise the sum of the sixth powers of the relative height and width
-    errors against the JA core (a smooth stand-in for the largest error:
-    ``scipy``'s ``least_squares`` on their cubes; logarithmic parameters,
-    the mean field as a fraction of its well-posedness bound; from the
-    fixed :data:`START`). The
-    backlash (the dispersion), the amplifier and the rotor are the plant's,
-    the same for both truths: a backlash of width ``w`` before the core
-    shrinks the core's amplitude by ``w/2`` and widens the measured loop by
-    ``w``.
+    demagnetised state) at the loops the characterisation measures: for
+    each dispersion ``w`` of the check and each of its staggered amplitudes
+    ``A`` (:func:`characterisation_loops`, the same levels the check runs)
+    a sine of amplitude ``A - w/2`` (a backlash of width ``w`` before the
+    core shrinks the core's amplitude by ``w/2`` and widens the measured
+    loop by ``w``) of two periods, the last period's height (peak to peak)
+    and width (the current between the rising and the falling branch at
+    ``theta_eq = 0``, plus ``w``: the loop as the characterisation sees
+    it). The backlash, the amplifier and the rotor are the plant's, the
+    same for both truths. Each relative error is divided by what is left of
+    the tolerance after the sensors' quantisation (one encoder count of
+    the JA loop's height, one clamp step of its width; :func:`budgets`): the
+    small loops of the large dispersions are only a dozen counts high (at
+    45 mA, 0.034 A: 14 counts, a count is 7 % of it), so a fit that leaves
+    them 8 % low fails the check by a count. The model is the moving
+    Preisach model with a Lorentzian interaction density; its seven
+    parameters (the density, the reversible part and the mean field,
+    :data:`FITTED`) minimise the sum of the sixth powers of the scaled
+    errors (a smooth stand-in for the largest: ``scipy``'s
+    ``least_squares`` on their cubes; logarithmic parameters, the mean
+    field as a fraction of its well-posedness bound; from the fixed
+    :data:`START`). Only characterisation loops enter, of the JA truth.
 Check (``--check``, the default)
     The characterisation itself through the batch path (the scenario
     ``latm_characterise`` with the staggered amplitudes of
@@ -45,6 +48,7 @@ Markdown). Exit code 0 when every loop is within ``--tolerance`` (10 %),
 from __future__ import annotations
 
 import argparse
+import ast
 import math
 import sys
 import time
@@ -58,10 +62,10 @@ from hyst_common.params import ParameterError, flatten
 from hyst_experiments.study.engine import add_scheduler_argument, run_tasks
 from hyst_plant_node.core.hysteresis.jiles_atherton import JilesAthertonParams, ja_sequence
 from hyst_plant_node.core.hysteresis.preisach import preisach_sequence
-from hyst_plant_node.core.latm import LatmEncoderParams, LatmPreisachParams
+from hyst_plant_node.core.latm import CurrentClampParams, LatmEncoderParams, LatmPreisachParams
 
-#: Core amplitudes of the fit, A: geometric from 8 mA to the maximum current.
-FIT_AMPLITUDES_A = tuple(float(a) for a in np.geomspace(0.008, 0.5, 24))
+#: Dispersions of the fit and the check, mA (the characterisation's).
+DISPERSIONS_MA = tuple(float(d) for d in range(0, 55, 5))
 #: Samples per sine period of the core-level loops.
 SAMPLES_PER_PERIOD = 1000
 #: The fitted parameters of :class:`LatmPreisachParams`, in the order of the fit vector.
@@ -69,16 +73,16 @@ FITTED = ("saturation_output", "coercive_median", "coercive_log_sigma", "interac
           "reversible_gain", "reversible_field", "mean_field")
 #: Interaction-field density of the fit.
 DENSITY = "lorentzian"
-#: Start of the fit: the least-squares optimum of an earlier round from a loop of the
-#: JA truth's size (``mean_field`` as the fraction of its bound).
-START = (0.56, 0.015, 1.2, 0.5, 0.007, 0.014, 0.62)
+#: Start of the fit: the optimum of an earlier round of this fit, started from the
+#: calibration on the core amplitudes 8-500 mA (``mean_field`` as the fraction of its bound).
+START = (0.4093, 0.02627, 0.7016, 0.1496, 0.01365, 0.02138, 0.168)
 #: Largest fraction of the mean field's well-posedness bound the fit may use.
 KAPPA_MAX = 0.95
 #: Default tolerance of the check (the issue's 10 %).
 TOLERANCE = 0.10
 
 
-def core_loops(theta_of, amplitudes_a: tuple[float, ...] = FIT_AMPLITUDES_A,
+def core_loops(theta_of, amplitudes_a: tuple[float, ...],
                per: int = SAMPLES_PER_PERIOD) -> tuple[np.ndarray, np.ndarray]:
     """Height and width of a core's loop at each amplitude (last of two sine periods).
 
@@ -116,9 +120,60 @@ def core_loops(theta_of, amplitudes_a: tuple[float, ...] = FIT_AMPLITUDES_A,
     return np.array(heights), np.array(widths)
 
 
-def ja_targets(ja: JilesAthertonParams) -> tuple[np.ndarray, np.ndarray]:
-    """The JA core's loops at :data:`FIT_AMPLITUDES_A`."""
-    return core_loops(lambda i: ja_sequence(i, ja)[0])
+def characterisation_loops(dispersions_ma: tuple[float, ...] = DISPERSIONS_MA
+                           ) -> list[tuple[float, float]]:
+    """``(dispersion A, amplitude A)`` of every loop the characterisation measures.
+
+    The staggered amplitudes of ``hyst_characterise`` (they depend on a
+    dispersion's place in the list), the same levels :func:`check` runs.
+    """
+    levels = _levels(dispersions_ma)
+    return [(1e-3 * d, float(a)) for d in dispersions_ma
+            for a in ast.literal_eval(levels[d][0].split("=", 1)[1])]
+
+
+def _levels(dispersions_ma) -> dict[float, list[str]]:
+    from hyst_identification.characterise import amplitude_overrides
+
+    return amplitude_overrides(list(dispersions_ma), [], "staggered", 0.03, 0.4)
+
+
+def measured_loops(theta_of, loops: list[tuple[float, float]]) -> tuple[np.ndarray, np.ndarray]:
+    """A core's loops as the characterisation sees them behind the backlash.
+
+    Parameters
+    ----------
+    theta_of : callable
+        As in :func:`core_loops`.
+    loops : list of (float, float)
+        ``(dispersion A, amplitude A)`` (:func:`characterisation_loops`).
+
+    Returns
+    -------
+    heights, widths : numpy.ndarray
+        The core's loop at the amplitude ``A - w/2``: its height (rad) and
+        its width plus the backlash ``w`` (A).
+    """
+    w = np.array([d for d, _ in loops])
+    h, width = core_loops(theta_of, tuple(a - d / 2.0 for d, a in loops))
+    return h, width + w
+
+
+def budgets(h_ja: np.ndarray, w_ja: np.ndarray, tolerance: float = TOLERANCE
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """What the tolerance leaves for the model after the sensors' quantisation.
+
+    ``tolerance`` less one encoder count relative to the JA loop's height,
+    and less one current-clamp step relative to its width.
+    """
+    count = 2.0 * math.pi / LatmEncoderParams().counts_per_rev
+    return tolerance - count / h_ja, tolerance - CurrentClampParams().resolution_a / w_ja
+
+
+def ja_targets(ja: JilesAthertonParams, loops: list[tuple[float, float]]
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """The JA core's loops as measured (:func:`measured_loops`)."""
+    return measured_loops(lambda i: ja_sequence(i, ja)[0], loops)
 
 
 def preisach_of(x: np.ndarray, digits: int = 12) -> LatmPreisachParams:
@@ -146,35 +201,44 @@ def fit_vector(start: tuple[float, ...]) -> np.ndarray:
     return np.concatenate([np.log(start[:6]), [math.log(fraction / (1.0 - fraction))]])
 
 
-def fit(ja: JilesAthertonParams) -> dict:
-    """Least-squares fit of the Preisach core to the JA core's loop heights and widths.
+def fit(ja: JilesAthertonParams, dispersions_ma: tuple[float, ...] = DISPERSIONS_MA) -> dict:
+    """Least-squares fit of the Preisach core to the JA truth's characterisation loops.
 
     Returns
     -------
     dict
-        ``params`` (:class:`LatmPreisachParams`), ``targets`` and ``fitted``
-        (heights and widths of both), ``cost`` (RMS relative error), ``worst``
-        (largest relative error),
-        ``evaluations``, ``seconds``.
+        ``params`` (:class:`LatmPreisachParams`), ``loops``
+        (:func:`characterisation_loops`), ``targets`` and ``fitted`` (heights
+        and widths of both), ``budgets`` (:func:`budgets`), ``cost`` (RMS
+        relative error), ``worst`` (largest relative error), ``worst_scaled``
+        (largest error over its budget), ``evaluations``, ``seconds``.
     """
     t0 = time.monotonic()
-    h_ja, w_ja = ja_targets(ja)
+    loops = characterisation_loops(dispersions_ma)
+    h_ja, w_ja = ja_targets(ja, loops)
+    b_h, b_w = budgets(h_ja, w_ja)
+
+    def relative(p: LatmPreisachParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        h, w = measured_loops(lambda i: preisach_sequence(i, p), loops)
+        return h, w, np.concatenate([(h - h_ja) / h_ja, (w - w_ja) / w_ja])
+
+    scale = np.concatenate([b_h, b_w])
 
     def residual(x: np.ndarray) -> np.ndarray:
         try:
             p = preisach_of(x)
         except ParameterError:
             return np.full(2 * len(h_ja), 1e3)
-        h, w = core_loops(lambda i: preisach_sequence(i, p))
-        return np.concatenate([(h - h_ja) / h_ja, (w - w_ja) / w_ja]) ** 3
+        return (relative(p)[2] / scale) ** 3
 
     result = least_squares(residual, fit_vector(START), diff_step=1e-4, max_nfev=200)
     # the printed (rounded) parameters are the truth: evaluate those
     p = preisach_of(result.x, digits=4)
-    h, w = core_loops(lambda i: preisach_sequence(i, p))
-    rel = np.concatenate([(h - h_ja) / h_ja, (w - w_ja) / w_ja])
-    return {"params": p, "targets": (h_ja, w_ja), "fitted": (h, w),
+    h, w, rel = relative(p)
+    return {"params": p, "loops": loops, "targets": (h_ja, w_ja), "fitted": (h, w),
+            "budgets": (b_h, b_w),
             "cost": float(np.sqrt(np.mean(rel ** 2))), "worst": float(np.max(np.abs(rel))),
+            "worst_scaled": float(np.max(np.abs(rel / scale))),
             "evaluations": int(result.nfev),
             "seconds": time.monotonic() - t0}
 
@@ -207,9 +271,7 @@ def check(p: LatmPreisachParams, dispersions_ma: list[float], *, scheduler: str 
         One per dispersion and amplitude: ``dispersion_ma``, ``amplitude_a``,
         the JA and Preisach ``height_rad`` and ``width_a``.
     """
-    from hyst_identification.characterise import amplitude_overrides
-
-    levels = amplitude_overrides(dispersions_ma, [], "staggered", 0.03, 0.4)
+    levels = _levels(dispersions_ma)
     truths = {"ja": ["hyst_plant.hysteresis.model=ja"], "preisach": preisach_overrides(p)}
     work = [(d, truths[t] + levels[d]) for t in truths for d in dispersions_ma]
     done = run_tasks(_characterise, work, label="hyst_calibrate_truth", unit="run",
@@ -247,25 +309,33 @@ def report(result: dict | None, rows: list[dict] | None, command: str,
         p = result["params"]
         h_ja, w_ja = result["targets"]
         h, w = result["fitted"]
-        lines += ["## Fit on the cores", "",
-                  f"{len(FIT_AMPLITUDES_A)} core amplitudes 8-500 mA, two sine periods of "
-                  f"{SAMPLES_PER_PERIOD} samples each, the last period's height and width; "
-                  f"{p.interaction_density} interaction density, moving model; "
-                  f"`least_squares` on the cubes of the relative errors (the sum of their "
-                  f"sixth powers): {result['evaluations']} "
-                  f"evaluations, {result['seconds']:.0f} s, RMS relative error "
-                  f"**{100 * result['cost']:.2f} %**, largest "
-                  f"**{100 * result['worst']:.2f} %**.", "",
+        b_h, b_w = result["budgets"]
+        loops = result["loops"]
+        lines += ["## Fit on the cores at the characterisation's loops", "",
+                  f"{len(loops)} loops (every dispersion and staggered amplitude of the "
+                  f"check below), each the core alone at the amplitude the backlash leaves "
+                  f"(amplitude less half the dispersion), two sine periods of "
+                  f"{SAMPLES_PER_PERIOD} samples, the last period's height and width (plus "
+                  f"the dispersion); {p.interaction_density} interaction density, moving "
+                  f"model; `least_squares` on the cubes of the relative errors, each over its "
+                  f"budget (the {100 * TOLERANCE:g} % less one encoder count of the JA "
+                  f"height, less one clamp step of the JA width; the sum of their sixth "
+                  f"powers): {result['evaluations']} evaluations, {result['seconds']:.0f} s, "
+                  f"RMS relative error **{100 * result['cost']:.2f} %**, largest "
+                  f"**{100 * result['worst']:.2f} %**, largest error over its budget "
+                  f"**{result['worst_scaled']:.2f}**.", "",
                   "| parameter | value |", "| --- | --- |"]
         lines += [f"| interaction_density | {p.interaction_density} |"]
         lines += [f"| {name} | {getattr(p, name):.4g} |" for name in FITTED]
-        lines += ["", "| amplitude [mA] | JA height [deg] | Preisach height [deg] | "
-                  "diff [%] | JA width [mA] | Preisach width [mA] | diff [%] |",
-                  "| --- | --- | --- | --- | --- | --- | --- |"]
-        for a, hj, hp, wj, wp in zip(FIT_AMPLITUDES_A, h_ja, h, w_ja, w):
-            lines.append(f"| {1e3 * a:.1f} | {math.degrees(hj):.3f} | {math.degrees(hp):.3f} | "
-                         f"{100 * _rel(hj, hp):+.1f} | {1e3 * wj:.2f} | {1e3 * wp:.2f} | "
-                         f"{100 * _rel(wj, wp):+.1f} |")
+        lines += ["", "| dispersion [mA] | amplitude [A] | core amplitude [mA] | "
+                  "JA height [deg] | Preisach height [deg] | diff [%] | budget [%] | "
+                  "JA width [mA] | Preisach width [mA] | diff [%] |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+        for (d, a), hj, hp, bh, wj, wp in zip(loops, h_ja, h, b_h, w_ja, w):
+            lines.append(f"| {1e3 * d:g} | {a:g} | {1e3 * (a - d / 2):.1f} | "
+                         f"{math.degrees(hj):.3f} | {math.degrees(hp):.3f} | "
+                         f"{100 * _rel(hj, hp):+.1f} | {100 * bh:.1f} | {1e3 * wj:.2f} | "
+                         f"{1e3 * wp:.2f} | {100 * _rel(wj, wp):+.1f} |")
         lines.append("")
     if rows is not None:
         lines += ["## Check: the characterisation through the batch path", "",
@@ -310,8 +380,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "or --set)")
     p.add_argument("--no-check", action="store_true", help="fit only, no characterisation runs")
     p.add_argument("--dispersions-ma", type=float, nargs="+",
-                   default=[float(d) for d in range(0, 55, 5)],
-                   help="dispersions of the check, mA (default 0 5 ... 50)")
+                   default=list(DISPERSIONS_MA),
+                   help="dispersions of the fit and the check, mA (default 0 5 ... 50)")
     add_scheduler_argument(p)
     p.add_argument("--tolerance", type=float, default=TOLERANCE,
                    help="largest relative loop difference accepted (default 0.1)")
@@ -335,7 +405,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hyst_calibrate_truth: --out: folder {args.out.parent} does not exist",
               file=sys.stderr)
         return 2
-    result = None if args.no_fit else fit(JilesAthertonParams())
+    result = None if args.no_fit else fit(JilesAthertonParams(), tuple(args.dispersions_ma))
     p = result["params"] if result else LatmPreisachParams()
     try:
         rows = None if args.no_check else check(p, args.dispersions_ma,

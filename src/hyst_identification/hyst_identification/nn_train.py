@@ -32,7 +32,12 @@ go into the model file). Adam, mean squared error of the normalised
 current, batch 4096, at most ``max_epochs`` epochs, early stopping: the
 weights of the epoch with the lowest validation loss are kept and training
 stops after ``patience`` epochs without improvement. Seeded (torch and the
-split); two threads.
+split); one torch thread by default: the network is small (5-128-1, batches
+of 4096), so two OpenMP threads gain little even on an idle machine and,
+on the 2 shared cores, spin-wait for each other at every one of the
+thousands of small operations per epoch (6-7 times slower per epoch than
+one thread at a load of 3; see ``docs/results/latm.md`` for the timing of
+the committed training).
 """
 
 from __future__ import annotations
@@ -155,7 +160,7 @@ def torch_predict(net, model: NnInverseModel, x: np.ndarray) -> np.ndarray:
 
 def train_nn_inverse(x: np.ndarray, y: np.ndarray, *, hidden: int = 128, seed: int = 0,
                      max_epochs: int = 60, patience: int = 6, batch: int = 4096,
-                     lr: float = 2e-3, block: int = 2500, threads: int = 2,
+                     lr: float = 2e-3, block: int = 2500, threads: int = 1,
                      verbose: bool = True) -> NnTraining:
     """Train the NN inverse on inputs ``x`` (N, 5) and currents ``y`` (N,).
 
@@ -177,7 +182,7 @@ def train_nn_inverse(x: np.ndarray, y: np.ndarray, *, hidden: int = 128, seed: i
     block : int
         Split block length, samples.
     threads : int
-        torch CPU threads.
+        torch intra-op CPU threads (default 1: see the module docstring).
     verbose : bool
         Progress bar on stderr.
     """

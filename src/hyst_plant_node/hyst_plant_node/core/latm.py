@@ -25,7 +25,7 @@ Core hysteresis (``hysteresis.model``)
     is built from it. Its defaults are calibrated to the JA truth's
     characterisation loops (heights and widths at the stepped amplitudes
     over 0-50 mA of dispersion) by ``hyst_calibrate_truth``, which prints
-    the fit and the check (54 of the 55 loops within 10 %); see
+    the fit and the check (all 55 loops within 10 %); see
     :class:`LatmPreisachParams`.
 
     ``ja`` (the control case, where the JA-inverse compensator meets its own
@@ -196,26 +196,27 @@ class LatmPreisachParams(PreisachParams):
     JA truth's characterisation loops (``docs/models/latm_preisach.md``
     holds its output and the check over the 11 dispersions); rate
     independent (no eddy term: the rotor is the plant's only dynamics, as
-    with the JA truth). The fit chose the moving model (mean field) with a
-    Lorentzian interaction density: the classical model stayed above 7 % RMS
-    error on the JA truth's loops (15 % at worst) with either density.
+    with the JA truth). The moving model (mean field) with a Lorentzian
+    interaction density, fitted at the loops the characterisation measures
+    (the core amplitudes the backlash leaves, the widths with the backlash),
+    each error over what the 10 % leave after one encoder count.
     """
 
-    saturation_output: float = param(0.574, "theta_eq of the hysteretic part at saturation",
+    saturation_output: float = param(0.4093, "theta_eq of the hysteretic part at saturation",
                                      "rad", 0.0, 10.0)
-    coercive_median: float = param(0.01407, "median coercive current of the lognormal density",
+    coercive_median: float = param(0.02627, "median coercive current of the lognormal density",
                                    "A", 1e-6, 10.0)
-    coercive_log_sigma: float = param(1.318, "standard deviation of ln(coercive current)", "",
+    coercive_log_sigma: float = param(0.7016, "standard deviation of ln(coercive current)", "",
                                       0.01, 3.0)
     interaction_density: str = param(LORENTZIAN, "shape of the interaction-current "
                                      "density", choices=(GAUSSIAN, LORENTZIAN))
-    interaction_sigma: float = param(0.6522, "half width of the interaction currents",
+    interaction_sigma: float = param(0.1496, "half width of the interaction currents",
                                      "A", 1e-6, 10.0)
-    reversible_gain: float = param(0.00659, "gain of the reversible part c tanh(i / i_s)",
+    reversible_gain: float = param(0.01365, "gain of the reversible part c tanh(i / i_s)",
                                    "rad", 0.0, 10.0)
-    reversible_field: float = param(0.01371, "current scale i_s of the reversible part", "A",
+    reversible_field: float = param(0.02138, "current scale i_s of the reversible part", "A",
                                     1e-6, 100.0)
-    mean_field: float = param(0.7773, "moving-model coefficient a: v = i + a P", "A", -10.0,
+    mean_field: float = param(0.03948, "moving-model coefficient a: v = i + a P", "A", -10.0,
                               10.0)
     eddy_coefficient: float = param(0.0, "eddy-current coefficient b: v = i + a P - b dP/dt",
                                     "A s", 0.0, 1.0)
