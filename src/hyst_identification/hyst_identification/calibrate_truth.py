@@ -60,6 +60,7 @@ from scipy.optimize import least_squares
 from hyst_common.console import console_main
 from hyst_common.params import ParameterError, flatten
 from hyst_experiments.study.engine import add_scheduler_argument, run_tasks
+from hyst_identification.characterise import amplitude_overrides
 from hyst_plant_node.core.hysteresis.jiles_atherton import JilesAthertonParams, ja_sequence
 from hyst_plant_node.core.hysteresis.preisach import preisach_sequence
 from hyst_plant_node.core.latm import CurrentClampParams, LatmEncoderParams, LatmPreisachParams
@@ -133,8 +134,7 @@ def characterisation_loops(dispersions_ma: tuple[float, ...] = DISPERSIONS_MA
 
 
 def _levels(dispersions_ma) -> dict[float, list[str]]:
-    from hyst_identification.characterise import amplitude_overrides
-
+    """The staggered amplitude override of each dispersion (``hyst_characterise``'s)."""
     return amplitude_overrides(list(dispersions_ma), [], "staggered", 0.03, 0.4)
 
 
