@@ -188,10 +188,10 @@ class LatmSensorParams:
     current_clamp: CurrentClampParams = group(CurrentClampParams)
 
 
-@preisach_preset(input_unit="A", output_unit="rad", saturation_output=0.574,
-                 coercive_median=0.01407, coercive_log_sigma=1.318,
-                 interaction_density=LORENTZIAN, interaction_sigma=0.6522,
-                 reversible_gain=0.00659, reversible_field=0.01371, mean_field=0.7773,
+@preisach_preset(input_unit="A", output_unit="rad", saturation_output=0.4093,
+                 coercive_median=0.02627, coercive_log_sigma=0.7016,
+                 interaction_density=LORENTZIAN, interaction_sigma=0.1496,
+                 reversible_gain=0.01365, reversible_field=0.02138, mean_field=0.03948,
                  eddy_coefficient=0.0,
                  limits={"saturation_output": (0.0, 10.0), "coercive_median": (1e-6, 10.0),
                          "interaction_sigma": (1e-6, 10.0), "reversible_gain": (0.0, 10.0),
@@ -204,10 +204,11 @@ class LatmPreisachParams(PreisachParams):
     JA truth's characterisation loops (``docs/models/latm_preisach.md``
     holds its output and the check over the 11 dispersions); rate
     independent (no eddy term: the rotor is the plant's only dynamics, as
-    with the JA truth). The fit chose the moving model (mean field) with a
-    Lorentzian interaction density: the classical model stayed above 7 % RMS
-    error on the JA truth's loops (15 % at worst) with either density. The
-    ranges are the LATM's own (amperes and radians of this motor).
+    with the JA truth). The moving model (mean field) with a Lorentzian
+    interaction density, fitted at the loops the characterisation measures
+    (the core amplitudes the backlash leaves, the widths with the backlash),
+    each error over what the 10 % leave after one encoder count. The ranges
+    are the LATM's own (amperes and radians of this motor).
     """
 
 
