@@ -33,11 +33,10 @@ current, batch 4096, at most ``max_epochs`` epochs, early stopping: the
 weights of the epoch with the lowest validation loss are kept and training
 stops after ``patience`` epochs without improvement. Seeded (torch and the
 split); one torch thread by default: the network is small (5-128-1, batches
-of 4096), so two OpenMP threads gain little even on an idle machine and,
-on the 2 shared cores, spin-wait for each other at every one of the
-thousands of small operations per epoch (6-7 times slower per epoch than
-one thread at a load of 3; see ``docs/results/latm.md`` for the timing of
-the committed training).
+of 4096), and with two intra-op (OpenMP) threads on the 2 cores the machine
+shares, each of the thousands of small operations per epoch waits for the
+slower thread (on a loaded machine several times slower per epoch than one
+thread).
 """
 
 from __future__ import annotations
