@@ -59,17 +59,69 @@ TRUTH_MODEL_FILES = {"preisach": (JA_FILE, NN_FILE),
                      "ja": ("latm_ja_inverse_ja_truth.npz", "latm_nn_inverse_ja_truth.npz")}
 
 
-def _fit_errors(models: Path, truth: str) -> tuple[float, float]:
-    """The JA inverse's PSO loss and the NN's test error of a truth's model files, A."""
-    out = []
-    for name, key in zip(TRUTH_MODEL_FILES[truth], ("loss_rms_a", "test_rms_a")):
+def _fit_errors(models: Path, truth: str) -> dict:
+    """A truth's identification errors from its model files (nan where absent).
+
+    Returns
+    -------
+    dict
+        ``ja_loss_a`` (the JA inverse's PSO training loss, RMS current
+        error, A), ``ja_fit_ma`` and ``ja_decimate`` (the run it was fitted
+        on and the sample step), ``nn_test_a`` (the NN's RMS current error
+        on its test split, A) and ``nn_runs`` (the characterisation runs it
+        was trained and tested on).
+    """
+    def load(name: str) -> dict:
         path = models / name
-        if path.exists():
-            with np.load(path) as f:
-                out.append(float(f[key]) if key in f.files else math.nan)
-        else:
-            out.append(math.nan)
-    return out[0], out[1]
+        if not path.exists():
+            return {}
+        with np.load(path) as f:
+            return {k: float(f[k]) for k in f.files
+                    if f[k].ndim == 0 and f[k].dtype.kind in "fiub"}
+
+    ja, nn = (load(name) for name in TRUTH_MODEL_FILES[truth])
+    return {"ja_loss_a": ja.get("loss_rms_a", math.nan),
+            "ja_fit_ma": 1e3 * ja.get("fit_dispersion_a", math.nan),
+            "ja_decimate": ja.get("fit_decimate", math.nan),
+            "nn_test_a": nn.get("test_rms_a", math.nan),
+            "nn_runs": nn.get("runs", math.nan)}
+
+
+def _error_cell(e: dict) -> str:
+    """The identification errors of a truth, each measure named."""
+    return (f"JA: PSO training loss {1e3 * e['ja_loss_a']:.2f} on the {e['ja_fit_ma']:g} mA run "
+            f"(every {e['ja_decimate']:g}th sample) / NN: test-split error "
+            f"{1e3 * e['nn_test_a']:.2f} over {e['nn_runs']:g} runs")
+
+
+def cross_ratios(cases: list[dict]) -> dict[str, float]:
+    """NN/JA sine error ratio of each truth, mean over its (dispersion, frequency) pairs.
+
+    Matrix cases only (no held-out plant); a truth without both
+    compensators' sines is left out.
+    """
+    errors: dict = {}
+    for c in cases:
+        if c["test"] == "sine" and not c["held_out"]:
+            errors.setdefault((c.get("truth", TRUTHS[0]), c["feedforward"]), {})[
+                (c["dispersion_ma"], c["frequency_hz"])] = c["tracking_error_rad"]
+    out = {}
+    for t in TRUTHS:
+        ja, nn = errors.get((t, "ja"), {}), errors.get((t, "nn"), {})
+        common = sorted(set(ja) & set(nn))
+        if common:
+            out[t] = float(np.mean([nn[k] / ja[k] for k in common]))
+    return out
+
+
+def _mean_sine_errors(cases: list[dict]) -> dict[tuple[str, str], float]:
+    """Mean sine tracking error (rad) of each (truth, compensator) over the matrix."""
+    sines: dict = {}
+    for c in cases:
+        if c["test"] == "sine" and not c["held_out"]:
+            sines.setdefault((c.get("truth", TRUTHS[0]), c["feedforward"]), []).append(
+                c["tracking_error_rad"])
+    return {k: float(np.mean(v)) for k, v in sines.items()}
 
 
 def cross_class_table(cases: list[dict], models: Path | None = None) -> list[str]:
@@ -79,8 +131,8 @@ def cross_class_table(cases: list[dict], models: Path | None = None) -> list[str
     mean absolute tracking error, its ratio to the PI alone on that truth,
     and the unstable runs; ``(own class)`` marks a compensator built from
     the truth's model class. With ``models``, a row of each truth's
-    identification errors (the JA inverse's PSO loss on the 25 mA run, the
-    NN's test error) from its model files.
+    identification errors (the JA inverse's PSO training loss on the run it was
+    fitted on, the NN's test-split error) from its model files.
     """
     sines = {}
     for c in cases:
@@ -99,7 +151,7 @@ def cross_class_table(cases: list[dict], models: Path | None = None) -> list[str
              "on itself.", "",
              "| compensator | " + " | ".join(TRUTH_NAMES.get(t, t) for t in truths) + " |",
              "| --- |" + " --- |" * len(truths)]
-    mean = {k: float(np.mean([c["tracking_error_rad"] for c in v])) for k, v in sines.items()}
+    mean = _mean_sine_errors(cases)
     for ff in CROSS_FEEDFORWARDS:
         cells = []
         for t in truths:
@@ -113,20 +165,13 @@ def cross_class_table(cases: list[dict], models: Path | None = None) -> list[str
                          f"x{mean[(t, ff)] / base:.2f} of PI, {bad} unstable "
                          f"({len(sines[(t, ff)])} runs){own}")
         lines.append(f"| {COMPENSATOR_NAMES.get(ff, ff)} | " + " | ".join(cells) + " |")
-    ratio_cells = []
-    for t in truths:
-        ja = {(c["dispersion_ma"], c["frequency_hz"]): c["tracking_error_rad"]
-              for c in sines.get((t, "ja"), [])}
-        nn = {(c["dispersion_ma"], c["frequency_hz"]): c["tracking_error_rad"]
-              for c in sines.get((t, "nn"), [])}
-        common = sorted(set(ja) & set(nn))
-        ratio_cells.append(f"{np.mean([nn[k] / ja[k] for k in common]):.3f}" if common
-                           else "n/a")
-    lines += ["| NN / JA error ratio, mean over the pairs | " + " | ".join(ratio_cells) + " |"]
+    ratios = cross_ratios(cases)
+    lines += ["| NN / JA error ratio, mean over the pairs | "
+              + " | ".join(f"{ratios[t]:.3f}" if t in ratios else "n/a" for t in truths) + " |"]
     if models is not None:
-        errors = [_fit_errors(models, t) for t in truths]
-        lines += ["| identification: JA inverse PSO loss / NN test error [mA RMS] | "
-                  + " | ".join(f"{1e3 * ja:.2f} / {1e3 * nn:.2f}" for ja, nn in errors) + " |"]
+        lines += ["| identification [mA RMS]: the JA inverse's PSO training loss on one run, "
+                  "the NN's error on its test split | "
+                  + " | ".join(_error_cell(_fit_errors(models, t)) for t in truths) + " |"]
     return lines + [""]
 
 
@@ -280,9 +325,7 @@ def _identification_lines(models: Path, report_dir: Path) -> list[str]:
             f"{int(nn['best_epoch'])} kept (the lowest validation loss; training stops "
             f"after {int(nn['patience']) if 'patience' in nn else _default('patience')} epochs without a better one or at the cap of "
             f"{_nn_cap(nn)} epochs); "
-            f"RMS current error on the test split **{1e3 * float(nn['test_rms_a']):.2f} mA** "
-            f"(the spread of the 11 dispersions, which the network cannot tell apart, is "
-            f"part of it)."
+            f"RMS current error on the test split **{1e3 * float(nn['test_rms_a']):.2f} mA**."
             + ("" if limits is None else
                f" Lag limits (the largest one- and two-sample moves of the training data; "
                f"see `core/nn_inverse.py`): {limits[0]:.3g} and {limits[1]:.3g} rad "
@@ -337,6 +380,49 @@ def _tune_lines(tune_file: Path, p: LatmPiParams) -> list[str]:
               f"to the paper's Kp. This bench's optimum is an integral-dominated loop "
               f"(Ki/Kp = {b['ki'] / b['kp']:.0f}/s), far from the paper's ratio.", ""]
     return lines
+
+
+def _not_met_text(cases: list[dict], models: Path) -> str:
+    """What the cross-class table shows when the goal is not met, from its numbers.
+
+    The NN/JA ratio on each truth and which way it moved from the control
+    case to the default truth, each compensator's mean sine error on both,
+    and the identification errors; then what the document does not show.
+    """
+    ratios = cross_ratios(cases)
+    default = TRUTHS[0]
+    others = [t for t in TRUTHS[1:] if t in ratios]
+    if default not in ratios or not others:
+        return ("The document holds no cross-class comparison (no other truth was run), so "
+                "it does not show where the goal fails.")
+    mean = _mean_sine_errors(cases)
+    name = {t: TRUTH_NAMES.get(t, t).split(" (")[0] for t in TRUTHS}
+    parts = []
+    for t in others:
+        moved = ("lower" if ratios[default] < ratios[t] else
+                 "higher" if ratios[default] > ratios[t] else "the same")
+        parts.append(f"the NN/JA sine error ratio is {ratios[default]:.3f} on the "
+                     f"{name[default]} truth against {ratios[t]:.3f} on the {name[t]} truth "
+                     f"({moved} on the default truth)")
+        for ff in ("ja", "nn"):
+            if (t, ff) in mean and (default, ff) in mean:
+                a, b = mean[(t, ff)], mean[(default, ff)]
+                parts.append(f"the {ff.upper()} inverse's mean sine error "
+                             f"{1e3 * math.degrees(a):.0f} mdeg on the {name[t]} truth, "
+                             f"{1e3 * math.degrees(b):.0f} mdeg on the {name[default]} truth "
+                             f"({100 * (b - a) / a:+.0f} %)")
+        e_t, e_d = _fit_errors(models, t), _fit_errors(models, default)
+        parts.append(f"the JA inverse's PSO training loss {1e3 * e_t['ja_loss_a']:.2f} -> "
+                     f"{1e3 * e_d['ja_loss_a']:.2f} mA RMS and the NN's test-split error "
+                     f"{1e3 * e_t['nn_test_a']:.2f} -> {1e3 * e_d['nn_test_a']:.2f} mA RMS "
+                     f"({name[t]} -> {name[default]})")
+    worse_everywhere = all(r > 1.0 for r in ratios.values())
+    return ("From the cross-class table: " + "; ".join(parts) + ". "
+            + ("The NN's sine error is above the JA inverse's on average on every truth run "
+               "(a ratio above 1 on each). " if worse_everywhere else "")
+            + "The document shows these numbers, one identification of each compensator "
+            "per truth; it holds no run that varies one possible cause at a time, so it does "
+            "not show why the ratio stays above the goal.")
 
 
 def write_report(results: dict, report_dir: Path, tune_file: Path,
@@ -427,8 +513,8 @@ def write_report(results: dict, report_dir: Path, tune_file: Path,
               "| paper [%] | " + " | ".join(PAPER["sine_improvement_pct"].get(f, "-")
                                            for f in freqs) + " |", "",
               f"Over the matrix: NN error / JA error averaged over every (frequency, "
-              f"dispersion) pair = **{np.mean(ratios):.3f}** (goal <= 0.85; the paper's "
-              f"improvement of {PAPER['sine_overall']} is a ratio of 0.79-0.92); range "
+              f"dispersion) pair = **{np.mean(ratios):.3f}** (goal <= {GOAL_RATIO:g}; the "
+              f"paper's improvement of {PAPER['sine_overall']} is a ratio of 0.79-0.92); range "
               f"{min(ratios):.3f}-{max(ratios):.3f}. Unstable runs: "
               + (", ".join(f"{c['feedforward'].upper()} {c['dispersion_ma']:g} mA "
                            f"{c['frequency_hz']:g} Hz" for c in unstable) or "none")
@@ -492,11 +578,7 @@ def write_report(results: dict, report_dir: Path, tune_file: Path,
     goal = [f"- Goal of issue 17 on this truth: NN/JA sine error ratio averaged over the "
             f"matrix **{mean_ratio:.3f}** (at most {GOAL_RATIO:g}), held-out plants "
             f"**{held_mean:.3f}**, {len(unstable)} unstable runs: "
-            + ("**met**." if goal_met else
-               "**not met**. The cross-class table and the identification errors beside it "
-               "show where it fails: the NN/JA ratio on each truth, and how much worse the "
-               "JA inverse (and the NN) fit a plant whose hysteresis is not their model "
-               "class.")]
+            + ("**met**." if goal_met else "**not met**. " + _not_met_text(every, models))]
     lines += [""] + cross_class_table(every, models)
     lines += ["## Reading the results", "",
               "- The matrix above runs on the default truth, a Preisach core behind the "
