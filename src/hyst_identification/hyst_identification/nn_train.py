@@ -32,11 +32,11 @@ go into the model file). Adam, mean squared error of the normalised
 current, batch 4096, at most ``max_epochs`` epochs, early stopping: the
 weights of the epoch with the lowest validation loss are kept and training
 stops after ``patience`` epochs without improvement. Seeded (torch and the
-split); one torch thread by default: the network is small (5-128-1, batches
-of 4096), and with two intra-op (OpenMP) threads on the 2 cores the machine
-shares, each of the thousands of small operations per epoch waits for the
-slower thread (on a loaded machine several times slower per epoch than one
-thread).
+split); one torch thread by default (``threads``): the network is small, so
+an epoch is many short operations, which intra-op (OpenMP) threads split
+into pieces too small to gain much, and on cores other work shares each
+operation can wait for the slowest of its threads. The epoch times of the
+committed training are in docs/results/latm.md.
 """
 
 from __future__ import annotations
