@@ -75,9 +75,13 @@ FITTED = ("saturation_output", "coercive_median", "coercive_log_sigma", "interac
           "reversible_gain", "reversible_field", "mean_field")
 #: Interaction-field density of the fit.
 DENSITY = "lorentzian"
-#: Start of the fit: the optimum of an earlier round of this fit, started from the
-#: calibration on the core amplitudes 8-500 mA (``mean_field`` as the fraction of its bound).
+#: Start of the fit (``mean_field`` as the fraction of its bound): the installed defaults
+#: of :class:`LatmPreisachParams`, the optimum of an earlier run of this objective
+#: (:data:`START_ORIGIN`); the report prints it and whether it equals the defaults.
 START = (0.4093, 0.02627, 0.7016, 0.1496, 0.01365, 0.02138, 0.168)
+#: Where :data:`START` comes from, as the report states it.
+START_ORIGIN = ("the optimum of an earlier run of this objective (not committed), started "
+                "from the previous defaults (`core/latm.py` at 7a59ab1^1)")
 #: Largest fraction of the mean field's well-posedness bound the fit may use.
 KAPPA_MAX = 0.95
 #: Default tolerance of the check (the issue's 10 %).
@@ -320,6 +324,14 @@ def report(result: dict | None, rows: list[dict] | None, command: str,
                   f"**{100 * result['worst']:.2f} %**, largest error over its budget "
                   f"**{result['worst_scaled']:.2f}**.", "",
                   "| parameter | value |", "| --- | --- |"]
+        start = preisach_of(fit_vector(START), digits=4)
+        same = all(getattr(start, n) == getattr(LatmPreisachParams(), n) for n in FITTED)
+        lines[-2:-2] = ["Start of the fit: " + ", ".join(
+            f"{n} {getattr(start, n):.4g}" for n in FITTED)
+            + f" ({START[6]:g} of its bound); "
+            + ("equal to the installed defaults of `LatmPreisachParams`, which are " if same
+               else "not the installed defaults of `LatmPreisachParams`; it is ")
+            + f"{START_ORIGIN}.", ""]
         lines += [f"| interaction_density | {p.interaction_density} |"]
         lines += [f"| {name} | {getattr(p, name):.4g} |" for name in FITTED]
         lines += ["", "| dispersion [mA] | amplitude [A] | core amplitude [mA] | "
