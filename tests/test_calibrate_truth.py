@@ -44,9 +44,18 @@ def _values(p: LatmPreisachParams) -> dict:
 
 
 def test_bad_arguments_exit_with_2(tmp_path):
-    for args in (["--no-fit", "--no-check"], ["--tolerance", "2"],
-                 ["--out", str(tmp_path / "missing" / "x.md")]):
+    # the dispersions are checked before the fit: each case ends at once, naming the value
+    for args, named in ((["--no-fit", "--no-check"], "--no-fit"), (["--tolerance", "2"],
+                                                                   "--tolerance"),
+                        (["--out", str(tmp_path / "missing" / "x.md")], "--out"),
+                        (["--dispersions-ma", "-5"], "-5: outside"),
+                        (["--dispersions-ma", "55"], "55: outside"),
+                        (["--dispersions-ma", "nan"], "nan: outside"),
+                        (["--no-fit", "--dispersions-ma", "0", "5", "5"], "5: given twice"),
+                        # the smallest loop's budget at 45 mA: 5 % less one count is < 0
+                        (["--tolerance", "0.05"], "45: the loop at")):
         proc = subprocess.run(["hyst_calibrate_truth", *args], capture_output=True, text=True,
                               timeout=120)
         assert proc.returncode == 2, (args, proc.stderr)
         assert proc.stderr.startswith("hyst_calibrate_truth: ") and "Traceback" not in proc.stderr
+        assert named in proc.stderr and proc.stderr.count("\n") == 1, (args, proc.stderr)

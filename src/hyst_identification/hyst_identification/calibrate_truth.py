@@ -42,7 +42,8 @@ Check (``--check``, the default)
 
 It prints the fit and the check (``--out FILE`` writes the same as
 Markdown). Exit code 0 when every loop is within ``--tolerance`` (10 %),
-1 when one is not, 2 on bad arguments.
+1 when one is not, 2 on bad arguments (the dispersions are checked
+before the fit: :func:`validate_dispersions`).
 """
 
 from __future__ import annotations
@@ -68,6 +69,8 @@ from hyst_plant_node.core.latm import CurrentClampParams, LatmEncoderParams, Lat
 
 #: Dispersions of the fit and the check, mA (the characterisation's).
 DISPERSIONS_MA = tuple(float(d) for d in range(0, 55, 5))
+#: Dispersions the fit and the check accept, mA (issue 17's range, the characterisation's).
+DISPERSION_RANGE_MA = (0.0, 50.0)
 #: Samples per sine period of the core-level loops.
 SAMPLES_PER_PERIOD = 1000
 #: The fitted parameters of :class:`LatmPreisachParams`, in the order of the fit vector.
@@ -248,6 +251,49 @@ def fit(ja: JilesAthertonParams, dispersions_ma: tuple[float, ...] = DISPERSIONS
             "seconds": time.monotonic() - t0}
 
 
+def validate_dispersions(dispersions_ma: list[float], tolerance: float = TOLERANCE, *,
+                         fitting: bool = True) -> None:
+    """Refuse dispersions the fit or the check cannot use, before either runs.
+
+    Parameters
+    ----------
+    dispersions_ma : list of float
+        ``--dispersions-ma``.
+    tolerance : float
+        The check's tolerance (the budgets leave one sensor step less).
+    fitting : bool
+        Also refuse a loop whose budget (:func:`budgets`) is not positive.
+
+    Raises
+    ------
+    ValueError
+        Naming the first bad value: outside :data:`DISPERSION_RANGE_MA`, a
+        duplicate, a width that leaves a core amplitude (amplitude less half
+        the width) of zero or less, or, fitting, a budget of zero or less.
+    """
+    low, high = DISPERSION_RANGE_MA
+    seen = set()
+    for d in dispersions_ma:
+        if not low <= d <= high:
+            raise ValueError(f"--dispersions-ma {d:g}: outside {low:g}-{high:g} mA")
+        if d in seen:
+            raise ValueError(f"--dispersions-ma {d:g}: given twice")
+        seen.add(d)
+    loops = characterisation_loops(tuple(dispersions_ma))
+    for w, a in loops:
+        if a - w / 2.0 <= 0.0:
+            raise ValueError(f"--dispersions-ma {1e3 * w:g}: the loop at {a:g} A leaves a core "
+                             f"amplitude of {1e3 * (a - w / 2.0):.1f} mA (amplitude less half "
+                             f"the width)")
+    if fitting:
+        b_h, b_w = budgets(*ja_targets(JilesAthertonParams(), loops), tolerance)
+        for (w, a), bh, bw in zip(loops, b_h, b_w, strict=True):
+            if min(bh, bw) <= 0.0:
+                raise ValueError(f"--dispersions-ma {1e3 * w:g}: the loop at {a:g} A leaves no "
+                                 f"budget within --tolerance {tolerance:g} after one sensor "
+                                 f"step (height {100 * bh:.1f} %, width {100 * bw:.1f} %)")
+
+
 def _characterise(job: tuple[float, list[str]]):
     from hyst_experiments.analysis.latm import loop_figures
     from hyst_identification.characterise import batch_characterisation_run
@@ -388,7 +434,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-check", action="store_true", help="fit only, no characterisation runs")
     p.add_argument("--dispersions-ma", type=float, nargs="+",
                    default=list(DISPERSIONS_MA),
-                   help="dispersions of the fit and the check, mA (default 0 5 ... 50)")
+                   help="dispersions of the fit and the check, mA, distinct, in 0-50 "
+                   "(default 0 5 ... 50)")
     add_scheduler_argument(p)
     p.add_argument("--tolerance", type=float, default=TOLERANCE,
                    help="largest relative loop difference accepted (default 0.1)")
@@ -412,11 +459,19 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hyst_calibrate_truth: --out: folder {args.out.parent} does not exist",
               file=sys.stderr)
         return 2
+    try:
+        validate_dispersions(args.dispersions_ma, args.tolerance, fitting=not args.no_fit)
+    except ValueError as e:
+        print(f"hyst_calibrate_truth: {e}", file=sys.stderr)
+        return 2
     result = None if args.no_fit else fit(JilesAthertonParams(), tuple(args.dispersions_ma))
     p = result["params"] if result else LatmPreisachParams()
     try:
         rows = None if args.no_check else check(p, args.dispersions_ma,
                                                   scheduler=args.scheduler, workers=args.workers)
+    except ValueError as e:  # a parameter or an override the check's scenario refuses
+        print(f"hyst_calibrate_truth: {e}", file=sys.stderr)
+        return 2
     except RuntimeError as e:  # a check run faulted or ended short
         print(f"hyst_calibrate_truth: {e}", file=sys.stderr)
         return 1
