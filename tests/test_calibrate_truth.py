@@ -59,3 +59,21 @@ def test_bad_arguments_exit_with_2(tmp_path):
         assert proc.returncode == 2, (args, proc.stderr)
         assert proc.stderr.startswith("hyst_calibrate_truth: ") and "Traceback" not in proc.stderr
         assert named in proc.stderr and proc.stderr.count("\n") == 1, (args, proc.stderr)
+
+
+def test_the_check_pairs_loops_by_amplitude_and_refuses_a_missing_one(monkeypatch):
+    import pytest
+
+    from hyst_identification import calibrate_truth
+
+    def loop(amplitude, height):
+        return {"amplitude_a": amplitude, "height_rad": height, "width_a": 0.05}
+
+    done = [(0.0, [loop(0.1, 1.0), loop(0.5, 2.0)]), (0.0, [loop(0.5, 2.2), loop(0.1, 1.1)])]
+    monkeypatch.setattr(calibrate_truth, "run_tasks", lambda *a, **k: done)
+    rows = calibrate_truth.check(LatmPreisachParams(), [0.0])
+    assert [(r["amplitude_a"], r["ja_height_rad"], r["preisach_height_rad"]) for r in rows] == [
+        (0.1, 1.0, 1.1), (0.5, 2.0, 2.2)]
+    done[1] = (0.0, [loop(0.5, 2.2)])  # the Preisach truth lost a loop
+    with pytest.raises(RuntimeError, match="do not pair up"):
+        calibrate_truth.check(LatmPreisachParams(), [0.0])

@@ -315,6 +315,12 @@ def check(p: LatmPreisachParams, dispersions_ma: list[float], *, scheduler: str 
     list of dict
         One per dispersion and amplitude: ``dispersion_ma``, ``amplitude_a``,
         the JA and Preisach ``height_rad`` and ``width_a``.
+
+    Raises
+    ------
+    RuntimeError
+        A run faulted, or a loop of one truth has no partner of the same
+        amplitude on the other (the loops are paired by amplitude).
     """
     levels = _levels(dispersions_ma)
     truths = {"ja": ["hyst_plant.hysteresis.model=ja"], "preisach": preisach_overrides(flatten(p))}
@@ -323,9 +329,15 @@ def check(p: LatmPreisachParams, dispersions_ma: list[float], *, scheduler: str 
                      scheduler=scheduler, workers=workers)
     n = len(dispersions_ma)
     rows = []
-    for (d, ja_loops), (_, pr_loops) in zip(done[:n], done[n:]):
-        for a, b in zip(ja_loops, pr_loops):
-            rows.append({"dispersion_ma": d, "amplitude_a": a["amplitude_a"],
+    for (d, ja_loops), (d_pr, pr_loops) in zip(done[:n], done[n:], strict=True):
+        ja_by, pr_by = ({lp["amplitude_a"]: lp for lp in x} for x in (ja_loops, pr_loops))
+        if d != d_pr or ja_by.keys() != pr_by.keys():
+            raise RuntimeError(
+                f"check at {d:g} mA: the truths' loops do not pair up (JA at "
+                f"{sorted(ja_by)} A, Preisach at {d_pr:g} mA at {sorted(pr_by)} A)")
+        for amplitude in sorted(ja_by):
+            a, b = ja_by[amplitude], pr_by[amplitude]
+            rows.append({"dispersion_ma": d, "amplitude_a": amplitude,
                          "ja_height_rad": a["height_rad"], "preisach_height_rad": b["height_rad"],
                          "ja_width_a": a["width_a"], "preisach_width_a": b["width_a"]})
     return rows
