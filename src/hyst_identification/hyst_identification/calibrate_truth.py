@@ -21,9 +21,9 @@ Fit (``--fit``, the default)
     same for both truths. Each relative error is divided by what is left of
     the tolerance after the sensors' quantisation (one encoder count of
     the JA loop's height, one clamp step of its width; :func:`budgets`): the
-    small loops of the large dispersions are only a dozen counts high (at
-    45 mA, 0.034 A: 14 counts, a count is 7 % of it), so a fit that leaves
-    them 8 % low fails the check by a count. The model is the moving
+    small loops of the large dispersions are few encoder counts high, so one
+    count is a large part of the tolerance there, and a fit that uses the
+    whole tolerance can fail the check by a count. The model is the moving
     Preisach model with a Lorentzian interaction density; its seven
     parameters (the density, the reversible part and the mean field,
     :data:`FITTED`) minimise the sum of the sixth powers of the scaled
@@ -34,7 +34,7 @@ Fit (``--fit``, the default)
 Check (``--check``, the default)
     The characterisation itself through the batch path (the scenario
     ``latm_characterise`` with the staggered amplitudes of
-    ``hyst_characterise``, 11 dispersions, the analysis
+    ``hyst_characterise``, every dispersion of the fit, the analysis
     :func:`hyst_experiments.analysis.latm.loop_figures` on the encoder and
     the clamp), once with ``hysteresis.model: ja`` and once with the
     Preisach parameters: per dispersion and amplitude both truths' heights
