@@ -49,7 +49,6 @@ before the fit: :func:`validate_dispersions`).
 from __future__ import annotations
 
 import argparse
-import ast
 import math
 import sys
 import time
@@ -61,14 +60,16 @@ from scipy.optimize import least_squares
 from hyst_common.console import console_main
 from hyst_common.params import ParameterError, flatten
 from hyst_experiments.study.engine import add_scheduler_argument, run_tasks
-from hyst_identification.characterise import amplitude_overrides
+from hyst_identification.characterise import (DEFAULT_DISPERSIONS_MA,
+                                              DEFAULT_STAGGER_RANGE_A,
+                                              amplitude_overrides, staggered_levels)
 from hyst_identification.preisach_calibration import preisach_overrides
 from hyst_plant_node.core.hysteresis.jiles_atherton import JilesAthertonParams, ja_sequence
 from hyst_plant_node.core.hysteresis.preisach import preisach_sequence
 from hyst_plant_node.core.latm import CurrentClampParams, LatmEncoderParams, LatmPreisachParams
 
 #: Dispersions of the fit and the check, mA (the characterisation's).
-DISPERSIONS_MA = tuple(float(d) for d in range(0, 55, 5))
+DISPERSIONS_MA = tuple(float(d) for d in DEFAULT_DISPERSIONS_MA)
 #: Dispersions the fit and the check accept, mA (issue 17's range, the characterisation's).
 DISPERSION_RANGE_MA = (0.0, 50.0)
 #: Samples per sine period of the core-level loops.
@@ -136,14 +137,13 @@ def characterisation_loops(dispersions_ma: tuple[float, ...] = DISPERSIONS_MA
     The staggered amplitudes of ``hyst_characterise`` (they depend on a
     dispersion's place in the list), the same levels :func:`check` runs.
     """
-    levels = _levels(dispersions_ma)
-    return [(1e-3 * d, float(a)) for d in dispersions_ma
-            for a in ast.literal_eval(levels[d][0].split("=", 1)[1])]
+    levels = staggered_levels(list(dispersions_ma))
+    return [(1e-3 * d, float(a)) for d in dispersions_ma for a in levels[d]]
 
 
 def _levels(dispersions_ma) -> dict[float, list[str]]:
     """The staggered amplitude override of each dispersion (``hyst_characterise``'s)."""
-    return amplitude_overrides(list(dispersions_ma), [], "staggered", 0.03, 0.4)
+    return amplitude_overrides(list(dispersions_ma), [], "staggered", *DEFAULT_STAGGER_RANGE_A)
 
 
 def measured_loops(theta_of, loops: list[tuple[float, float]]) -> tuple[np.ndarray, np.ndarray]:

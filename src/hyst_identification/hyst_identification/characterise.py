@@ -65,6 +65,8 @@ from hyst_identification.dataset import export_dataset, export_runs
 SCENARIO = "latm_characterise"
 #: The paper's dispersions: 0 to 50 mA in 5 mA steps.
 DEFAULT_DISPERSIONS_MA = tuple(range(0, 55, 5))
+#: Default ``--stagger-range``: range of the staggered levels below the maximum, A.
+DEFAULT_STAGGER_RANGE_A = (0.03, 0.4)
 #: Dispersions shown in the loop figure (the paper's figure 2).
 FIGURE_DISPERSIONS_MA = (0, 25, 50)
 #: Run summaries and the wall time of the runs, in the bags' folder.
@@ -120,17 +122,29 @@ def staggered_amplitudes(index: int, levels: int, top_a: float, low_a: float,
             for i in range(n)] + [top_a]
 
 
+def staggered_levels(dispersions_ma: list[float], overrides: list[str] = (),
+                     low_a: float = DEFAULT_STAGGER_RANGE_A[0],
+                     high_a: float = DEFAULT_STAGGER_RANGE_A[1]) -> dict[float, list[float]]:
+    """The staggered amplitude levels of each dispersion's run, A.
+
+    As many levels as the scenario's ``amplitudes_a`` (with ``overrides``),
+    its largest on top, run ``j`` of ``dispersions_ma`` staggered by
+    :func:`staggered_amplitudes`.
+    """
+    amplitudes = load_scenario(SCENARIO, list(overrides)).resolved[CONTROLLER]["amplitudes_a"]
+    top = max(float(a) for a in amplitudes)
+    return {d: staggered_amplitudes(j, len(amplitudes), top, low_a, high_a)
+            for j, d in enumerate(dispersions_ma)}
+
+
 def amplitude_overrides(dispersions_ma: list[float], overrides: list[str], mode: str,
                         low_a: float, high_a: float) -> dict[float, list[str]]:
     """The amplitude override of each dispersion's run (none: the scenario's levels)."""
     if mode == "scenario" or any(o.startswith("hyst_controller.amplitudes_a=")
                                  for o in overrides):
         return {d: [] for d in dispersions_ma}
-    amplitudes = load_scenario(SCENARIO, overrides).resolved[CONTROLLER]["amplitudes_a"]
-    top = max(float(a) for a in amplitudes)
-    return {d: [f"hyst_controller.amplitudes_a="
-                f"{staggered_amplitudes(j, len(amplitudes), top, low_a, high_a)!r}"]
-            for j, d in enumerate(dispersions_ma)}
+    return {d: [f"hyst_controller.amplitudes_a={levels!r}"]
+            for d, levels in staggered_levels(dispersions_ma, overrides, low_a, high_a).items()}
 
 
 def run_overrides(dispersion_ma: float, frequency_hz: float, overrides: list[str]) -> list[str]:
@@ -337,9 +351,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "(default), or the scenario's at every dispersion (also when "
                    "--set hyst_controller.amplitudes_a=... is given)")
     p.add_argument("--stagger-range", type=float, nargs=2, metavar=("LOW_A", "HIGH_A"),
-                   default=[0.03, 0.4],
+                   default=list(DEFAULT_STAGGER_RANGE_A),
                    help="range of the staggered levels below the maximum, A (default "
-                   "0.03 0.4)")
+                   f"{DEFAULT_STAGGER_RANGE_A[0]:g} {DEFAULT_STAGGER_RANGE_A[1]:g})")
     p.add_argument("--batch", action="store_true",
                    help="run through the batch path (no bags): write the data set only")
     add_scheduler_argument(p)
