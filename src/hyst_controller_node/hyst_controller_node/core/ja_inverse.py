@@ -28,8 +28,9 @@ The Langevin function and its derivative use their Taylor series below
 ``|x| = 0.1`` (the closed forms cancel there): :mod:`hyst_common.special`,
 shared with the plant's model without importing it (the controller never
 imports plant code). The slope is one kernel (:func:`ja_inverse_slope_of`),
-called by the RK4 kernel (:func:`ja_inverse_advance_of`) that the
-feedforward and the PSO fit's sequences run.
+called by the RK4 kernel (:func:`ja_inverse_advance_of`: the RK4 loop
+:func:`hyst_common.rk4.rk4_monotone_advance`, shared with the plant's model)
+that the feedforward and the PSO fit's sequences run.
 
 Model file (:func:`load_ja_model`): an ``.npz`` with ``format =
 "hyst_ja_inverse"``, ``format_version = 1`` and one float64 scalar per
@@ -45,6 +46,7 @@ from typing import NamedTuple
 import numpy as np
 
 from hyst_common.jit import kernel
+from hyst_common.rk4 import rk4_monotone_advance
 from hyst_common.special import langevin, langevin_derivative
 
 from .model_files import ModelFileError, read_model_file
@@ -140,6 +142,9 @@ def ja_inverse_advance_of(b0: float, m0: float, b1: float, c: np.ndarray,
                           max_step: float) -> float:
     """Magnetisation after a monotone move of ``B`` from ``b0`` to ``b1`` (RK4 in ``B``).
 
+    :func:`hyst_common.rk4.rk4_monotone_advance` with the slope
+    :func:`ja_inverse_slope_of`.
+
     Parameters
     ----------
     b0, m0 : float
@@ -156,23 +161,7 @@ def ja_inverse_advance_of(b0: float, m0: float, b1: float, c: np.ndarray,
     float
         Magnetisation at ``b1``, A/m.
     """
-    db = b1 - b0
-    if db == 0.0:
-        return m0
-    delta = 1.0 if db > 0.0 else -1.0
-    n = max(1, math.ceil(abs(db) / max_step))
-    step = db / n
-    half = 0.5 * step
-    sixth = step / 6.0
-    m = m0
-    for j in range(n):
-        b = b0 + j * step
-        s1 = ja_inverse_slope_of(b, m, delta, c)
-        s2 = ja_inverse_slope_of(b + half, m + half * s1, delta, c)
-        s3 = ja_inverse_slope_of(b + half, m + half * s2, delta, c)
-        s4 = ja_inverse_slope_of(b + step, m + step * s3, delta, c)
-        m += sixth * (s1 + 2.0 * s2 + 2.0 * s3 + s4)
-    return m
+    return rk4_monotone_advance(ja_inverse_slope_of, b0, m0, b1, c, max_step)
 
 
 def ja_inverse_slope(b: float, m: float, delta: float, p: JaInverseModel) -> float:

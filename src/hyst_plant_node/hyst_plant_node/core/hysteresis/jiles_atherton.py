@@ -33,8 +33,9 @@ Input increments
     gives the same ``M`` to the integration error (the tests compare two
     sample times). The model is rate independent: only the path of ``H``
     matters, never its speed. The slope is one kernel (:func:`ja_slope_of`),
-    called by the RK4 kernel (:func:`ja_advance_of`), which the LATM plant's
-    and the reluctance plant's compiled steps call.
+    called by the RK4 kernel (:func:`ja_advance_of`, the project's one RK4
+    loop :func:`hyst_common.rk4.rk4_monotone_advance` with this slope), which
+    the LATM plant's and the reluctance plant's compiled steps call.
 
 Well-posedness (:meth:`JilesAthertonParams.validate`): ``alpha Ms / (3a) < 1``
 (a single-valued anhysteretic: ``dMan/dHe <= Ms/(3a)``) and ``k > alpha
@@ -46,12 +47,12 @@ The default parameters are the LATM bench's truth (see :mod:`..latm`).
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
 from hyst_common.jit import kernel
 from hyst_common.params import ParameterError, param, parameter_set
+from hyst_common.rk4 import rk4_monotone_advance
 from hyst_common.special import LANGEVIN_SERIES_LIMIT as SERIES_LIMIT
 from hyst_common.special import langevin, langevin_derivative
 
@@ -159,7 +160,8 @@ def ja_advance_of(h0: float, m0: float, h1: float, c: np.ndarray) -> float:
     """Magnetisation after a monotone field move from ``h0`` to ``h1``.
 
     Classical RK4 in ``H`` over ``ceil(|h1 - h0| / max_field_step)`` equal
-    steps, ``delta = sign(h1 - h0)``.
+    steps, ``delta = sign(h1 - h0)``: :func:`hyst_common.rk4.rk4_monotone_advance`
+    with the slope :func:`ja_slope_of`.
 
     Parameters
     ----------
@@ -175,23 +177,7 @@ def ja_advance_of(h0: float, m0: float, h1: float, c: np.ndarray) -> float:
     float
         Magnetisation at ``h1``, A/m (``m0`` if ``h1 == h0``).
     """
-    dh = h1 - h0
-    if dh == 0.0:
-        return m0
-    delta = 1.0 if dh > 0.0 else -1.0
-    n = max(1, math.ceil(abs(dh) / c[C_MAX_STEP]))
-    step = dh / n
-    half = 0.5 * step
-    sixth = step / 6.0
-    m = m0
-    for j in range(n):
-        h = h0 + j * step
-        s1 = ja_slope_of(h, m, delta, c)
-        s2 = ja_slope_of(h + half, m + half * s1, delta, c)
-        s3 = ja_slope_of(h + half, m + half * s2, delta, c)
-        s4 = ja_slope_of(h + step, m + step * s3, delta, c)
-        m += sixth * (s1 + 2.0 * s2 + 2.0 * s3 + s4)
-    return m
+    return rk4_monotone_advance(ja_slope_of, h0, m0, h1, c, c[C_MAX_STEP])
 
 
 def ja_slope(h: float, m: float, delta: float, p: JilesAthertonParams) -> float:
