@@ -6,11 +6,25 @@ QoS: reliable, keep-last 1000) on ``/bench/sensors`` at a given rate, paced
 by the monotonic clock in bursts of one millisecond, for a given wall time;
 then it announces the count in a final ``hyst_plant`` status on
 ``/diagnostics``, as the plant does at the end of a run. The recorder waits
-for the announced count (``end_timeout_s``), finishes the bag and exits; the
-bag is read back and the messages in it counted. ``python -m
-hyst_benchmarks.recorder_rate`` prints, per rate, the achieved publish
-rate, the messages lost and the bag's bytes per message; :func:`measure`
-returns the figures for ``make bench``.
+for the announced count, finishes the bag and exits; the bag is read back
+and the messages in it counted.
+
+The publisher stands in for the plant, so the recorder runs with
+``publisher_check: false``: with the check on it names this process a
+foreign publisher of ``/bench/sensors`` and ``/diagnostics`` (it is no
+``hyst_plant`` node) and, rightly, ignores its final status, so it never
+ends by itself. The publisher also offers ``/bench/command`` and
+``/controller/internals`` (never publishing, announcing 0 commands), so the
+recorder's wait for the controller's writers before it subscribes to the
+samples passes at once. The announced count covers ``/bench/truth`` too (a
+plant publishes one truth per sample), which this benchmark does not
+publish: the recorder finishes ``end_timeout_s`` after the last message it
+received (it keeps waiting while a backlog drains) and exits 5, the bag
+marked incomplete for the truth alone; any other exit is the row's error.
+
+``python -m hyst_benchmarks.recorder_rate`` prints, per rate, the achieved
+publish rate, the messages lost and the bag's bytes per message;
+:func:`measure` returns the figures for ``make bench``.
 """
 
 from __future__ import annotations
@@ -80,6 +94,9 @@ class _Source(Node):
         qos = qos_profile(QosSpec())
         self.pub = self.create_publisher(JointState, topics.SENSORS, qos)
         self.diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos)
+        # the controller's topics, offered and never published (see the module docstring)
+        self.silent = [self.create_publisher(JointState, topic, qos)
+                       for topic in (topics.COMMAND, topics.INTERNALS)]
 
     def final_status(self, n: int) -> None:
         values = {"state": topics.STATE_FINISHED, "samples": n, "clock_messages": 0,
@@ -96,7 +113,7 @@ def _count_in_bag(bag: Path) -> tuple[int, float]:
     return n, size / max(1, total)
 
 
-def measure(rate_hz: float, duration_s: float = 3.0, end_timeout_s: float = 10.0) -> RecorderResult:
+def measure(rate_hz: float, duration_s: float = 3.0, end_timeout_s: float = 2.0) -> RecorderResult:
     """Publish at ``rate_hz`` for ``duration_s`` to a recorder process; count the bag.
 
     Parameters
@@ -106,7 +123,8 @@ def measure(rate_hz: float, duration_s: float = 3.0, end_timeout_s: float = 10.0
     duration_s : float
         Publishing wall time [s].
     end_timeout_s : float
-        The recorder's wait for the announced count [s].
+        The recorder's wait for the announced count, counted from the last
+        message it received [s].
     """
     codec = VectorCodec(CHANNELS)
     domain = isolate_run()
@@ -115,7 +133,8 @@ def measure(rate_hz: float, duration_s: float = 3.0, end_timeout_s: float = 10.0
         params = Path(tmp) / "params.yaml"
         params.write_text(
             "hyst_recorder:\n  ros__parameters:\n"
-            f"    output_dir: {tmp}\n    run_name: bag\n    end_timeout_s: {end_timeout_s}\n")
+            f"    output_dir: {tmp}\n    run_name: bag\n    end_timeout_s: {end_timeout_s}\n"
+            "    publisher_check: false\n")
         rec = subprocess.Popen([_executable("hyst_recorder", "recorder"), "--ros-args",
                                 "--params-file", str(params)],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -151,7 +170,9 @@ def measure(rate_hz: float, duration_s: float = 3.0, end_timeout_s: float = 10.0
                 node.pub.wait_for_all_acked()
                 node.destroy_node()
                 executor.shutdown()
-            rec.wait(timeout=end_timeout_s + 30)
+            code = rec.wait(timeout=end_timeout_s + 30)
+            if code != topics.EXIT_INCOMPLETE:  # 5: the truth it was not sent (docstring)
+                error = f"the recorder exited {code}, not {topics.EXIT_INCOMPLETE}"
         except (TimeoutError, subprocess.TimeoutExpired) as e:
             error = str(e) or type(e).__name__
         finally:
