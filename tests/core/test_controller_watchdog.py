@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from hyst_common import topics
+from hyst_common.exec_times import ExecTimes
 from hyst_controller_node.watchdog import (STATE_FOREIGN, STATE_PLANT_ENDED, STATE_RUNNING,
                                            STATE_SENSOR_TIMEOUT, STATE_WAITING,
-                                           SensorWatchdog, StepTimes)
+                                           SensorWatchdog)
 
 
 def test_first_sample_starts_the_stream_and_silence_times_out():
@@ -49,10 +51,19 @@ def test_a_foreign_publisher_latches():
     assert w.plant_state(topics.STATE_FINISHED, 1) is None  # its status is not trusted
 
 
-def test_step_times():
-    t = StepTimes()
+def test_exec_times_of_the_answered_samples():
+    t = ExecTimes()
     assert t.stats() == {}
     for v in (2e-6, 4e-6):
         t.add(v)
-    assert t.stats() == {"exec_min_s": "0.000002000", "exec_mean_s": "0.000003000",
-                         "exec_max_s": "0.000004000"}
+    assert t.stats() == t.stats(percentile=True) == {
+        "exec_min_s": "0.000002000", "exec_mean_s": "0.000003000", "exec_max_s": "0.000004000"}
+
+
+def test_exec_times_keep_the_percentile_of_their_capacity():
+    t = ExecTimes(capacity=2)
+    for v in (1e-3, 3e-3, 9.0):  # the third is beyond the capacity: in the extremes only
+        t.add(v)
+    st = t.stats(percentile=True)
+    assert st["exec_max_s"] == "9.000000000" and "exec_p99_s" not in t.stats()
+    assert float(st["exec_p99_s"]) == pytest.approx(np.percentile([1e-3, 3e-3], 99))

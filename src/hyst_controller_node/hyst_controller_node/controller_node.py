@@ -69,8 +69,9 @@ from sensor_msgs.msg import JointState
 from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_controller_node.node_params import ControllerNodeParams
 from hyst_controller_node.watchdog import (FAULT_STATES, STATE_WAITING, SensorWatchdog,
-                                            StepTimes, Transition)
+                                            Transition)
 from hyst_common import topics
+from hyst_common.exec_times import ExecTimes
 from hyst_common.console import console_main, node_description
 from hyst_common.realtime import RealtimeSession
 from hyst_common.ros_edge import (LocalTap, PublisherWatch, RealtimeInput, VectorCodec,
@@ -167,7 +168,7 @@ class ControllerNode(Node):
         self._last_stamp = -1
         self._last_status_wall = 0.0
         # execution time of a sample (control step and publishing), monotonic [s]
-        self._step_times = StepTimes()
+        self._step_times = ExecTimes()
         self.foreign_samples = 0  # samples of uncertain origin, answered with 0 V
         self._watch = (PublisherWatch(self, (topics.SENSORS, topics.DIAGNOSTICS),
                                       self._on_foreign)

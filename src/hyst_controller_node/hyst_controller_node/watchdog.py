@@ -1,10 +1,11 @@
-"""The controller node's sensor watchdog and sample timing without ROS.
+"""The controller node's sensor watchdog without ROS.
 
 :class:`SensorWatchdog` is the state machine of
 :mod:`hyst_controller_node.controller_node` (the ``state`` on
-``/diagnostics``); :class:`StepTimes` times the samples it answers. Both are
-driven by plain monotonic times [s], so tests drive them without
-``rclpy.init`` (``tests/core/test_controller_watchdog.py``).
+``/diagnostics``; the node times the samples it answers with
+:class:`hyst_common.exec_times.ExecTimes`). It is driven by plain
+monotonic times [s], so tests drive it without ``rclpy.init``
+(``tests/core/test_controller_watchdog.py``).
 
 States::
 
@@ -17,7 +18,6 @@ States::
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from hyst_common import topics
@@ -124,29 +124,3 @@ class SensorWatchdog:
         self.foreign = reason
         self.state = STATE_FOREIGN
         return Transition(STATE_FOREIGN, f"foreign publisher: {reason}; output 0 V")
-
-
-class StepTimes:
-    """Execution time of the answered samples [s]: minimum, mean, maximum."""
-
-    def __init__(self) -> None:
-        self.n = 0
-        self._min = math.inf
-        self._max = 0.0
-        self._sum = 0.0
-
-    def add(self, exec_s: float) -> None:
-        """One sample answered in ``exec_s`` [s]."""
-        self.n += 1
-        self._sum += exec_s
-        if exec_s < self._min:
-            self._min = exec_s
-        if exec_s > self._max:
-            self._max = exec_s
-
-    def stats(self) -> dict[str, str]:
-        """``exec_min_s``, ``exec_mean_s``, ``exec_max_s`` as text (empty before a sample)."""
-        if not self.n:
-            return {}
-        return {"exec_min_s": f"{self._min:.9f}", "exec_mean_s": f"{self._sum / self.n:.9f}",
-                "exec_max_s": f"{self._max:.9f}"}

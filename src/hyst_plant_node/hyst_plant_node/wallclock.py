@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from hyst_common import topics
+from hyst_common.exec_times import ExecTimes
 
 
 class RoundTripTimes:
@@ -60,10 +61,11 @@ class TickTimes:
     """Wall-clock loop timing of a run in buffers allocated once.
 
     Per tick: its start time, its lateness against the schedule (jitter) and
-    its execution time (apply the command, integrate, publish). Running
-    minima, maxima and sums are kept per tick, so a periodic status costs
-    nothing in the loop; the percentiles (sorting the buffers) are computed
-    for the final status only.
+    its execution time (apply the command, integrate, publish;
+    :class:`hyst_common.exec_times.ExecTimes`, as the controller times its
+    samples). Running minima, maxima and sums are kept per tick, so a
+    periodic status costs nothing in the loop; the percentiles (sorting the
+    buffers) are computed for the final status only.
 
     Parameters
     ----------
@@ -73,13 +75,12 @@ class TickTimes:
 
     def __init__(self, capacity: int) -> None:
         self._late = np.empty(max(1, capacity))
-        self._exec = np.empty(max(1, capacity))
+        self.exec = ExecTimes(max(1, capacity))
         self.n = 0
         self._kept = 0
         self._first = self._last = 0.0
         self._p_min, self._p_max = math.inf, 0.0
         self._l_sum, self._l_max = 0.0, -math.inf
-        self._e_sum, self._e_min, self._e_max = 0.0, math.inf, 0.0
 
     def add(self, start_s: float, late_s: float, exec_s: float) -> None:
         """One tick: monotonic start [s], lateness [s], execution time [s]."""
@@ -96,15 +97,10 @@ class TickTimes:
         self._l_sum += late_s
         if late_s > self._l_max:
             self._l_max = late_s
-        self._e_sum += exec_s
-        if exec_s < self._e_min:
-            self._e_min = exec_s
-        if exec_s > self._e_max:
-            self._e_max = exec_s
         if self._kept < len(self._late):
             self._late[self._kept] = late_s
-            self._exec[self._kept] = exec_s
             self._kept += 1
+        self.exec.add(exec_s)
 
     def stats(self, percentile: bool = True) -> dict[str, str]:
         """Achieved period, jitter and execution time [s] as text (empty before 2 ticks).
@@ -120,14 +116,12 @@ class TickTimes:
             return {}
         out = {"period_mean_s": (self._last - self._first) / (n - 1),
                "period_min_s": self._p_min, "period_max_s": self._p_max,
-               "jitter_mean_s": self._l_sum / n, "jitter_max_s": self._l_max,
-               "exec_min_s": self._e_min, "exec_mean_s": self._e_sum / n,
-               "exec_max_s": self._e_max}
+               "jitter_mean_s": self._l_sum / n, "jitter_max_s": self._l_max}
         if percentile:
-            late, ex = self._late[:self._kept], self._exec[:self._kept]
-            p50, p99 = np.percentile(late, [50, 99])
-            out.update(jitter_p50_s=p50, jitter_p99_s=p99, exec_p99_s=np.percentile(ex, 99))
-        return {"ticks": str(n), **{k: f"{float(v):.9f}" for k, v in out.items()}}
+            p50, p99 = np.percentile(self._late[:self._kept], [50, 99])
+            out.update(jitter_p50_s=p50, jitter_p99_s=p99)
+        return {"ticks": str(n), **{k: f"{float(v):.9f}" for k, v in out.items()},
+                **self.exec.stats(percentile)}
 
 
 class TickSchedule:
