@@ -138,3 +138,21 @@ def test_ja_as_the_reluctance_core_hysteresis():
     np.testing.assert_allclose(ys["ja"][1:], theta[:-1], atol=1e-12)
     assert not np.allclose(ys["ja"], ys["lw"])
     assert abs(theta[np.argmin(abs(r[:400] - 2.0))] - 2.0) < 0.01  # y(2 A) = 2 A on the rise
+
+
+def test_one_declaration_of_the_ja_fields_with_the_reluctance_core_s_values():
+    from hyst_common.params import describe
+    from hyst_plant_node.core.hysteresis.jiles_atherton import JaCoreParams, ja_preset
+
+    latm, core = describe(JilesAthertonParams), describe(JaCoreParams)
+    assert [i.name for i in core] == [i.name for i in latm]
+    assert all((i.low, i.high) == (j.low, j.high) for i, j in zip(core, latm))
+    by_name = {i.name: i for i in core}
+    assert (by_name["ki"].doc, by_name["ki"].default) == ("current gain H = ki * r", 1000.0)
+    assert (by_name["offset"].doc, by_name["offset"].unit) == ("output offset", "A")
+    assert {i.name: i.doc for i in latm}["offset"] == "output offset Delta"
+    assert by_name["max_field_step"].default == P.max_field_step
+    with pytest.raises(ParameterError):  # the base's validate() still applies
+        JaCoreParams(alpha=0.01)
+    with pytest.raises(TypeError, match="no field mu"):
+        ja_preset(current="i", output="y", output_unit="A", gain_unit="A", mu=1.0)

@@ -26,7 +26,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 _META = "hyst_param"
 
@@ -136,6 +136,58 @@ def param(default: Any, doc: str, unit: str = "", low: float | None = None,
     meta = {_META: dict(doc=doc, unit=unit, low=low, high=high,
                         choices=tuple(choices), read_only=read_only)}
     return dataclasses.field(default=default, metadata=meta)
+
+
+def preset(base: type, *, docs: Mapping[str, str] | None = None,
+           units: Mapping[str, str] | None = None,
+           limits: Mapping[str, tuple[float, float]] | None = None,
+           **defaults: Any) -> Callable[[type], type]:
+    """Class decorator: a plant's copy of the parameter set ``base`` with its own values.
+
+    The decorated class (a subclass of ``base``, its body a docstring) gets
+    every leaf field of ``base`` with the same type, description, unit,
+    range, choices and read-only flag, except where the plant gives its own;
+    it is then a :func:`parameter_set`. One declaration of the fields, a
+    default per plant (``preisach_preset``, ``ja_preset``).
+
+    Parameters
+    ----------
+    base : type
+        A :func:`parameter_set` of leaf fields only.
+    docs, units : mapping of str to str, optional
+        Field name -> the plant's description / unit.
+    limits : mapping of str to (float, float), optional
+        Field name -> ``(low, high)``: a range of the plant's own.
+    **defaults
+        Field name -> the plant's default.
+
+    Raises
+    ------
+    TypeError
+        When a name is no field of ``base``, or the class no subclass of it.
+    """
+    infos = {i.name: i for i in describe(base)}
+    given = set(defaults) | set(docs or {}) | set(units or {}) | set(limits or {})
+    unknown = sorted(given - set(infos))
+    if unknown:
+        raise TypeError(f"no field {', '.join(unknown)} in {base.__name__}")
+    annotations = {k: v for c in reversed(base.__mro__)
+                   for k, v in c.__dict__.get("__annotations__", {}).items()}
+
+    def wrap(cls: type) -> type:
+        if not issubclass(cls, base):
+            raise TypeError(f"{cls.__name__} is no {base.__name__}")
+        own = dict(cls.__dict__.get("__annotations__", {}))
+        for name, i in infos.items():
+            low, high = (limits or {}).get(name, (i.low, i.high))
+            setattr(cls, name, param(defaults.get(name, i.default), (docs or {}).get(name, i.doc),
+                                     (units or {}).get(name, i.unit), low, high, i.choices,
+                                     i.read_only))
+            own[name] = annotations[name]
+        cls.__annotations__ = own
+        return parameter_set(cls)
+
+    return wrap
 
 
 def group(cls: type) -> Any:

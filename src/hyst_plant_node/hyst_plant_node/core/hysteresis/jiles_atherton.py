@@ -47,14 +47,28 @@ The default parameters are the LATM bench's truth (see :mod:`..latm`).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 
 import numpy as np
 
 from hyst_common.jit import kernel
-from hyst_common.params import ParameterError, param, parameter_set
+from hyst_common.params import ParameterError, param, parameter_set, preset
 from hyst_common.rk4 import rk4_monotone_advance
 from hyst_common.special import LANGEVIN_SERIES_LIMIT as SERIES_LIMIT
 from hyst_common.special import langevin, langevin_derivative
+
+
+def _io_texts(current: str, output: str, output_unit: str, gain_unit: str,
+              offset_symbol: str = "") -> dict[str, tuple[str, str]]:
+    """Description and unit of the fields that name the model's input and output."""
+    return {"ki": (f"current gain H = ki * {current}", "1/m"),
+            "mu0": (f"output gain {output} = mu0 (H + M) + offset", gain_unit),
+            "offset": (f"output offset {offset_symbol}".rstrip(), output_unit)}
+
+
+#: The LATM's: current ``i``, angle ``theta`` (rad), the paper's offset ``Delta``.
+_LATM_IO = _io_texts("i", "theta", "rad", "rad m/A", "Delta")
+
 
 @parameter_set
 class JilesAthertonParams:
@@ -91,10 +105,9 @@ class JilesAthertonParams:
     k: float = param(550.0, "pinning (energy-loss) constant k", "A/m", 1e-3, 1e7)
     c: float = param(0.25, "reversibility factor c", "", 0.0, 0.99)
     alpha: float = param(2e-5, "mean-field constant alpha", "", 0.0, 1.0)
-    ki: float = param(1.5e4, "current gain H = ki * i", "1/m", 1e-3, 1e9)
-    mu0: float = param(3.4e-7, "output gain theta = mu0 (H + M) + offset", "rad m/A",
-                       1e-15, 1e3)
-    offset: float = param(0.0, "output offset Delta", "rad", -10.0, 10.0)
+    ki: float = param(1.5e4, *_LATM_IO["ki"], 1e-3, 1e9)
+    mu0: float = param(3.4e-7, *_LATM_IO["mu0"], 1e-15, 1e3)
+    offset: float = param(0.0, *_LATM_IO["offset"], -10.0, 10.0)
     max_field_step: float = param(2.0, "largest H increment of one integration step",
                                   "A/m", 1e-6, 1e6)
 
@@ -195,7 +208,36 @@ def ja_output(h: float, m: float, p: JilesAthertonParams) -> float:
     return p.mu0 * (h + m) + p.offset
 
 
-@parameter_set
+def ja_preset(*, current: str, output: str, output_unit: str, gain_unit: str,
+              offset_symbol: str = "", **defaults: float) -> Callable[[type], type]:
+    """Class decorator: a plant's JA parameter set, :class:`JilesAthertonParams` with its values.
+
+    The decorated class (a subclass of :class:`JilesAthertonParams`, its body
+    a docstring) gets every field of :class:`JilesAthertonParams` with the
+    same range, the plant's defaults, and the descriptions and units of
+    ``ki``, ``mu0`` and ``offset`` written with the plant's names of the
+    model's input and output (:func:`~hyst_common.params.preset`).
+
+    Parameters
+    ----------
+    current : str
+        Symbol of the input current (``H = ki * current``).
+    output : str
+        Symbol of the output (``output = mu0 (H + M) + offset``).
+    output_unit, gain_unit : str
+        Units of ``offset`` (the output's) and of ``mu0``.
+    offset_symbol : str, optional
+        The offset's symbol in its description.
+    **defaults
+        Field name -> the plant's default (default: :class:`JilesAthertonParams`').
+    """
+    texts = _io_texts(current, output, output_unit, gain_unit, offset_symbol)
+    return preset(JilesAthertonParams, docs={k: doc for k, (doc, _) in texts.items()},
+                  units={k: unit for k, (_, unit) in texts.items()}, **defaults)
+
+
+@ja_preset(current="r", output="y", output_unit="A", gain_unit="A/(A/m)", ms=1.6e6, a=2000.0,
+           k=20.0, c=0.2, alpha=1e-6, ki=1000.0, mu0=4.0e-6, offset=0.0)
 class JaCoreParams(JilesAthertonParams):
     """JA model as the core hysteresis of the reluctance actuator (``hysteresis.model: ja``).
 
@@ -206,15 +248,6 @@ class JaCoreParams(JilesAthertonParams):
     about 2.43 A), a loop about 33 mA wide at 1 A (the Lambert-W default is
     40 mA), remanence about 17 mA.
     """
-
-    ms: float = param(1.6e6, "saturation magnetisation Ms", "A/m", 1.0, 1e8)
-    a: float = param(2000.0, "anhysteretic shape factor a", "A/m", 1e-3, 1e7)
-    k: float = param(20.0, "pinning (energy-loss) constant k", "A/m", 1e-3, 1e7)
-    c: float = param(0.2, "reversibility factor c", "", 0.0, 0.99)
-    alpha: float = param(1e-6, "mean-field constant alpha", "", 0.0, 1.0)
-    ki: float = param(1000.0, "current gain H = ki * r", "1/m", 1e-3, 1e9)
-    mu0: float = param(4.0e-6, "output gain y = mu0 (H + M) + offset", "A/(A/m)", 1e-15, 1e3)
-    offset: float = param(0.0, "output offset", "A", -10.0, 10.0)
 
 
 #: Row indices of the JA core state (the rows 3 and 4 match :mod:`.lambert_w`).

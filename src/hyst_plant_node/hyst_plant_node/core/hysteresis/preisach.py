@@ -92,7 +92,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from hyst_common.jit import kernel
-from hyst_common.params import ParameterError, describe, param, parameter_set
+from hyst_common.params import ParameterError, param, parameter_set, preset
 
 #: Largest number of stored reversal points (the memory bound).
 MEMORY_CAPACITY = 64
@@ -200,7 +200,8 @@ def preisach_preset(*, input_unit: str = "", output_unit: str = "",
     The decorated class (a subclass of :class:`PreisachParams`, its body a
     docstring) gets every field of :class:`PreisachParams` with the same
     description, range and choices, and the plant's defaults, units and,
-    where given, ranges; it is then a :func:`~hyst_common.params.parameter_set`.
+    where given, ranges; it is then a :func:`~hyst_common.params.parameter_set`
+    (:func:`~hyst_common.params.preset`).
 
     Parameters
     ----------
@@ -213,28 +214,10 @@ def preisach_preset(*, input_unit: str = "", output_unit: str = "",
     **defaults
         Field name -> the plant's default (default: :class:`PreisachParams`').
     """
-    infos = {i.name: i for i in describe(PreisachParams)}
-    unknown = sorted((set(defaults) | set(limits or {})) - set(infos))
-    if unknown:
-        raise TypeError(f"preisach_preset: no field {', '.join(unknown)} in PreisachParams")
-    units = {"input": input_unit, "output": output_unit,
+    kinds = {"input": input_unit, "output": output_unit,
              "input s": f"{input_unit} s" if input_unit else "s"}
-    annotations = PreisachParams.__dict__["__annotations__"]
-
-    def wrap(cls: type) -> type:
-        if not issubclass(cls, PreisachParams):
-            raise TypeError(f"preisach_preset: {cls.__name__} is no PreisachParams")
-        own = dict(cls.__dict__.get("__annotations__", {}))
-        for name, i in infos.items():
-            low, high = (limits or {}).get(name, (i.low, i.high))
-            setattr(cls, name, param(defaults.get(name, i.default), i.doc,
-                                     units.get(_FIELD_UNITS.get(name, ""), i.unit), low, high,
-                                     i.choices, i.read_only))
-            own[name] = annotations[name]
-        cls.__annotations__ = own
-        return parameter_set(cls)
-
-    return wrap
+    return preset(PreisachParams, limits=limits, **defaults,
+                  units={name: kinds[kind] for name, kind in _FIELD_UNITS.items()})
 
 
 def interaction_peak(p: PreisachParams) -> float:
