@@ -27,3 +27,19 @@ def test_identification_on_the_example_plant_stays_in_its_range(tmp_path, capsys
     for key in ("nn", "kp"):
         assert np.isfinite(rep[key]["validation"]["max_error"])
     assert (tmp_path / "op_nn.npz").exists() and (tmp_path / "op_identification.json").exists()
+
+
+def test_the_sigmoid_network_trains_on_the_trainings_thread_count():
+    import torch
+
+    from hyst_identification.sigmoid_net import fit_sigmoid_network
+    from hyst_identification.torch_setup import TRAINING_THREADS
+
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        x = np.linspace(-1.0, 1.0, 40)[:, None]
+        fit_sigmoid_network(x, np.tanh(2.0 * x[:, 0]), hidden=3, iterations=20, seed=0)
+        assert torch.get_num_threads() == TRAINING_THREADS == 1
+    finally:
+        torch.set_num_threads(before)

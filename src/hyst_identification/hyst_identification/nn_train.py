@@ -32,11 +32,9 @@ go into the model file). Adam, mean squared error of the normalised
 current, batch 4096, at most ``max_epochs`` epochs, early stopping: the
 weights of the epoch with the lowest validation loss are kept and training
 stops after ``patience`` epochs without improvement. Seeded (torch and the
-split); one torch thread by default (``threads``): the network is small, so
-an epoch is many short operations, which intra-op (OpenMP) threads split
-into pieces too small to gain much, and on cores other work shares each
-operation can wait for the slowest of its threads. The epoch times of the
-committed training are in docs/results/latm.md.
+split); one torch thread by default (``threads``,
+:data:`.torch_setup.TRAINING_THREADS`: see :mod:`.torch_setup`). The epoch
+times of the committed training are in docs/results/latm.md.
 """
 
 from __future__ import annotations
@@ -53,6 +51,7 @@ from hyst_controller_node.core.nn_inverse import (NN_INPUTS, NnInverseModel, lag
 from hyst_experiments.analysis.latm_characterisation import command_direction
 
 from hyst_experiments.progress import ProgressBar
+from hyst_identification.torch_setup import TRAINING_THREADS, seeded_torch
 
 
 def run_features(angle: np.ndarray) -> np.ndarray:
@@ -159,7 +158,7 @@ def torch_predict(net, model: NnInverseModel, x: np.ndarray) -> np.ndarray:
 
 def train_nn_inverse(x: np.ndarray, y: np.ndarray, *, hidden: int = 128, seed: int = 0,
                      max_epochs: int = 60, patience: int = 6, batch: int = 4096,
-                     lr: float = 2e-3, block: int = 2500, threads: int = 1,
+                     lr: float = 2e-3, block: int = 2500, threads: int = TRAINING_THREADS,
                      verbose: bool = True) -> NnTraining:
     """Train the NN inverse on inputs ``x`` (N, 5) and currents ``y`` (N,).
 
@@ -181,15 +180,11 @@ def train_nn_inverse(x: np.ndarray, y: np.ndarray, *, hidden: int = 128, seed: i
     block : int
         Split block length, samples.
     threads : int
-        torch intra-op CPU threads (default 1: see the module docstring).
+        torch intra-op CPU threads (default :data:`.torch_setup.TRAINING_THREADS`, 1).
     verbose : bool
         Progress bar on stderr.
     """
-    # heavy import: torch, only to train or run a network
-    import torch
-
-    torch.manual_seed(seed)
-    torch.set_num_threads(threads)
+    torch = seeded_torch(seed, threads)
     train, val, test = split_indices(len(y), seed, block)
     lag_limit = lag_limits(x[train])
     z = nn_network_features(x, lag_limit)  # the network's features (lags limited)

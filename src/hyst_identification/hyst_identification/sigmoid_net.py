@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from hyst_identification.torch_setup import seeded_torch
+
 
 def fit_sigmoid_network(x: np.ndarray, t: np.ndarray, hidden: int, iterations: int,
                         seed: int):
@@ -27,7 +29,8 @@ def fit_sigmoid_network(x: np.ndarray, t: np.ndarray, hidden: int, iterations: i
     iterations : int
         L-BFGS iterations (``iterations // 20`` steps of 20, at least one).
     seed : int
-        Seed of the initial weights (``torch.manual_seed``).
+        Seed of the initial weights (``torch.manual_seed``; torch runs on
+        :data:`.torch_setup.TRAINING_THREADS` intra-op threads).
 
     Returns
     -------
@@ -36,10 +39,7 @@ def fit_sigmoid_network(x: np.ndarray, t: np.ndarray, hidden: int, iterations: i
     losses : numpy.ndarray
         Mean squared error after each step.
     """
-    # heavy import: torch, only to train or run a network
-    import torch
-
-    torch.manual_seed(seed)
+    torch = seeded_torch(seed)  # one intra-op thread (see .torch_setup)
     net = torch.nn.Sequential(torch.nn.Linear(x.shape[1], hidden), torch.nn.Sigmoid(),
                               torch.nn.Linear(hidden, 1)).double()
     xt = torch.from_numpy(np.ascontiguousarray(x, dtype=float))
