@@ -68,7 +68,7 @@ from hyst_experiments.scenarios import (CONTROLLER, PLANT, RECORDER,
                                     Scenario, bags_root, load_scenario,
                                     write_params_file)
 from hyst_experiments.summary import summarize
-from hyst_recorder.bag.reader import final_statuses
+from hyst_recorder.bag.reader import final_statuses, status_history
 from hyst_controller_node.core.current_compensation import COMPENSATION_KINDS
 from hyst_common import topics
 from hyst_common.console import console_main
@@ -95,14 +95,17 @@ PLANT_TIMING = ("ticks", "period_mean_s", "period_min_s", "period_max_s", "jitte
 CONTROLLER_TIMING = ("exec_min_s", "exec_mean_s", "exec_max_s", "sample_interval_max_s")
 
 
-def run_timing(bag: Path) -> dict[str, dict[str, float]]:
+def run_timing(bag: Path, history: list[tuple[str, dict[str, str]]] | None = None
+               ) -> dict[str, dict[str, float]]:
     """The loop timing the nodes published on ``/diagnostics``, from their final statuses.
 
     ``plant``: wall-clock mode only (achieved period, jitter, tick execution
     time [s], ``ticks``); ``controller``: execution time of a step and the
-    longest gap between samples [s].
+    longest gap between samples [s]. ``history``: the bag's
+    :func:`~hyst_recorder.bag.reader.status_history`, when the caller has
+    read it (``/diagnostics`` is then not read again).
     """
-    st = final_statuses(bag)
+    st = final_statuses(bag, history)
     out = {}
     for name, keys, who in (("hyst_plant", PLANT_TIMING, "plant"),
                             ("hyst_controller", CONTROLLER_TIMING, "controller")):
@@ -570,9 +573,10 @@ def main(argv: list[str] | None = None) -> int:
               f"foreign_publisher): {'; '.join(strangers)}", file=sys.stderr)
         code = EXIT_FOREIGN
     try:
+        history = status_history(req.bag)  # /diagnostics decoded once, for both
         summary = summarize(req.bag, exp.tracking_reference, exp.tracking_output,
-                            exp.tracking_unit)
-        timing = run_timing(req.bag)
+                            exp.tracking_unit, history)
+        timing = run_timing(req.bag, history)
     except BagError as e:  # the bag is kept; it is what it is
         print(f"hyst_experiment: the bag cannot be summarised: {e}", file=sys.stderr)
         return _unreadable_bag(code)

@@ -126,9 +126,14 @@ def tracking_error(bag: Path, reference: str, output: str) -> tuple[np.ndarray, 
     return common, r[i_r] - y[i_y]
 
 
-def summarize(bag: Path, reference: str, output: str, unit: str) -> RunSummary:
-    """Summary of the run recorded in ``bag`` (its ``/diagnostics`` decoded once)."""
-    history = status_history(bag)
+def summarize(bag: Path, reference: str, output: str, unit: str,
+              history: list[tuple[str, dict[str, str]]] | None = None) -> RunSummary:
+    """Summary of the run recorded in ``bag`` (its ``/diagnostics`` decoded once).
+
+    ``history``: the bag's :func:`~hyst_recorder.bag.reader.status_history`,
+    when the caller has read it (``/diagnostics`` is then not read again).
+    """
+    history = status_history(bag) if history is None else history
     statuses = final_statuses(bag, history)
     status = statuses.get("hyst_plant", {})
     controller = statuses.get("hyst_controller", {})
