@@ -55,6 +55,17 @@ SHORT_SINE = {"hyst_plant.duration_s": 0.05}
      "study.samples.ranges.hyst_plant.mechanics.nothing"),
     ({"scenario": "latm_sine", "grid": {"hyst_plant.seed": [1]}, "repeat": 2}, "repeat"),
     ({"scenario": "no_such_scenario", "grid": {"hyst_plant.seed": [1]}}, "study.scenario"),
+    ({"scenario": "latm_sine", "samples": {"count": True, "ranges": {
+        "hyst_plant.backlash.width_a": {"low": 0.0, "high": 0.01}}}}, "study.samples.count"),
+    ({"scenario": "latm_sine", "samples": {"count": 2, "seed": -1, "ranges": {
+        "hyst_plant.backlash.width_a": {"low": 0.0, "high": 0.01}}}}, "study.samples.seed"),
+    ({"scenario": "latm_sine", "samples": {"count": 2, "ranges": {
+        "hyst_plant.backlash.width_a": {"relative": 1.0}}}},
+     "study.samples.ranges.hyst_plant.backlash.width_a.relative"),
+    ({"scenario": "latm_sine", "samples": {"count": 2, "cnt": 1, "ranges": {
+        "hyst_plant.backlash.width_a": {"low": 0.0, "high": 0.01}}}}, "study.samples.cnt"),
+    ({"parts": [{"scenario": "latm_sine", "grid": {"hyst_plant.seed": [1]}, "sed": 1}]},
+     "parts[0].sed"),
 ])
 def test_a_bad_study_fails_before_any_case_runs_naming_the_key(tmp_path, capsys, part, key):
     path = _write(tmp_path, {"metrics": "latm_tracking", **part})

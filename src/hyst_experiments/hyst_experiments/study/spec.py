@@ -39,6 +39,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
@@ -154,6 +155,28 @@ def _mapping(path: Path, key: str, value: Any) -> dict:
     return value
 
 
+def _known_keys(path: Path, key: str, body: Mapping[str, Any], known: set[str]) -> None:
+    """Fail on the first key of ``body`` that is not in ``known``."""
+    unknown = sorted(set(body) - known)
+    if unknown:
+        prefix = f"{key}." if key else ""
+        raise _fail(path, f"{prefix}{unknown[0]}",
+                    f"unknown key (known: {', '.join(sorted(known))})")
+
+
+def _is_number(value: Any, integer: bool = False) -> bool:
+    """An int (``integer``) or an int or float; never a bool (YAML's true/false)."""
+    return not isinstance(value, bool) and isinstance(value, int if integer else (int, float))
+
+
+def _number(path: Path, key: str, value: Any, expected: str, *, integer: bool = False,
+            low: float = -math.inf, below: float = math.inf) -> Any:
+    """``value`` when it is a number (:func:`_is_number`) with ``low <= value < below``."""
+    if not _is_number(value, integer) or not low <= value < below:
+        raise _fail(path, key, f"expected {expected}, got {shown(value)}")
+    return value
+
+
 def _parameter_name(path: Path, key: str, name: Any) -> str:
     if not isinstance(name, str) or "." not in name:
         raise _fail(path, key, f"{shown(name)} is not a parameter of the form "
@@ -205,7 +228,7 @@ def _base_value(path: Path, key: str, scenario: str, base: dict, name: str) -> f
     except ParameterError as e:
         raise _fail(path, key, str(e)) from None
     value = resolved.get(section, {}).get(leaf)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if not _is_number(value):
         raise _fail(path, key, f"{name} is not a numeric parameter of {scenario} "
                     f"(value {shown(value)})")
     return float(value)
@@ -214,15 +237,11 @@ def _base_value(path: Path, key: str, scenario: str, base: dict, name: str) -> f
 def _samples(path: Path, key: str, scenario: str, base: dict, spec: Any) -> list[dict]:
     """The seeded random samples of a part, both ends of every range checked."""
     spec = _mapping(path, key, spec)
-    unknown = sorted(set(spec) - SAMPLE_KEYS)
-    if unknown:
-        raise _fail(path, f"{key}.{unknown[0]}",
-                    f"unknown key (known: {', '.join(sorted(SAMPLE_KEYS))})")
-    count, seed = spec.get("count"), spec.get("seed", 0)
-    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-        raise _fail(path, f"{key}.count", f"expected a positive integer, got {shown(count)}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise _fail(path, f"{key}.seed", f"expected an integer >= 0, got {shown(seed)}")
+    _known_keys(path, key, spec, SAMPLE_KEYS)
+    count = _number(path, f"{key}.count", spec.get("count"), "a positive integer",
+                    integer=True, low=1)
+    seed = _number(path, f"{key}.seed", spec.get("seed", 0), "an integer >= 0", integer=True,
+                   low=0)
     ranges = _mapping(path, f"{key}.ranges", spec.get("ranges", {}))
     if not ranges:
         raise _fail(path, f"{key}.ranges", "no parameter to sample")
@@ -232,16 +251,13 @@ def _samples(path: Path, key: str, scenario: str, base: dict, spec: Any) -> list
         _parameter_name(path, k, name)
         r = _mapping(path, k, r)
         if set(r) == {"relative"}:
-            rel = r["relative"]
-            if isinstance(rel, bool) or not isinstance(rel, (int, float)) or not 0 <= rel < 1:
-                raise _fail(path, f"{k}.relative", f"expected a fraction in [0, 1), got "
-                            f"{shown(rel)}")
+            rel = _number(path, f"{k}.relative", r["relative"], "a fraction in [0, 1)", low=0,
+                          below=1)
             v = _base_value(path, k, scenario, base, name)
             low, high = sorted((v * (1 - rel), v * (1 + rel)))
         elif set(r) == {"low", "high"}:
             low, high = r["low"], r["high"]
-            if any(isinstance(b, bool) or not isinstance(b, (int, float)) for b in (low, high)) \
-                    or not low <= high:
+            if not (_is_number(low) and _is_number(high)) or not low <= high:
                 raise _fail(path, k, f"expected numbers low <= high, got {shown(r)}")
         else:
             raise _fail(path, k, f"expected {{relative: F}} or {{low: A, high: B}}, "
@@ -279,10 +295,7 @@ def _seeds(path: Path, key: str, scenario: str, base: dict, spec: Any) -> list[d
 
 def _part(path: Path, key: str, body: Any, part: int, start: int) -> list[Case]:
     body = _mapping(path, key, body)
-    unknown = sorted(set(body) - PART_KEYS)
-    if unknown:
-        raise _fail(path, f"{key}.{unknown[0]}",
-                    f"unknown key (known: {', '.join(sorted(PART_KEYS))})")
+    _known_keys(path, key, body, PART_KEYS)
     scenario = body.get("scenario")
     if not isinstance(scenario, str) or not scenario:
         raise _fail(path, f"{key}.scenario", f"expected a scenario name, got {shown(scenario)}")
@@ -319,10 +332,7 @@ def parse_study(doc: Any, path: Path) -> Study:
     """Check a study's YAML document and make its cases (see the module docstring)."""
     from hyst_experiments.study.metrics import resolve_metrics
     doc = _mapping(path, "study file", doc)
-    unknown = sorted(set(doc) - STUDY_KEYS - PART_KEYS)
-    if unknown:
-        raise _fail(path, unknown[0], f"unknown key (known: "
-                    f"{', '.join(sorted(STUDY_KEYS | PART_KEYS))})")
+    _known_keys(path, "", doc, STUDY_KEYS | PART_KEYS)
     if "parts" in doc:
         if set(doc) & PART_KEYS:
             raise _fail(path, sorted(set(doc) & PART_KEYS)[0],
