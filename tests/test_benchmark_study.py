@@ -33,6 +33,25 @@ def test_cpu_seconds_counts_this_process_and_only_the_given_processes():
         other.wait()
 
 
+def test_the_sampler_charges_a_process_that_ended_and_its_replacement():
+    """A worker that dies mid-block keeps its CPU time; the one started in its place counts."""
+    import subprocess
+    import sys
+    import time
+    burn = "import time\nt = time.process_time()\nwhile time.process_time() - t < 0.4: pass"
+    workers: list[subprocess.Popen] = []
+    sampler = study_engine.CpuSampler(lambda: [w.pid for w in workers if w.poll() is None],
+                                      period_s=0.05)
+    for _ in range(2):  # the first ends before the second (its replacement) starts
+        workers.append(subprocess.Popen([sys.executable, "-c", burn]))
+        workers[-1].wait()
+        time.sleep(0.1)
+    cpu = sampler.stop()
+    # each burned 0.4 s (plus its start-up), the last sample before its end missing at most
+    # a period of it: more than one of them alone (read at the stop only, neither counts)
+    assert cpu >= 0.5
+
+
 def test_environment_is_restored():
     import os
     os.environ.pop("HYST_TEST_ENV_A", None)

@@ -28,8 +28,12 @@ and their spread; the CPU time of both paths is a cross-check the load
 hardly moves: each path is charged this process (its threads, the
 cluster's scheduler and nannies among them) and its own processes only
 (the pool's workers; the cluster's workers, with their children), while
-the other path's idle processes run meanwhile. The engine's table must
-hold the direct rows, bit for bit.
+the other path's idle processes run meanwhile. A path's processes are
+sampled every :data:`CPU_SAMPLE_PERIOD_S` while it runs
+(:class:`CpuSampler`), so a worker that dies and is replaced (by the pool,
+by its nanny) is charged its CPU time up to its last sample, and its
+replacement from its start. The engine's table must hold the direct rows,
+bit for bit.
 
 Exit codes: 0 the target met; 1 the target not met, or a case failed on
 either path (one line naming the case, no figures).
@@ -61,6 +65,10 @@ OVERHEAD_TARGET = 0.10
 #: Slices of the matrix the two paths take turns on (``--slices``).
 DEFAULT_SLICES = 8
 
+#: How often a running path's processes are sampled for their CPU time [s]
+#: (a process that ends is charged up to its last sample).
+CPU_SAMPLE_PERIOD_S = 0.5
+
 
 class CaseFailed(RuntimeError):
     """A case of the matrix failed on one path; the message names the case and the error."""
@@ -88,10 +96,10 @@ def cpu_seconds(pids: Iterable[int] = ()) -> dict[int, float]:
     return seconds
 
 
-def child_pids() -> set[int]:
-    """The pids of this process's live descendants."""
+def child_pids(recursive: bool = True) -> set[int]:
+    """The pids of this process's live descendants (``recursive=False``: its children)."""
     import psutil
-    return {proc.pid for proc in psutil.Process().children(recursive=True)}
+    return {proc.pid for proc in psutil.Process().children(recursive=recursive)}
 
 
 def cpu_between(before: dict[int, float], after: dict[int, float]) -> float:
@@ -115,12 +123,56 @@ def environment(values: dict[str, Any]) -> Iterator[None]:
                 os.environ[k] = v
 
 
+class CpuSampler:
+    """CPU seconds of this process and of a changing set of processes, sampled in a thread.
+
+    Every ``period_s`` (and at :meth:`stop`) it reads :func:`cpu_seconds` of
+    ``processes()`` (the processes as they are then, with their live
+    descendants) and keeps each pid's latest figure: a process that ends is
+    charged up to its last sample, one that starts from its start
+    (:func:`cpu_between` of the first sample and the latest ones).
+
+    Parameters
+    ----------
+    processes : callable
+        The pids whose CPU time counts (besides this process's), at each sample.
+    period_s : float, optional
+        Sample period [s].
+    """
+
+    def __init__(self, processes: Callable[[], Iterable[int]],
+                 period_s: float = CPU_SAMPLE_PERIOD_S) -> None:
+        import threading
+        self._processes = processes
+        self._period_s = period_s
+        self._first = cpu_seconds(processes())
+        self._latest = dict(self._first)
+        self._stopped = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="cpu-sampler", daemon=True)
+        self._thread.start()
+
+    def _sample(self) -> None:
+        self._latest.update(cpu_seconds(self._processes()))
+
+    def _run(self) -> None:
+        while not self._stopped.wait(self._period_s):
+            self._sample()
+
+    def stop(self) -> float:
+        """Stop sampling; the CPU seconds spent since the sampler started."""
+        self._stopped.set()
+        self._thread.join()
+        self._sample()
+        return cpu_between(self._first, self._latest)
+
+
 @dataclass
 class PathTimes:
     """Wall and CPU seconds one path took: its start and stop, and each slice.
 
-    ``pids`` are the path's own processes (filled when they start): its CPU
-    time is theirs (with their descendants) and this process's.
+    ``processes`` says which processes are the path's own at a moment (set
+    when they start; the pool's workers change when one is replaced): its
+    CPU time is theirs (with their descendants) and this process's.
     """
 
     start_wall: float = 0.0
@@ -129,7 +181,7 @@ class PathTimes:
     stop_cpu: float = 0.0
     slice_wall: list[float] = field(default_factory=list)
     slice_cpu: list[float] = field(default_factory=list)
-    pids: set[int] = field(default_factory=set)
+    processes: Callable[[], Iterable[int]] = lambda: ()
 
     @property
     def wall(self) -> float:
@@ -143,11 +195,14 @@ class PathTimes:
 @contextlib.contextmanager
 def timed(times: PathTimes, phase: str) -> Iterator[None]:
     """Add the wall and CPU time of the block to ``times`` (``start``, ``slice`` or ``stop``):
-    the CPU time of this process and of ``times.pids`` (as they are at the block's end)."""
-    w0, c0 = time.monotonic(), cpu_seconds(times.pids)
-    yield
+    the CPU time of this process and of ``times.processes()``, sampled during the block
+    (:class:`CpuSampler`)."""
+    w0, sampler = time.monotonic(), CpuSampler(lambda: times.processes())
+    try:
+        yield
+    finally:
+        cpu = sampler.stop()
     wall = time.monotonic() - w0
-    cpu = cpu_between(c0, cpu_seconds(times.pids))
     if phase == "slice":
         times.slice_wall.append(wall)
         times.slice_cpu.append(cpu)
@@ -212,15 +267,18 @@ def measure(quick: bool = False, processes: int | None = None,
         with contextlib.ExitStack() as stack:
             with timed(engine, "start"):
                 client = stack.enter_context(dask_client(workers=processes))
-                engine.pids.update(client.run(os.getpid).values())  # the nannies run here
+                nannies = frozenset(client.run(os.getpid).values())  # the nannies run here
+                engine.processes = lambda: nannies
             # the pool's processes start here with the environment the engine's workers
             # get from their nanny (one thread each for OpenMP and BLAS)
             with timed(direct, "start"), \
                     environment(dask.config.get("distributed.nanny.pre-spawn-environ")):
-                before = child_pids()
+                before = child_pids(recursive=False) | nannies
                 pool = multiprocessing.get_context("spawn").Pool(processes)
                 stack.callback(pool.terminate)
-                direct.pids.update(child_pids() - before - engine.pids)
+                # the pool's workers: this process's children it started, and any worker
+                # the pool starts in place of one that died
+                direct.processes = lambda: child_pids(recursive=False) - before
             call = functools.partial(run_case, metrics=study.metrics, graph=study.graph,
                                      bags_dir=bags)
 
