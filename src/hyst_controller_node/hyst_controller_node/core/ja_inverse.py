@@ -161,7 +161,7 @@ def ja_inverse_advance_of(b0: float, m0: float, b1: float, c: np.ndarray,
     float
         Magnetisation at ``b1``, A/m.
     """
-    return rk4_monotone_advance(ja_inverse_slope_of, b0, m0, b1, c, max_step)
+    return rk4_monotone_advance(ja_inverse_slope_of, b0, m0, b1, c, max_step, np.inf)
 
 
 def ja_inverse_slope(b: float, m: float, delta: float, p: JaInverseModel) -> float:

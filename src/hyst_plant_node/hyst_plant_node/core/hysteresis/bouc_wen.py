@@ -36,13 +36,13 @@ range (printed by ``hyst_compare --plants``).
 
 from __future__ import annotations
 
-import math
 from functools import cached_property
 
 import numpy as np
 
 from hyst_common.jit import kernel
 from hyst_common.params import ParameterError, param, parameter_set
+from hyst_common.rk4 import rk4_monotone_advance
 
 
 @parameter_set
@@ -103,8 +103,9 @@ def bouc_wen_initial_state(p: BoucWenParams, x0: float = 0.0) -> tuple[float, fl
 
 
 @kernel
-def _dz_dx(z: float, s: float, a_gain: float, beta: float, gamma: float,
-           exponent: float) -> float:
+def _dz_dx(x: float, z: float, s: float, c: tuple[float, float, float, float]) -> float:
+    """``dz/dx`` moving in ``s`` (``c = (A, beta, gamma, n)``; it does not depend on ``x``)."""
+    a_gain, beta, gamma, exponent = c
     az = abs(z)
     sz = 1.0 if z > 0.0 else (-1.0 if z < 0.0 else 0.0)
     return a_gain - (beta * s * sz + gamma) * az ** exponent
@@ -114,6 +115,9 @@ def _dz_dx(z: float, s: float, a_gain: float, beta: float, gamma: float,
 def bouc_wen_z(x_old: float, z: float, x: float, a_gain: float, beta: float, gamma: float,
                exponent: float, z_max: float, h_max: float) -> float:
     """``z`` after the input moved (monotonically) from ``x_old`` to ``x``: Runge-Kutta steps.
+
+    The project's RK4 loop, :func:`hyst_common.rk4.rk4_monotone_advance`, with
+    ``z`` clipped to ``[-z_max, z_max]`` after each step.
 
     Parameters
     ----------
@@ -126,19 +130,8 @@ def bouc_wen_z(x_old: float, z: float, x: float, a_gain: float, beta: float, gam
     z_max, h_max : float
         Bound of ``|z|`` and the largest step, V (:attr:`BoucWenParams.step_bounds`).
     """
-    dx = x - x_old
-    if dx == 0.0:
-        return z
-    s = 1.0 if dx > 0.0 else -1.0
-    n = max(1, math.ceil(abs(dx) / h_max))
-    h = dx / n
-    for _ in range(n):
-        k1 = _dz_dx(z, s, a_gain, beta, gamma, exponent)
-        k2 = _dz_dx(z + 0.5 * h * k1, s, a_gain, beta, gamma, exponent)
-        k3 = _dz_dx(z + 0.5 * h * k2, s, a_gain, beta, gamma, exponent)
-        k4 = _dz_dx(z + h * k3, s, a_gain, beta, gamma, exponent)
-        z = min(max(z + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4), -z_max), z_max)
-    return z
+    return rk4_monotone_advance(_dz_dx, x_old, z, x, (a_gain, beta, gamma, exponent), h_max,
+                                z_max)
 
 
 def bouc_wen_advance(state: tuple[float, float], x: float,

@@ -190,7 +190,7 @@ def ja_advance_of(h0: float, m0: float, h1: float, c: np.ndarray) -> float:
     float
         Magnetisation at ``h1``, A/m (``m0`` if ``h1 == h0``).
     """
-    return rk4_monotone_advance(ja_slope_of, h0, m0, h1, c, c[C_MAX_STEP])
+    return rk4_monotone_advance(ja_slope_of, h0, m0, h1, c, c[C_MAX_STEP], np.inf)
 
 
 def ja_slope(h: float, m: float, delta: float, p: JilesAthertonParams) -> float:
