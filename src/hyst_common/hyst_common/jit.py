@@ -80,4 +80,21 @@ def kernel(function: F) -> F:
     return numba.njit(cache=True)(function)
 
 
-__all__ = ["CACHE_SUBDIR", "kernel", "numba_cache_environment"]
+def inlined_kernel(function: F) -> F:
+    """Compile ``function`` into each kernel that calls it (numba IR inlining, no fastmath).
+
+    For a function that takes kernels as arguments: called from a
+    :func:`kernel`, its body is compiled into the caller with those
+    arguments bound to the caller's kernels, so the caller stays cacheable
+    (a kernel passed as an argument would make numba key the compiled code
+    on the dispatcher's identity and compile it again in every process).
+
+    Parameters
+    ----------
+    function : callable
+        A plain function, as for :func:`kernel`.
+    """
+    return numba.njit(inline="always")(function)
+
+
+__all__ = ["CACHE_SUBDIR", "kernel", "inlined_kernel", "numba_cache_environment"]

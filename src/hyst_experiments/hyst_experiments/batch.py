@@ -1,4 +1,4 @@
-"""The batch path: the plant and controller cores in a plain loop, no ROS.
+"""The batch path: the plant and controller cores in one loop, no ROS.
 
 :func:`run_batch` does exactly what the lockstep node graph does per sample
 (measure, convert the stamp, select the controller's channels by name, step
@@ -6,6 +6,11 @@ the controller, advance the plant), so a bag recorded through the graph and
 the arrays returned here hold the same numbers, bit for bit. Sweeps and
 tests use it where the ROS transport is not under study. The rows go
 straight into the record's arrays, allocated once for the whole run.
+
+A pair with a compiled loop (:data:`hyst_experiments.compiled_loop.COMPILED_LOOPS`:
+the LATM with ``latm_pi``) runs every sample inside it, over the same
+kernels its drivers call; every other pair runs a plain Python loop over the
+drivers' ``measure``, ``truth``, ``step`` and ``advance``.
 """
 
 from __future__ import annotations
@@ -13,12 +18,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from collections import deque
+
 import numpy as np
 
+from hyst_experiments.compiled_loop import COMMAND_OK, COMPILED_LOOPS
 from hyst_experiments.scenarios import CONTROLLER, PLANT, Scenario
 from hyst_controller_node.core.registry import CONTROLLERS
 from hyst_common.stamps import ns_to_s
 from hyst_plant_node.core.registry import PLANT_MODELS
+from hyst_plant_node.core.simulator import NOISE_BLOCK
 
 
 @dataclass(frozen=True)
@@ -75,9 +84,20 @@ def run_batch(sim: Any, controller: Any, n_samples: int, *, truth: bool = True) 
     zs = np.empty((n_samples if truth else 0, len(sim.truth_channels)))
     us = np.empty((n_samples, len(controller.command_channels)))
     ws = np.empty((n_samples, len(controller.internal_channels)))
+    loop = COMPILED_LOOPS.get((type(sim), type(controller)))
+    if loop is None:
+        n = _python_loop(sim, controller, select, t, ys, zs, us, ws)
+    else:
+        n = _compiled_loop(loop, sim, controller, select, t, ys, zs, us, ws)
+    return _record(sim, controller, t[:n], ys[:n], zs[:n], us[:n], ws[:n])
+
+
+def _python_loop(sim: Any, controller: Any, select: np.ndarray | None, t: np.ndarray,
+                 ys: np.ndarray, zs: np.ndarray, us: np.ndarray, ws: np.ndarray) -> int:
+    """The loop over the drivers' methods (pairs without a compiled loop); rows filled."""
     measure, advance, step = sim.measure, sim.advance, controller.step
-    read_truth = sim.truth if truth else None
-    n = 0
+    read_truth = sim.truth if zs.shape[0] else None
+    n, n_samples = 0, t.shape[0]
     while n < n_samples:
         t_ns = sim.t_ns
         y = measure()
@@ -92,7 +112,44 @@ def run_batch(sim: Any, controller: Any, n_samples: int, *, truth: bool = True) 
         advance(u)
         if sim.safe_state:
             break
-    return _record(sim, controller, t[:n], ys[:n], zs[:n], us[:n], ws[:n])
+    return n
+
+
+def _compiled_loop(loop: Any, sim: Any, controller: Any, select: np.ndarray | None,
+                   t: np.ndarray, ys: np.ndarray, zs: np.ndarray, us: np.ndarray,
+                   ws: np.ndarray) -> int:
+    """The pair's compiled loop (:mod:`.compiled_loop`), one noise block per call; rows filled.
+
+    The simulator's noise, delay line, safe state and fault text are its
+    own: its generator is drawn by its own method, the ring buffer goes back
+    into its delay line and a bad command is worded by its own check.
+    """
+    delay = len(sim._pending)
+    pending = np.zeros((delay, us.shape[1]))
+    for j, command in enumerate(sim._pending):
+        pending[j] = command
+    columns = np.zeros(0, dtype=np.int64) if select is None else select.astype(np.int64)
+    noise_on = bool(sim.params.noise_enabled)
+    n, n_samples, head = 0, t.shape[0], 0
+    while n < n_samples:  # one noise block per call, drawn as the simulator draws it
+        k = sim.k
+        block_start = k - k % NOISE_BLOCK
+        if noise_on:
+            sim._draw_noise(k)
+        n, sim.k, head, reason, _ = loop(
+            sim.state, sim.kernel_constants, controller.kernel_state,
+            controller.kernel_constants, k, sim.dt_ns, sim._noise, block_start, columns,
+            float(sim._voltage_limit), bool(sim.safe_state), pending, head, t, ys, zs,
+            us, ws, n, min(n_samples, n + block_start + NOISE_BLOCK - k))
+        if reason != COMMAND_OK:  # the simulator's own check words the fault
+            sim.k -= 1
+            sim.bad_commands += 1
+            sim.enter_safe_state(sim._checked(us[n - 1])[1])
+            sim.k += 1
+        if sim.safe_state:
+            break
+    sim._pending = deque(pending[(head + j) % delay].copy() for j in range(delay))
+    return n
 
 
 def _record(sim: Any, controller: Any, t_ns: np.ndarray, sensors: np.ndarray,

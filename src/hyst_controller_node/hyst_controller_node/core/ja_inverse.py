@@ -187,16 +187,33 @@ def ja_inverse_advance(b0: float, m0: float, b1: float, p: JaInverseModel,
 
 
 @kernel
+def ja_inverse_step_of(theta: float, c: np.ndarray, max_step: float,
+                       state: np.ndarray) -> float:
+    """Current that moves the model from ``state = [B, M]`` to the angle ``theta``, A.
+
+    Parameters
+    ----------
+    theta : float
+        Desired angle, rad.
+    c : numpy.ndarray
+        Model parameters in :data:`JA_MODEL_KEYS` order.
+    max_step : float
+        Largest ``B`` increment of one RK4 step, rad.
+    state : numpy.ndarray, shape (2,)
+        ``[B, M]`` before the sample (rad, A/m), advanced in place.
+    """
+    b = theta - c[C_OFFSET]
+    m = ja_inverse_advance_of(state[0], state[1], b, c, max_step)
+    state[0], state[1] = b, m
+    return (b / c[C_MU0] - m) / c[C_KI]  # the current i = H / ki
+
+
+@kernel
 def _inverse_run(theta: np.ndarray, c: np.ndarray, max_step: float, state: np.ndarray,
                  out: np.ndarray) -> None:
     """The feedforward over ``theta`` from ``state = [B, M]`` (advanced in place)."""
-    b_prev, m = state[0], state[1]
     for j in range(theta.shape[0]):
-        b = theta[j] - c[C_OFFSET]
-        m = ja_inverse_advance_of(b_prev, m, b, c, max_step)
-        b_prev = b
-        out[j] = (b / c[C_MU0] - m) / c[C_KI]  # the current i = H / ki
-    state[0], state[1] = b_prev, m
+        out[j] = ja_inverse_step_of(theta[j], c, max_step, state)
 
 
 class JaInverse:
@@ -210,41 +227,44 @@ class JaInverse:
         Parameters.
     max_step : float
         Largest ``B`` increment of one integration step, rad.
+
+    Attributes
+    ----------
+    constants : numpy.ndarray, shape (8,)
+        The model in :data:`JA_MODEL_KEYS` order (what the kernels read).
+    state : numpy.ndarray, shape (2,)
+        ``[B, M]``, advanced in place by :func:`ja_inverse_step_of`.
     """
 
     def __init__(self, model: JaInverseModel, max_step: float) -> None:
         self.model = model
         self.max_step = max_step
-        self._constants = np.array(model, dtype=float)
-        self._state = np.zeros(2)
-        self._theta = np.zeros(1)
-        self._out = np.zeros(1)
+        self.constants = np.array(model, dtype=float)
+        self.state = np.zeros(2)
 
     def reset(self) -> None:
         """Back to the demagnetised state."""
-        self._state.fill(0.0)
+        self.state.fill(0.0)
 
     @property
     def b(self) -> float:
         """Induction of the model's state, rad."""
-        return float(self._state[0])
+        return float(self.state[0])
 
     @property
     def m(self) -> float:
         """Magnetisation of the model's state, A/m."""
-        return float(self._state[1])
+        return float(self.state[1])
 
     def step(self, theta: float) -> float:
         """Current that moves the model to the angle ``theta`` (rad), A."""
-        self._theta[0] = theta
-        _inverse_run(self._theta, self._constants, self.max_step, self._state, self._out)
-        return float(self._out[0])
+        return ja_inverse_step_of(float(theta), self.constants, self.max_step, self.state)
 
     def run(self, theta: np.ndarray) -> np.ndarray:
         """Currents of :meth:`step` for a whole angle sequence, continuing from the state."""
         theta = np.ascontiguousarray(theta, dtype=float).ravel()
         out = np.empty(theta.shape)
-        _inverse_run(theta, self._constants, self.max_step, self._state, out)
+        _inverse_run(theta, self.constants, self.max_step, self.state, out)
         return out
 
 
@@ -298,5 +318,5 @@ def load_ja_model(path: str | Path) -> JaInverseModel:
 
 __all__ = ["JA_MODEL_FORMAT", "JA_MODEL_VERSION", "JA_MODEL_KEYS", "JaInverseModel",
            "check_ja_model", "ja_inverse_slope_of", "ja_inverse_advance_of", "ja_inverse_slope",
-           "ja_inverse_advance",
+           "ja_inverse_advance", "ja_inverse_step_of",
            "JaInverse", "ja_inverse_sequence", "save_ja_model", "load_ja_model"]

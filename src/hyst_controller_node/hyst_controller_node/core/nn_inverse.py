@@ -165,32 +165,79 @@ def nn_predict(model: NnInverseModel, x: np.ndarray) -> np.ndarray:
     return model.y_mean + model.y_scale * (hidden @ model.w2 + model.b2)
 
 
-class NnFeatures:
-    """Online feature builder: one angle per sample in, the five inputs out."""
+#: Entries of the online feature state (:class:`NnFeatures`): a sample seen yet (0/1),
+#: the last two angles, the direction and the angle of the last reversal.
+F_STARTED, F_PREV, F_PREV2, F_DIR, F_INV = range(5)
+#: Length of the feature state.
+FEATURE_STATE_SIZE = 5
+#: Entries of :class:`NnInverse`'s state after the features: an output held (0/1), the
+#: five features of the last evaluation and its output.
+N_HELD = FEATURE_STATE_SIZE
+N_KEY = N_HELD + 1
+N_OUT = N_KEY + len(NN_INPUTS)
+#: Length of :class:`NnInverse`'s state.
+NN_STATE_SIZE = N_OUT + 1
+#: Entries of the scalars of :func:`nn_inverse_step`: the folded output bias, the two lag
+#: limits and the input resolution.
+NN_BIAS, NN_LAG1, NN_LAG2, NN_RESOLUTION = range(4)
 
-    def __init__(self) -> None:
+
+def feature_state() -> np.ndarray:
+    """A feature state with no history (see :data:`F_STARTED` ... :data:`F_INV`)."""
+    state = np.zeros(FEATURE_STATE_SIZE)
+    state[F_DIR] = 1.0
+    return state
+
+
+@kernel
+def nn_features_step(state: np.ndarray, theta: float) -> tuple[float, float, float, float,
+                                                                float]:
+    """The five inputs of the sample with angle ``theta`` (rad); advances ``state``.
+
+    The first sample fills the lags and the reversal angle with itself; the
+    direction starts at +1 and follows the sign of the last non-zero change.
+
+    Parameters
+    ----------
+    state : numpy.ndarray, shape (5,)
+        :data:`F_STARTED` ... :data:`F_INV` (:func:`feature_state`), in place.
+    theta : float
+        Angle of this sample, rad.
+    """
+    if state[F_STARTED] == 0.0:
+        prev = prev2 = state[F_INV] = theta
+        state[F_STARTED] = 1.0
+    else:
+        prev, prev2 = state[F_PREV], state[F_PREV2]
+    if theta != prev:
+        direction = 1.0 if theta > prev else -1.0
+        if direction != state[F_DIR]:
+            state[F_DIR] = direction
+            state[F_INV] = prev
+    state[F_PREV2], state[F_PREV] = prev, theta
+    return theta, prev, prev2, state[F_INV], state[F_DIR]
+
+
+class NnFeatures:
+    """Online feature builder: one angle per sample in, the five inputs out.
+
+    Parameters
+    ----------
+    state : numpy.ndarray, shape (5,), optional
+        The state array to advance in place (default: a new one).
+    """
+
+    def __init__(self, state: np.ndarray | None = None) -> None:
+        self.state = feature_state() if state is None else state
         self.reset()
 
     def reset(self) -> None:
         """No history yet: the first sample fills the lags with itself."""
-        self._prev = None
-        self._prev2 = None
-        self._dir = 1.0
-        self._inv = None
+        self.state[:] = feature_state()
 
     def step(self, theta: float) -> tuple[float, float, float, float, float]:
         """Inputs of the sample with angle ``theta`` (rad)."""
-        prev = theta if self._prev is None else self._prev
-        prev2 = prev if self._prev2 is None else self._prev2
-        if self._inv is None:
-            self._inv = theta
-        if theta != prev:
-            direction = 1.0 if theta > prev else -1.0
-            if direction != self._dir:
-                self._dir = direction
-                self._inv = prev
-        self._prev2, self._prev = prev, theta
-        return theta, prev, prev2, self._inv, self._dir
+        return nn_features_step(self.state, float(theta))
 
 
 def nn_feature_sequence(theta: np.ndarray, direction: np.ndarray) -> np.ndarray:
@@ -246,30 +293,76 @@ def nn_forward(z: np.ndarray, w1: np.ndarray, b1: np.ndarray, w2: np.ndarray,
     return out + b
 
 
+@kernel
+def nn_inverse_step(theta: float, state: np.ndarray, w1: np.ndarray, b1: np.ndarray,
+                    w2: np.ndarray, scalars: np.ndarray) -> float:
+    """The feedforward current for the angle ``theta`` (rad), A; advances ``state``.
+
+    ``theta`` is rounded to the input resolution (halves up), the features
+    are built (:func:`nn_features_step`) and their lags limited, and the
+    network is evaluated (:func:`nn_forward`) unless the features equal the
+    last evaluated ones (a held reference), whose output is returned again:
+    the output is a function of the features alone.
+
+    Parameters
+    ----------
+    theta : float
+        Desired angle, rad.
+    state : numpy.ndarray, shape (NN_STATE_SIZE,)
+        The feature state, then :data:`N_HELD`, :data:`N_KEY` ... and
+        :data:`N_OUT`; advanced in place.
+    w1, b1, w2 : numpy.ndarray
+        The network with its normalisation folded in (:class:`NnInverse`).
+    scalars : numpy.ndarray, shape (4,)
+        :data:`NN_BIAS`, :data:`NN_LAG1`, :data:`NN_LAG2`, :data:`NN_RESOLUTION`.
+    """
+    res = scalars[NN_RESOLUTION]
+    theta = res * math.floor(theta / res + 0.5)
+    t0, t1, t2, inv, direction = nn_features_step(state[:FEATURE_STATE_SIZE], theta)
+    l1, l2 = scalars[NN_LAG1], scalars[NN_LAG2]
+    t1 = min(max(t1, t0 - l1), t0 + l1)
+    t2 = min(max(t2, t0 - l2), t0 + l2)
+    key = state[N_KEY:N_OUT]
+    if (state[N_HELD] != 0.0 and key[0] == t0 and key[1] == t1 and key[2] == t2
+            and key[3] == inv and key[4] == direction):
+        return state[N_OUT]
+    key[0], key[1], key[2], key[3], key[4] = t0, t1, t2, inv, direction
+    out = nn_forward(key, w1, b1, w2, scalars[NN_BIAS])
+    state[N_HELD], state[N_OUT] = 1.0, out
+    return out
+
+
 class NnInverse:
     """Stateful NN feedforward: desired angle in, current out (one sample).
 
     The normalisation is folded into the first layer (``W1 diag(1/s)``,
-    ``b1 - W1 (m/s)``) and the network is evaluated by a compiled kernel
-    (:func:`nn_forward`) in a preallocated buffer: one sample costs a
-    128 x 5 matrix-vector product and a tanh, with no allocation. The
-    output is a function of the five features
-    alone, so a sample whose features equal the last evaluated ones (a held
-    reference: almost every sample of a step) returns that output again.
+    ``b1 - W1 (m/s)``) and each sample is one call of the compiled
+    :func:`nn_inverse_step` on the state array :attr:`state`: a 128 x 5
+    matrix-vector product and a tanh, with no allocation, or none at all
+    when the features equal the last evaluated ones (almost every sample of
+    a step).
+
+    Attributes
+    ----------
+    state : numpy.ndarray, shape (NN_STATE_SIZE,)
+        The features' state and the last evaluation (see :func:`nn_inverse_step`).
+    features : NnFeatures
+        The feature builder on the first entries of :attr:`state`.
+    kernel_constants : tuple
+        ``(w1, b1, w2, scalars)``, the constants of :func:`nn_inverse_step`.
     """
 
     def __init__(self, model: NnInverseModel) -> None:
         self.model = model
-        self._w1 = model.w1 / model.x_scale
-        self._b1 = model.b1 - self._w1 @ model.x_mean
-        self._w2 = model.w2 * model.y_scale
-        self._b = model.y_mean + model.y_scale * model.b2
-        self._l1, self._l2 = (float(v) for v in model.lag_limit)
-        self._res = float(model.input_resolution)
-        self._z = np.zeros(len(NN_INPUTS))
-        self._last_key: tuple | None = None  # features and output of the last evaluation
-        self._last_out = 0.0
-        self.features = NnFeatures()
+        w1 = model.w1 / model.x_scale
+        scalars = np.array([model.y_mean + model.y_scale * model.b2,
+                            *(float(v) for v in model.lag_limit), model.input_resolution],
+                           dtype=float)
+        self.kernel_constants = (np.ascontiguousarray(w1), np.ascontiguousarray(
+            model.b1 - w1 @ model.x_mean, dtype=float), np.ascontiguousarray(
+            model.w2 * model.y_scale, dtype=float), scalars)
+        self.state = np.zeros(NN_STATE_SIZE)
+        self.features = NnFeatures(self.state[:FEATURE_STATE_SIZE])
 
     def reset(self) -> None:
         """Forget the angle history."""
@@ -283,20 +376,7 @@ class NnInverse:
         encoder would read along the reference, the kind of sequence it was
         trained on.
         """
-        res = self._res
-        theta = res * math.floor(theta / res + 0.5)
-        t0, t1, t2, inv, direction = self.features.step(theta)
-        l1, l2 = self._l1, self._l2
-        t1 = min(max(t1, t0 - l1), t0 + l1)
-        t2 = min(max(t2, t0 - l2), t0 + l2)
-        key = (t0, t1, t2, inv, direction)
-        if key == self._last_key:  # the output is a function of the features alone
-            return self._last_out
-        z = self._z
-        z[0], z[1], z[2], z[3], z[4] = key
-        out = nn_forward(z, self._w1, self._b1, self._w2, self._b)
-        self._last_key, self._last_out = key, out
-        return out
+        return nn_inverse_step(float(theta), self.state, *self.kernel_constants)
 
 
 def save_nn_model(path: Path, model: NnInverseModel, **extra: np.ndarray) -> Path:
@@ -343,4 +423,5 @@ def load_nn_model(path: str | Path) -> NnInverseModel:
 
 __all__ = ["NN_MODEL_FORMAT", "NN_MODEL_VERSION", "NN_INPUTS", "NN_FEATURES", "NnInverseModel",
            "nn_network_features", "lag_limits", "nn_predict",
-           "NnFeatures", "nn_feature_sequence", "nn_forward", "NnInverse", "save_nn_model", "load_nn_model"]
+           "NnFeatures", "feature_state", "nn_features_step", "nn_inverse_step",
+           "FEATURE_STATE_SIZE", "NN_STATE_SIZE", "nn_feature_sequence", "nn_forward", "NnInverse", "save_nn_model", "load_nn_model"]

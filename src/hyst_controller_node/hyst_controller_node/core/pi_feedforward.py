@@ -46,8 +46,8 @@ from hyst_common.jit import kernel
 from hyst_common.params import ParameterError, group, param, parameter_set
 from hyst_common.topics import AMP_VOLTAGE, CURRENT_CLAMP, ENCODER_ANGLE
 
-from .ja_inverse import JaInverse, load_ja_model
-from .nn_inverse import NnInverse, load_nn_model
+from .ja_inverse import JaInverse, ja_inverse_step_of, load_ja_model
+from .nn_inverse import NN_STATE_SIZE, NnInverse, load_nn_model, nn_inverse_step
 from .latm_open_loop import AmplifierModelParams, segment_index
 
 #: The paper's gains read as mV per degree, in SI (see the module docstring).
@@ -232,14 +232,85 @@ LATM_PI_INTERNAL_CHANNELS: tuple[str, ...] = (
     "ref_angle", "angle_error", "ff_current", "pi_current", "pi_integral", "current_demand",
     "voltage", "saturated")
 
+#: Feedforward codes of :func:`latm_pi_sample` (``feedforward``: none, ja, nn).
+FEEDFORWARD_CODES = {"none": 0, "ja": 1, "nn": 2}
+#: Entries of the law's constants in :attr:`LatmPiController.kernel_constants`.
+LAW_KP, LAW_KI_DT, LAW_INV_G, LAW_U_MAX = range(4)
+
+
+@kernel
+def latm_pi_sample(t: float, theta: float, state: tuple, constants: tuple, u: np.ndarray,
+                   internals: np.ndarray) -> None:
+    """One control sample of ``controller: latm_pi`` (module docstring), in place.
+
+    Parameters
+    ----------
+    t : float
+        Sample time, s.
+    theta : float
+        Encoder angle, rad.
+    state : tuple of numpy.ndarray
+        ``(integral, ja_state, nn_state)``: the integrator ``(1,)`` [A] and
+        the feedforward's state (:class:`.ja_inverse.JaInverse`'s ``[B, M]``
+        or :class:`.nn_inverse.NnInverse`'s), advanced in place.
+    constants : tuple
+        ``(reference, law, feedforward, ja_constants, ja_max_step, w1, b1,
+        w2, nn_scalars)``: :func:`reference_arguments`, the law's
+        :data:`LAW_KP` ... :data:`LAW_U_MAX`, the :data:`FEEDFORWARD_CODES`
+        code and the constants of the feedforward kernels
+        (:func:`.ja_inverse.ja_inverse_step_of`,
+        :func:`.nn_inverse.nn_inverse_step`; placeholders for the others).
+    u : numpy.ndarray, shape (1,)
+        Out: the amplifier command, V.
+    internals : numpy.ndarray, shape (8,)
+        Out: :data:`LATM_PI_INTERNAL_CHANNELS`.
+    """
+    integral, ja_state, nn_state = state
+    reference, law, feedforward = constants[0], constants[1], constants[2]
+    ref = latm_reference_at(t, reference[0], reference[1], reference[2], reference[3],
+                            reference[4], reference[5], reference[6])
+    if feedforward == 1:
+        i_ff = ja_inverse_step_of(ref, constants[3], constants[4], ja_state)
+    elif feedforward == 2:
+        i_ff = nn_inverse_step(ref, nn_state, constants[5], constants[6], constants[7],
+                               constants[8])
+    else:
+        i_ff = 0.0
+    command, e, i_pi, new_integral, demand, saturated = latm_pi_law(
+        ref, theta, i_ff, integral[0], law[LAW_KP], law[LAW_KI_DT], law[LAW_INV_G],
+        law[LAW_U_MAX])
+    integral[0] = new_integral
+    u[0] = command
+    internals[0], internals[1], internals[2], internals[3] = ref, e, i_ff, i_pi
+    internals[4], internals[5], internals[6], internals[7] = (new_integral, demand, command,
+                                                              saturated)
+
+
+@kernel
+def latm_pi_step(t: float, y: np.ndarray, state: tuple, constants: tuple, u: np.ndarray,
+                 internals: np.ndarray) -> None:
+    """:func:`latm_pi_sample` on the sensor vector ``y`` (the batch loop's controller kernel)."""
+    latm_pi_sample(t, y[0], state, constants, u, internals)
+
 
 class LatmPiController:
     """Driver of ``controller: latm_pi`` (ROS node and batch loop).
+
+    Each sample is one call of the compiled :func:`latm_pi_sample` on
+    :attr:`kernel_state` and :attr:`kernel_constants`; the batch loop calls
+    the same kernel on the same arrays (:mod:`hyst_experiments.compiled_loop`).
 
     Parameters
     ----------
     params : LatmPiParams
         Parameters; the model file of the selected feedforward is loaded here.
+
+    Attributes
+    ----------
+    feedforward : JaInverse or NnInverse or None
+        The feedforward object (its state arrays are part of :attr:`kernel_state`).
+    kernel_state, kernel_constants : tuple
+        The ``state`` and ``constants`` of :func:`latm_pi_sample`.
 
     Raises
     ------
@@ -254,15 +325,37 @@ class LatmPiController:
     def __init__(self, params: LatmPiParams) -> None:
         self.params = params
         self.feedforward = make_feedforward(params)
+        self._integral = np.zeros(1)
+        self._u = np.zeros(1)
+        self._internals = np.zeros(len(LATM_PI_INTERNAL_CHANNELS))
         self._take(params)
         self.reset()
 
     def _take(self, p: LatmPiParams) -> None:
-        self._kp = p.pi.kp * p.pi.kp_factor
-        self._ki_dt = p.pi.ki * p.sample_time_s
-        self._inv_g = 1.0 / p.model.transconductance_a_per_v
-        self._u_max = p.model.voltage_limit_v
-        self._reference = reference_arguments(p.reference)
+        law = np.array([p.pi.kp * p.pi.kp_factor, p.pi.ki * p.sample_time_s,
+                        1.0 / p.model.transconductance_a_per_v, p.model.voltage_limit_v],
+                       dtype=float)
+        ff = self.feedforward
+        ja_constants, ja_state, ja_step = np.zeros(8), np.zeros(2), 1.0
+        nn_constants = (np.zeros((0, 5)), np.zeros(0), np.zeros(0), np.zeros(4))
+        nn_state = np.zeros(NN_STATE_SIZE)
+        if isinstance(ff, JaInverse):
+            ja_constants, ja_state, ja_step = ff.constants, ff.state, float(ff.max_step)
+        elif isinstance(ff, NnInverse):
+            nn_constants, nn_state = ff.kernel_constants, ff.state
+        self.kernel_state = (self._integral, ja_state, nn_state)
+        self.kernel_constants = (reference_arguments(p.reference), law,
+                                 FEEDFORWARD_CODES[p.feedforward], ja_constants, ja_step,
+                                 *nn_constants)
+
+    @property
+    def integral(self) -> float:
+        """The integrator, A."""
+        return float(self._integral[0])
+
+    @integral.setter
+    def integral(self, value: float) -> None:
+        self._integral[0] = value
 
     def set_params(self, params: LatmPiParams) -> None:
         """Take a new parameter set; the state is kept, a changed model file is reloaded."""
@@ -297,17 +390,13 @@ class LatmPiController:
         internals : tuple of float
             :data:`LATM_PI_INTERNAL_CHANNELS` values (rad, rad, A, A, A, A, V, 0/1).
         """
-        ref = latm_reference_at(t, *self._reference)
-        ff = self.feedforward
-        i_ff = 0.0 if ff is None else ff.step(ref)
-        u, e, i_pi, integral, demand, saturated = latm_pi_law(
-            ref, float(y[0]), i_ff, self.integral, self._kp, self._ki_dt, self._inv_g,
-            self._u_max)
-        self.integral = integral
-        return (u,), (ref, e, i_ff, i_pi, integral, demand, u, saturated)
+        latm_pi_sample(float(t), float(y[0]), self.kernel_state, self.kernel_constants,
+                       self._u, self._internals)
+        return (float(self._u[0]),), tuple(self._internals.tolist())
 
 
 __all__ = ["PAPER_KP_A_PER_RAD", "PAPER_KI_A_PER_RAD_S", "DEFAULT_STEP_LEVELS_DEG",
            "LatmReferenceParams", "latm_reference", "reference_arguments", "latm_reference_at",
            "latm_pi_law", "LatmPiGains", "AmplifierModelParams",
-           "LatmPiParams", "make_feedforward", "LATM_PI_INTERNAL_CHANNELS", "LatmPiController"]
+           "LatmPiParams", "make_feedforward", "LATM_PI_INTERNAL_CHANNELS", "FEEDFORWARD_CODES",
+           "latm_pi_sample", "latm_pi_step", "LatmPiController"]

@@ -467,6 +467,29 @@ def latm_truth(x: np.ndarray, p: DiscreteLatm) -> np.ndarray:
     return _latm_truth(x, p.preisach, p.core_constants)
 
 
+@kernel
+def latm_measure(x: np.ndarray, w: np.ndarray, constants: tuple) -> np.ndarray:
+    """Sensor readings of the state ``x`` for the standard normal draws ``w``.
+
+    ``constants`` is :attr:`LatmSimulator.kernel_constants`; with
+    :func:`latm_truth_of` and :func:`latm_advance` the kernels the batch loop
+    (:mod:`hyst_experiments.compiled_loop`) and the simulator both call.
+    """
+    return _latm_output(x, w, constants[0], constants[1])
+
+
+@kernel
+def latm_truth_of(x: np.ndarray, constants: tuple) -> np.ndarray:
+    """True quantities of the state ``x`` (``constants``: :attr:`LatmSimulator.kernel_constants`)."""
+    return _latm_truth(x, constants[3], constants[4])
+
+
+@kernel
+def latm_advance(x: np.ndarray, u: np.ndarray, constants: tuple) -> None:
+    """Advance ``x`` by one sample with the command ``u`` held (``constants`` as above)."""
+    _latm_sample(x, u[0], constants[2], constants[3], constants[4], constants[5], constants[6])
+
+
 class LatmSimulator(SampledPlant):
     """The emulated LATM bench (driver of ``plant: latm``).
 
@@ -481,23 +504,29 @@ class LatmSimulator(SampledPlant):
         The discretised bench.
     state : numpy.ndarray, shape (7,)
         State at sample ``k`` (entries :data:`CURRENT` ... :data:`VOLTAGE`).
+    kernel_constants : tuple
+        ``(sensor_std, sensor_resolution, step_constants, preisach,
+        core_constants, nodes, weights)`` of :attr:`model`, the constants of
+        :func:`latm_measure`, :func:`latm_truth_of` and :func:`latm_advance`.
     """
 
     def __init__(self, params: LatmPlantParams) -> None:
-        self.model = discretise_latm(params)
-        truth = LATM_PREISACH_TRUTH_CHANNELS if self.model.preisach else LATM_TRUTH_CHANNELS
+        self.model = m = discretise_latm(params)
+        truth = LATM_PREISACH_TRUTH_CHANNELS if m.preisach else LATM_TRUTH_CHANNELS
         super().__init__(params, LATM_SENSOR_CHANNELS, LATM_COMMAND_CHANNELS, truth,
                          params.amplifier.voltage_limit_v)
-        self.state = latm_initial_state(self.model)
+        self.state = latm_initial_state(m)
+        self.kernel_constants = (m.sensor_std, m.sensor_resolution, m.step_constants,
+                                 m.preisach, m.core_constants, m.nodes, m.weights)
 
     def _output(self, w: np.ndarray) -> np.ndarray:
-        return latm_output(self.state, w, self.model)
+        return latm_measure(self.state, w, self.kernel_constants)
 
     def _truth(self) -> np.ndarray:
-        return latm_truth(self.state, self.model)
+        return latm_truth_of(self.state, self.kernel_constants)
 
     def _integrate(self, t: float, u: np.ndarray) -> None:
-        latm_step(self.state, u, self.model)
+        latm_advance(self.state, u, self.kernel_constants)
 
 
 __all__ = [
@@ -509,5 +538,6 @@ __all__ = [
     "CURRENT", "MOTOR_CURRENT", "FIELD_H", "MAGNETISATION_M", "ANGLE", "VELOCITY", "VOLTAGE",
     "CORE",
     "discretise_latm", "latm_initial_state", "latm_step",
-    "latm_output", "latm_truth", "LatmSimulator",
+    "latm_output", "latm_truth", "latm_measure", "latm_truth_of", "latm_advance",
+    "LatmSimulator",
 ]
