@@ -1,0 +1,115 @@
+"""The compiled closed loop of the LATM pair gives the Python loop's records, bit for bit.
+
+:func:`hyst_experiments.batch.run_batch` runs ``plant: latm`` with
+``controller: latm_pi`` in :func:`hyst_experiments.compiled_loop.closed_loop`;
+the reference here is the batch path's Python loop over the drivers'
+per-message methods (what the nodes call). Every record, the fault text and
+the drivers' state afterwards must be equal: sine and steps, every
+feedforward, both truths, noise on, delay lines of 0, 1 and 3 samples, the
+record without truth, a bad command that latches the safe state, and a run
+continued by the Python loop after the compiled one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hyst_experiments import batch
+from hyst_experiments.batch import LoopRecord, run_batch, scenario_cores
+from hyst_experiments.compiled_loop import COMPILED_LOOPS
+from hyst_experiments.scenarios import load_scenario
+
+#: Samples per case: past two noise blocks (1024 samples each).
+SAMPLES = 2600
+FIELDS = ("t_ns", "sensors", "truth", "commands", "internals")
+
+
+def python_run(sim, controller, n: int, truth: bool = True) -> LoopRecord:
+    """The Python loop of the batch path on the same drivers (the reference)."""
+    index = [sim.sensor_channels.index(c) for c in controller.sensor_channels]
+    select = None if index == list(range(len(sim.sensor_channels))) else np.array(index)
+    t = np.empty(n, dtype=np.int64)
+    ys = np.empty((n, len(sim.sensor_channels)))
+    zs = np.empty((n if truth else 0, len(sim.truth_channels)))
+    us = np.empty((n, len(controller.command_channels)))
+    ws = np.empty((n, len(controller.internal_channels)))
+    m = batch._python_loop(sim, controller, select, t, ys, zs, us, ws)
+    return batch._record(sim, controller, t[:m], ys[:m], zs[:m], us[:m], ws[:m])
+
+
+def assert_same(a: LoopRecord, b: LoopRecord) -> None:
+    for name in FIELDS:
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.shape == y.shape and x.dtype == y.dtype, name
+        assert np.array_equal(x, y), name
+    assert a.fault == b.fault
+
+
+def assert_same_drivers(sim_a, ctl_a, sim_b, ctl_b) -> None:
+    assert (sim_a.k, sim_a.safe_state, sim_a.fault, sim_a.bad_commands) == (
+        sim_b.k, sim_b.safe_state, sim_b.fault, sim_b.bad_commands)
+    assert np.array_equal(sim_a.state, sim_b.state)
+    assert [c.tolist() for c in sim_a._pending] == [c.tolist() for c in sim_b._pending]
+    assert sim_a._noise_block == sim_b._noise_block
+    assert np.array_equal(sim_a._noise, sim_b._noise)
+    assert ctl_a.integral == ctl_b.integral
+    for x, y in zip(ctl_a.kernel_state, ctl_b.kernel_state):
+        assert np.array_equal(x, y)
+
+
+def both(scenario: str, overrides: list[str], n: int = SAMPLES, truth: bool = True):
+    sc = load_scenario(scenario, overrides)
+    sim_a, ctl_a, _ = scenario_cores(sc)
+    sim_b, ctl_b, _ = scenario_cores(sc)
+    assert (type(sim_a), type(ctl_a)) in COMPILED_LOOPS
+    a = run_batch(sim_a, ctl_a, n, truth=truth)
+    b = python_run(sim_b, ctl_b, n, truth=truth)
+    return a, b, (sim_a, ctl_a, sim_b, ctl_b)
+
+
+@pytest.mark.parametrize("truth_model", ["preisach", "ja"])
+@pytest.mark.parametrize("feedforward", ["none", "ja", "nn"])
+@pytest.mark.parametrize("scenario", ["latm_sine", "latm_steps"])
+def test_the_compiled_loop_gives_the_python_loops_records(scenario, feedforward, truth_model):
+    a, b, drivers = both(scenario, [f"hyst_controller.feedforward={feedforward}",
+                                    f"hyst_plant.hysteresis.model={truth_model}",
+                                    "hyst_plant.noise_enabled=true",
+                                    "hyst_controller.reference.hold_s=0.05"])
+    assert len(a.t_ns) == SAMPLES and a.fault is None
+    assert drivers[0]._noise_block == (SAMPLES - 1) // 1024  # the noise was drawn
+    assert_same(a, b)
+    assert_same_drivers(*drivers)
+
+
+@pytest.mark.parametrize("delay", [0, 3])
+def test_delay_lines_and_no_truth(delay):
+    a, b, drivers = both("latm_steps", [f"hyst_plant.delay_samples={delay}",
+                                        "hyst_controller.feedforward=ja",
+                                        "hyst_controller.reference.hold_s=0.05"], truth=False)
+    assert a.truth.shape == (0, len(a.truth_channels))
+    assert_same(a, b)
+    assert_same_drivers(*drivers)
+
+
+def test_a_bad_command_latches_the_safe_state_with_the_same_fault():
+    # the controller commands up to 10 V; the plant accepts 2 V
+    a, b, drivers = both("latm_steps", ["hyst_plant.amplifier.voltage_limit_v=2.0",
+                                        "hyst_controller.feedforward=nn"])
+    assert a.fault is not None and "outside the voltage limit" in a.fault
+    assert 0 < len(a.t_ns) < SAMPLES
+    assert_same(a, b)
+    assert_same_drivers(*drivers)
+
+
+def test_a_run_continued_after_the_compiled_loop_is_the_python_run():
+    sc = load_scenario("latm_sine", ["hyst_controller.feedforward=nn"])
+    sim_a, ctl_a, _ = scenario_cores(sc)
+    sim_b, ctl_b, _ = scenario_cores(sc)
+    first = run_batch(sim_a, ctl_a, 1500)
+    rest = python_run(sim_a, ctl_a, 1100)
+    whole = python_run(sim_b, ctl_b, 2600)
+    for name in FIELDS:
+        assert np.array_equal(np.concatenate((getattr(first, name), getattr(rest, name))),
+                              getattr(whole, name)), name
+    assert_same_drivers(sim_a, ctl_a, sim_b, ctl_b)
