@@ -15,7 +15,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hyst_experiments import batch
 from hyst_experiments.batch import LoopRecord, run_batch, scenario_cores
 from hyst_experiments.compiled_loop import COMPILED_LOOPS
 from hyst_experiments.scenarios import load_scenario
@@ -26,16 +25,8 @@ FIELDS = ("t_ns", "sensors", "truth", "commands", "internals")
 
 
 def python_run(sim, controller, n: int, truth: bool = True) -> LoopRecord:
-    """The Python loop of the batch path on the same drivers (the reference)."""
-    index = [sim.sensor_channels.index(c) for c in controller.sensor_channels]
-    select = None if index == list(range(len(sim.sensor_channels))) else np.array(index)
-    t = np.empty(n, dtype=np.int64)
-    ys = np.empty((n, len(sim.sensor_channels)))
-    zs = np.empty((n if truth else 0, len(sim.truth_channels)))
-    us = np.empty((n, len(controller.command_channels)))
-    ws = np.empty((n, len(controller.internal_channels)))
-    m = batch._python_loop(sim, controller, select, t, ys, zs, us, ws)
-    return batch._record(sim, controller, t[:m], ys[:m], zs[:m], us[:m], ws[:m])
+    """The drivers' per-message methods in the batch path's Python loop (the reference)."""
+    return run_batch(sim, controller, n, truth=truth, per_message=True)
 
 
 def assert_same(a: LoopRecord, b: LoopRecord) -> None:

@@ -58,7 +58,8 @@ class LoopRecord:
     fault: str | None
 
 
-def run_batch(sim: Any, controller: Any, n_samples: int, *, truth: bool = True) -> LoopRecord:
+def run_batch(sim: Any, controller: Any, n_samples: int, *, truth: bool = True,
+              per_message: bool = False) -> LoopRecord:
     """Run plant and controller cores in lockstep for ``n_samples`` samples.
 
     Parameters
@@ -76,6 +77,11 @@ def run_batch(sim: Any, controller: Any, n_samples: int, *, truth: bool = True) 
         (a read-only view of the state: the other records do not change) and
         leaves ``truth`` with no rows, for sweeps that only need the sensors
         and the controller's internals.
+    per_message : bool, optional
+        Step the drivers' per-message methods (what the nodes call) even
+        where the pair has a compiled loop: the same kernels and records,
+        one call per sample; for filling the kernel cache of the nodes'
+        calls and for checking the compiled loop. Default False.
     """
     index = [sim.sensor_channels.index(c) for c in controller.sensor_channels]
     select = None if index == list(range(len(sim.sensor_channels))) else np.array(index)
@@ -84,7 +90,7 @@ def run_batch(sim: Any, controller: Any, n_samples: int, *, truth: bool = True) 
     zs = np.empty((n_samples if truth else 0, len(sim.truth_channels)))
     us = np.empty((n_samples, len(controller.command_channels)))
     ws = np.empty((n_samples, len(controller.internal_channels)))
-    loop = COMPILED_LOOPS.get((type(sim), type(controller)))
+    loop = None if per_message else COMPILED_LOOPS.get((type(sim), type(controller)))
     if loop is None:
         n = _python_loop(sim, controller, select, t, ys, zs, us, ws)
     else:

@@ -6,7 +6,10 @@ loads the compiled kernels of :mod:`hyst_common.jit` from the workspace
 cache instead of compiling them. Every scenario of ``config/*.yaml`` runs on
 the batch path (:func:`hyst_experiments.batch.run_batch`, the functions the
 nodes call) with each choice of its controller's ``compensation`` parameter,
-so every kernel is compiled for the argument types it is called with.
+so every kernel is compiled for the argument types it is called with: once
+through the pair's compiled loop where it has one
+(:mod:`hyst_experiments.compiled_loop`) and once through the drivers'
+per-message methods, as the nodes call them.
 """
 
 from __future__ import annotations
@@ -43,8 +46,10 @@ def warm(samples: int = WARM_SAMPLES) -> list[str]:
         for variant in controller_variants(controller):
             overrides = [f"{CONTROLLER}.{variant}"] if variant else []
             try:
-                sim, ctl, n = scenario_cores(load_scenario(str(path), overrides))
-                run_batch(sim, ctl, min(samples, n))
+                scenario = load_scenario(str(path), overrides)
+                for per_message in (False, True):
+                    sim, ctl, n = scenario_cores(scenario)
+                    run_batch(sim, ctl, min(samples, n), per_message=per_message)
             except Exception as exc:  # noqa: BLE001 (reported, the others still warm)
                 failures.append(f"{path.stem} [{variant or 'default'}]: {exc}")
     return failures
