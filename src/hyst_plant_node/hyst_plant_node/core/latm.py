@@ -519,14 +519,17 @@ class LatmSimulator(SampledPlant):
         self.kernel_constants = (m.sensor_std, m.sensor_resolution, m.step_constants,
                                  m.preisach, m.core_constants, m.nodes, m.weights)
 
+    # Per message, the kernels under latm_measure, latm_truth_of and latm_advance are
+    # called with their arguments one by one (unboxing the constants' tuple per call
+    # costs more than the call).
     def _output(self, w: np.ndarray) -> np.ndarray:
-        return latm_measure(self.state, w, self.kernel_constants)
+        return latm_output(self.state, w, self.model)
 
     def _truth(self) -> np.ndarray:
-        return latm_truth_of(self.state, self.kernel_constants)
+        return latm_truth(self.state, self.model)
 
     def _integrate(self, t: float, u: np.ndarray) -> None:
-        latm_advance(self.state, u, self.kernel_constants)
+        latm_step(self.state, u, self.model)
 
 
 __all__ = [
