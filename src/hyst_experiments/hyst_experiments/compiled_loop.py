@@ -23,7 +23,8 @@ kernels that allocate then make it uncacheable, so the loop was compiled
 again, about 10 s, in every process.) A pair costs its entry, not a copy of
 the loop. A driver takes part by holding its state and constants as arrays
 (``sim.state``, ``sim.kernel_constants``; ``controller.kernel_state``,
-``controller.kernel_constants``), which its own per-message methods use too.
+``controller.kernel_constants``), the arrays its own per-message methods
+pass to the same kernels.
 
 What stays in Python (``run_batch``): the noise (the simulator's own
 :meth:`~hyst_plant_node.core.simulator.SampledPlant._draw_noise`, one block of

@@ -471,9 +471,10 @@ def latm_truth(x: np.ndarray, p: DiscreteLatm) -> np.ndarray:
 def latm_measure(x: np.ndarray, w: np.ndarray, constants: tuple) -> np.ndarray:
     """Sensor readings of the state ``x`` for the standard normal draws ``w``.
 
-    ``constants`` is :attr:`LatmSimulator.kernel_constants`; with
-    :func:`latm_truth_of` and :func:`latm_advance` the kernels the batch loop
-    (:mod:`hyst_experiments.compiled_loop`) and the simulator both call.
+    ``constants`` is :attr:`LatmSimulator.kernel_constants`. With
+    :func:`latm_truth_of` and :func:`latm_advance`, the plant kernels of the
+    batch path's compiled loop (:mod:`hyst_experiments.compiled_loop`): each
+    calls the kernel the simulator calls per message with the same arrays.
     """
     return _latm_output(x, w, constants[0], constants[1])
 
