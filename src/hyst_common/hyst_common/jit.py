@@ -69,32 +69,27 @@ import numba  # noqa: E402  (after the cache folder is set)
 F = TypeVar("F", bound=Callable[..., Any])
 
 
-def kernel(function: F) -> F:
+def kernel(function: F | None = None, *, inline: bool = False) -> Any:
     """Compile ``function`` in nopython mode, cached on disk, IEEE arithmetic (no fastmath).
 
     Parameters
     ----------
     function : callable
         A plain function over floats, ints, booleans and float arrays.
+    inline : bool, optional
+        Inline the kernel into its compiled callers at numba's IR level
+        (``inline="always"``; used as ``@kernel(inline=True)``). A kernel that
+        takes another kernel as an argument needs it: inlined, the argument is
+        a constant of the caller and the call is direct, so the caller stays
+        cacheable (not inlined, the kernel's address is passed at run time and
+        numba cannot cache the caller).
     """
-    return numba.njit(cache=True)(function)
+    options: dict[str, Any] = {"cache": True}
+    if inline:
+        options["inline"] = "always"
+    if function is None:
+        return numba.njit(**options)
+    return numba.njit(**options)(function)
 
 
-def inlined_kernel(function: F) -> F:
-    """Compile ``function`` into each kernel that calls it (numba IR inlining, no fastmath).
-
-    For a function that takes kernels as arguments: called from a
-    :func:`kernel`, its body is compiled into the caller with those
-    arguments bound to the caller's kernels, so the caller stays cacheable
-    (a kernel passed as an argument would make numba key the compiled code
-    on the dispatcher's identity and compile it again in every process).
-
-    Parameters
-    ----------
-    function : callable
-        A plain function, as for :func:`kernel`.
-    """
-    return numba.njit(inline="always")(function)
-
-
-__all__ = ["CACHE_SUBDIR", "kernel", "inlined_kernel", "numba_cache_environment"]
+__all__ = ["CACHE_SUBDIR", "kernel", "numba_cache_environment"]

@@ -13,7 +13,7 @@ Shape. One loop, written once, takes the four kernels as arguments
 the plant's state ``x`` and constants ``pc``, the controller's state ``cs``
 and constants ``cc``). Each pair has one entry kernel (:data:`COMPILED_LOOPS`)
 that names its four kernels and calls :func:`closed_loop` with them;
-:func:`closed_loop` is an :func:`~hyst_common.jit.inlined_kernel`, so its body
+:func:`closed_loop` is inlined (``@kernel(inline=True)``), so its body
 is compiled into the entry with the arguments bound to the pair's kernels:
 direct calls, and an entry whose own arguments are only arrays, tuples and
 numbers, which numba caches on disk like every other kernel. (Passing the
@@ -46,7 +46,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from hyst_common.jit import inlined_kernel, kernel
+from hyst_common.jit import kernel
 from hyst_controller_node.core.pi_feedforward import LatmPiController, latm_pi_step
 from hyst_plant_node.core.latm import LatmSimulator, latm_advance, latm_measure, latm_truth_of
 
@@ -55,7 +55,7 @@ from hyst_plant_node.core.latm import LatmSimulator, latm_advance, latm_measure,
 COMMAND_OK, COMMAND_NOT_FINITE, COMMAND_OUTSIDE_LIMIT = range(3)
 
 
-@inlined_kernel
+@kernel(inline=True)
 def closed_loop(plant_output: Callable, plant_truth: Callable, plant_advance: Callable,
                 controller_step: Callable, plant_state: np.ndarray, plant_constants: tuple,
                 controller_state: tuple, controller_constants: tuple, k: int, dt_ns: int,
