@@ -20,7 +20,7 @@ numbers, which numba caches on disk like every other kernel. (Passing the
 kernels as numba first-class function arguments of a cached loop was the
 first try: numba keys such a compilation on the dispatchers' identity, and
 kernels that allocate then make it uncacheable, so the loop was compiled
-again, about 10 s, in every process.) A pair costs its entry, not a copy of
+again in every process.) A pair costs its entry, not a copy of
 the loop. A driver takes part by holding its state and constants as arrays
 (``sim.state``, ``sim.kernel_constants``; ``controller.kernel_state``,
 ``controller.kernel_constants``), the arrays its own per-message methods
