@@ -467,6 +467,30 @@ def latm_truth(x: np.ndarray, p: DiscreteLatm) -> np.ndarray:
     return _latm_truth(x, p.preisach, p.core_constants)
 
 
+@kernel
+def latm_measure(x: np.ndarray, w: np.ndarray, constants: tuple) -> np.ndarray:
+    """Sensor readings of the state ``x`` for the standard normal draws ``w``.
+
+    ``constants`` is :attr:`LatmSimulator.kernel_constants`. With
+    :func:`latm_truth_of` and :func:`latm_advance`, the plant kernels of the
+    batch path's compiled loop (:mod:`hyst_experiments.compiled_loop`): each
+    calls the kernel the simulator calls per message with the same arrays.
+    """
+    return _latm_output(x, w, constants[0], constants[1])
+
+
+@kernel
+def latm_truth_of(x: np.ndarray, constants: tuple) -> np.ndarray:
+    """True quantities of the state ``x`` (``constants``: :attr:`LatmSimulator.kernel_constants`)."""
+    return _latm_truth(x, constants[3], constants[4])
+
+
+@kernel
+def latm_advance(x: np.ndarray, u: np.ndarray, constants: tuple) -> None:
+    """Advance ``x`` by one sample with the command ``u`` held (``constants`` as above)."""
+    _latm_sample(x, u[0], constants[2], constants[3], constants[4], constants[5], constants[6])
+
+
 class LatmSimulator(SampledPlant):
     """The emulated LATM bench (driver of ``plant: latm``).
 
@@ -481,15 +505,24 @@ class LatmSimulator(SampledPlant):
         The discretised bench.
     state : numpy.ndarray, shape (7,)
         State at sample ``k`` (entries :data:`CURRENT` ... :data:`VOLTAGE`).
+    kernel_constants : tuple
+        ``(sensor_std, sensor_resolution, step_constants, preisach,
+        core_constants, nodes, weights)`` of :attr:`model`, the constants of
+        :func:`latm_measure`, :func:`latm_truth_of` and :func:`latm_advance`.
     """
 
     def __init__(self, params: LatmPlantParams) -> None:
-        self.model = discretise_latm(params)
-        truth = LATM_PREISACH_TRUTH_CHANNELS if self.model.preisach else LATM_TRUTH_CHANNELS
+        self.model = m = discretise_latm(params)
+        truth = LATM_PREISACH_TRUTH_CHANNELS if m.preisach else LATM_TRUTH_CHANNELS
         super().__init__(params, LATM_SENSOR_CHANNELS, LATM_COMMAND_CHANNELS, truth,
                          params.amplifier.voltage_limit_v)
-        self.state = latm_initial_state(self.model)
+        self.state = latm_initial_state(m)
+        self.kernel_constants = (m.sensor_std, m.sensor_resolution, m.step_constants,
+                                 m.preisach, m.core_constants, m.nodes, m.weights)
 
+    # Per message, the kernels under latm_measure, latm_truth_of and latm_advance are
+    # called with their arguments one by one (unboxing the constants' tuple per call
+    # costs more than the call).
     def _output(self, w: np.ndarray) -> np.ndarray:
         return latm_output(self.state, w, self.model)
 
@@ -509,5 +542,6 @@ __all__ = [
     "CURRENT", "MOTOR_CURRENT", "FIELD_H", "MAGNETISATION_M", "ANGLE", "VELOCITY", "VOLTAGE",
     "CORE",
     "discretise_latm", "latm_initial_state", "latm_step",
-    "latm_output", "latm_truth", "LatmSimulator",
+    "latm_output", "latm_truth", "latm_measure", "latm_truth_of", "latm_advance",
+    "LatmSimulator",
 ]
