@@ -21,7 +21,8 @@ export HYST_BENCH_ROOT="$(dirname "$_hyst_ws")"
 # sourcing to override. The bench's nodes set the same defaults themselves.
 export FASTDDS_BUILTIN_TRANSPORTS="${FASTDDS_BUILTIN_TRANSPORTS:-UDPv4}"
 export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$HYST_BENCH_ROOT/src/hyst_common/hyst_common/fastdds_bench.xml}"
-# The compiled kernels' cache (hyst_common/jit.py), inside the workspace
-# unless set before sourcing; ros2_ws/setup.sh fills it.
+# The compiled kernels' cache base (hyst_common/jit.py), inside the workspace
+# unless set before sourcing: the kernels use its subfolder named by the
+# digest of their source; ros2_ws/setup.sh fills it.
 export NUMBA_CACHE_DIR="${NUMBA_CACHE_DIR:-$_hyst_ws/.numba_cache}"
 unset _hyst_ws _hyst_pkg _hyst_name

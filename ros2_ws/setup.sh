@@ -56,7 +56,8 @@ if [ "$(cat "$ws/.stamp-build" 2>/dev/null || true)" != "$src_hash" ] || [ ! -f 
   )
   echo "$src_hash" > "$ws/.stamp-build"
 fi
-# The compiled kernels: cached once here, so a first run pays no compilation.
+# The compiled kernels: cached once here, so a first run pays no compilation;
+# the cache folders of older kernel sources are removed (hyst_common/jit.py).
 kernel_hash="$( (echo "$req_hash"; cd "$root/src" && find . -name '*.py' -type f | LC_ALL=C sort \
   | xargs sha256sum) | sha256sum | cut -c1-32)"
 if [ "$(cat "$ws/.stamp-kernels" 2>/dev/null || true)" != "$kernel_hash" ]; then
@@ -65,7 +66,7 @@ if [ "$(cat "$ws/.stamp-kernels" 2>/dev/null || true)" != "$kernel_hash" ]; then
     set +u
     # shellcheck disable=SC1091
     source "$ws/env.sh"
-    python -m hyst_experiments.warm_kernels
+    python -m hyst_experiments.warm_kernels --prune
   )
   echo "$kernel_hash" > "$ws/.stamp-kernels"
 fi

@@ -1,12 +1,14 @@
 """Fill the compiled-kernel cache: every scenario's cores run for a few samples.
 
-``ros2_ws/setup.sh`` runs ``python -m hyst_experiments.warm_kernels`` after the
-colcon build when a Python source changed, so the first run after set-up
-loads the compiled kernels of :mod:`hyst_common.jit` from the workspace
-cache instead of compiling them. Every scenario of ``config/*.yaml`` runs on
-the batch path (:func:`hyst_experiments.batch.run_batch`, the functions the
-nodes call) with each choice of its controller's ``compensation`` parameter,
-so every kernel is compiled for the argument types it is called with.
+``ros2_ws/setup.sh`` runs ``python -m hyst_experiments.warm_kernels --prune``
+after the colcon build when a Python source changed, so the first run after
+set-up loads the compiled kernels of :mod:`hyst_common.jit` from the workspace
+cache instead of compiling them (``--prune`` removes the cache folders of
+older kernel sources, :func:`hyst_common.jit.prune_kernel_caches`). Every
+scenario of ``config/*.yaml`` runs on the batch path
+(:func:`hyst_experiments.batch.run_batch`, the functions the nodes call) with
+each choice of its controller's ``compensation`` parameter, so every kernel
+is compiled for the argument types it is called with.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import time
 
 from hyst_experiments.batch import run_batch, scenario_cores
 from hyst_experiments.scenarios import CONTROLLER, config_dir, load_scenario
-from hyst_common.jit import numba_cache_environment
+from hyst_common.jit import numba_cache_environment, prune_kernel_caches
 from hyst_controller_node.core.registry import controller_variants
 
 #: Samples each scenario runs: enough to reach every branch a run's first samples take.
@@ -51,12 +53,17 @@ def warm(samples: int = WARM_SAMPLES) -> list[str]:
 
 
 def main(args: list[str] | None = None) -> int:
-    """Command line: ``python -m hyst_experiments.warm_kernels [--samples N]``; 1 if a run failed."""
+    """Command line: ``python -m hyst_experiments.warm_kernels [--samples N] [--prune]``; 1 if a run failed."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=WARM_SAMPLES,
                         help=f"samples per scenario (default {WARM_SAMPLES})")
+    parser.add_argument("--prune", action="store_true",
+                        help="first remove the cache folders compiled from other kernel sources")
     ns = parser.parse_args(args)
     t0 = time.perf_counter()
+    if ns.prune:
+        for path in prune_kernel_caches():
+            print(f"[setup] removed the stale kernel cache {path}")
     failures = warm(ns.samples)
     for line in failures:
         print(f"warm_kernels: {line}", file=sys.stderr)
