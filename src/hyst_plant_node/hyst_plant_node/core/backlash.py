@@ -88,8 +88,25 @@ def play_sequence(x: np.ndarray, width: float, y0: float = 0.0) -> np.ndarray:
 
 
 @kernel
+def plays_update(state: np.ndarray, x: float, half_widths: np.ndarray) -> None:
+    """A bank of play operators driven by one input: :func:`play` of each, in place.
+
+    Parameters
+    ----------
+    state : numpy.ndarray, shape (n,)
+        Outputs of the plays; advanced in place.
+    x : float
+        New input (same unit).
+    half_widths : numpy.ndarray, shape (n,)
+        Half band width of each play (>= 0).
+    """
+    for i in range(state.shape[0]):
+        state[i] = play(state[i], x, half_widths[i])
+
+
+@kernel
 def plays_advance(state: np.ndarray, x: float, half_widths: np.ndarray) -> np.ndarray:
-    """A bank of play operators driven by one input: :func:`play` of each, in a new array.
+    """:func:`plays_update` into a new array (``state`` is not changed).
 
     Parameters
     ----------
@@ -105,9 +122,8 @@ def plays_advance(state: np.ndarray, x: float, half_widths: np.ndarray) -> np.nd
     numpy.ndarray, shape (n,)
         Outputs of the plays after.
     """
-    out = np.empty(state.shape[0])
-    for i in range(state.shape[0]):
-        out[i] = play(state[i], x, half_widths[i])
+    out = state.copy()
+    plays_update(out, x, half_widths)
     return out
 
 
@@ -136,4 +152,4 @@ def _play_all(x: np.ndarray, half_width: float, y: float, out: np.ndarray) -> No
         out[j] = y
 
 
-__all__ = ["BacklashParams", "play", "play_sequence", "plays_advance", "weighted_sum", "plain_sum"]
+__all__ = ["BacklashParams", "play", "play_sequence", "plays_update", "plays_advance", "weighted_sum", "plain_sum"]

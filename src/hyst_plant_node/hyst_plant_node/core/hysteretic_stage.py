@@ -50,7 +50,7 @@ Resonance
 Displacement sensor
     First-order low-pass of ``bandwidth_hz`` (its state integrated exactly
     with the resonance), plus white noise ``noise_std_m`` (when noise is on),
-    rounded to ``resolution_m`` (:func:`.sensors.sensor_reading`).
+    rounded to ``resolution_m`` (:func:`.sensors.sensor_readings`).
 
 Every number of the presets and its source: ``docs/models/piezo.md`` and
 ``docs/models/backlash_sum.md``.
@@ -70,7 +70,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 from scipy.linalg import expm
@@ -79,12 +78,16 @@ from hyst_common.jit import kernel
 from hyst_common.params import ParameterError, group, param, parameter_set
 from hyst_common.topics import DISPLACEMENT, DRIVE_VOLTAGE
 
-from .hysteresis import (HYSTERESIS_MODELS, PREISACH, HysteresisParams, HysteresisState,
-                         PreisachParams, hysteresis_advance, hysteresis_initial_state,
-                         hysteresis_output)
-from .hysteresis.preisach import preisach_preset
+from .backlash import plain_sum, plays_update, weighted_sum
+from .hysteresis import (BACKLASH_SUM, BOUC_WEN, HYSTERESIS_MODELS, PRANDTL_ISHLINSKII, PREISACH,
+                         HysteresisParams, PreisachParams, hysteresis_advance,
+                         hysteresis_initial_state, hysteresis_output)
+from .hysteresis.backlash_sum import backlash_sum_output_of, backlash_sum_weight
+from .hysteresis.bouc_wen import bouc_wen_output_of, bouc_wen_z
+from .hysteresis.preisach import (preisach_advance_of, preisach_constants, preisach_output_of,
+                                  preisach_preset, quadrature_rule)
 from .plant import check_run_timing
-from .sensors import sensor_reading
+from .sensors import sensor_readings
 from .simulator import SampledPlant
 
 STAGE_SENSOR_CHANNELS = (DISPLACEMENT,)
@@ -280,57 +283,58 @@ class HystereticStageParams:
         check_run_timing(self, "[1e-06, 0.1] s")
 
 
-class StageState(NamedTuple):
-    """State of the stage at a sample instant.
+#: Entries of the stage state array (SI units): amplifier output ``x`` (the hysteresis
+#: input, V), hysteresis output ``H`` (V), displacement ``y`` (m) and velocity (m/s), the
+#: sensor's low-pass state (m), the command held over the last interval (V); the creep
+#: elements' outputs (V, one per element) follow from :data:`CREEP`, then the hysteresis
+#: model's state (:func:`stage_initial_state`).
+AMPLIFIER_OUTPUT, HYSTERESIS_OUTPUT, POSITION, VELOCITY, SENSOR_STATE, VOLTAGE, CREEP = range(7)
 
-    Attributes
-    ----------
-    x : float
-        Amplifier output (hysteresis input), V.
-    hyst : HysteresisState
-        State of the hysteresis model (never modified in place).
-    h : float
-        Hysteresis output, V.
-    creep : numpy.ndarray
-        Outputs of the creep elements, V (a new array per sample).
-    y, v : float
-        Displacement (m) and velocity (m/s).
-    s : float
-        Sensor low-pass state, m.
-    voltage : float
-        Command held over the last interval, V.
-    """
+#: Entries of :attr:`DiscreteStage.step_constants`.
+(U_MIN, U_MAX, AMP_GAIN, AMP_DECAY, STATIC_GAIN, STATIC_OFFSET, PHI, GAMMA0, GAMMA1) = (
+    0, 1, 2, 3, 4, 5, 6, 15, 18)
 
-    x: float
-    hyst: HysteresisState
-    h: float
-    creep: np.ndarray
-    y: float
-    v: float
-    s: float
-    voltage: float
+#: Codes of the hysteresis models in the kernels (:attr:`DiscreteStage.model`).
+MODEL_CODES = {PRANDTL_ISHLINSKII: 0, BOUC_WEN: 1, BACKLASH_SUM: 2, PREISACH: 3}
+_PI, _BOUC_WEN, _BACKLASH_SUM, _PREISACH = (MODEL_CODES[m] for m in (
+    PRANDTL_ISHLINSKII, BOUC_WEN, BACKLASH_SUM, PREISACH))
+#: Entries of :attr:`DiscreteStage.model_constants` under Bouc-Wen.
+BW_A, BW_BETA, BW_GAMMA, BW_EXPONENT, BW_Z_MAX, BW_H_MAX, BW_Z_WEIGHT = range(7)
 
 
 @dataclass(frozen=True, eq=False)
 class DiscreteStage:
-    """Constants of the discretised stage (:func:`discretise_stage`).
+    """Constants of the discretised stage, computed once by :func:`discretise_stage`.
 
-    ``phi`` (3 x 3, row major) is the transition matrix of ``(y, v, s)`` over
-    one sample, ``gamma0``/``gamma1`` the input vectors of ``y_eq,k`` and of
-    its change over the sample (first-order hold); ``creep_gains``,
-    ``creep_decays`` and ``creep_ramps`` the constants of :func:`creep_advance`.
+    ``step_constants`` holds the numbers :func:`stage_step` reads, one float
+    array (entries :data:`U_MIN` ... :data:`GAMMA1`): the accepted command
+    range, the amplifier's gain and per-sample decay of its lag (0: none),
+    the static gain ``K`` and offset ``y0``, then ``phi`` (3 x 3, row major),
+    the transition matrix of ``(y, v, s)`` over one sample, and ``gamma0``,
+    ``gamma1``, the input vectors of ``y_eq,k`` and of its change over the
+    sample (first-order hold; :func:`stage_discretisation`).
+    ``creep_gains``, ``creep_decays`` and ``creep_ramps`` are the constants of
+    :func:`creep_advance`. ``model`` is the hysteresis model's code
+    (:data:`MODEL_CODES`) and ``model_constants``, ``model_table_a``,
+    ``model_table_b`` its constants: Prandtl-Ishlinskii: none, the play
+    thresholds and the weights; Bouc-Wen: ``(A, beta, gamma, n, z_max,
+    h_max, w)`` (entries :data:`BW_A` ...), none, none; backlash sum: the
+    operators' weight ``c``, their half widths, none; Preisach:
+    :func:`.hysteresis.preisach.preisach_constants` (with the eddy term
+    over the sample time), the quadrature nodes and weights. ``sensor_std``
+    and ``sensor_resolution`` are the sensor's noise (0 when off) and
+    quantisation step.
     """
 
     params: HystereticStageParams
-    decay: float
+    step_constants: np.ndarray
     creep_gains: np.ndarray
     creep_decays: np.ndarray
     creep_ramps: np.ndarray
-    gain_m_per_v: float
-    offset_m: float
-    phi: tuple
-    gamma0: tuple
-    gamma1: tuple
+    model: int
+    model_constants: np.ndarray
+    model_table_a: np.ndarray
+    model_table_b: np.ndarray
     sensor_std: np.ndarray
     sensor_resolution: np.ndarray
 
@@ -482,6 +486,42 @@ def static_gain(p: HystereticStageParams) -> tuple[float, float]:
     return k, -k * h_lo
 
 
+def hysteresis_kernel_constants(p: HysteresisParams,
+                                dt: float) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """The selected hysteresis model as the stage's kernels take it.
+
+    Parameters
+    ----------
+    p : HysteresisParams
+        Selection and parameters.
+    dt : float
+        Sample time, s (the Preisach model's eddy-current term).
+
+    Returns
+    -------
+    model : int
+        :data:`MODEL_CODES` of ``p.model``.
+    constants, table_a, table_b : numpy.ndarray
+        See :class:`DiscreteStage` (``model_constants``, ``model_table_a``,
+        ``model_table_b``); fresh, writable float arrays.
+    """
+    none = np.zeros(0)
+    if p.model == PRANDTL_ISHLINSKII:
+        r, w = p.prandtl_ishlinskii.arrays
+        return MODEL_CODES[p.model], none, np.array(r), np.array(w)
+    if p.model == BOUC_WEN:
+        bw = p.bouc_wen
+        z_max, h_max = bw.step_bounds
+        constants = (bw.a_gain, bw.beta, bw.gamma, bw.exponent, z_max, h_max, bw.z_weight)
+        return MODEL_CODES[p.model], np.array(constants, dtype=float), none, none
+    if p.model == PREISACH:
+        nodes, weights = quadrature_rule()
+        return (MODEL_CODES[p.model], preisach_constants(p.preisach, dt), np.array(nodes),
+                np.array(weights))
+    return (MODEL_CODES[p.model], np.array([backlash_sum_weight(p.backlash_sum)]),
+            np.array(p.backlash_sum.half_widths), none)
+
+
 def discretise_stage(params: HystereticStageParams) -> DiscreteStage:
     """Precompute the discretisation constants of ``params``.
 
@@ -496,74 +536,135 @@ def discretise_stage(params: HystereticStageParams) -> DiscreteStage:
     k, y0 = static_gain(params)
     phi, g0, g1 = stage_discretisation(params.dynamics, params.sensor.bandwidth_hz, dt)
     gains, decays, ramps = creep_constants(params.creep, dt)
+    model, constants, table_a, table_b = hysteresis_kernel_constants(params.hysteresis, dt)
     on = 1.0 if params.noise_enabled else 0.0
+    step = (a.command_min_v, a.command_max_v, a.gain, decay, k, y0, *phi, *g0, *g1)
     return DiscreteStage(
-        params=params, decay=decay, creep_gains=gains, creep_decays=decays,
-        creep_ramps=ramps, gain_m_per_v=k, offset_m=y0, phi=phi, gamma0=g0,
-        gamma1=g1, sensor_std=np.array([on * params.sensor.noise_std_m]),
+        params=params, step_constants=np.array(step, dtype=float), creep_gains=gains,
+        creep_decays=decays, creep_ramps=ramps, model=model, model_constants=constants,
+        model_table_a=table_a, model_table_b=table_b,
+        sensor_std=np.array([on * params.sensor.noise_std_m]),
         sensor_resolution=np.array([params.sensor.resolution_m]))
 
 
-def stage_initial_state(p: DiscreteStage) -> StageState:
-    """Stage at rest: 0 V, virgin hysteresis, creep settled, displacement ``K (H + C) + y0``."""
+def stage_initial_state(p: DiscreteStage) -> np.ndarray:
+    """Stage at rest: 0 V, virgin hysteresis, creep settled, displacement ``K (H + C) + y0``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Entries :data:`AMPLIFIER_OUTPUT` ... :data:`VOLTAGE`, the creep
+        elements from :data:`CREEP` on, then the hysteresis model's state
+        (its float array; Bouc-Wen's ``(x, z)``).
+    """
     hyst = p.params.hysteresis
     s = hysteresis_initial_state(hyst, 0.0)
     h = hysteresis_output(s, hyst)
     creep = p.creep_gains * h
-    y = p.gain_m_per_v * (h + float(creep.sum())) + p.offset_m
-    return StageState(0.0, s, h, creep, y, 0.0, y, 0.0)
+    y = p.step_constants[STATIC_GAIN] * (h + float(creep.sum())) + p.step_constants[STATIC_OFFSET]
+    head = np.array([0.0, h, y, 0.0, y, 0.0])
+    return np.concatenate((head, creep, np.asarray(s, dtype=float)))
 
 
-def stage_step(t: float, x: StageState, u: np.ndarray, p: DiscreteStage) -> StageState:
-    """Advance the stage by one sample with the command ``u`` held (ZOH).
+@kernel
+def _hysteresis_advance_of(state: np.ndarray, x: float, model: int, c: np.ndarray,
+                           table_a: np.ndarray, table_b: np.ndarray) -> None:
+    """Advance the selected model's state to the input ``x`` (monotone from the last), in place."""
+    if model == _PREISACH:
+        preisach_advance_of(state, x, c, table_a, table_b)
+    elif model == _BOUC_WEN:
+        state[1] = bouc_wen_z(state[0], state[1], x, c[BW_A], c[BW_BETA], c[BW_GAMMA],
+                              c[BW_EXPONENT], c[BW_Z_MAX], c[BW_H_MAX])
+        state[0] = x
+    else:  # the plays of Prandtl-Ishlinskii or of the backlash sum
+        plays_update(state, x, table_a)
+
+
+@kernel
+def _hysteresis_output_of(state: np.ndarray, model: int, c: np.ndarray, table_a: np.ndarray,
+                          table_b: np.ndarray) -> float:
+    """Output of the selected model's state, V."""
+    if model == _PREISACH:
+        return preisach_output_of(state, c)
+    if model == _BOUC_WEN:
+        return bouc_wen_output_of(state[0], state[1], c[BW_Z_WEIGHT])
+    if model == _PI:
+        return weighted_sum(table_b, state)
+    return backlash_sum_output_of(state, c[0])
+
+
+@kernel
+def _stage_sample(x: np.ndarray, u: float, c: np.ndarray, gains: np.ndarray,
+                  decays: np.ndarray, ramps: np.ndarray, model: int, mc: np.ndarray,
+                  table_a: np.ndarray, table_b: np.ndarray) -> None:
+    n_creep = gains.shape[0]
+    creep = x[CREEP:CREEP + n_creep]
+    hyst = x[CREEP + n_creep:]
+    v = min(max(u, c[U_MIN]), c[U_MAX])
+    target = c[AMP_GAIN] * v
+    xa = target + (x[AMPLIFIER_OUTPUT] - target) * c[AMP_DECAY]
+    _hysteresis_advance_of(hyst, xa, model, mc, table_a, table_b)
+    h = _hysteresis_output_of(hyst, model, mc, table_a, table_b)
+    h0 = x[HYSTERESIS_OUTPUT]
+    c0 = plain_sum(creep)
+    c1 = creep_advance(creep, h0, h, gains, decays, ramps)
+    k, y0 = c[STATIC_GAIN], c[STATIC_OFFSET]
+    eq0 = k * (h0 + c0) + y0
+    d_eq = k * (h + c1 - h0 - c0)
+    y, vel, s = x[POSITION], x[VELOCITY], x[SENSOR_STATE]
+    f, g0, g1 = PHI, GAMMA0, GAMMA1
+    x[POSITION] = c[f] * y + c[f + 1] * vel + c[f + 2] * s + c[g0] * eq0 + c[g1] * d_eq
+    x[VELOCITY] = (c[f + 3] * y + c[f + 4] * vel + c[f + 5] * s + c[g0 + 1] * eq0
+                   + c[g1 + 1] * d_eq)
+    x[SENSOR_STATE] = (c[f + 6] * y + c[f + 7] * vel + c[f + 8] * s + c[g0 + 2] * eq0
+                       + c[g1 + 2] * d_eq)
+    x[AMPLIFIER_OUTPUT], x[HYSTERESIS_OUTPUT], x[VOLTAGE] = xa, h, v
+
+
+def stage_step(x: np.ndarray, u: np.ndarray, p: DiscreteStage) -> None:
+    """Advance the stage by one sample with the command ``u`` held (ZOH), in place.
 
     Parameters
     ----------
-    t : float
-        Time of the sample, s (time invariant; kept for the ``f(t, x, u)`` form).
-    x : StageState
-        State at ``t``.
+    x : numpy.ndarray
+        State at ``t`` (:func:`stage_initial_state`), advanced to ``t + sample_time_s``.
     u : numpy.ndarray, shape (1,)
         Drive command over ``[t, t + sample_time_s)``, V (clamped to the
         accepted range; the simulator rejects anything outside before).
     p : DiscreteStage
         Discretised stage.
-
-    Returns
-    -------
-    StageState
-        State at ``t + sample_time_s``.
     """
-    pa = p.params
-    amp = pa.amplifier
-    v = min(max(float(u[0]), amp.command_min_v), amp.command_max_v)
-    target = amp.gain * v
-    xa = target + (x.x - target) * p.decay
-    hyst = hysteresis_advance(x.hyst, xa, pa.hysteresis, pa.sample_time_s)
-    h = hysteresis_output(hyst, pa.hysteresis)
-    creep = x.creep.copy()
-    c1 = creep_advance(creep, x.h, h, p.creep_gains, p.creep_decays, p.creep_ramps)
-    c0 = float(x.creep.sum())
-    k, y0 = p.gain_m_per_v, p.offset_m
-    eq0 = k * (x.h + c0) + y0
-    d_eq = k * (h + c1 - x.h - c0)
-    f, g0, g1 = p.phi, p.gamma0, p.gamma1
-    y = f[0] * x.y + f[1] * x.v + f[2] * x.s + g0[0] * eq0 + g1[0] * d_eq
-    vel = f[3] * x.y + f[4] * x.v + f[5] * x.s + g0[1] * eq0 + g1[1] * d_eq
-    s = f[6] * x.y + f[7] * x.v + f[8] * x.s + g0[2] * eq0 + g1[2] * d_eq
-    return StageState(xa, hyst, h, creep, y, vel, s, v)
+    _stage_sample(x, u[0], p.step_constants, p.creep_gains, p.creep_decays, p.creep_ramps,
+                  p.model, p.model_constants, p.model_table_a, p.model_table_b)
 
 
-def stage_output(x: StageState, w: np.ndarray, p: DiscreteStage) -> np.ndarray:
+@kernel
+def _stage_output(x: np.ndarray, w: np.ndarray, std: np.ndarray,
+                  resolution: np.ndarray) -> np.ndarray:
+    out = np.empty(1)
+    out[0] = x[SENSOR_STATE]
+    sensor_readings(out, w, std, resolution, out)
+    return out
+
+
+def stage_output(x: np.ndarray, w: np.ndarray, p: DiscreteStage) -> np.ndarray:
     """Displacement reading for the standard normal draw ``w``, m."""
-    return sensor_reading(np.array((x.s,)), w, p.sensor_std, p.sensor_resolution)
+    return _stage_output(x, w, p.sensor_std, p.sensor_resolution)
 
 
-def stage_truth(x: StageState, p: DiscreteStage) -> np.ndarray:
+@kernel
+def _stage_truth(x: np.ndarray, c: np.ndarray, n_creep: int) -> np.ndarray:
+    creep = plain_sum(x[CREEP:CREEP + n_creep])
+    out = np.empty(8)
+    out[0], out[1], out[2] = x[POSITION], x[VELOCITY], x[SENSOR_STATE]
+    out[3] = c[STATIC_GAIN] * (x[HYSTERESIS_OUTPUT] + creep) + c[STATIC_OFFSET]
+    out[4], out[5], out[6], out[7] = x[AMPLIFIER_OUTPUT], x[HYSTERESIS_OUTPUT], creep, x[VOLTAGE]
+    return out
+
+
+def stage_truth(x: np.ndarray, p: DiscreteStage) -> np.ndarray:
     """True quantities in :data:`STAGE_TRUTH_CHANNELS` order."""
-    c = float(x.creep.sum())
-    return np.array((x.y, x.v, x.s, p.gain_m_per_v * (x.h + c) + p.offset_m, x.x, x.h, c,
-                     x.voltage))
+    return _stage_truth(x, p.step_constants, p.creep_gains.shape[0])
 
 
 class HystereticStageSimulator(SampledPlant):
@@ -578,8 +679,8 @@ class HystereticStageSimulator(SampledPlant):
     ----------
     model : DiscreteStage
         The discretised stage.
-    state : StageState
-        State at sample ``k``.
+    state : numpy.ndarray
+        State at sample ``k`` (:func:`stage_initial_state`).
     """
 
     def __init__(self, params: HystereticStageParams) -> None:
@@ -608,7 +709,7 @@ class HystereticStageSimulator(SampledPlant):
         return stage_truth(self.state, self.model)
 
     def _integrate(self, t: float, u: np.ndarray) -> None:
-        self.state = stage_step(t, self.state, u, self.model)
+        stage_step(self.state, u, self.model)
 
 
 __all__ = [
@@ -616,8 +717,10 @@ __all__ = [
     "SCALING_TRAVEL", "SCALING_GAIN", "MAX_CREEP_ELEMENTS", "PiezoPreisachParams",
     "StageHysteresisParams", "CreepParams", "creep_constants", "creep_advance",
     "creep_response", "StageAmplifierParams", "StageScaleParams",
-    "StageDynamicsParams", "DisplacementSensorParams", "HystereticStageParams", "StageState",
-    "DiscreteStage", "stage_discretisation", "amplifier_output_range", "major_loop_extremes",
-    "static_gain", "discretise_stage", "stage_initial_state", "stage_step", "stage_output",
-    "stage_truth", "HystereticStageSimulator",
+    "StageDynamicsParams", "DisplacementSensorParams", "HystereticStageParams",
+    "AMPLIFIER_OUTPUT", "HYSTERESIS_OUTPUT", "POSITION", "VELOCITY", "SENSOR_STATE", "VOLTAGE",
+    "CREEP", "MODEL_CODES", "DiscreteStage", "stage_discretisation", "amplifier_output_range",
+    "major_loop_extremes", "static_gain", "hysteresis_kernel_constants", "discretise_stage",
+    "stage_initial_state", "stage_step", "stage_output", "stage_truth",
+    "HystereticStageSimulator",
 ]

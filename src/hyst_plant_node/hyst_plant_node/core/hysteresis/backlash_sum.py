@@ -25,6 +25,7 @@ from functools import cached_property
 
 import numpy as np
 
+from hyst_common.jit import kernel
 from hyst_common.params import ParameterError, param, parameter_set
 
 from ..backlash import plain_sum, plays_advance
@@ -96,9 +97,20 @@ def backlash_sum_advance(state: np.ndarray, v: float, half_widths: np.ndarray) -
     return plays_advance(state, float(v), half_widths)
 
 
+def backlash_sum_weight(p: BacklashSumParams) -> float:
+    """``c = total_weight / N``, the weight of each operator."""
+    return p.total_weight / p.n_operators
+
+
+@kernel
+def backlash_sum_output_of(state: np.ndarray, weight: float) -> float:
+    """``H = c * sum_i u_i`` of the operator outputs ``state`` (``c``: :func:`backlash_sum_weight`)."""
+    return weight * plain_sum(state)
+
+
 def backlash_sum_output(state: np.ndarray, p: BacklashSumParams) -> float:
-    """``H = (total_weight / N) * sum_i u_i``."""
-    return p.total_weight / p.n_operators * plain_sum(state)
+    """``H = (total_weight / N) * sum_i u_i`` (:func:`backlash_sum_output_of`)."""
+    return backlash_sum_output_of(state, backlash_sum_weight(p))
 
 
 def backlash_sum_sequence(v: np.ndarray, p: BacklashSumParams) -> np.ndarray:
@@ -120,6 +132,7 @@ def backlash_sum_sequence(v: np.ndarray, p: BacklashSumParams) -> np.ndarray:
     return out
 
 
-__all__ = ["BacklashSumParams", "backlash_widths", "backlash_half_widths",
+__all__ = ["BacklashSumParams", "backlash_widths", "backlash_half_widths", "backlash_sum_weight",
+           "backlash_sum_output_of",
            "backlash_sum_initial_state", "backlash_sum_advance", "backlash_sum_output",
            "backlash_sum_sequence"]

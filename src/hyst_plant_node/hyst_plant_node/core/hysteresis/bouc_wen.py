@@ -153,9 +153,15 @@ def bouc_wen_advance(state: tuple[float, float], x: float,
                           z_max, h_max))
 
 
+@kernel
+def bouc_wen_output_of(x: float, z: float, z_weight: float) -> float:
+    """Output ``x - w z`` of the input ``x`` and the hysteretic variable ``z``, V."""
+    return x - z_weight * z
+
+
 def bouc_wen_output(state: tuple[float, float], p: BoucWenParams) -> float:
-    """Output ``x - w z``, V."""
-    return state[0] - p.z_weight * state[1]
+    """Output ``x - w z`` of a state, V (:func:`bouc_wen_output_of`)."""
+    return bouc_wen_output_of(state[0], state[1], p.z_weight)
 
 
 def bouc_wen_sequence(x: np.ndarray, p: BoucWenParams, x0: float = 0.0) -> np.ndarray:
@@ -179,4 +185,4 @@ def bouc_wen_sequence(x: np.ndarray, p: BoucWenParams, x0: float = 0.0) -> np.nd
 
 
 __all__ = ["BoucWenParams", "bouc_wen_initial_state", "bouc_wen_advance", "bouc_wen_output",
-           "bouc_wen_sequence", "bouc_wen_z"]
+           "bouc_wen_output_of", "bouc_wen_sequence", "bouc_wen_z"]
