@@ -53,7 +53,7 @@ from typing import Any, TypeVar
 CACHE_SUBDIR = Path("ros2_ws") / ".numba_cache"
 
 #: The packages whose modules define kernels: the digest covers all their ``.py`` files.
-KERNEL_PACKAGES = ("hyst_common", "hyst_plant_node", "hyst_controller_node")
+KERNEL_PACKAGES = ("hyst_common", "hyst_plant_node", "hyst_controller_node", "hyst_experiments")
 
 #: Name of a digest folder inside the base: ``kernels-`` and 16 hex digits.
 DIGEST_FOLDER = re.compile(r"kernels-[0-9a-f]{16}")
