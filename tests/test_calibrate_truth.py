@@ -77,3 +77,13 @@ def test_the_check_pairs_loops_by_amplitude_and_refuses_a_missing_one(monkeypatc
     done[1] = (0.0, [loop(0.5, 2.2)])  # the Preisach truth lost a loop
     with pytest.raises(RuntimeError, match="do not pair up"):
         calibrate_truth.check(LatmPreisachParams(), [0.0])
+
+
+def test_the_fit_starts_from_truth_a_the_previous_defaults():
+    # the recorded start is not the installed optimum (that would be circular) but truth A
+    from hyst_identification.calibrate_truth import START, fit_vector, preisach_of
+    from hyst_identification.latm_truths import truth_a
+
+    start = preisach_of(fit_vector(START), digits=4)
+    assert start == truth_a()
+    assert start != LatmPreisachParams()

@@ -50,3 +50,36 @@ def test_the_identification_row_names_each_measure():
                if line.startswith("| identification"))
     assert "JA: PSO training loss" in row and "th sample)" in row
     assert "NN: test-split error" in row and "runs |" in row
+
+
+def test_the_missed_goal_cites_the_truth_sensitivity_figures_when_they_exist(tmp_path):
+    import json
+
+    from hyst_results.latm_report import SENSITIVITY_DOCUMENT, sensitivity_shifts
+
+    cases = _cases({("preisach", "ja"): 400, ("preisach", "nn"): 440,
+                    ("ja", "ja"): 300, ("ja", "nn"): 450})
+    without = _not_met_text(cases, default_models_dir(), tmp_path)
+    assert "holds no run that varies one possible cause" in without
+
+    def truth(name: str, ratio: float, within: int = 55) -> dict:
+        return {"name": name, "matrix": {"ratio": ratio},
+                "check": {"loops": 55, "within": within}}
+
+    truths = [truth("A", 0.8), truth("B", 1.1), truth("B_mean_field_of_A", 0.86, 53),
+              truth("B_coercive_of_A", 1.07), {**truth("B_committed_models", 1.08),
+                                               "check": None}]
+    shifts = {s["name"]: s for s in sensitivity_shifts(truths)}
+    assert set(shifts) == {"B_mean_field_of_A", "B_coercive_of_A"}
+    assert math.isclose(shifts["B_mean_field_of_A"]["share"], 0.8)
+    assert not shifts["B_mean_field_of_A"]["in_tolerance"]
+    (tmp_path / f"{SENSITIVITY_DOCUMENT}.json").write_text(json.dumps(
+        {"command": "hyst_truth_sensitivity --report docs/results", "budget": "reduced",
+         "truths": truths}))
+    text = _not_met_text(cases, default_models_dir(), tmp_path)
+    assert "holds no run that varies one possible cause" not in text
+    assert "NN/JA ratio 0.800 on truth A" in text and "1.100 on truth B" in text
+    assert "1.080 on B with the installed models" in text
+    assert ("B_mean_field_of_A 0.860 (80 % of the way from B to A, outside the loop "
+            "tolerance)") in text
+    assert "The largest single-group move: B_mean_field_of_A, 80 % of the gap." in text

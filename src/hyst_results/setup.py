@@ -25,6 +25,7 @@ setup(
             'hyst_tune_latm = hyst_results.latm_tune:main',
             'hyst_compare = hyst_results.compare:main',
             'hyst_results_studies = hyst_results.studies:main',
+            'hyst_truth_sensitivity = hyst_results.truth_sensitivity:main',
         ],
     },
 )

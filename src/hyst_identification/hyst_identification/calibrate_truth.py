@@ -63,6 +63,8 @@ from hyst_experiments.study.engine import add_scheduler_argument, run_tasks
 from hyst_identification.characterise import (DEFAULT_DISPERSIONS_MA,
                                               DEFAULT_STAGGER_RANGE_A,
                                               amplitude_overrides, staggered_levels)
+from hyst_identification.latm_truths import (COORDINATES, TRUTH_A_ORIGIN, fit_coordinates,
+                                             truth_a)
 from hyst_identification.preisach_calibration import preisach_overrides
 from hyst_plant_node.core.hysteresis.jiles_atherton import JilesAthertonParams, ja_sequence
 from hyst_plant_node.core.hysteresis.preisach import preisach_sequence
@@ -79,13 +81,13 @@ FITTED = ("saturation_output", "coercive_median", "coercive_log_sigma", "interac
           "reversible_gain", "reversible_field", "mean_field")
 #: Interaction-field density of the fit.
 DENSITY = "lorentzian"
-#: Start of the fit (``mean_field`` as the fraction of its bound): the installed defaults
-#: of :class:`LatmPreisachParams`, the optimum of an earlier run of this objective
-#: (:data:`START_ORIGIN`); the report prints it and whether it equals the defaults.
-START = (0.4093, 0.02627, 0.7016, 0.1496, 0.01365, 0.02138, 0.168)
+#: Start of the fit (``mean_field`` as the fraction of its bound): truth A of
+#: :mod:`hyst_identification.latm_truths`, the previous defaults of
+#: :class:`LatmPreisachParams` (:data:`START_ORIGIN`); the report prints it and whether it
+#: equals the installed defaults.
+START = tuple(fit_coordinates(truth_a())[name] for name in COORDINATES)
 #: Where :data:`START` comes from, as the report states it.
-START_ORIGIN = ("the optimum of an earlier run of this objective (not committed), started "
-                "from the previous defaults (`core/latm.py` at 7a59ab1^1)")
+START_ORIGIN = TRUTH_A_ORIGIN
 #: Largest fraction of the mean field's well-posedness bound the fit may use.
 KAPPA_MAX = 0.95
 #: Default tolerance of the check (the issue's 10 %).
@@ -355,6 +357,32 @@ def _difference(row: dict) -> float:
     return d if math.isfinite(d) else math.inf
 
 
+def loop_check(rows: list[dict], tolerance: float = TOLERANCE) -> tuple[int, dict]:
+    """The check's verdict: how many loops are within ``tolerance``, and the worst loop.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`check`'s rows.
+    tolerance : float
+        Largest relative height or width difference accepted.
+
+    Returns
+    -------
+    within : int
+        Loops whose both differences are within ``tolerance``.
+    worst : dict
+        The worst loop's ``dispersion_ma``, ``amplitude_a`` and ``difference``
+        (the larger relative difference; inf for a loop not measured).
+    """
+    if not rows:
+        raise ValueError("loop check of no loops")
+    worst = max(rows, key=_difference)
+    return (sum(_difference(r) <= tolerance for r in rows),
+            {"dispersion_ma": worst["dispersion_ma"], "amplitude_a": worst["amplitude_a"],
+             "difference": _difference(worst)})
+
+
 def report(result: dict | None, rows: list[dict] | None, command: str,
            tolerance: float) -> tuple[str, float]:
     """The fit and the check as Markdown, and the largest relative loop difference."""
@@ -390,6 +418,14 @@ def report(result: dict | None, rows: list[dict] | None, command: str,
             + ("equal to the installed defaults of `LatmPreisachParams`, which are " if same
                else "not the installed defaults of `LatmPreisachParams`; it is ")
             + f"{START_ORIGIN}.", ""]
+        installed = LatmPreisachParams()
+        lines[-2:-2] = ["The installed defaults (the truth in force): " + ", ".join(
+            f"{n} {getattr(installed, n):.4g}" for n in FITTED) + "; the fit's result "
+            + ("equals them." if all(getattr(p, n) == getattr(installed, n) for n in FITTED)
+               else "differs from them in " + ", ".join(
+                   f"{n} ({getattr(p, n):.4g} against {getattr(installed, n):.4g})"
+                   for n in FITTED if getattr(p, n) != getattr(installed, n))
+               + "; it is not installed."), ""]
         lines += [f"| interaction_density | {p.interaction_density} |"]
         lines += [f"| {name} | {getattr(p, name):.4g} |" for name in FITTED]
         lines += ["", "| dispersion [mA] | amplitude [A] | core amplitude [mA] | "

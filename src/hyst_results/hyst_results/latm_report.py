@@ -114,7 +114,7 @@ def cross_ratios(cases: list[dict]) -> dict[str, float]:
     return out
 
 
-def _mean_sine_errors(cases: list[dict]) -> dict[tuple[str, str], float]:
+def mean_sine_errors(cases: list[dict]) -> dict[tuple[str, str], float]:
     """Mean sine tracking error (rad) of each (truth, compensator) over the matrix."""
     sines: dict = {}
     for c in cases:
@@ -151,7 +151,7 @@ def cross_class_table(cases: list[dict], models: Path | None = None) -> list[str
              "on itself.", "",
              "| compensator | " + " | ".join(TRUTH_NAMES.get(t, t) for t in truths) + " |",
              "| --- |" + " --- |" * len(truths)]
-    mean = _mean_sine_errors(cases)
+    mean = mean_sine_errors(cases)
     for ff in CROSS_FEEDFORWARDS:
         cells = []
         for t in truths:
@@ -382,12 +382,81 @@ def _tune_lines(tune_file: Path, p: LatmPiParams) -> list[str]:
     return lines
 
 
-def _not_met_text(cases: list[dict], models: Path) -> str:
+#: The truth-sensitivity study's document and figures (``hyst_truth_sensitivity``), in the
+#: report folder: ``<name>.md`` and ``<name>.json``.
+SENSITIVITY_DOCUMENT = "latm_truth_sensitivity"
+
+
+def sensitivity_shifts(truths: list[dict]) -> list[dict]:
+    """How far each hybrid of the truth-sensitivity study moves the ratio from its base.
+
+    Parameters
+    ----------
+    truths : list of dict
+        The study's per-truth results (``truths`` of its ``.json``): ``name``
+        (``A``, ``B``, ``<base>_<group>_of_<donor>``), ``matrix.ratio``,
+        ``check`` (None: not checked).
+
+    Returns
+    -------
+    list of dict
+        One per hybrid whose base and donor ran: ``name``, ``base``,
+        ``donor``, ``ratio``, ``shift`` (from the base's ratio), ``share``
+        (of the way from the base's ratio to the donor's), ``in_tolerance``.
+    """
+    ratio = {t["name"]: t["matrix"]["ratio"] for t in truths}
+    out = []
+    for t in truths:
+        base, _, rest = t["name"].partition("_")
+        donor = rest.rpartition("_of_")[2]
+        if not rest.endswith(f"_of_{donor}") or base not in ratio or donor not in ratio:
+            continue
+        r, r0, r1 = t["matrix"]["ratio"], ratio[base], ratio[donor]
+        c = t.get("check")
+        out.append({"name": t["name"], "base": base, "donor": donor, "ratio": r,
+                    "shift": r - r0, "share": (r - r0) / (r1 - r0) if r1 != r0 else math.nan,
+                    "in_tolerance": c is None or c["within"] == c["loops"]})
+    return out
+
+
+def _sensitivity_text(report_dir: Path) -> str:
+    """The truth-sensitivity study's figures (its ``.json``), or "" when it has not run."""
+    path = report_dir / f"{SENSITIVITY_DOCUMENT}.json"
+    if not path.exists():
+        return ""
+    saved = json.loads(path.read_text())
+    ratio = {t["name"]: t["matrix"]["ratio"] for t in saved["truths"]}
+    if "A" not in ratio or "B" not in ratio:
+        return ""
+    shifts = sensitivity_shifts(saved["truths"])
+    text = (f"The truth-sensitivity study ({SENSITIVITY_DOCUMENT}.md, `{saved['command']}`: "
+            f"each truth identified anew with the `{saved['budget']}` budget, then the quick "
+            f"matrix) runs two calibrations that both match the loops and hybrids of them: "
+            f"NN/JA ratio {ratio['A']:.3f} on truth A (the first calibration), "
+            f"{ratio['B']:.3f} on truth B (the default truth)")
+    if "B_committed_models" in ratio:
+        text += f", {ratio['B_committed_models']:.3f} on B with the installed models"
+    text += "; " + "; ".join(
+        f"{s['name']} {s['ratio']:.3f} ({100 * s['share']:.0f} % of the way from "
+        f"{s['base']} to {s['donor']}"
+        + ("" if s["in_tolerance"] else ", outside the loop tolerance") + ")"
+        for s in shifts) + "."
+    moving = [s for s in shifts if math.isfinite(s["share"])]
+    if moving:
+        top = max(moving, key=lambda s: abs(s["share"]))
+        text += (f" The largest single-group move: {top['name']}, "
+                 f"{100 * top['share']:.0f} % of the gap.")
+    return text
+
+
+def _not_met_text(cases: list[dict], models: Path, report_dir: Path | None = None) -> str:
     """What the cross-class table shows when the goal is not met, from its numbers.
 
     The NN/JA ratio on each truth and which way it moved from the control
     case to the default truth, each compensator's mean sine error on both,
-    and the identification errors; then what the document does not show.
+    and the identification errors; then the truth-sensitivity study's
+    figures (:func:`_sensitivity_text`) when ``report_dir`` holds them, else
+    what the document does not show.
     """
     ratios = cross_ratios(cases)
     default = TRUTHS[0]
@@ -395,7 +464,7 @@ def _not_met_text(cases: list[dict], models: Path) -> str:
     if default not in ratios or not others:
         return ("The document holds no cross-class comparison (no other truth was run), so "
                 "it does not show where the goal fails.")
-    mean = _mean_sine_errors(cases)
+    mean = mean_sine_errors(cases)
     name = {t: TRUTH_NAMES.get(t, t).split(" (")[0] for t in TRUTHS}
     parts = []
     for t in others:
@@ -417,12 +486,13 @@ def _not_met_text(cases: list[dict], models: Path) -> str:
                      f"{1e3 * e_t['nn_test_a']:.2f} -> {1e3 * e_d['nn_test_a']:.2f} mA RMS "
                      f"({name[t]} -> {name[default]})")
     worse_everywhere = all(r > 1.0 for r in ratios.values())
+    sensitivity = _sensitivity_text(report_dir) if report_dir is not None else ""
     return ("From the cross-class table: " + "; ".join(parts) + ". "
             + ("The NN's sine error is above the JA inverse's on average on every truth run "
                "(a ratio above 1 on each). " if worse_everywhere else "")
-            + "The document shows these numbers, one identification of each compensator "
-            "per truth; it holds no run that varies one possible cause at a time, so it does "
-            "not show why the ratio stays above the goal.")
+            + (sensitivity or "The document shows these numbers, one identification of each "
+               "compensator per truth; it holds no run that varies one possible cause at a "
+               "time, so it does not show why the ratio stays above the goal."))
 
 
 def write_report(results: dict, report_dir: Path, tune_file: Path,
@@ -578,7 +648,8 @@ def write_report(results: dict, report_dir: Path, tune_file: Path,
     goal = [f"- Goal of issue 17 on this truth: NN/JA sine error ratio averaged over the "
             f"matrix **{mean_ratio:.3f}** (at most {GOAL_RATIO:g}), held-out plants "
             f"**{held_mean:.3f}**, {len(unstable)} unstable runs: "
-            + ("**met**." if goal_met else "**not met**. " + _not_met_text(every, models))]
+            + ("**met**." if goal_met else
+               "**not met**. " + _not_met_text(every, models, report_dir))]
     lines += [""] + cross_class_table(every, models)
     lines += ["## Reading the results", "",
               "- The matrix above runs on the default truth, a Preisach core behind the "
@@ -601,5 +672,5 @@ def write_report(results: dict, report_dir: Path, tune_file: Path,
     return path
 
 
-__all__ = ["PAPER", "improvement", "plot_sine", "plot_steps", "plot_linearisation",
+__all__ = ["PAPER", "SENSITIVITY_DOCUMENT", "cross_ratios", "mean_sine_errors", "sensitivity_shifts", "improvement", "plot_sine", "plot_steps", "plot_linearisation",
            "write_report"]
