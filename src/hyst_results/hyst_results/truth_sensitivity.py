@@ -299,8 +299,13 @@ def _gap_lines(results: dict[str, dict]) -> list[str]:
               for s in sensitivity_shifts(list(results.values()))]
     if "B_committed_models" in results:
         full = results["B_committed_models"]["matrix"]["ratio"]
+        ident = {k: results[k]["identification"] for k in ("B", "B_committed_models")}
         lines.append(f"- The budget: B's ratio {r_b:.3f} with this budget against {full:.3f} "
-                     f"with the installed models (full budget), {r_b - full:+.3f}.")
+                     f"with the installed models (full budget), {r_b - full:+.3f}; the JA "
+                     f"inverse's PSO loss {1e3 * ident['B']['ja_loss_a']:.2f} against "
+                     f"{1e3 * ident['B_committed_models']['ja_loss_a']:.2f} mA, the NN's "
+                     f"test-split error {1e3 * ident['B']['nn_test_a']:.2f} against "
+                     f"{1e3 * ident['B_committed_models']['nn_test_a']:.2f} mA.")
     return lines
 
 
@@ -349,6 +354,7 @@ def write_report(results: list[dict], not_run: list[str], budget_name: str,
               "(Lorentzian).", "",
               "## Results", "",
               "| truth | loops within tolerance; worst | JA PSO loss [mA] | NN test error [mA] "
+              "(epoch kept) "
               "| NN/JA ratio | held-out ratio | JA / NN / PI mean sine error [mdeg] | "
               "unstable | time [s] | load |",
               "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
@@ -357,7 +363,8 @@ def write_report(results: list[dict], not_run: list[str], budget_name: str,
         e = m["mean_error_rad"]
         lines.append(
             f"| {r['name']} | {_check_cell(r['check'])} | {1e3 * i['ja_loss_a']:.2f} | "
-            f"{1e3 * i['nn_test_a']:.2f} | **{m['ratio']:.3f}** | {m['held_out_ratio']:.3f} | "
+            f"{1e3 * i['nn_test_a']:.2f} (epoch {i.get('nn_best_epoch', math.nan):g}) | "
+            f"**{m['ratio']:.3f}** | {m['held_out_ratio']:.3f} | "
             f"{_mdeg(e.get('ja', math.nan))} / {_mdeg(e.get('nn', math.nan))} / "
             f"{_mdeg(e.get('none', math.nan))} | {m['unstable']} of {m['cases']} | "
             f"{sum(r['seconds'].values()):.0f} | "
@@ -365,7 +372,9 @@ def write_report(results: list[dict], not_run: list[str], budget_name: str,
     lines += ["", "NN/JA ratio: the NN inverse's mean absolute sine error over the JA "
               "inverse's, averaged over the quick matrix's (dispersion, frequency) pairs, as "
               "in `latm.md` (goal of issue 17: at most 0.85 on the full matrix). Load: the "
-              "1-minute load average at the start and the end of the truth's runs.", "",
+              "1-minute load average at the start and the end of the truth's runs. Epoch kept: "
+              "the NN's epoch of the lowest validation loss; at the epoch cap the training "
+              f"was still improving (cap {budget['max_epochs']} with this budget).", "",
               "## Reading", "", *_gap_lines(by_name), ""]
     path = report_dir / f"{DOCUMENT}.md"
     path.write_text("\n".join(lines))
