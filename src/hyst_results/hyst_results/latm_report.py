@@ -672,5 +672,6 @@ def write_report(results: dict, report_dir: Path, tune_file: Path,
     return path
 
 
-__all__ = ["PAPER", "SENSITIVITY_DOCUMENT", "cross_ratios", "mean_sine_errors", "sensitivity_shifts", "improvement", "plot_sine", "plot_steps", "plot_linearisation",
+__all__ = ["PAPER", "SENSITIVITY_DOCUMENT", "cross_ratios", "mean_sine_errors",
+           "sensitivity_shifts", "improvement", "plot_sine", "plot_steps", "plot_linearisation",
            "write_report"]

@@ -124,7 +124,8 @@ FAMILY: tuple[TruthSpec, ...] = (
 
 
 def family(names: list[str] | None = None) -> list[TruthSpec]:
-    """The family's entries named (all, in :data:`FAMILY`'s order, when ``names`` is None).
+    """The family's entries named, in the order given (all, in :data:`FAMILY`'s order, when
+    ``names`` is None; a name given twice counts once).
 
     Raises
     ------
@@ -135,7 +136,7 @@ def family(names: list[str] | None = None) -> list[TruthSpec]:
     for n in names or []:
         if n not in by_name:
             raise KeyError(f"unknown truth {n!r} (known: {', '.join(by_name)})")
-    return [s for s in FAMILY if names is None or s.name in names]
+    return list(FAMILY) if names is None else [by_name[n] for n in dict.fromkeys(names)]
 
 
 def run_key(spec: TruthSpec, budget: dict[str, int]) -> dict:
@@ -293,10 +294,17 @@ def _gap_lines(results: dict[str, dict]) -> list[str]:
     r_a, r_b = results["A"]["matrix"]["ratio"], results["B"]["matrix"]["ratio"]
     lines = [f"- Quick-matrix NN/JA ratio: A {r_a:.3f}, B {r_b:.3f} (the same budget): "
              f"a gap of {r_a - r_b:+.3f} from B to A."]
+    shifts = sensitivity_shifts(list(results.values()))
     lines += [f"- {s['name']}: ratio {s['ratio']:.3f}, {s['shift']:+.3f} from {s['base']}, "
               f"{100 * s['share']:.0f} % of the way from {s['base']} to {s['donor']}"
               + ("" if s["in_tolerance"] else " (outside the calibration tolerance)") + "."
-              for s in sensitivity_shifts(list(results.values()))]
+              for s in shifts]
+    outside = [s["name"] for s in shifts if not s["in_tolerance"]]
+    if shifts:
+        lines.append(f"- {len(outside)} of {len(shifts)} hybrids are outside the calibration "
+                     f"tolerance" + (f" ({', '.join(outside)}): their loops are not the JA "
+                                     f"truth's, so their ratios are those of truths the "
+                                     f"calibration rejects." if outside else "."))
     if "B_committed_models" in results:
         full = results["B_committed_models"]["matrix"]["ratio"]
         ident = {k: results[k]["identification"] for k in ("B", "B_committed_models")}
@@ -397,8 +405,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hyst_truth_sensitivity",
                                 description=__doc__.split("\n\n")[0])
     p.add_argument("--truths", nargs="+", metavar="NAME",
-                   help="truths to run, of: " + ", ".join(s.name for s in FAMILY)
-                   + " (default: all, in that order)")
+                   help="truths to run, in this order, of: "
+                   + ", ".join(s.name for s in FAMILY) + " (default: all, in that order)")
     p.add_argument("--budget", default="reduced",
                    help="identification budget: " + ", ".join(
                        f"{k} ({', '.join(f'{o} {v}' for o, v in b.items())})"
