@@ -402,7 +402,8 @@ def sensitivity_shifts(truths: list[dict]) -> list[dict]:
     list of dict
         One per hybrid whose base and donor ran: ``name``, ``base``,
         ``donor``, ``ratio``, ``shift`` (from the base's ratio), ``share``
-        (of the way from the base's ratio to the donor's), ``in_tolerance``.
+        (of the way from the base's ratio to the donor's), ``in_tolerance``,
+        ``unstable`` (its unstable matrix runs).
     """
     ratio = {t["name"]: t["matrix"]["ratio"] for t in truths}
     out = []
@@ -415,7 +416,8 @@ def sensitivity_shifts(truths: list[dict]) -> list[dict]:
         c = t.get("check")
         out.append({"name": t["name"], "base": base, "donor": donor, "ratio": r,
                     "shift": r - r0, "share": (r - r0) / (r1 - r0) if r1 != r0 else math.nan,
-                    "in_tolerance": c is None or c["within"] == c["loops"]})
+                    "in_tolerance": c is None or c["within"] == c["loops"],
+                    "unstable": t["matrix"].get("unstable", 0)})
     return out
 
 
@@ -439,7 +441,8 @@ def _sensitivity_text(report_dir: Path) -> str:
     text += "; " + "; ".join(
         f"{s['name']} {s['ratio']:.3f} ({100 * s['share']:.0f} % of the way from "
         f"{s['base']} to {s['donor']}"
-        + ("" if s["in_tolerance"] else ", outside the loop tolerance") + ")"
+        + ("" if s["in_tolerance"] else ", outside the loop tolerance")
+        + (f", {s['unstable']} unstable runs" if s["unstable"] else "") + ")"
         for s in shifts) + "."
     moving = [s for s in shifts if math.isfinite(s["share"])]
     if moving:

@@ -297,7 +297,9 @@ def _gap_lines(results: dict[str, dict]) -> list[str]:
     shifts = sensitivity_shifts(list(results.values()))
     lines += [f"- {s['name']}: ratio {s['ratio']:.3f}, {s['shift']:+.3f} from {s['base']}, "
               f"{100 * s['share']:.0f} % of the way from {s['base']} to {s['donor']}"
-              + ("" if s["in_tolerance"] else " (outside the calibration tolerance)") + "."
+              + ("" if s["in_tolerance"] else " (outside the calibration tolerance)")
+              + (f"; {s['unstable']} unstable runs of {results[s['name']]['matrix']['cases']}"
+                 if s["unstable"] else "") + "."
               for s in shifts]
     outside = [s["name"] for s in shifts if not s["in_tolerance"]]
     if shifts:
