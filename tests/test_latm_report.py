@@ -78,7 +78,9 @@ def test_the_missed_goal_cites_the_truth_sensitivity_figures_when_they_exist(tmp
          "truths": truths}))
     text = _not_met_text(cases, default_models_dir(), tmp_path)
     assert "holds no run that varies one possible cause" not in text
-    assert "NN/JA ratio 0.800 on truth A" in text and "1.100 on truth B" in text
+    assert "NN/JA ratio 0.800 on truth A (the first calibration, 55 of 55 loops" in text
+    assert "1.100 on truth B" in text
+    assert "1 of 2 hybrids are outside the loop tolerance" in text
     assert "1.080 on B with the installed models" in text
     assert ("B_mean_field_of_A 0.860 (80 % of the way from B to A, outside the loop "
             "tolerance)") in text

@@ -431,11 +431,17 @@ def _sensitivity_text(report_dir: Path) -> str:
     if "A" not in ratio or "B" not in ratio:
         return ""
     shifts = sensitivity_shifts(saved["truths"])
+    check = {t["name"]: t.get("check") for t in saved["truths"]}
+
+    def loops(name: str) -> str:
+        c = check[name]
+        return f"{c['within']} of {c['loops']} loops within the tolerance" if c else "unchecked"
+
     text = (f"The truth-sensitivity study ({SENSITIVITY_DOCUMENT}.md, `{saved['command']}`: "
             f"each truth identified anew with the `{saved['budget']}` budget, then the quick "
-            f"matrix) runs two calibrations that both match the loops and hybrids of them: "
-            f"NN/JA ratio {ratio['A']:.3f} on truth A (the first calibration), "
-            f"{ratio['B']:.3f} on truth B (the default truth)")
+            f"matrix) runs two calibrations and hybrids of them: NN/JA ratio "
+            f"{ratio['A']:.3f} on truth A (the first calibration, {loops('A')}), "
+            f"{ratio['B']:.3f} on truth B (the default truth, {loops('B')})")
     if "B_committed_models" in ratio:
         text += f", {ratio['B_committed_models']:.3f} on B with the installed models"
     text += "; " + "; ".join(
@@ -449,6 +455,12 @@ def _sensitivity_text(report_dir: Path) -> str:
         top = max(moving, key=lambda s: abs(s["share"]))
         text += (f" The largest single-group move: {top['name']}, "
                  f"{100 * top['share']:.0f} % of the gap.")
+    outside = sum(not s["in_tolerance"] for s in shifts)
+    if shifts:
+        text += (f" {outside} of {len(shifts)} hybrids are outside the loop tolerance: "
+                 + ("no single parameter group of one truth carried into the other keeps the "
+                    "JA truth's loops." if outside == len(shifts) else
+                    "the others keep the JA truth's loops."))
     return text
 
 
