@@ -179,7 +179,9 @@ def test_main_finishes_the_bag_on_sigint_and_sigterm(tmp_path, signum):
                 break
         assert b"recording" in seen, seen.decode()
         proc.send_signal(signum)
-        assert proc.wait(timeout=10) == 128 + signum
+        rest, _ = proc.communicate(timeout=10)
+        # on a wrong exit code, show what the recorder printed after it started
+        assert proc.returncode == 128 + signum, (seen + rest).decode()
     finally:
         if proc.poll() is None:
             proc.kill()
