@@ -33,6 +33,7 @@ from pathlib import Path
 from hyst_reliability.processes import BenchProcesses
 from hyst_reliability.faults import SCENARIO, FaultOutcome, _lost, _readable
 from hyst_reliability.relay import tun_unavailable
+from hyst_common import topics
 from hyst_experiments.scenarios import CONTROLLER, PLANT, RECORDER
 from hyst_recorder.bag.reader import final_statuses
 
@@ -286,8 +287,11 @@ def split_run(workdir: Path, delay_ms: float = 1.0, loss_percent: float = 1.0,
         out.measures["packets relayed"] = float(counts.get("received", 0))
         out.measures["packets dropped by the relay"] = float(counts.get("dropped", 0))
     out.checks["plant finished (exit 0)"] = plant == 0
-    # exit 1: finished with messages missing (counted by "no message lost")
-    out.checks["recorder finished the bag"] = recorder in (0, 1)
+    # exit 5 (incomplete): finished with messages missing (counted by "no message lost");
+    # 1 would be a bag it could not write
+    out.checks["recorder finished the bag"] = recorder in (0, topics.EXIT_INCOMPLETE)
+    if not out.checks["recorder finished the bag"]:
+        out.detail = f"recorder exit code {recorder}: {b.log(RECORDER)[-2000:]}"
     out.checks["bag readable by rosbags"] = (b.bag / "metadata.yaml").exists() and _readable(b.bag)
     if not out.checks["bag readable by rosbags"]:
         out.detail = b.log(PLANT)[-2000:]
