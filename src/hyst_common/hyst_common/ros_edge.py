@@ -372,6 +372,10 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
         previous = {s: signal.signal(s, lambda signum, frame: stopped_by.append(signum))
                     for s in (signal.SIGTERM, signal.SIGHUP)}
         try:
+            # the executor before the node: a SIGINT once the node is up (a recorder logs
+            # "recording" while it is built) shuts the context, and an executor made on a
+            # shut context fails (RCLError) instead of ending as an interrupt
+            executor = make_executor(executor_name)
             try:
                 node = make_node()
             except (ParameterError, FileExistsError) as e:
@@ -380,7 +384,6 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
             except OSError as e:  # e.g. a recorder's bag folder that cannot be written
                 print(f"cannot start: {e}", file=sys.stderr)
                 return 2
-            executor = make_executor(executor_name)
             executor.add_node(node)
             while rclpy.ok() and not stopped_by and not getattr(node, "done", False):
                 spin_some(executor, 0.05)
@@ -392,6 +395,10 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
                 code = 128 + (stopped_by[0] if stopped_by else signal.SIGINT)
         except (KeyboardInterrupt, ExternalShutdownException):
             code = 128 + signal.SIGINT
+        except _rclpy.RCLError:
+            if rclpy.ok():
+                raise
+            code = 128 + signal.SIGINT  # the context was shut by SIGINT mid-call
         finally:
             try:
                 if node is not None:
