@@ -565,15 +565,21 @@ def main(argv: list[str] | None = None) -> int:
               else f"hyst_experiment: no bag was written at {req.bag}", file=sys.stderr)
         return code or EXIT_FAILURE
     strangers = foreign_publishers(req.bag)
+    try:
+        history = status_history(req.bag)  # /diagnostics decoded once, for all below
+        unreadable = None
+    except BagError as e:  # reported once the foreign publishers are named
+        history, unreadable = [], e
     if code == EXIT_FOREIGN and not strangers:  # the plant saw it before the recorder did
-        strangers = [final_statuses(req.bag).get("hyst_plant", {}).get("fault")
+        strangers = [final_statuses(req.bag, history).get("hyst_plant", {}).get("fault")
                      or "named in the plant's log"]
     if strangers and not stop.requested and code != EXIT_INVALID:
         print(f"hyst_experiment: foreign publisher(s) on the run's topics (state "
               f"foreign_publisher): {'; '.join(strangers)}", file=sys.stderr)
         code = EXIT_FOREIGN
     try:
-        history = status_history(req.bag)  # /diagnostics decoded once, for both
+        if unreadable is not None:
+            raise unreadable
         summary = summarize(req.bag, exp.tracking_reference, exp.tracking_output,
                             exp.tracking_unit, history)
         timing = run_timing(req.bag, history)
