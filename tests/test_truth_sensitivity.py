@@ -162,3 +162,16 @@ def test_one_truth_runs_through_the_pipeline_on_a_tiny_budget(tmp_path):
     assert result["matrix"]["cases"] == 30 and math.isfinite(result["matrix"]["ratio"])
     assert (tmp_path / spec.name / "models" / "latm_nn_inverse.npz").exists()
     assert ts.run_truth(spec, tmp_path, tiny) == result  # resumed
+
+
+def test_a_half_written_or_foreign_result_is_no_finished_truth(tmp_path):
+    spec = ts.family(["B"])[0]
+    key = ts.run_key(spec, ts.BUDGETS["reduced"])
+    (tmp_path / "B").mkdir()
+    path = tmp_path / "B" / ts.RESULT_FILE
+    whole = json.dumps({**_fake_result("B", 1.2), "key": key})
+    for text in (whole[: len(whole) // 2], "[1, 2]", ""):  # killed mid-write, other format
+        path.write_text(text)
+        assert ts.cached(tmp_path / "B", key) is None
+    path.write_text(whole)
+    assert ts.cached(tmp_path / "B", key) is not None

@@ -146,12 +146,17 @@ def run_key(spec: TruthSpec, budget: dict[str, int]) -> dict:
 
 
 def cached(folder: Path, key: dict) -> dict | None:
-    """The truth's result in ``folder`` if it was computed for ``key``, else None."""
+    """The truth's result in ``folder`` if it was computed for ``key``, else None.
+
+    A file that cannot be read or parsed (a run killed while writing it, an
+    older format) is no finished truth: None, and the truth runs again.
+    """
     path = folder / RESULT_FILE
-    if not path.exists():
+    try:
+        result = json.loads(path.read_text())
+    except (OSError, ValueError):
         return None
-    result = json.loads(path.read_text())
-    return result if result.get("key") == key else None
+    return result if isinstance(result, dict) and result.get("key") == key else None
 
 
 def loop_summary(rows: list[dict], tolerance: float = TOLERANCE) -> dict:
@@ -268,7 +273,9 @@ def run_truth(spec: TruthSpec, out: Path, budget: dict[str, int], *,
               "seconds": {"check": t_check, "identification": t_ident,
                           "matrix": time.monotonic() - t0 - t_check - t_ident},
               "load_average": load, "cpus": os.cpu_count()}
-    (folder / RESULT_FILE).write_text(json.dumps(result, indent=1))
+    partial = folder / f"{RESULT_FILE}.partial"  # renamed whole: a kill leaves no result
+    partial.write_text(json.dumps(result, indent=1))
+    os.replace(partial, folder / RESULT_FILE)
     return result
 
 
