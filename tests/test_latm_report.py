@@ -85,3 +85,19 @@ def test_the_missed_goal_cites_the_truth_sensitivity_figures_when_they_exist(tmp
     assert ("B_mean_field_of_A 0.860 (80 % of the way from B to A, outside the loop "
             "tolerance)") in text
     assert "The largest single-group move: B_mean_field_of_A, 80 % of the gap." in text
+
+
+def test_a_malformed_or_older_truth_sensitivity_file_is_said_not_a_traceback(tmp_path):
+    import json
+
+    from hyst_results.latm_report import SENSITIVITY_DOCUMENT
+
+    cases = _cases({("preisach", "ja"): 400, ("preisach", "nn"): 440,
+                    ("ja", "ja"): 300, ("ja", "nn"): 450})
+    path = tmp_path / f"{SENSITIVITY_DOCUMENT}.json"
+    older = {"truths": [{"name": "A", "matrix": {"ratio": 0.8}},
+                        {"name": "B", "matrix": {"ratio": 1.1}}]}  # no command, no check
+    for text in ('{"truths": [', json.dumps(older), json.dumps({"truths": 3})):
+        path.write_text(text)
+        said = _not_met_text(cases, default_models_dir(), tmp_path)
+        assert f"({SENSITIVITY_DOCUMENT}.json) cannot be read" in said

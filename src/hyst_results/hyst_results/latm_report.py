@@ -426,7 +426,17 @@ def _sensitivity_text(report_dir: Path) -> str:
     path = report_dir / f"{SENSITIVITY_DOCUMENT}.json"
     if not path.exists():
         return ""
-    saved = json.loads(path.read_text())
+    try:
+        return _sensitivity_sentences(json.loads(path.read_text()))
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as e:
+        # a file cut short or of an older format: said in the report, not a traceback
+        return (f"The truth-sensitivity study's figures ({path.name}) cannot be read "
+                f"({type(e).__name__}: {e}); `hyst_truth_sensitivity --report-only "
+                f"--report DIR` writes them again.")
+
+
+def _sensitivity_sentences(saved: dict) -> str:
+    """:func:`_sensitivity_text` from the study's parsed ``.json`` (KeyError: not its format)."""
     ratio = {t["name"]: t["matrix"]["ratio"] for t in saved["truths"]}
     if "A" not in ratio or "B" not in ratio:
         return ""
