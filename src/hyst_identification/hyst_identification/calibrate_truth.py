@@ -450,17 +450,18 @@ def report(result: dict | None, rows: list[dict] | None, command: str,
         for r in rows:
             dh = _rel(r["ja_height_rad"], r["preisach_height_rad"])
             dw = _rel(r["ja_width_a"], r["preisach_width_a"])
-            worst = max(worst, _difference(r))
             lines.append(f"| {r['dispersion_ma']:g} | {r['amplitude_a']:g} | "
                          f"{math.degrees(r['ja_height_rad']):.2f} | "
                          f"{math.degrees(r['preisach_height_rad']):.2f} | {100 * dh:+.1f} | "
                          f"{1e3 * r['ja_width_a']:.1f} | {1e3 * r['preisach_width_a']:.1f} | "
                          f"{100 * dw:+.1f} |")
+        within, worst_loop = loop_check(rows, tolerance) if rows else (0, {"difference": 0.0})
+        worst = worst_loop["difference"]
         verdict = "within" if worst <= tolerance else "**outside**"
         count = 2.0 * math.pi / LatmEncoderParams().counts_per_rev
         outside = [r for r in rows if _difference(r) > tolerance]
         lines += ["", f"Largest relative difference: **{100 * worst:.1f} %**, {verdict} the "
-                  f"{100 * tolerance:g} % of issue 17; {len(rows) - len(outside)} of "
+                  f"{100 * tolerance:g} % of issue 17; {within} of "
                   f"{len(rows)} loops within it."]
         lines += [f"Outside: {r['dispersion_ma']:g} mA at {r['amplitude_a']:g} A, a loop "
                   f"{round(r['ja_height_rad'] / count)} encoder counts high on the JA truth "
