@@ -383,6 +383,11 @@ def loop_check(rows: list[dict], tolerance: float = TOLERANCE) -> tuple[int, dic
              "difference": _difference(worst)})
 
 
+def _fitted_differences(p: LatmPreisachParams, q: LatmPreisachParams) -> list[str]:
+    """The :data:`FITTED` parameters in which ``p`` and ``q`` differ."""
+    return [n for n in FITTED if getattr(p, n) != getattr(q, n)]
+
+
 def report(result: dict | None, rows: list[dict] | None, command: str,
            tolerance: float) -> tuple[str, float]:
     """The fit and the check as Markdown, and the largest relative loop difference."""
@@ -411,21 +416,20 @@ def report(result: dict | None, rows: list[dict] | None, command: str,
                   f"**{result['worst_scaled']:.2f}**.", "",
                   "| parameter | value |", "| --- | --- |"]
         start = preisach_of(fit_vector(START), digits=4)
-        same = all(getattr(start, n) == getattr(LatmPreisachParams(), n) for n in FITTED)
+        installed = LatmPreisachParams()
+        same = not _fitted_differences(start, installed)
         lines[-2:-2] = ["Start of the fit: " + ", ".join(
             f"{n} {getattr(start, n):.4g}" for n in FITTED)
             + f" ({START[6]:g} of its bound); "
             + ("equal to the installed defaults of `LatmPreisachParams`, which are " if same
                else "not the installed defaults of `LatmPreisachParams`; it is ")
             + f"{START_ORIGIN}.", ""]
-        installed = LatmPreisachParams()
+        differ = _fitted_differences(p, installed)
         lines[-2:-2] = ["The installed defaults (the truth in force): " + ", ".join(
             f"{n} {getattr(installed, n):.4g}" for n in FITTED) + "; the fit's result "
-            + ("equals them." if all(getattr(p, n) == getattr(installed, n) for n in FITTED)
-               else "differs from them in " + ", ".join(
-                   f"{n} ({getattr(p, n):.4g} against {getattr(installed, n):.4g})"
-                   for n in FITTED if getattr(p, n) != getattr(installed, n))
-               + "; it is not installed."), ""]
+            + ("equals them." if not differ else "differs from them in " + ", ".join(
+                f"{n} ({getattr(p, n):.4g} against {getattr(installed, n):.4g})"
+                for n in differ) + "; it is not installed."), ""]
         lines += [f"| interaction_density | {p.interaction_density} |"]
         lines += [f"| {name} | {getattr(p, name):.4g} |" for name in FITTED]
         lines += ["", "| dispersion [mA] | amplitude [A] | core amplitude [mA] | "
