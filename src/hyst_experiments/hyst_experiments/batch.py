@@ -18,8 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from collections import deque
-
 import numpy as np
 
 from hyst_experiments.compiled_loop import COMMAND_OK, COMPILED_LOOPS
@@ -130,31 +128,26 @@ def _compiled_loop(loop: Any, sim: Any, controller: Any, select: np.ndarray | No
     own: its generator is drawn by its own method, the ring buffer goes back
     into its delay line and a bad command is worded by its own check.
     """
-    delay = len(sim._pending)
-    pending = np.zeros((delay, us.shape[1]))
-    for j, command in enumerate(sim._pending):
-        pending[j] = command
+    pending = sim.delay_line()
+    delay = pending.shape[0]
     columns = np.zeros(0, dtype=np.int64) if select is None else select.astype(np.int64)
-    noise_on = bool(sim.params.noise_enabled)
+    voltage_limit = sim.voltage_limit
     n, n_samples, head = 0, t.shape[0], 0
     while n < n_samples:  # one noise block per call, drawn as the simulator draws it
         k = sim.k
-        block_start = k - k % NOISE_BLOCK
-        if noise_on:
-            sim._draw_noise(k)
-        n, sim.k, head, reason, _ = loop(
+        noise, block_start = sim.noise_block(k)
+        n, k_next, head, reason, _ = loop(
             sim.state, sim.kernel_constants, controller.kernel_state,
-            controller.kernel_constants, k, sim.dt_ns, sim._noise, block_start, columns,
-            float(sim._voltage_limit), bool(sim.safe_state), pending, head, t, ys, zs,
+            controller.kernel_constants, k, sim.dt_ns, noise, block_start, columns,
+            voltage_limit, bool(sim.safe_state), pending, head, t, ys, zs,
             us, ws, n, min(n_samples, n + block_start + NOISE_BLOCK - k))
         if reason != COMMAND_OK:  # the simulator's own check words the fault
-            sim.k -= 1
-            sim.bad_commands += 1
-            sim.enter_safe_state(sim._checked(us[n - 1])[1])
-            sim.k += 1
+            sim.k = k_next - 1  # the sample the bad command answered
+            sim.reject_command(us[n - 1])
+        sim.k = k_next
         if sim.safe_state:
             break
-    sim._pending = deque(pending[(head + j) % delay].copy() for j in range(delay))
+    sim.set_delay_line(np.roll(pending, -head, axis=0))
     return n
 
 

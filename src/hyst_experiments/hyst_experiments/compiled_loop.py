@@ -27,7 +27,7 @@ the loop. A driver takes part by holding its state and constants as arrays
 pass to the same kernels.
 
 What stays in Python (``run_batch``): the noise (the simulator's own
-:meth:`~hyst_plant_node.core.simulator.SampledPlant._draw_noise`, one block of
+:meth:`~hyst_plant_node.core.simulator.SampledPlant.noise_block`, one block of
 :data:`~hyst_plant_node.core.simulator.NOISE_BLOCK` samples per call of the
 kernel, so the generator is drawn in the same order and to the same point),
 the delay line handed over as a ring buffer, and the fault text: the kernel

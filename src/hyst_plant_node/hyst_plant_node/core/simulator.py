@@ -168,6 +168,42 @@ class SampledPlant(ABC):
             self.fault = (f"sample {self.k} (t = {ns_to_s(self.t_ns):.6f} s): {reason}; "
                           f"safe state, 0 V on every amplifier")
 
+    # -- hand-over to a compiled loop (hyst_experiments.compiled_loop) -------
+    @property
+    def voltage_limit(self) -> float:
+        """Largest accepted ``|command|``, V."""
+        return float(self._voltage_limit)
+
+    def noise_block(self, k: int) -> tuple[np.ndarray, int]:
+        """The draws of the noise block holding sample ``k`` and that block's first sample.
+
+        Drawn as :meth:`measure` draws them (``k`` never decreases); row
+        ``k - start`` is sample ``k``'s. Zeros when the noise is off.
+        """
+        if self.params.noise_enabled:
+            self._draw_noise(k)
+        return self._noise, k - k % NOISE_BLOCK
+
+    def delay_line(self) -> np.ndarray:
+        """The commands in the delay line, oldest first, shape ``(delay_samples, n_commands)`` (a copy)."""
+        line = np.zeros((len(self._pending), len(self.command_channels)))
+        for j, command in enumerate(self._pending):
+            line[j] = command
+        return line
+
+    def set_delay_line(self, line: np.ndarray) -> None:
+        """Replace the delay line by the rows of ``line``, oldest first (copied)."""
+        self._pending = deque(np.array(row, dtype=float) for row in line)
+
+    def reject_command(self, u: object) -> None:
+        """Count the bad command ``u`` answering sample ``k`` and latch the safe state.
+
+        For a loop that checked ``u`` itself: the fault is worded by the same
+        check as :meth:`advance`'s (:meth:`_checked`).
+        """
+        self.bad_commands += 1
+        self.enter_safe_state(self._checked(u)[1])
+
     def _checked(self, u: object) -> tuple[np.ndarray | None, str]:
         """The command as a new float array, or ``None`` and the reason it is bad."""
         names = self.command_channels
