@@ -20,6 +20,7 @@ import sys
 import time
 
 from hyst_experiments.batch import run_batch, scenario_cores
+from hyst_experiments.compiled_loop import COMPILED_LOOPS
 from hyst_experiments.scenarios import CONTROLLER, config_dir, load_scenario
 from hyst_common.jit import numba_cache_environment, prune_kernel_caches
 from hyst_controller_node.core.registry import controller_variants
@@ -48,9 +49,11 @@ def warm(samples: int = WARM_SAMPLES) -> list[str]:
             overrides = [f"{CONTROLLER}.{variant}"] if variant else []
             try:
                 scenario = load_scenario(str(path), overrides)
-                for per_message in (False, True):
+                sim, ctl, n = scenario_cores(scenario)
+                run_batch(sim, ctl, min(samples, n))
+                if (type(sim), type(ctl)) in COMPILED_LOOPS:  # and the nodes' calls
                     sim, ctl, n = scenario_cores(scenario)
-                    run_batch(sim, ctl, min(samples, n), per_message=per_message)
+                    run_batch(sim, ctl, min(samples, n), per_message=True)
             except Exception as exc:  # noqa: BLE001 (reported, the others still warm)
                 failures.append(f"{path.stem} [{variant or 'default'}]: {exc}")
     return failures
