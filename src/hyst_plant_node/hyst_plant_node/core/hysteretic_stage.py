@@ -424,7 +424,7 @@ def creep_response(h: np.ndarray, z0: np.ndarray, gains: np.ndarray, decays: np.
     """
     z = z0.copy()
     out = np.empty(h.shape[0])
-    out[0] = z.sum()
+    out[0] = plain_sum(z)
     for k in range(1, h.shape[0]):
         out[k] = creep_advance(z, h[k - 1], h[k], gains, decays, ramps)
     return out
@@ -561,7 +561,7 @@ def stage_initial_state(p: DiscreteStage) -> np.ndarray:
     s = hysteresis_initial_state(hyst, 0.0)
     h = hysteresis_output(s, hyst)
     creep = p.creep_gains * h
-    y = p.step_constants[STATIC_GAIN] * (h + float(creep.sum())) + p.step_constants[STATIC_OFFSET]
+    y = p.step_constants[STATIC_GAIN] * (h + plain_sum(creep)) + p.step_constants[STATIC_OFFSET]
     head = np.array([0.0, h, y, 0.0, y, 0.0])
     return np.concatenate((head, creep, np.asarray(s, dtype=float)))
 
