@@ -130,3 +130,17 @@ def test_editing_a_callee_file_changes_its_cached_callers_result_in_a_new_proces
     assert run("20.0") == [42.0, 42.0, 0]   # the edited callee, in both callers
     assert run("20.0") == [42.0, 42.0, 2]
     assert len(list((tmp_path / "cache").iterdir())) == 2  # one folder per source
+
+
+def test_a_cache_dir_that_cannot_be_written_warns_and_uses_the_user_cache(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(blocker / "cache"), XDG_CACHE_HOME=str(tmp_path))
+    probe = ("import numba; from hyst_common.jit import kernel; print(numba.config.CACHE_DIR)")
+    result = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True,
+                            text=True)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == str(tmp_path / "hyst_bench" / "numba" / FOLDER)
+    assert result.stderr.strip().splitlines() == [
+        f"warning: the kernel cache folder {blocker / 'cache' / FOLDER} cannot be written; "
+        f"using {tmp_path / 'hyst_bench' / 'numba' / FOLDER}"]

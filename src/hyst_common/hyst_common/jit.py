@@ -45,6 +45,7 @@ import os
 import re
 import shutil
 import sys
+import tempfile
 from collections.abc import Callable, MutableMapping, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
@@ -139,10 +140,23 @@ def kernel_cache_base(env: MutableMapping[str, str] | None = None) -> Path:
         path = Path(preset)
         return path.parent if DIGEST_FOLDER.fullmatch(path.name) else path
     root = _repository_root()
-    if root is not None:
-        return root / CACHE_SUBDIR
+    return root / CACHE_SUBDIR if root is not None else _user_cache_base(env)
+
+
+def _user_cache_base(env: MutableMapping[str, str]) -> Path:
+    """The user's cache base: ``$XDG_CACHE_HOME/hyst_bench/numba`` (default ``~/.cache``)."""
     user_cache = env.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(user_cache) / "hyst_bench" / "numba"
+
+
+def _writable(folder: Path) -> bool:
+    """Whether ``folder`` exists or can be made, and a file can be written in it (numba's test)."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError:
+        return False
+    return True
 
 
 def kernel_cache_folder(env: MutableMapping[str, str] | None = None) -> Path:
@@ -164,8 +178,12 @@ def kernel_cache_folder(env: MutableMapping[str, str] | None = None) -> Path:
 def numba_cache_environment(env: MutableMapping[str, str] | None = None) -> str:
     """Set ``NUMBA_CACHE_DIR`` to the digest folder of the kernels' current source.
 
-    Idempotent. On ``os.environ`` with numba already imported, numba's
-    configuration is reloaded too.
+    Idempotent. On ``os.environ`` the folder is made; one that cannot be
+    written (a bad ``NUMBA_CACHE_DIR``) gives a one-line warning on stderr
+    and the user's cache base instead (``$XDG_CACHE_HOME/hyst_bench/numba``):
+    numba itself would fall back silently to its own per-file caches, the
+    stale kernels this module exists to prevent. With numba already
+    imported, its configuration is reloaded too.
 
     Parameters
     ----------
@@ -179,7 +197,13 @@ def numba_cache_environment(env: MutableMapping[str, str] | None = None) -> str:
         The cache folder in effect (:func:`kernel_cache_folder`).
     """
     target = os.environ if env is None else env
-    target["NUMBA_CACHE_DIR"] = str(kernel_cache_folder(target))
+    folder = kernel_cache_folder(target)
+    if target is os.environ and not _writable(folder):
+        fallback = _user_cache_base(target) / folder.name
+        print(f"warning: the kernel cache folder {folder} cannot be written; using {fallback}",
+              file=sys.stderr)
+        folder = fallback
+    target["NUMBA_CACHE_DIR"] = str(folder)
     if target is os.environ and "numba" in sys.modules:
         sys.modules["numba"].core.config.reload_config()
     return target["NUMBA_CACHE_DIR"]
