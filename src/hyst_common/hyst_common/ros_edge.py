@@ -366,50 +366,54 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
     code = 0
     node = None
     stopped_by: list[int] = []
-    # rclpy handles SIGINT (context shutdown); SIGTERM and SIGHUP (the terminal closed)
-    # end the loop below
-    with ros_session(args, signal_handler_options=rclpy.signals.SignalHandlerOptions.SIGINT):
-        previous = {s: signal.signal(s, lambda signum, frame: stopped_by.append(signum))
-                    for s in (signal.SIGTERM, signal.SIGHUP)}
-        try:
-            # the executor before the node: a SIGINT once the node is up (a recorder logs
-            # "recording" while it is built) shuts the context, and an executor made on a
-            # shut context fails (RCLError) instead of ending as an interrupt
-            executor = make_executor(executor_name)
+    # SIGINT, SIGTERM and SIGHUP (the terminal closed) are latched and end the loop below
+    # between callbacks. Python's SIGINT handler would raise KeyboardInterrupt at any
+    # bytecode, e.g. inside a recorder's mcap write between a record's placeholder
+    # length and its body: the bag finished in `finally` held a record of length 0 (an
+    # unreadable chunk). The latch is set before rclpy.init, whose SIGINT handler shuts
+    # the context and then calls it.
+    previous = {s: signal.signal(s, lambda signum, frame: stopped_by.append(signum))
+                for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    try:
+        with ros_session(args, signal_handler_options=rclpy.signals.SignalHandlerOptions.SIGINT):
             try:
-                node = make_node()
-            except (ParameterError, FileExistsError) as e:
-                print(f"invalid parameter: {e}", file=sys.stderr)
-                return 2
-            except OSError as e:  # e.g. a recorder's bag folder that cannot be written
-                print(f"cannot start: {e}", file=sys.stderr)
-                return 2
-            executor.add_node(node)
-            while rclpy.ok() and not stopped_by and not getattr(node, "done", False):
-                spin_some(executor, 0.05)
-            if getattr(node, "done", False):
-                # let the final messages leave before the context closes
-                spin_some(executor, 0.1)
-                code = int(getattr(node, "exit_code", 0))
-            else:
-                code = 128 + (stopped_by[0] if stopped_by else signal.SIGINT)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            code = 128 + signal.SIGINT
-        except _rclpy.RCLError:
-            if rclpy.ok():
-                raise
-            code = 128 + signal.SIGINT  # the context was shut by SIGINT mid-call
-        finally:
-            try:
+                # the executor before the node: a SIGINT once the node is up (a recorder logs
+                # "recording" while it is built) shuts the context, and an executor made on a
+                # shut context fails (RCLError) instead of ending as an interrupt
+                executor = make_executor(executor_name)
+                try:
+                    node = make_node()
+                except (ParameterError, FileExistsError) as e:
+                    print(f"invalid parameter: {e}", file=sys.stderr)
+                    return 2
+                except OSError as e:  # e.g. a recorder's bag folder that cannot be written
+                    print(f"cannot start: {e}", file=sys.stderr)
+                    return 2
+                executor.add_node(node)
+                while rclpy.ok() and not stopped_by and not getattr(node, "done", False):
+                    spin_some(executor, 0.05)
+                if getattr(node, "done", False):
+                    # let the final messages leave before the context closes
+                    spin_some(executor, 0.1)
+                    code = int(getattr(node, "exit_code", 0))
+                else:
+                    code = 128 + (stopped_by[0] if stopped_by else signal.SIGINT)
+            except (KeyboardInterrupt, ExternalShutdownException):
+                code = 128 + signal.SIGINT
+            except _rclpy.RCLError:
+                if rclpy.ok():
+                    raise
+                code = 128 + signal.SIGINT  # the context was shut by SIGINT mid-call
+            finally:
                 if node is not None:
                     if hasattr(node, "on_shutdown"):
                         node.on_shutdown()
                     node.destroy_node()
-            finally:
-                # only now: a second SIGTERM (the runner's death sends two) must not
-                # kill a recorder that is finishing its bag
-                for s, handler in previous.items():
-                    signal.signal(s, handler)
+    finally:
+        # only now: a second signal (the runner's death sends two SIGTERMs) must not
+        # kill a recorder that is finishing its bag
+        for s, handler in previous.items():
+            signal.signal(s, handler)
     return code
 
 
