@@ -87,3 +87,16 @@ def test_the_fit_starts_from_truth_a_the_previous_defaults():
     start = preisach_of(fit_vector(START), digits=4)
     assert start == truth_a()
     assert start != LatmPreisachParams()
+
+
+def test_an_out_file_that_cannot_be_written_is_one_line_and_exit_1(monkeypatch, capsys,
+                                                                     tmp_path):
+    from hyst_identification import calibrate_truth
+
+    monkeypatch.setattr(calibrate_truth, "check", lambda *a, **k: [])
+    monkeypatch.setattr(calibrate_truth, "report", lambda *a, **k: ("the report", 0.0))
+    (tmp_path / "taken").mkdir()  # --out names a folder: writing it fails
+    assert calibrate_truth.main(["--no-fit", "--out", str(tmp_path / "taken")]) == 1
+    out, err = capsys.readouterr()
+    assert out == "the report\n"  # printed before the write: nothing lost
+    assert err.startswith("hyst_calibrate_truth: --out: cannot write ") and err.count("\n") == 1

@@ -532,7 +532,12 @@ def main(argv: list[str] | None = None) -> int:
     text, worst = report(result, rows, command.strip(), args.tolerance)
     print(text)
     if args.out is not None:
-        args.out.write_text(text)
+        try:
+            args.out.write_text(text)
+        except OSError as e:  # a full disk, a read-only file: the report was printed above
+            print(f"hyst_calibrate_truth: --out: cannot write {args.out}: {e.strerror or e}",
+                  file=sys.stderr)
+            return 1
     return 0 if rows is None or worst <= args.tolerance else 1
 
 
