@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 
 from hyst_identification.identify import JA_FILE, NN_FILE, default_models_dir
-from hyst_identification.ja_fit import (SEARCH_SPACE, model_to_unit, rms_loss,
-                                                unit_to_model)
+from hyst_identification.ja_fit import (SEARCH_SPACE, model_to_unit, particles_loss,
+                                        rms_loss, rms_losses, unit_to_model)
 from hyst_identification.nn_train import (split_indices, torch_predict,
                                                   train_nn_inverse)
 from hyst_identification.pso import pso_minimise
-from hyst_controller_node.core.ja_inverse import JaInverseModel, load_ja_model
+from hyst_controller_node.core.ja_inverse import (JaInverseModel, ja_inverse_sequence,
+                                                  load_ja_model)
 from hyst_controller_node.core.nn_inverse import (load_nn_model, nn_feature_sequence,
                                                   nn_network_features, nn_predict,
                                                   save_nn_model)
@@ -61,6 +62,24 @@ def test_search_space_mapping_and_the_infinite_loss():
     assert rms_loss(truth._replace(k=2 * truth.k), angle, current, 1e-3) > 5e-3
     assert rms_loss(truth._replace(alpha=1.5), angle, current, 1e-3) == math.inf
     assert rms_loss(truth._replace(mu0=-1.0), angle, current, 1e-3) == math.inf
+
+
+def test_the_swarm_losses_are_each_models_rms_error_bit_for_bit():
+    # the swarm's losses in one compiled call = each model's own inverse run and RMS error
+    # (the loss as it was computed before the swarm's call, issue 18), inf for a failure
+    angle, _, current = _synthetic_run(0.025, 4000)
+    z = np.random.default_rng(5).random((7, 8))
+    models = [unit_to_model(zi) for zi in z]
+    models[3] = models[3]._replace(alpha=1.5)  # rejected by check_ja_model
+    losses = rms_losses(models, angle, current, 1e-3)
+    for j, model in enumerate(models):
+        expected = (math.inf if j == 3 else
+                    float(np.sqrt(np.mean((ja_inverse_sequence(angle, model, 1e-3) - current) ** 2))))
+        assert losses[j] == expected == rms_loss(model, angle, current, 1e-3)
+    data = {"angle": angle, "current": current, "max_step": 1e-3}
+    assert np.array_equal(particles_loss(np.delete(z, 3, axis=0), data), np.delete(losses, 3))
+    assert np.all(rms_losses(models, angle, current, 0.0) == math.inf)  # every run raised
+    assert rms_losses([], angle, current, 1e-3).shape == (0,)
 
 
 def test_split_is_70_15_15_by_blocks_and_seeded():

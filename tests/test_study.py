@@ -272,7 +272,7 @@ def test_the_pso_evaluates_its_particles_as_tasks_with_the_same_result():
     import numpy as np
 
     from hyst_controller_node.core.ja_inverse import JA_MODEL_KEYS
-    from hyst_identification.ja_fit import fit_ja_inverse, particle_loss
+    from hyst_identification.ja_fit import fit_ja_inverse, particles_loss
     from hyst_identification.pso import pso_minimise
     t = np.linspace(0.0, 1.0, 400)
     angle = 0.2 * np.sin(2 * np.pi * t)
@@ -282,7 +282,7 @@ def test_the_pso_evaluates_its_particles_as_tasks_with_the_same_result():
     fit = fit_ja_inverse(data, decimate=4, particles=4, iterations=2, workers=1,
                          verbose=False)
     local = {"angle": angle[::4], "current": data["current"][::4], "max_step": 1e-3}
-    alone = pso_minimise(lambda x: np.array([particle_loss(z, local) for z in x]),
+    alone = pso_minimise(lambda x: particles_loss(x, local),
                          len(JA_MODEL_KEYS), particles=4, iterations=2, seed=0)
     assert fit.loss_a == alone.loss and np.array_equal(fit.pso.x, alone.x)
 

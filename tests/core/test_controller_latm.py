@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from hyst_controller_node.core.ja_inverse import (JaInverseModel, ja_inverse_sequence,
-                                                  ja_inverse_slope, load_ja_model, save_ja_model)
+                                                  ja_inverse_sequences, ja_inverse_slope,
+                                                  load_ja_model, save_ja_model)
 from hyst_controller_node.core.model_files import ModelFileError
 from hyst_controller_node.core.nn_inverse import (NnFeatures, NnInverse, NnInverseModel,
                                                   load_nn_model, nn_feature_sequence,
@@ -52,6 +53,23 @@ def test_ja_inverse_is_rate_independent():
     fine = ja_inverse_sequence(theta, TRUTH_MODEL, 1e-3)
     coarse = ja_inverse_sequence(theta[::10], TRUTH_MODEL, 1e-3)
     np.testing.assert_allclose(coarse, fine[::10], atol=5e-5)
+
+
+def test_ja_inverse_sequences_are_the_sequences_of_each_model_bit_for_bit():
+    # several models in one compiled call (the PSO fit's swarm) = each alone, from demagnetised
+    theta = np.interp(np.arange(1500), [0, 300, 800, 1100, 1499], [0.0, 0.3, -0.3, 0.1, -0.2])
+    models = [TRUTH_MODEL, TRUTH_MODEL._replace(k=3 * TRUTH_MODEL.k, c=0.5),
+              TRUTH_MODEL._replace(alpha=0.5, offset=-0.02), TRUTH_MODEL]
+    currents, failed = ja_inverse_sequences(theta[::3], np.array(models), 1e-3)
+    assert currents.shape == (4, 500) and not failed.any()
+    for row, model in zip(currents, models):
+        assert row.tobytes() == ja_inverse_sequence(theta[::3], model, 1e-3).tobytes()
+    assert not np.array_equal(currents[0], currents[1])
+    # a model whose run raises (here a zero step: a division by zero) is flagged, not fatal
+    with pytest.raises(ZeroDivisionError):
+        ja_inverse_sequence(theta, TRUTH_MODEL, 0.0)
+    assert ja_inverse_sequences(theta, np.array(models), 0.0)[1].all()
+    assert ja_inverse_sequences(theta, np.zeros((0, 8)), 1e-3)[0].shape == (0, 1500)
 
 
 def test_online_features_equal_the_sequence_features():

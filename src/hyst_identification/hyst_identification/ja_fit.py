@@ -27,12 +27,13 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from hyst_controller_node.core.ja_inverse import (JA_MODEL_KEYS, JaInverseModel,
-                                                  check_ja_model, ja_inverse_sequence)
+                                                  check_ja_model, ja_inverse_sequences)
 
 from hyst_identification.pso import PsoResult, pso_minimise
 from hyst_experiments.progress import ProgressBar
@@ -71,23 +72,36 @@ def model_to_unit(model: JaInverseModel) -> np.ndarray:
     return np.clip(np.array(z), 0.0, 1.0)
 
 
+def rms_losses(models: Sequence[JaInverseModel], angle: np.ndarray, current: np.ndarray,
+               max_step: float) -> np.ndarray:
+    """RMS current errors of the inverse on a run for several models, A (``inf``: the model fails).
+
+    The usable models (:func:`check_ja_model`) run in one compiled call
+    (:func:`ja_inverse_sequences`); a run that raised or whose error is not
+    finite gets ``inf``.
+    """
+    losses = np.full(len(models), math.inf)
+    usable = [j for j, model in enumerate(models) if not check_ja_model(model)]
+    predicted, failed = ja_inverse_sequences(angle, np.array([models[j] for j in usable],
+                                                             dtype=float), max_step)
+    with np.errstate(all="ignore"):
+        for row, j in enumerate(usable):
+            if not failed[row]:
+                loss = float(np.sqrt(np.mean((predicted[row] - current) ** 2)))
+                losses[j] = loss if math.isfinite(loss) else math.inf
+    return losses
+
+
 def rms_loss(model: JaInverseModel, angle: np.ndarray, current: np.ndarray,
              max_step: float) -> float:
     """RMS current error of the inverse on a run, A (``inf`` when the model fails)."""
-    if check_ja_model(model):
-        return math.inf
-    with np.errstate(all="ignore"):
-        try:
-            predicted = ja_inverse_sequence(angle, model, max_step)
-        except (OverflowError, ZeroDivisionError, ValueError):
-            return math.inf
-        loss = float(np.sqrt(np.mean((predicted - current) ** 2)))
-    return loss if math.isfinite(loss) else math.inf
+    return float(rms_losses([model], angle, current, max_step)[0])
 
 
-def particle_loss(z: np.ndarray, data: dict) -> float:
-    """The loss of one particle (a task of the swarm's evaluation)."""
-    return rms_loss(unit_to_model(z), data["angle"], data["current"], data["max_step"])
+def particles_loss(z: np.ndarray, data: dict) -> np.ndarray:
+    """The losses of the particles ``z``, shape (k, d): a task of the swarm's evaluation."""
+    return rms_losses([unit_to_model(zi) for zi in z], data["angle"], data["current"],
+                      data["max_step"])
 
 
 @dataclass(frozen=True)
@@ -165,10 +179,12 @@ def fit_ja_inverse(data: dict, *, dispersion_a: float = 0.025, decimate: int = 2
     with dask_client(scheduler, workers) as client, \
             ProgressBar("PSO JA fit", iterations, enabled=verbose, unit="iteration") as bar:
         shared = client.scatter(fit_data, broadcast=True)  # sent to each worker once
+        tasks = sum(client.nthreads().values())  # one block of particles per worker thread
 
         def evaluate(x: np.ndarray) -> np.ndarray:
-            return np.array(map_tasks(client, particle_loss, list(x), label="PSO particle",
-                                      progress=False, args=(shared,)))
+            blocks = np.array_split(x, min(tasks, len(x)))
+            return np.concatenate(map_tasks(client, particles_loss, blocks, label="PSO particles",
+                                            progress=False, args=(shared,)))
         result = pso_minimise(evaluate, len(JA_MODEL_KEYS), particles=particles,
                               iterations=iterations, seed=seed,
                               progress=lambda it, best: bar.update(it, f"rms {1e3 * best:.2f} mA"))
@@ -179,5 +195,5 @@ def fit_ja_inverse(data: dict, *, dispersion_a: float = 0.025, decimate: int = 2
     return JaFit(model, result.loss, result, dispersion_a, decimate, max_step)
 
 
-__all__ = ["SEARCH_SPACE", "unit_to_model", "model_to_unit", "rms_loss", "particle_loss", "JaFit",
-           "run_samples", "fit_ja_inverse"]
+__all__ = ["SEARCH_SPACE", "unit_to_model", "model_to_unit", "rms_losses", "rms_loss",
+           "particles_loss", "JaFit", "run_samples", "fit_ja_inverse"]

@@ -205,6 +205,20 @@ def _inverse_run(theta: np.ndarray, c: np.ndarray, max_step: float, state: np.nd
         out[j] = ja_inverse_step_of(theta[j], c, max_step, state)
 
 
+@kernel
+def _inverse_runs(theta: np.ndarray, constants: np.ndarray, max_step: float, out: np.ndarray,
+                  failed: np.ndarray) -> None:
+    """:func:`_inverse_run` from demagnetised for each row of ``constants`` (a failure flagged)."""
+    state = np.zeros(2)
+    for p in range(constants.shape[0]):
+        state[0] = 0.0
+        state[1] = 0.0
+        try:
+            _inverse_run(theta, constants[p], max_step, state, out[p])
+        except Exception:  # noqa: BLE001  (numba catches only this form: a division by zero)
+            failed[p] = True
+
+
 class JaInverse:
     """Stateful inverse JA feedforward: desired angle in, current out.
 
@@ -278,6 +292,37 @@ def ja_inverse_sequence(theta: np.ndarray, model: JaInverseModel,
     return JaInverse(model, max_step).run(theta)
 
 
+def ja_inverse_sequences(theta: np.ndarray, constants: np.ndarray,
+                         max_step: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`ja_inverse_sequence` for several models on one angle sequence, one compiled call.
+
+    Each row's currents are those :func:`ja_inverse_sequence` gives for that
+    model, bit for bit (the same kernel, from the demagnetised state).
+
+    Parameters
+    ----------
+    theta : array_like, shape (N,)
+        Angles, rad.
+    constants : array_like, shape (P, 8)
+        One model per row, in :data:`JA_MODEL_KEYS` order (``np.array(models)``).
+    max_step : float
+        Largest ``B`` increment of one integration step, rad.
+
+    Returns
+    -------
+    currents : numpy.ndarray, shape (P, N)
+        Currents, A (a failed row holds what was computed before it failed).
+    failed : numpy.ndarray of bool, shape (P,)
+        Whether the row's run raised (a division by zero in the model).
+    """
+    theta = np.ascontiguousarray(theta, dtype=float).ravel()
+    constants = np.ascontiguousarray(constants, dtype=float).reshape(-1, len(JA_MODEL_KEYS))
+    out = np.empty((constants.shape[0], theta.shape[0]))
+    failed = np.zeros(constants.shape[0], dtype=np.bool_)
+    _inverse_runs(theta, constants, max_step, out, failed)
+    return out, failed
+
+
 def save_ja_model(path: Path, model: JaInverseModel, **extra: np.ndarray) -> Path:
     """Write a model file (``extra``: provenance arrays, e.g. the fit's loss)."""
     path = Path(path)
@@ -308,4 +353,4 @@ def load_ja_model(path: str | Path) -> JaInverseModel:
 __all__ = ["JA_MODEL_FORMAT", "JA_MODEL_VERSION", "JA_MODEL_KEYS", "JaInverseModel",
            "check_ja_model", "ja_inverse_slope_of", "ja_inverse_advance_of", "ja_inverse_slope",
            "ja_inverse_advance", "ja_inverse_step_of",
-           "JaInverse", "ja_inverse_sequence", "save_ja_model", "load_ja_model"]
+           "JaInverse", "ja_inverse_sequence", "ja_inverse_sequences", "save_ja_model", "load_ja_model"]
