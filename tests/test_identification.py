@@ -73,8 +73,11 @@ def test_the_swarm_losses_are_each_models_rms_error_bit_for_bit():
     models[3] = models[3]._replace(alpha=1.5)  # rejected by check_ja_model
     losses = rms_losses(models, angle, current, 1e-3)
     for j, model in enumerate(models):
-        expected = (math.inf if j == 3 else
-                    float(np.sqrt(np.mean((ja_inverse_sequence(angle, model, 1e-3) - current) ** 2))))
+        if j == 3:
+            assert losses[j] == math.inf == rms_loss(model, angle, current, 1e-3)
+            continue
+        predicted = ja_inverse_sequence(angle, model, 1e-3)
+        expected = float(np.sqrt(np.mean((predicted - current) ** 2)))
         assert losses[j] == expected == rms_loss(model, angle, current, 1e-3)
     data = {"angle": angle, "current": current, "max_step": 1e-3}
     assert np.array_equal(particles_loss(np.delete(z, 3, axis=0), data), np.delete(losses, 3))

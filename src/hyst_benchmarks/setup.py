@@ -25,6 +25,7 @@ setup(
             'hyst_benchmark_latm = hyst_benchmarks.latm:main',
             'hyst_benchmark_bag = hyst_benchmarks.bag_read:main',
             'hyst_benchmark_study = hyst_benchmarks.study_engine:main',
+            'hyst_benchmark_pso = hyst_benchmarks.pso_fit:main',
         ],
     },
 )

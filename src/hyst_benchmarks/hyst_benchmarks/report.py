@@ -15,7 +15,9 @@ One run measures, on this machine and in this order:
 6. the LATM sweep's wall time and the NN training time and peak memory, read
    from the latest results (``bags/latm_sweep/results.json`` of
    ``hyst_sweep``, the training figures recorded in the model file by
-   ``hyst_identify``), not re-run.
+   ``hyst_identify``), not re-run;
+7. the study engine's overhead (:mod:`.study_engine`);
+8. ``hyst_identify``'s PSO JA fit, run now (:mod:`.pso_fit`).
 
 and writes a Markdown report whose header names the command, the date and
 the machine (cores, CPU model, load average at the start and at the end).
@@ -168,6 +170,9 @@ def run_all(quick: bool, log=print) -> dict[str, Any]:
     except study_engine.CaseFailed as exc:  # the other figures are kept, the section says why
         log(f"study engine overhead not measured: {exc}")
         out["study_engine_failed"] = str(exc)
+    log("PSO JA fit ...")
+    from hyst_benchmarks import pso_fit
+    out["pso_fit"] = pso_fit.measure(quick)
     out["latest"] = latest_results()
     return out
 
@@ -478,6 +483,12 @@ def render(out: dict[str, Any], command: str, started: str, m0: dict, load_end: 
         else:
             w(f"Not measured: {out['study_engine_failed']}.")
             w("")
+    if "pso_fit" in out:
+        from hyst_benchmarks.pso_fit import pso_fit_line
+        w("## 8. PSO JA fit (`hyst_identify`'s, run now)")
+        w("")
+        w(f"- {pso_fit_line(out['pso_fit'])}")
+        w("")
     w("## Notes")
     w("")
     w("- EventsExecutor (rclpy 7.1.6): `EventsExecutor.spin()` in a process of its own never "

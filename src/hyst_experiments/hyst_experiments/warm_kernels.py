@@ -10,7 +10,9 @@ scenario of ``config/*.yaml`` runs on the batch path
 each choice of its controller's ``compensation`` parameter, so every kernel
 is compiled for the argument types it is called with: once through the pair's
 compiled loop where it has one (:mod:`hyst_experiments.compiled_loop`) and
-once through the drivers' per-message methods, as the nodes call them.
+once through the drivers' per-message methods, as the nodes call them. The
+swarm kernel of ``hyst_identify``'s PSO JA fit
+(:func:`hyst_controller_node.core.ja_inverse.ja_inverse_sequences`) is warmed too.
 """
 
 from __future__ import annotations
@@ -19,10 +21,13 @@ import argparse
 import sys
 import time
 
+import numpy as np
+
 from hyst_experiments.batch import run_batch, scenario_cores
 from hyst_experiments.compiled_loop import COMPILED_LOOPS
 from hyst_experiments.scenarios import CONTROLLER, config_dir, load_scenario
 from hyst_common.jit import numba_cache_environment, prune_kernel_caches
+from hyst_controller_node.core.ja_inverse import ja_inverse_sequences
 from hyst_controller_node.core.registry import controller_variants
 
 #: Samples each scenario runs: enough to reach every branch a run's first samples take.
@@ -56,6 +61,7 @@ def warm(samples: int = WARM_SAMPLES) -> list[str]:
                     run_batch(sim, ctl, min(samples, n), per_message=True)
             except Exception as exc:  # noqa: BLE001 (reported, the others still warm)
                 failures.append(f"{path.stem} [{variant or 'default'}]: {exc}")
+    ja_inverse_sequences(np.linspace(0.0, 0.1, samples), np.full((2, 8), 0.5), 1e-3)
     return failures
 
 

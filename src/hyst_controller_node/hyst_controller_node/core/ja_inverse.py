@@ -215,7 +215,7 @@ def _inverse_runs(theta: np.ndarray, constants: np.ndarray, max_step: float, out
         state[1] = 0.0
         try:
             _inverse_run(theta, constants[p], max_step, state, out[p])
-        except Exception:  # noqa: BLE001  (numba catches only this form: a division by zero)
+        except Exception:  # noqa: BLE001  (the form numba compiles; a division by zero)
             failed[p] = True
 
 
@@ -353,4 +353,5 @@ def load_ja_model(path: str | Path) -> JaInverseModel:
 __all__ = ["JA_MODEL_FORMAT", "JA_MODEL_VERSION", "JA_MODEL_KEYS", "JaInverseModel",
            "check_ja_model", "ja_inverse_slope_of", "ja_inverse_advance_of", "ja_inverse_slope",
            "ja_inverse_advance", "ja_inverse_step_of",
-           "JaInverse", "ja_inverse_sequence", "ja_inverse_sequences", "save_ja_model", "load_ja_model"]
+           "JaInverse", "ja_inverse_sequence", "ja_inverse_sequences", "save_ja_model",
+           "load_ja_model"]
