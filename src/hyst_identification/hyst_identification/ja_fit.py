@@ -7,7 +7,10 @@ coarsens the reversals).
 
 Model: :func:`hyst_controller_node.core.ja_inverse.ja_inverse_sequence`, the
 code the controller runs, from the demagnetised state, on the recorded
-encoder angle; its output is compared with the recorded clamp current.
+encoder angle; its output is compared with the recorded clamp current. A
+block of particles runs in one compiled call
+(:func:`~hyst_controller_node.core.ja_inverse.ja_inverse_sequences`: the
+same kernel per model, the same currents bit for bit).
 
 Loss: the RMS current error over the run, A. A parameter set the inverse
 rejects (:func:`check_ja_model`) or whose output is not finite gets an
@@ -166,10 +169,10 @@ def fit_ja_inverse(data: dict, *, dispersion_a: float = 0.025, decimate: int = 2
     particles, iterations, seed : int
         PSO settings.
     scheduler, workers : str, int, optional
-        Where the particles run, one task each
-        (:func:`hyst_experiments.study.engine.dask_client`: a local cluster
-        of ``workers`` processes, default one per core, or the cluster at
-        ``scheduler``).
+        Where the particles run: each iteration's swarm in blocks, one task
+        per worker thread (:func:`hyst_experiments.study.engine.dask_client`:
+        a local cluster of ``workers`` processes, default one per core, or
+        the cluster at ``scheduler``).
     verbose : bool
         Progress bar on stderr.
     """
