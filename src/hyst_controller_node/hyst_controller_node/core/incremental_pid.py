@@ -42,6 +42,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
+from hyst_common.jit import kernel
 from hyst_common.params import param, parameter_set
 
 IncrementalPidState = tuple[float, float, float]
@@ -115,14 +116,25 @@ def incremental_pid_step(x: IncrementalPidState, e: float, p: IncrementalPidGain
         Limited output ``u(k)``, V.
     """
     u_prev, e1, e2 = x
-    du = p.kp * (e - e1) + p.ki * dt * e + p.kd / dt * (e - 2.0 * e1 + e2)
+    u = incremental_pid_update(float(u_prev), float(e1), float(e2), float(e), float(p.kp),
+                               float(p.ki), float(p.kd), float(dt), float(u_min), float(u_max))
+    return (u, e, e1), u
+
+
+@kernel
+def incremental_pid_update(u_prev: float, e1: float, e2: float, e: float, kp: float,
+                           ki: float, kd: float, dt: float, u_min: float,
+                           u_max: float) -> float:
+    """The limited output ``u(k)`` of :func:`incremental_pid_step` over floats (the kernel)."""
+    du = kp * (e - e1) + ki * dt * e + kd / dt * (e - 2.0 * e1 + e2)
     u = u_prev + du
     if u > u_max:
         u = u_max
     elif u < u_min:
         u = u_min
-    return (u, e, e1), u
+    return u
 
 
 __all__ = ["IncrementalPidState", "INCREMENTAL_PID_ZERO_STATE", "IncrementalPidGainsLike",
-           "IncrementalPidGains", "incremental_pid_state", "incremental_pid_step"]
+           "IncrementalPidGains", "incremental_pid_state", "incremental_pid_step",
+           "incremental_pid_update"]

@@ -168,23 +168,77 @@ class StopMemory:
     ----------
     thresholds : numpy.ndarray, shape (n,)
         ``r_i`` > 0, normalised input units.
+
+    Attributes
+    ----------
+    state : numpy.ndarray, shape (n,)
+        The stop states.
+    last : numpy.ndarray, shape (2,)
+        ``(1, z(k-1))`` once an input was fed, zeros before
+        (:func:`stop_memory_step`).
     """
 
     def __init__(self, thresholds: np.ndarray) -> None:
         self.thresholds = np.asarray(thresholds, dtype=float)
-        self.reset()
+        self.state = np.zeros(self.thresholds.size)
+        self.last = np.zeros(2)
 
     def reset(self) -> None:
-        """Zero states; the next input becomes ``z(-1)``."""
-        self.state = np.zeros(self.thresholds.size)
-        self._prev: float | None = None
+        """Zero states (in place); the next input becomes ``z(-1)``."""
+        self.state[:] = 0.0
+        self.last[:] = 0.0
 
     def step(self, z: float) -> np.ndarray:
         """States after input ``z``; the returned array is the memory's own (do not modify)."""
-        prev = z if self._prev is None else self._prev
-        stops_advance(self.state, z - prev, self.thresholds)
-        self._prev = z
+        stop_memory_step(self.state, self.last, float(z), self.thresholds)
         return self.state
+
+
+@kernel
+def stop_memory_step(state: np.ndarray, last: np.ndarray, z: float,
+                     thresholds: np.ndarray) -> None:
+    """Feed ``z`` to the stops ``state`` (:class:`StopMemory`), in place.
+
+    ``last`` is ``(fed, z(k-1))``: the first input moves no stop.
+    """
+    prev = last[1] if last[0] != 0.0 else z
+    stops_advance(state, z - prev, thresholds)
+    last[0], last[1] = 1.0, z
+
+
+#: Entries of the scalars of :attr:`LssvmInverse.kernel_constants`.
+INV_SIGMA2, INV_BIAS, INV_Y_OFFSET, INV_Y_SCALE = range(4)
+
+
+@kernel
+def lssvm_inverse_prime(stops: np.ndarray, last: np.ndarray, y0: float, c: np.ndarray,
+                        thresholds: np.ndarray) -> None:
+    """:meth:`LssvmInverse.prime` on the memory arrays (stops zeroed, ``z(-1) = z(y0)``)."""
+    stops[:] = 0.0
+    last[:] = 0.0
+    stop_memory_step(stops, last, (y0 - c[INV_Y_OFFSET]) / c[INV_Y_SCALE], thresholds)
+
+
+@kernel
+def lssvm_inverse_step(stops: np.ndarray, last: np.ndarray, x: np.ndarray, measured: bool,
+                       y: float, y_d: float, c: np.ndarray, a: np.ndarray, d: np.ndarray,
+                       alpha: np.ndarray, thresholds: np.ndarray) -> float:
+    """:meth:`LssvmInverse.step_measured` (``measured``) or :meth:`LssvmInverse.step`.
+
+    ``stops``, ``last`` and ``x`` (the features) are advanced in place;
+    ``c``, ``a``, ``d``, ``alpha`` are the model's constants
+    (:attr:`LssvmInverse.kernel_constants`); ``y`` is unused unless ``measured``.
+    """
+    z_d = (y_d - c[INV_Y_OFFSET]) / c[INV_Y_SCALE]
+    if measured:
+        z = (y - c[INV_Y_OFFSET]) / c[INV_Y_SCALE]
+        stop_memory_step(stops, last, z, thresholds)
+        move_features(x, stops, z_d, z_d - z, thresholds)
+    else:
+        stop_memory_step(stops, last, z_d, thresholds)
+        x[0] = z_d
+        x[1:] = stops
+    return rbf_row_predict(a, d, c[INV_SIGMA2], alpha, c[INV_BIAS], x)
 
 
 def sq_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -304,13 +358,16 @@ class LssvmInverse:
     def __init__(self, model: LssvmInverseModel) -> None:
         self.model = model
         inv = 1.0 / model.sigma2
-        self._a = 2.0 * inv * model.support                       # (N, d)
-        self._d = -inv * np.einsum("ij,ij->i", model.support, model.support)
-        self._alpha = model.alpha * model.u_scale
-        self._b = model.u_offset + model.u_scale * model.bias
-        self._inv = inv
-        self._x = np.empty(model.support.shape[1])
+        a = 2.0 * inv * model.support                       # (N, d)
+        d = -inv * np.einsum("ij,ij->i", model.support, model.support)
+        alpha = model.alpha * model.u_scale
+        bias = model.u_offset + model.u_scale * model.bias
+        self.x = np.empty(model.support.shape[1])
         self.memory = StopMemory(model.thresholds)
+        scalars = np.array((inv, bias, model.y_offset, model.y_scale), dtype=float)
+        #: ``(scalars, a, d, alpha, thresholds)`` of :func:`lssvm_inverse_step`.
+        self.kernel_constants = (scalars, np.ascontiguousarray(a), d, alpha,
+                                 self.memory.thresholds)
 
     def reset(self) -> None:
         """Forget the input history (stops back to zero)."""
@@ -325,11 +382,8 @@ class LssvmInverse:
         measurement so that the move from rest to the reference is seen by
         the stops as it was in training.
         """
-        self.memory.reset()
-        self.memory.step((y0 - self.model.y_offset) / self.model.y_scale)
-
-    def _predict(self, x: np.ndarray) -> float:
-        return rbf_row_predict(self._a, self._d, self._inv, self._alpha, self._b, x)
+        c = self.kernel_constants
+        lssvm_inverse_prime(self.memory.state, self.memory.last, float(y0), c[0], c[4])
 
     def step_measured(self, y: float, y_d: float) -> float:
         """Drive voltage to reach ``y_d`` (m) from the measured displacement ``y`` (m), V.
@@ -340,21 +394,13 @@ class LssvmInverse:
         committed): the memory follows what the stage did, whatever the
         feedback added to the command.
         """
-        m = self.model
-        z = (y - m.y_offset) / m.y_scale
-        z_d = (y_d - m.y_offset) / m.y_scale
-        s = self.memory.step(z)
-        move_features(self._x, s, z_d, z_d - z, self.memory.thresholds)
-        return self._predict(self._x)
+        return lssvm_inverse_step(self.memory.state, self.memory.last, self.x, True,
+                                  float(y), float(y_d), *self.kernel_constants)
 
     def step(self, y_d: float) -> float:
         """Drive voltage for the desired displacement ``y_d`` (m), V (memory fed with ``y_d``)."""
-        m = self.model
-        z = (y_d - m.y_offset) / m.y_scale
-        x = self._x
-        x[0] = z
-        x[1:] = self.memory.step(z)
-        return self._predict(x)
+        return lssvm_inverse_step(self.memory.state, self.memory.last, self.x, False, 0.0,
+                                  float(y_d), *self.kernel_constants)
 
 
 def save_lssvm_model(path: Path, model: LssvmInverseModel, **extra: np.ndarray) -> Path:
@@ -411,5 +457,6 @@ __all__ = ["stops_advance", "rbf_row_predict", "move_features", "LSSVM_MODEL_FOR
            "LSSVM_MODEL_VERSION", "PAPER_STOP_OPERATORS",
            "stop_thresholds", "stop_sequence", "StopMemory", "sq_distances",
            "rbf_kernel", "lssvm_solve", "lssvm_fit", "lssvm_predict", "LssvmInverseModel",
-           "lssvm_features", "lssvm_inverse_sequence", "LssvmInverse", "save_lssvm_model",
+           "stop_memory_step", "INV_SIGMA2", "INV_BIAS", "INV_Y_OFFSET", "INV_Y_SCALE",
+           "lssvm_inverse_prime", "lssvm_inverse_step", "lssvm_features", "lssvm_inverse_sequence", "LssvmInverse", "save_lssvm_model",
            "load_lssvm_model"]

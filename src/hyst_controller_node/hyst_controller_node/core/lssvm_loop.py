@@ -32,23 +32,37 @@ their state (no windup; see those modules). ``none``: feedforward only.
 Internals (``/controller/internals``): ``ref_displacement`` (m),
 ``tracking_error`` (m), ``ff_voltage``, ``fb_voltage``, ``command_voltage``
 (V), ``saturated`` (0/1).
+
+Each sample is one call of the compiled :func:`lssvm_loop_sample` on the
+driver's :attr:`LssvmLoop.kernel_state` and :attr:`LssvmLoop.kernel_constants`
+(over the kernels of the reference, the LS-SVM inverse, the RST and the
+incremental PID); the batch path's compiled loop calls the same kernel on
+the same arrays (:mod:`hyst_experiments.compiled_loop`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from hyst_common.jit import kernel
 from hyst_common.params import ParameterError, group, param, parameter_set
 
-from .incremental_pid import (INCREMENTAL_PID_ZERO_STATE, IncrementalPidGains,
-                              incremental_pid_step)
-from .lssvm import LssvmInverse, load_lssvm_model
-from .references import ReferenceParams, reference
+from .incremental_pid import IncrementalPidGains, incremental_pid_update
+from .lssvm import LssvmInverse, lssvm_inverse_prime, lssvm_inverse_step, load_lssvm_model
+from .references import ReferenceParams, reference_arguments, reference_at
 from .rst import (RstBounds, RstDesignParams, check_design, design_rst, load_linear_plant,
-                  rst_step, rst_zero_state)
+                  rst_update)
 from .siso import SisoIoParams
 
 LAW_RST, LAW_PID, LAW_NONE = "rst", "pid", "none"
+#: The feedback laws, by their code in :attr:`LssvmLoop.kernel_constants`.
+LAWS: tuple[str, ...] = (LAW_RST, LAW_PID, LAW_NONE)
+_RST, _PID = 0, 1
+#: Entries of the numbers in :attr:`LssvmLoop.kernel_constants`.
+LEAD_S, DT_S, COMMAND_MIN, COMMAND_MAX, PID_KP, PID_KI, PID_KD = range(7)
+#: Entries of the loop state in :attr:`LssvmLoop.kernel_state`: the incremental
+#: PID's ``(u(k-1), e(k-1), e(k-2))`` and 1 until the first sample primed the memory.
+PID_U, PID_E1, PID_E2, FIRST = range(4)
 
 #: Names of the internals vector of :class:`LssvmLoop`, in order.
 LSSVM_LOOP_INTERNAL_CHANNELS: tuple[str, ...] = (
@@ -151,12 +165,41 @@ class LssvmLoop:
             self.rst = c
 
     def _take(self, p: LssvmLoopParams) -> None:
+        """The channels and the kernel's state and constants of ``p`` (model files loaded)."""
         self.sensor_channels = (p.io.sensor_channel,)
         self.command_channels = (p.io.command_channel,)
-        self._dt = p.sample_time_s
-        self._lead = p.feedforward_lead_samples * p.sample_time_s
-        self._lo, self._hi = p.io.command_min, p.io.command_max
-        self._measured = p.memory_input == "measurement"
+        numbers = np.array((p.feedforward_lead_samples * p.sample_time_s, p.sample_time_s,
+                            p.io.command_min, p.io.command_max, p.pid.kp, p.pid.ki, p.pid.kd),
+                           dtype=float)
+        if self.inverse is not None:
+            memory = self.inverse.memory
+            inverse_state = (memory.state, memory.last, self.inverse.x)
+            inverse_constants = self.inverse.kernel_constants
+        else:  # empty arrays of the kernel's types, never read
+            inverse_state = (np.zeros(0), np.zeros(2), np.zeros(1))
+            inverse_constants = (np.zeros(4), np.zeros((0, 1)), np.zeros(0), np.zeros(0),
+                                 np.zeros(0))
+        if self.rst is not None:
+            c = self.rst
+            rst_constants = tuple(np.ascontiguousarray(v, dtype=float) for v in (c.t, c.r, c.s))
+        else:
+            rst_constants = (np.zeros(1), np.zeros(1), np.ones(1))
+        rst_state = (np.zeros(rst_constants[2].size - 1), np.zeros(rst_constants[1].size),
+                     np.zeros(rst_constants[0].size))
+        self._loop_state = np.zeros(4)
+        #: ``(loop, stops, last input, features, u_past, y_past, r_past)`` of
+        #: :func:`lssvm_loop_sample` (the inverse's memory arrays are its own).
+        self.kernel_state = (self._loop_state, *inverse_state, *rst_state)
+        #: The reference's arguments (:func:`.references.reference_arguments`), the
+        #: law's code in :data:`LAWS`, the feedforward's and the memory input's
+        #: flags, the numbers (:data:`LEAD_S` ...), the inverse's
+        #: constants (:attr:`.lssvm.LssvmInverse.kernel_constants`) and the RST's
+        #: ``t``, ``r``, ``s``.
+        self.kernel_constants = (*reference_arguments(p.reference), LAWS.index(p.law),
+                                 self.inverse is not None, p.memory_input == "measurement",
+                                 numbers, *inverse_constants, *rst_constants)
+        self._u = np.zeros(1)
+        self._internals = np.zeros(len(LSSVM_LOOP_INTERNAL_CHANNELS))
 
     def set_params(self, params: LssvmLoopParams) -> None:
         """Take a new parameter set; model files and the RST design are redone, the state reset."""
@@ -166,12 +209,10 @@ class LssvmLoop:
         self.reset()
 
     def reset(self) -> None:
-        """Feedback state to rest, feedforward memory cleared."""
-        self._pid = INCREMENTAL_PID_ZERO_STATE
-        self._rst = rst_zero_state(self.rst) if self.rst is not None else None
-        if self.inverse is not None:
-            self.inverse.reset()
-        self._first = True
+        """Feedback state to rest, feedforward memory cleared (in place)."""
+        for a in self.kernel_state:
+            a[:] = 0.0
+        self._loop_state[FIRST] = 1.0
 
     def step(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One control sample.
@@ -190,32 +231,64 @@ class LssvmLoop:
         internals : numpy.ndarray
             :data:`LSSVM_LOOP_INTERNAL_CHANNELS` values (m, m, V, V, V, 0/1).
         """
-        p = self.params
-        r = reference(t, p.reference)[0]
-        yk = float(y[0])
-        e = r - yk
-        u_ff = 0.0
-        if self.inverse is not None:
-            if self._first:
-                self.inverse.prime(yk)
-                self._first = False
-            r_ahead = reference(t + self._lead, p.reference)[0]
-            u_ff = (self.inverse.step_measured(yk, r_ahead) if self._measured
-                    else self.inverse.step(r_ahead))
-        lo, hi = self._lo - u_ff, self._hi - u_ff
-        if p.law == LAW_PID:
-            self._pid, u_fb = incremental_pid_step(self._pid, e, p.pid, self._dt, lo, hi)
-        elif p.law == LAW_RST:
-            self._rst, u_fb = rst_step(self._rst, r, yk, self.rst, lo, hi)
-        else:
-            u_fb = 0.0
-        u = u_ff + u_fb
-        saturated = 0.0
-        if u >= self._hi or u <= self._lo:
-            saturated = 1.0
-            u = min(max(u, self._lo), self._hi)
-        return np.array((u,)), np.array((r, e, u_ff, u_fb, u, saturated))
+        lssvm_loop_sample(float(t), float(y[0]), self.kernel_state, self.kernel_constants,
+                          self._u, self._internals)
+        return self._u.copy(), self._internals.copy()
 
 
-__all__ = ["LAW_RST", "LAW_PID", "LAW_NONE", "LSSVM_LOOP_INTERNAL_CHANNELS",
-           "LssvmLoopParams", "LssvmLoop"]
+@kernel
+def lssvm_loop_sample(t: float, y: float, state: tuple, constants: tuple, u: np.ndarray,
+                      internals: np.ndarray) -> None:
+    """One sample of :class:`LssvmLoop`: the command into ``u``, the internals into ``internals``.
+
+    ``state`` and ``constants`` are :attr:`LssvmLoop.kernel_state` and
+    :attr:`LssvmLoop.kernel_constants` (the state advanced in place).
+    """
+    loop, stops, last, x, u_past, y_past, r_past = state
+    (ref_kind, ref_scalars, ref_amplitudes, ref_levels, law, compensate, measured, c,
+     inv_c, inv_a, inv_d, inv_alpha, thresholds, rst_t, rst_r, rst_s) = constants
+    r = reference_at(t, ref_kind, ref_scalars, ref_amplitudes, ref_levels)[0]
+    e = r - y
+    u_ff = 0.0
+    if compensate:
+        if loop[FIRST] != 0.0:
+            lssvm_inverse_prime(stops, last, y, inv_c, thresholds)
+            loop[FIRST] = 0.0
+        r_ahead = reference_at(t + c[LEAD_S], ref_kind, ref_scalars, ref_amplitudes,
+                               ref_levels)[0]
+        u_ff = lssvm_inverse_step(stops, last, x, measured, y, r_ahead, inv_c, inv_a, inv_d,
+                                  inv_alpha, thresholds)
+    u_lo, u_hi = c[COMMAND_MIN], c[COMMAND_MAX]
+    lo, hi = u_lo - u_ff, u_hi - u_ff
+    if law == _PID:
+        u_fb = incremental_pid_update(loop[PID_U], loop[PID_E1], loop[PID_E2], e, c[PID_KP],
+                                      c[PID_KI], c[PID_KD], c[DT_S], lo, hi)
+        loop[PID_U], loop[PID_E1], loop[PID_E2] = u_fb, e, loop[PID_E1]
+    elif law == _RST:
+        u_fb = rst_update(rst_t, rst_r, rst_s, u_past, y_past, r_past, r, y, lo, hi)
+    else:
+        u_fb = 0.0
+    command = u_ff + u_fb
+    saturated = 0.0
+    if command >= u_hi or command <= u_lo:
+        saturated = 1.0
+        if u_lo > command:  # min(max(command, u_lo), u_hi)
+            command = u_lo
+        if u_hi < command:
+            command = u_hi
+    u[0] = command
+    internals[0], internals[1], internals[2] = r, e, u_ff
+    internals[3], internals[4], internals[5] = u_fb, command, saturated
+
+
+@kernel
+def lssvm_loop_step(t: float, y: np.ndarray, state: tuple, constants: tuple, u: np.ndarray,
+                    internals: np.ndarray) -> None:
+    """:func:`lssvm_loop_sample` on the sensor vector ``y`` (the batch loop's controller kernel)."""
+    lssvm_loop_sample(t, y[0], state, constants, u, internals)
+
+
+__all__ = ["LAW_RST", "LAW_PID", "LAW_NONE", "LAWS", "LSSVM_LOOP_INTERNAL_CHANNELS",
+           "LEAD_S", "DT_S", "COMMAND_MIN", "COMMAND_MAX", "PID_KP", "PID_KI", "PID_KD",
+           "PID_U", "PID_E1", "PID_E2", "FIRST", "LssvmLoopParams", "LssvmLoop",
+           "lssvm_loop_sample", "lssvm_loop_step"]

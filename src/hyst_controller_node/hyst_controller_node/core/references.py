@@ -52,10 +52,12 @@ derivatives, so a loop can settle on it). With ``tau = t - start_s`` and
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
+from hyst_common.jit import kernel
 from hyst_common.params import ParameterError, param, parameter_set
 
 from .latm_open_loop import segment_index
@@ -142,47 +144,80 @@ def reference(t: float, p: ReferenceParams) -> tuple[float, float, float]:
     r, r_dot, r_ddot : float
         Value (sensor unit), first (per s) and second (per s^2) derivative.
     """
-    tau = max(t - p.start_s, 0.0)
-    moving = t >= p.start_s
-    w = 2.0 * math.pi * p.frequency_hz
-    a = p.amplitude
-    kind = p.kind
-    if kind == CONSTANT:
-        return p.offset, 0.0, 0.0
-    if kind == SINE:
+    return reference_at(float(t), *reference_arguments(p))
+
+
+@functools.lru_cache(maxsize=64)
+def reference_arguments(p: ReferenceParams) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """The arguments of :func:`reference_at` after ``t`` (built once per parameter set).
+
+    ``(kind, scalars, amplitudes, levels)``: the kind's index in
+    :data:`REFERENCE_KINDS`, the scalars (entries :data:`REF_OFFSET` ...
+    :data:`REF_START`) and the ``amplitudes`` and ``levels`` as float arrays
+    (shared: read only).
+    """
+    scalars = np.array((p.offset, p.amplitude, p.frequency_hz, p.periods_per_amplitude,
+                        p.hold_s, p.decay_time_s, p.start_s), dtype=float)
+    return (REFERENCE_KINDS.index(p.kind), scalars, np.array(p.amplitudes, dtype=float),
+            np.array(p.levels, dtype=float))
+
+
+#: Entries of the scalars of :func:`reference_arguments`.
+REF_OFFSET, REF_AMPLITUDE, REF_FREQUENCY, REF_PERIODS, REF_HOLD, REF_DECAY, REF_START = range(7)
+_CONSTANT, _SINE, _STEPPED_SINE, _STEPS, _REVERSALS, _DECAYING_SINE = range(6)
+_REVERSAL_COMPONENTS = np.array(REVERSAL_COMPONENTS)
+
+
+@kernel
+def reference_at(t: float, kind: int, scalars: np.ndarray, amplitudes: np.ndarray,
+                 levels: np.ndarray) -> tuple[float, float, float]:
+    """:func:`reference` over floats and float arrays (the kernel the controllers call)."""
+    offset, a, start = scalars[REF_OFFSET], scalars[REF_AMPLITUDE], scalars[REF_START]
+    frequency = scalars[REF_FREQUENCY]
+    tau = t - start
+    if 0.0 > tau:  # max(t - start, 0.0), nan kept
+        tau = 0.0
+    moving = 1.0 if t >= start else 0.0
+    w = 2.0 * math.pi * frequency
+    if kind == _CONSTANT:
+        return offset, 0.0, 0.0
+    if kind == _SINE:
         s, c = math.sin(w * tau), math.cos(w * tau)
-        return p.offset + a * s, moving * a * w * c, moving * -a * w * w * s
-    if kind == STEPPED_SINE:
-        j = segment_index(tau * p.frequency_hz / p.periods_per_amplitude)
-        if j >= len(p.amplitudes):
-            return p.offset, 0.0, 0.0
-        aj = p.amplitudes[j]
+        return offset + a * s, moving * a * w * c, moving * -a * w * w * s
+    if kind == _STEPPED_SINE:
+        j = segment_index(tau * frequency / scalars[REF_PERIODS])
+        if j >= amplitudes.shape[0]:
+            return offset, 0.0, 0.0
+        aj = amplitudes[j]
         s, c = math.sin(w * tau), math.cos(w * tau)
-        return p.offset + aj * s, moving * aj * w * c, moving * -aj * w * w * s
-    if kind == STEPS:
-        j = min(segment_index(tau / p.hold_s), len(p.levels) - 1)
-        return p.offset + p.levels[j], 0.0, 0.0
-    if kind == REVERSALS:
+        return offset + aj * s, moving * aj * w * c, moving * -aj * w * w * s
+    if kind == _STEPS:
+        j = min(segment_index(tau / scalars[REF_HOLD]), levels.shape[0] - 1)
+        return offset + levels[j], 0.0, 0.0
+    if kind == _REVERSALS:
         r = rd = rdd = 0.0
-        for c_j, m_j, phi_j in REVERSAL_COMPONENTS:
+        for i in range(_REVERSAL_COMPONENTS.shape[0]):
+            c_j, m_j, phi_j = (_REVERSAL_COMPONENTS[i, 0], _REVERSAL_COMPONENTS[i, 1],
+                               _REVERSAL_COMPONENTS[i, 2])
             wj = m_j * w
             s, c = math.sin(wj * tau + phi_j), math.cos(wj * tau + phi_j)
             r += c_j * s
             rd += c_j * wj * c
             rdd -= c_j * wj * wj * s
-        return p.offset + a * r, moving * a * rd, moving * a * rdd
-    if kind == DECAYING_SINE:
-        e = math.exp(-tau / p.decay_time_s)
+        return offset + a * r, moving * a * rd, moving * a * rdd
+    if kind == _DECAYING_SINE:
+        decay = scalars[REF_DECAY]
+        e = math.exp(-tau / decay)
         s, c = math.sin(w * tau), math.cos(w * tau)
-        k = 1.0 / p.decay_time_s
+        k = 1.0 / decay
         r = e * s
         rd = e * (w * c - k * s)
         rdd = e * ((k * k - w * w) * s - 2.0 * k * w * c)
-        return p.offset + a * r, moving * a * rd, moving * a * rdd
+        return offset + a * r, moving * a * rd, moving * a * rdd
     # SIN_MINUS_COS
     s2, c2 = math.sin(2.0 * w * tau), math.cos(2.0 * w * tau)
     s1, c1 = math.sin(w * tau), math.cos(w * tau)
-    return (p.offset + a * (s2 - c1), moving * a * (2.0 * w * c2 + w * s1),
+    return (offset + a * (s2 - c1), moving * a * (2.0 * w * c2 + w * s1),
             moving * a * (-4.0 * w * w * s2 + w * w * c1))
 
 
@@ -231,4 +266,6 @@ def count_reversals(r: np.ndarray, tolerance: float = 0.0) -> int:
 
 __all__ = ["CONSTANT", "SINE", "STEPPED_SINE", "STEPS", "REVERSALS", "DECAYING_SINE",
            "SIN_MINUS_COS", "REFERENCE_KINDS", "REVERSAL_COMPONENTS", "ReferenceParams",
-           "reference", "reference_duration_s", "reference_sequence", "count_reversals"]
+           "reference", "reference_arguments", "reference_at", "REF_OFFSET", "REF_AMPLITUDE",
+           "REF_FREQUENCY", "REF_PERIODS", "REF_HOLD", "REF_DECAY", "REF_START",
+           "reference_duration_s", "reference_sequence", "count_reversals"]
