@@ -1,13 +1,17 @@
-"""The compiled closed loop of the LATM pair gives the Python loop's records, bit for bit.
+"""The compiled closed loops give the Python loop's records, bit for bit.
 
 :func:`hyst_experiments.batch.run_batch` runs ``plant: latm`` with
-``controller: latm_pi`` in :func:`hyst_experiments.compiled_loop.closed_loop`;
+``controller: latm_pi`` and ``plant: hysteretic_stage`` with ``controller:
+lssvm_loop`` in :func:`hyst_experiments.compiled_loop.closed_loop`;
 the reference here is the batch path's Python loop over the drivers'
 per-message methods (what the nodes call). Every record, the fault text and
 the drivers' state afterwards must be equal: sine and steps, every
 feedforward, both truths, noise on, delay lines of 0, 1 and 3 samples, the
 record without truth, a bad command that latches the safe state, and a run
-continued by the Python loop after the compiled one.
+continued by the Python loop after the compiled one; for the stage: every
+law, feedforward and memory input, every truth of the comparison (Preisach
+with and without creep, Prandtl-Ishlinskii, Bouc-Wen, backlash sum), a
+command outside its asymmetric range, and a continued run.
 """
 
 from __future__ import annotations
@@ -44,7 +48,7 @@ def assert_same_drivers(sim_a, ctl_a, sim_b, ctl_b) -> None:
     assert [c.tolist() for c in sim_a._pending] == [c.tolist() for c in sim_b._pending]
     assert sim_a._noise_block == sim_b._noise_block
     assert np.array_equal(sim_a._noise, sim_b._noise)
-    assert ctl_a.integral == ctl_b.integral
+    assert getattr(ctl_a, "integral", None) == getattr(ctl_b, "integral", None)
     for x, y in zip(ctl_a.kernel_state, ctl_b.kernel_state):
         assert np.array_equal(x, y)
 
@@ -95,6 +99,68 @@ def test_a_bad_command_latches_the_safe_state_with_the_same_fault():
 
 def test_a_run_continued_after_the_compiled_loop_is_the_python_run():
     sc = load_scenario("latm_sine", ["hyst_controller.feedforward=nn"])
+    sim_a, ctl_a, _ = scenario_cores(sc)
+    sim_b, ctl_b, _ = scenario_cores(sc)
+    first = run_batch(sim_a, ctl_a, 1500)
+    rest = python_run(sim_a, ctl_a, 1100)
+    whole = python_run(sim_b, ctl_b, 2600)
+    for name in FIELDS:
+        assert np.array_equal(np.concatenate((getattr(first, name), getattr(rest, name))),
+                              getattr(whole, name)), name
+    assert_same_drivers(sim_a, ctl_a, sim_b, ctl_b)
+
+
+#: The stage scenarios of the comparison, one per truth (hyst_compare's plants).
+STAGE_SCENARIOS = ("compare_piezo_preisach_lssvm_loop", "compare_piezo_preisach_no_creep_lssvm_loop",
+                   "compare_piezo_pi_lssvm_loop", "compare_piezo_bouc_wen_lssvm_loop",
+                   "compare_backlash_sum_example_lssvm_loop")
+#: Long enough for SAMPLES at the stage's 2 ms.
+STAGE_LONG = "hyst_plant.duration_s=6.0"
+
+
+@pytest.mark.parametrize("scenario", STAGE_SCENARIOS)
+@pytest.mark.parametrize("law,compensation,memory", [
+    ("rst", "lssvm", "measurement"), ("pid", "lssvm", "measurement"),
+    ("none", "lssvm", "measurement"), ("rst", "lssvm", "reference"),
+    ("rst", "none", "measurement"), ("pid", "none", "measurement")])
+def test_the_stage_loop_gives_the_python_loops_records(scenario, law, compensation, memory):
+    a, b, drivers = both(scenario, [STAGE_LONG, "hyst_plant.noise_enabled=true",
+                                    f"hyst_controller.law={law}",
+                                    f"hyst_controller.compensation={compensation}",
+                                    f"hyst_controller.memory_input={memory}"])
+    assert len(a.t_ns) == SAMPLES and a.fault is None
+    assert drivers[0]._noise_block == (SAMPLES - 1) // 1024  # the noise was drawn
+    assert np.ptp(a.commands) > 0.0  # the loop moved the stage
+    assert_same(a, b)
+    assert_same_drivers(*drivers)
+
+
+@pytest.mark.parametrize("delay", [0, 3])
+def test_the_stage_loop_with_delay_lines_and_no_truth(delay):
+    a, b, drivers = both(STAGE_SCENARIOS[0], [STAGE_LONG, f"hyst_plant.delay_samples={delay}",
+                                              "hyst_controller.reference.kind=steps"],
+                         truth=False)
+    assert a.truth.shape == (0, len(a.truth_channels))
+    assert_same(a, b)
+    assert_same_drivers(*drivers)
+
+
+@pytest.mark.parametrize("bound", ["hyst_plant.amplifier.command_max_v=60.0",
+                                   "hyst_plant.amplifier.command_min_v=0.0"])
+def test_a_stage_command_outside_its_range_latches_the_same_fault(bound):
+    # the controller commands within [-20, 120] V; the stage accepts less on one side
+    a, b, drivers = both(STAGE_SCENARIOS[0], [STAGE_LONG, bound,
+                                              "hyst_controller.reference.kind=steps",
+                                              "hyst_controller.reference.levels=[-1.7e-05, 1.7e-05]",
+                                              "hyst_controller.reference.hold_s=0.5"])
+    assert a.fault is not None and "drive_voltage" in a.fault and "outside the" in a.fault
+    assert 0 < len(a.t_ns) < SAMPLES
+    assert_same(a, b)
+    assert_same_drivers(*drivers)
+
+
+def test_a_stage_run_continued_after_the_compiled_loop_is_the_python_run():
+    sc = load_scenario(STAGE_SCENARIOS[0], [STAGE_LONG])
     sim_a, ctl_a, _ = scenario_cores(sc)
     sim_b, ctl_b, _ = scenario_cores(sc)
     first = run_batch(sim_a, ctl_a, 1500)

@@ -8,7 +8,7 @@ tests use it where the ROS transport is not under study. The rows go
 straight into the record's arrays, allocated once for the whole run.
 
 A pair with a compiled loop (:data:`hyst_experiments.compiled_loop.COMPILED_LOOPS`:
-the LATM with ``latm_pi``) runs every sample inside it, over the same
+the LATM with ``latm_pi``, the hysteretic stage with ``lssvm_loop``) runs every sample inside it, over the same
 kernels its drivers call; every other pair runs a plain Python loop over the
 drivers' ``measure``, ``truth``, ``step`` and ``advance``.
 """
@@ -131,7 +131,7 @@ def _compiled_loop(loop: Any, sim: Any, controller: Any, select: np.ndarray | No
     pending = sim.delay_line()
     delay = pending.shape[0]
     columns = np.zeros(0, dtype=np.int64) if select is None else select.astype(np.int64)
-    voltage_limit = sim.voltage_limit
+    command_min, command_max = sim.command_range
     n, n_samples, head = 0, t.shape[0], 0
     while n < n_samples:  # one noise block per call, drawn as the simulator draws it
         k = sim.k
@@ -139,7 +139,7 @@ def _compiled_loop(loop: Any, sim: Any, controller: Any, select: np.ndarray | No
         n, k_next, head, reason, _ = loop(
             sim.state, sim.kernel_constants, controller.kernel_state,
             controller.kernel_constants, k, sim.dt_ns, noise, block_start, columns,
-            voltage_limit, bool(sim.safe_state), pending, head, t, ys, zs,
+            command_min, command_max, bool(sim.safe_state), pending, head, t, ys, zs,
             us, ws, n, min(n_samples, n + block_start + NOISE_BLOCK - k))
         if reason != COMMAND_OK:  # the simulator's own check words the fault
             sim.k = k_next - 1  # the sample the bad command answered

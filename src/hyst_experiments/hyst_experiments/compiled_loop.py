@@ -35,8 +35,12 @@ stops at a bad command and returns its sample and a reason code, and the
 simulator's own check builds the text.
 
 Pairs that run compiled: ``plant: latm`` with ``controller: latm_pi`` (every
-feedforward, both hysteresis models). Every other pair runs the Python loop
-of ``run_batch`` over its driver's methods.
+feedforward, both hysteresis models) and ``plant: hysteretic_stage`` with
+``controller: lssvm_loop`` (every law, feedforward and memory input, every
+hysteresis model, creep on or off). The command check takes the simulator's
+``command_range`` (the stage's asymmetric ``[command_min_v, command_max_v]``).
+Every other pair runs the Python loop of ``run_batch`` over its driver's
+methods.
 """
 
 from __future__ import annotations
@@ -47,7 +51,10 @@ from typing import Any, Callable
 import numpy as np
 
 from hyst_common.jit import kernel
+from hyst_controller_node.core.lssvm_loop import LssvmLoop, lssvm_loop_step
 from hyst_controller_node.core.pi_feedforward import LatmPiController, latm_pi_step
+from hyst_plant_node.core.hysteretic_stage import (HystereticStageSimulator, stage_advance,
+                                                   stage_measure, stage_truth_of)
 from hyst_plant_node.core.latm import LatmSimulator, latm_advance, latm_measure, latm_truth_of
 
 #: Reason codes of :func:`closed_loop`: no bad command, a non-finite entry, an entry
@@ -59,8 +66,8 @@ COMMAND_OK, COMMAND_NOT_FINITE, COMMAND_OUTSIDE_LIMIT = range(3)
 def closed_loop(plant_output: Callable, plant_truth: Callable, plant_advance: Callable,
                 controller_step: Callable, plant_state: np.ndarray, plant_constants: tuple,
                 controller_state: tuple, controller_constants: tuple, k: int, dt_ns: int,
-                noise: np.ndarray, noise_start: int, select: np.ndarray, voltage_limit: float,
-                safe: bool, pending: np.ndarray, head: int, t_ns: np.ndarray,
+                noise: np.ndarray, noise_start: int, select: np.ndarray, command_min: float,
+                command_max: float, safe: bool, pending: np.ndarray, head: int, t_ns: np.ndarray,
                 sensors: np.ndarray, truth: np.ndarray, commands: np.ndarray,
                 internals: np.ndarray, start: int, stop: int
                 ) -> tuple[int, int, int, int, int]:
@@ -83,8 +90,9 @@ def closed_loop(plant_output: Callable, plant_truth: Callable, plant_advance: Ca
         Sample index of the first row of ``noise``.
     select : numpy.ndarray of int
         The sensor columns the controller reads, in its order (empty: all).
-    voltage_limit : float
-        Largest accepted ``|command|``, V.
+    command_min, command_max : float
+        The accepted range of every command entry, V (the simulator's
+        ``command_range``).
     safe : bool
         The plant is in its safe state (0 V on every amplifier).
     pending : numpy.ndarray, shape (delay_samples, n_commands)
@@ -122,7 +130,7 @@ def closed_loop(plant_output: Callable, plant_truth: Callable, plant_advance: Ca
         row += 1
         command = u
         for i in range(u.shape[0]):
-            if not -voltage_limit <= u[i] <= voltage_limit:  # nan fails it
+            if not command_min <= u[i] <= command_max:  # nan fails it
                 reason = COMMAND_NOT_FINITE if not math.isfinite(u[i]) else COMMAND_OUTSIDE_LIMIT
                 channel = i
                 command = zero
@@ -142,22 +150,38 @@ def closed_loop(plant_output: Callable, plant_truth: Callable, plant_advance: Ca
 @kernel
 def latm_pi_loop(plant_state: np.ndarray, plant_constants: tuple, controller_state: tuple,
                  controller_constants: tuple, k: int, dt_ns: int, noise: np.ndarray,
-                 noise_start: int, select: np.ndarray, voltage_limit: float, safe: bool,
-                 pending: np.ndarray, head: int, t_ns: np.ndarray, sensors: np.ndarray,
-                 truth: np.ndarray, commands: np.ndarray, internals: np.ndarray, start: int,
-                 stop: int) -> tuple[int, int, int, int, int]:
+                 noise_start: int, select: np.ndarray, command_min: float, command_max: float,
+                 safe: bool, pending: np.ndarray, head: int, t_ns: np.ndarray,
+                 sensors: np.ndarray, truth: np.ndarray, commands: np.ndarray,
+                 internals: np.ndarray, start: int, stop: int) -> tuple[int, int, int, int, int]:
     """:func:`closed_loop` of ``plant: latm`` with ``controller: latm_pi``."""
     return closed_loop(latm_measure, latm_truth_of, latm_advance, latm_pi_step, plant_state,
                        plant_constants, controller_state, controller_constants, k, dt_ns,
-                       noise, noise_start, select, voltage_limit, safe, pending, head, t_ns,
-                       sensors, truth, commands, internals, start, stop)
+                       noise, noise_start, select, command_min, command_max, safe, pending,
+                       head, t_ns, sensors, truth, commands, internals, start, stop)
+
+
+@kernel
+def stage_lssvm_loop(plant_state: np.ndarray, plant_constants: tuple,
+                     controller_state: tuple, controller_constants: tuple, k: int, dt_ns: int,
+                     noise: np.ndarray, noise_start: int, select: np.ndarray,
+                     command_min: float, command_max: float, safe: bool, pending: np.ndarray,
+                     head: int, t_ns: np.ndarray, sensors: np.ndarray, truth: np.ndarray,
+                     commands: np.ndarray, internals: np.ndarray, start: int,
+                     stop: int) -> tuple[int, int, int, int, int]:
+    """:func:`closed_loop` of ``plant: hysteretic_stage`` with ``controller: lssvm_loop``."""
+    return closed_loop(stage_measure, stage_truth_of, stage_advance, lssvm_loop_step,
+                       plant_state, plant_constants, controller_state, controller_constants,
+                       k, dt_ns, noise, noise_start, select, command_min, command_max, safe,
+                       pending, head, t_ns, sensors, truth, commands, internals, start, stop)
 
 
 #: The compiled loop of each (simulator type, controller driver type) pair that has one.
 COMPILED_LOOPS: dict[tuple[type, type], Any] = {
     (LatmSimulator, LatmPiController): latm_pi_loop,
+    (HystereticStageSimulator, LssvmLoop): stage_lssvm_loop,
 }
 
 
 __all__ = ["COMMAND_OK", "COMMAND_NOT_FINITE", "COMMAND_OUTSIDE_LIMIT", "closed_loop",
-           "latm_pi_loop", "COMPILED_LOOPS"]
+           "latm_pi_loop", "stage_lssvm_loop", "COMPILED_LOOPS"]

@@ -667,6 +667,31 @@ def stage_truth(x: np.ndarray, p: DiscreteStage) -> np.ndarray:
     return _stage_truth(x, p.step_constants, p.creep_gains.shape[0])
 
 
+@kernel
+def stage_measure(x: np.ndarray, w: np.ndarray, constants: tuple) -> np.ndarray:
+    """Displacement reading of the state ``x`` for the standard normal draw ``w``, m.
+
+    ``constants`` is :attr:`HystereticStageSimulator.kernel_constants`. With
+    :func:`stage_truth_of` and :func:`stage_advance`, the plant kernels of the
+    batch path's compiled loop (:mod:`hyst_experiments.compiled_loop`): each
+    calls the kernel the simulator calls per message with the same arrays.
+    """
+    return _stage_output(x, w, constants[8], constants[9])
+
+
+@kernel
+def stage_truth_of(x: np.ndarray, constants: tuple) -> np.ndarray:
+    """True quantities of the state ``x`` (``constants`` as above)."""
+    return _stage_truth(x, constants[0], constants[1].shape[0])
+
+
+@kernel
+def stage_advance(x: np.ndarray, u: np.ndarray, constants: tuple) -> None:
+    """Advance ``x`` by one sample with the command ``u`` held (``constants`` as above)."""
+    _stage_sample(x, u[0], constants[0], constants[1], constants[2], constants[3],
+                  constants[4], constants[5], constants[6], constants[7])
+
+
 class HystereticStageSimulator(SampledPlant):
     """The emulated hysteretic stage (driver of ``plant: hysteretic_stage``).
 
@@ -681,14 +706,28 @@ class HystereticStageSimulator(SampledPlant):
         The discretised stage.
     state : numpy.ndarray
         State at sample ``k`` (:func:`stage_initial_state`).
+    kernel_constants : tuple
+        ``(step_constants, creep_gains, creep_decays, creep_ramps, model,
+        model_constants, model_table_a, model_table_b, sensor_std,
+        sensor_resolution)`` of :attr:`model`, the constants of
+        :func:`stage_measure`, :func:`stage_truth_of` and :func:`stage_advance`.
     """
 
     def __init__(self, params: HystereticStageParams) -> None:
-        self.model = discretise_stage(params)
+        self.model = m = discretise_stage(params)
         a = params.amplifier
         super().__init__(params, STAGE_SENSOR_CHANNELS, STAGE_COMMAND_CHANNELS,
                          STAGE_TRUTH_CHANNELS, max(abs(a.command_min_v), abs(a.command_max_v)))
-        self.state = stage_initial_state(self.model)
+        self.state = stage_initial_state(m)
+        self.kernel_constants = (m.step_constants, m.creep_gains, m.creep_decays,
+                                 m.creep_ramps, m.model, m.model_constants, m.model_table_a,
+                                 m.model_table_b, m.sensor_std, m.sensor_resolution)
+
+    @property
+    def command_range(self) -> tuple[float, float]:
+        """The accepted ``[command_min_v, command_max_v]``, V."""
+        a = self.params.amplifier
+        return float(a.command_min_v), float(a.command_max_v)
 
     def _checked(self, u: object) -> tuple[np.ndarray | None, str]:
         """The base checks, then the asymmetric range ``[command_min_v, command_max_v]``."""
@@ -721,6 +760,6 @@ __all__ = [
     "AMPLIFIER_OUTPUT", "HYSTERESIS_OUTPUT", "POSITION", "VELOCITY", "SENSOR_STATE", "VOLTAGE",
     "CREEP", "MODEL_CODES", "DiscreteStage", "stage_discretisation", "amplifier_output_range",
     "major_loop_extremes", "static_gain", "hysteresis_kernel_constants", "discretise_stage",
-    "stage_initial_state", "stage_step", "stage_output", "stage_truth",
-    "HystereticStageSimulator",
+    "stage_initial_state", "stage_step", "stage_output", "stage_truth", "stage_measure",
+    "stage_truth_of", "stage_advance", "HystereticStageSimulator",
 ]

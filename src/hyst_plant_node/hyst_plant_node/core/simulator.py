@@ -170,9 +170,13 @@ class SampledPlant(ABC):
 
     # -- hand-over to a compiled loop (hyst_experiments.compiled_loop) -------
     @property
-    def voltage_limit(self) -> float:
-        """Largest accepted ``|command|``, V."""
-        return float(self._voltage_limit)
+    def command_range(self) -> tuple[float, float]:
+        """The accepted range of every command entry, V (``[-voltage_limit, voltage_limit]``).
+
+        A model with a narrower range (the hysteretic stage) gives its own;
+        :meth:`_checked` refuses anything outside it.
+        """
+        return -float(self._voltage_limit), float(self._voltage_limit)
 
     def noise_block(self, k: int) -> tuple[np.ndarray, int]:
         """The draws of the noise block holding sample ``k`` and that block's first sample.
