@@ -97,8 +97,11 @@ def test_a_bad_command_latches_the_safe_state_with_the_same_fault():
     assert_same_drivers(*drivers)
 
 
-def test_a_run_continued_after_the_compiled_loop_is_the_python_run():
-    sc = load_scenario("latm_sine", ["hyst_controller.feedforward=nn"])
+@pytest.mark.parametrize("scenario, overrides", [
+    ("latm_sine", ["hyst_controller.feedforward=nn"]),
+    ("compare_piezo_preisach_lssvm_loop", ["hyst_plant.duration_s=6.0"])])
+def test_a_run_continued_after_the_compiled_loop_is_the_python_run(scenario, overrides):
+    sc = load_scenario(scenario, overrides)
     sim_a, ctl_a, _ = scenario_cores(sc)
     sim_b, ctl_b, _ = scenario_cores(sc)
     first = run_batch(sim_a, ctl_a, 1500)
@@ -111,9 +114,9 @@ def test_a_run_continued_after_the_compiled_loop_is_the_python_run():
 
 
 #: The stage scenarios of the comparison, one per truth (hyst_compare's plants).
-STAGE_SCENARIOS = ("compare_piezo_preisach_lssvm_loop", "compare_piezo_preisach_no_creep_lssvm_loop",
-                   "compare_piezo_pi_lssvm_loop", "compare_piezo_bouc_wen_lssvm_loop",
-                   "compare_backlash_sum_example_lssvm_loop")
+STAGE_SCENARIOS = ("compare_piezo_preisach_lssvm_loop",
+                   "compare_piezo_preisach_no_creep_lssvm_loop", "compare_piezo_pi_lssvm_loop",
+                   "compare_piezo_bouc_wen_lssvm_loop", "compare_backlash_sum_example_lssvm_loop")
 #: Long enough for SAMPLES at the stage's 2 ms.
 STAGE_LONG = "hyst_plant.duration_s=6.0"
 
@@ -149,24 +152,12 @@ def test_the_stage_loop_with_delay_lines_and_no_truth(delay):
                                    "hyst_plant.amplifier.command_min_v=0.0"])
 def test_a_stage_command_outside_its_range_latches_the_same_fault(bound):
     # the controller commands within [-20, 120] V; the stage accepts less on one side
-    a, b, drivers = both(STAGE_SCENARIOS[0], [STAGE_LONG, bound,
+    levels = "hyst_controller.reference.levels=[-1.7e-05, 1.7e-05]"
+    a, b, drivers = both(STAGE_SCENARIOS[0], [STAGE_LONG, bound, levels,
                                               "hyst_controller.reference.kind=steps",
-                                              "hyst_controller.reference.levels=[-1.7e-05, 1.7e-05]",
                                               "hyst_controller.reference.hold_s=0.5"])
     assert a.fault is not None and "drive_voltage" in a.fault and "outside the" in a.fault
     assert 0 < len(a.t_ns) < SAMPLES
     assert_same(a, b)
     assert_same_drivers(*drivers)
 
-
-def test_a_stage_run_continued_after_the_compiled_loop_is_the_python_run():
-    sc = load_scenario(STAGE_SCENARIOS[0], [STAGE_LONG])
-    sim_a, ctl_a, _ = scenario_cores(sc)
-    sim_b, ctl_b, _ = scenario_cores(sc)
-    first = run_batch(sim_a, ctl_a, 1500)
-    rest = python_run(sim_a, ctl_a, 1100)
-    whole = python_run(sim_b, ctl_b, 2600)
-    for name in FIELDS:
-        assert np.array_equal(np.concatenate((getattr(first, name), getattr(rest, name))),
-                              getattr(whole, name)), name
-    assert_same_drivers(sim_a, ctl_a, sim_b, ctl_b)

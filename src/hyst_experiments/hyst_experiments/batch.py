@@ -8,8 +8,8 @@ tests use it where the ROS transport is not under study. The rows go
 straight into the record's arrays, allocated once for the whole run.
 
 A pair with a compiled loop (:data:`hyst_experiments.compiled_loop.COMPILED_LOOPS`:
-the LATM with ``latm_pi``, the hysteretic stage with ``lssvm_loop``) runs every sample inside it, over the same
-kernels its drivers call; every other pair runs a plain Python loop over the
+the LATM with ``latm_pi``, the hysteretic stage with ``lssvm_loop``) runs
+every sample inside it, over the same kernels its drivers call; every other pair runs a plain Python loop over the
 drivers' ``measure``, ``truth``, ``step`` and ``advance``.
 """
 

@@ -458,5 +458,6 @@ __all__ = ["stops_advance", "rbf_row_predict", "move_features", "LSSVM_MODEL_FOR
            "stop_thresholds", "stop_sequence", "StopMemory", "sq_distances",
            "rbf_kernel", "lssvm_solve", "lssvm_fit", "lssvm_predict", "LssvmInverseModel",
            "stop_memory_step", "INV_SIGMA2", "INV_BIAS", "INV_Y_OFFSET", "INV_Y_SCALE",
-           "lssvm_inverse_prime", "lssvm_inverse_step", "lssvm_features", "lssvm_inverse_sequence", "LssvmInverse", "save_lssvm_model",
+           "lssvm_inverse_prime", "lssvm_inverse_step", "lssvm_features",
+           "lssvm_inverse_sequence", "LssvmInverse", "save_lssvm_model",
            "load_lssvm_model"]
