@@ -85,6 +85,25 @@ def test_the_missed_goal_cites_the_truth_sensitivity_figures_when_they_exist(tmp
     assert ("B_mean_field_of_A 0.860 (80 % of the way from B to A, outside the loop "
             "tolerance)") in text
     assert "The largest single-group move: B_mean_field_of_A, 80 % of the gap." in text
+    assert "family of valid truths" not in text
+    # the family of valid truths (--family), from its summary
+    family = {"seed": 0, "start_from": "B", "start_spread": 0.2, "fit_evaluations": 10,
+              "summary": {"members": 4, "kept": 3, "rejected": [{"name": "x", "reason": "y"}],
+                          "not_run": [], "min": 0.95, "median": 1.1, "max": 1.3}}
+    (tmp_path / f"{SENSITIVITY_DOCUMENT}.json").write_text(json.dumps(
+        {"command": "hyst_truth_sensitivity --family 4", "budget": "reduced",
+         "truths": truths, "family": family}))
+    text = _not_met_text(cases, default_models_dir(), tmp_path)
+    assert ("Its family of valid truths: 4 refits of `hyst_calibrate_truth`'s fit from seeded "
+            "starts around truth B (seed 0, spread 0.2, at most 10 evaluations), each kept "
+            "only if every loop of its check is within the tolerance: 3 kept, 1 rejected; "
+            "NN/JA ratio over the kept members min 0.950, median 1.100, max 1.300 (goal at "
+            "most 0.85; every kept member misses it).") in text
+    family["summary"].update(kept=0, min=math.nan, median=math.nan, max=math.nan)
+    (tmp_path / f"{SENSITIVITY_DOCUMENT}.json").write_text(json.dumps(
+        {"command": "c", "budget": "reduced", "truths": truths, "family": family}))
+    assert "no kept member, so the study gives no spread" in _not_met_text(
+        cases, default_models_dir(), tmp_path)
 
 
 def test_a_malformed_or_older_truth_sensitivity_file_is_said_not_a_traceback(tmp_path):

@@ -3,7 +3,9 @@
 The family holds A (the defaults at bed3409), B (the installed defaults) and
 hybrids that differ from their base in one parameter group only; a truth
 whose result file matches its parameters and budget is not run again; bad
-input exits with 2 and one line. The real runs (minutes per truth) are the
+input exits with 2 and one line. ``--family``'s members are refits from
+seeded starts: their fits are cached, a member outside the loop tolerance
+is rejected before anything else runs on it (the pipeline monkeypatched). The real runs (minutes per truth) are the
 command's, recorded in ``docs/results/latm_truth_sensitivity.md``; one
 tiny-budget run of a truth is ``slow``.
 """
@@ -152,6 +154,20 @@ def test_bad_input_exits_with_2_and_one_line(tmp_path):
         assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
 
 
+@pytest.mark.parametrize("args, named", [
+    (["--family", "0"], "--family 0: must be at least 1"),
+    (["--family", "2", "--seed", "-1"], "--seed -1: must be at least 0"),
+    (["--family", "2", "--fit-evaluations", "0"], "--fit-evaluations 0: must be at least 1"),
+    (["--family", "2", "--start-spread", "nan"], "--start-spread nan: must lie in (0, 2]"),
+    (["--family", "2", "--start-spread", "3"], "--start-spread 3: must lie in (0, 2]")])
+def test_bad_family_options_exit_with_2_and_one_line_before_anything_runs(
+        args, named, tmp_path, capsys):
+    assert ts.main([*args, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err == f"hyst_truth_sensitivity: {named}\n"
+    assert not (tmp_path / "out").exists()  # refused before the folder is made
+
+
 @pytest.mark.slow
 def test_one_truth_runs_through_the_pipeline_on_a_tiny_budget(tmp_path):
     tiny = {"particles": 4, "iterations": 2, "max_epochs": 2, "patience": 1,
@@ -175,3 +191,103 @@ def test_a_half_written_or_foreign_result_is_no_finished_truth(tmp_path):
         assert ts.cached(tmp_path / "B", key) is None
     path.write_text(whole)
     assert ts.cached(tmp_path / "B", key) is not None
+
+
+def test_seeded_starts_are_reproducible_and_move_every_coordinate():
+    from hyst_identification.calibrate_truth import START, fit_vector, seeded_start
+
+    a = seeded_start(3, 1, 0.2)
+    assert a == seeded_start(3, 1, 0.2) and a != seeded_start(3, 2, 0.2)
+    assert a != seeded_start(4, 1, 0.2)
+    moved = fit_vector(a) - fit_vector(START)
+    assert all(m != 0.0 for m in moved) and max(abs(moved)) < 1.5  # 0.2 sigma, 7 draws
+    centre = ts.start_centre("B")
+    near = seeded_start(3, 1, 1e-9, centre)
+    assert all(math.isclose(x, c, rel_tol=1e-6) for x, c in zip(near, centre))
+    with pytest.raises(ValueError, match="must not be negative"):
+        seeded_start(-1, 0, 0.2)
+
+
+def _check_rows(p) -> list[dict]:
+    """One loop: within the tolerance on truth B, 20 % off on any other truth."""
+    return [{"dispersion_ma": 0.0, "amplitude_a": 0.5, "ja_height_rad": 1.0,
+             "preisach_height_rad": 1.0 if p == truth_b() else 1.2, "ja_width_a": 0.05,
+             "preisach_width_a": 0.05}]
+
+
+@pytest.fixture
+def pipeline(monkeypatch, tmp_path):
+    """The pipeline and the fits monkeypatched; what ran, in order."""
+    from hyst_experiments.study.engine import TaskFailure
+
+    ran = []
+    fitted = {0: truth_b(), 1: truth_a()}  # member 2's fit raises
+
+    def fake_fit(ja, dispersions, *, start, max_evaluations):
+        member = next(k for k in range(3) if ts.seeded_start(
+            0, k, 0.2, ts.start_centre("B")) == start)
+        ran.append(f"fit {member}")
+        if member not in fitted:
+            raise FloatingPointError("no parameter set")
+        return {"params": fitted[member], "evaluations": max_evaluations, "status": 0,
+                "seconds": 0.5, "cost": 0.03, "worst": 0.08, "worst_scaled": 0.9}
+
+    def fake_run_tasks(fn, items, *, label, on_result, on_failure, **kw):
+        for j, item in enumerate(items):  # in this process, as the engine calls back
+            try:
+                on_result(j, fn(item))
+            except FloatingPointError as e:
+                on_failure(TaskFailure(j, f"{type(e).__name__}: {e}", ""))
+
+    monkeypatch.setattr(ts, "fit", fake_fit)
+    monkeypatch.setattr(ts, "run_tasks", fake_run_tasks)
+    monkeypatch.setattr(ts, "check", lambda p, *a, **k: ran.append("check") or _check_rows(p))
+    monkeypatch.setattr(ts, "identify_on", lambda *a, **k: ran.append("identify") or (
+        tmp_path, {"ja_loss_a": 0.01, "nn_test_a": 0.01}))
+    monkeypatch.setattr(ts, "run_quick_matrix", lambda *a, **k: ran.append("matrix") or {
+        "ratio": 1.1, "held_out_ratio": 1.2, "mean_error_rad": {}, "unstable": 0, "cases": 30})
+    return ran
+
+
+def test_a_family_keeps_members_within_the_tolerance_and_reuses_its_cache(tmp_path,
+                                                                          pipeline):
+    out, report = tmp_path / "out", tmp_path / "report"
+    (out / "B").mkdir(parents=True)
+    (out / "B" / ts.RESULT_FILE).write_text(json.dumps(_fake_result("B", 1.2)))
+    argv = ["--truths", "B", "--family", "3", "--start-from", "B", "--fit-evaluations", "4",
+            "--out", str(out), "--report", str(report)]
+    assert ts.main(argv) == 0  # a rejected member is no failure
+    # every fit first (no compensator before the parameters are fixed); member 0 (B's
+    # loops) runs the pipeline; member 1 fails the loop check and runs nothing more;
+    # member 2's fit raised: rejected without a check
+    assert pipeline == ["fit 0", "fit 1", "fit 2", "check", "identify", "matrix", "check"]
+    saved = json.loads((report / f"{ts.DOCUMENT}.json").read_text())
+    summary = saved["family"]["summary"]
+    assert summary["members"] == 3 and summary["kept"] == 1
+    assert summary["ratios"] == {"family_B_s0_0": 1.1}
+    assert (summary["min"], summary["median"], summary["max"]) == (1.1, 1.1, 1.1)
+    reasons = {r["name"]: r["reason"] for r in summary["rejected"]}
+    assert reasons["family_B_s0_1"].startswith("loop check: 0 of 1 loops within 10 %, worst "
+                                               "20.0 %")
+    assert reasons["family_B_s0_2"] == "calibration: FloatingPointError: no parameter set"
+    text = (report / f"{ts.DOCUMENT}.md").read_text()
+    assert ("3 members: 1 kept, 2 rejected (family_B_s0_1: loop check: 0 of 1 loops within "
+            "10 %") in text
+    assert "min **1.100**, median **1.100**, max **1.100**" in text
+    assert "truth B (the fit from the unmoved start) 1.200" in text
+    # the rerun reads every fit and every result: nothing runs again
+    del pipeline[:]
+    assert ts.main(argv) == 0 and pipeline == []
+    assert json.loads((report / f"{ts.DOCUMENT}.json").read_text())["family"] == saved["family"]
+    # another budget of the fits is another family: it fits again
+    assert ts.main([*argv[:-4], "--fit-evaluations", "5", *argv[-4:]]) == 0
+    assert pipeline[:3] == ["fit 0", "fit 1", "fit 2"]
+
+
+def test_report_only_lists_the_members_not_fitted_yet(tmp_path, pipeline):
+    assert ts.main(["--truths", "B", "--family", "2", "--report-only", "--out",
+                    str(tmp_path), "--report", str(tmp_path)]) == 0
+    assert pipeline == []
+    summary = json.loads((tmp_path / f"{ts.DOCUMENT}.json").read_text())["family"]["summary"]
+    assert summary["not_run"] == ["family_A_s0_0", "family_A_s0_1"] and summary["kept"] == 0
+    assert math.isnan(summary["median"])

@@ -211,8 +211,54 @@ def fit_vector(start: tuple[float, ...]) -> np.ndarray:
     return np.concatenate([np.log(start[:6]), [math.log(fraction / (1.0 - fraction))]])
 
 
-def fit(ja: JilesAthertonParams, dispersions_ma: tuple[float, ...] = DISPERSIONS_MA) -> dict:
+def seeded_start(seed: int, member: int, spread: float,
+                 centre: tuple[float, ...] = START) -> tuple[float, ...]:
+    """A start of the fit drawn around ``centre`` (a member of a family of refits).
+
+    Each coordinate of the fit vector (:func:`fit_vector`: the logarithms of
+    the first six of :data:`FITTED`, the logit of the mean field's fraction
+    of ``KAPPA_MAX`` times its bound) moves by a normal draw of standard
+    deviation ``spread``, from ``numpy.random.default_rng([seed, member])``:
+    the same ``(seed, member)`` gives the same start on every machine.
+
+    Parameters
+    ----------
+    seed, member : int
+        The draw's seed (not negative).
+    spread : float
+        Standard deviation of each coordinate's move.
+    centre : tuple of float
+        Coordinates moved (:data:`START`'s; default :data:`START`, e.g.
+        :func:`hyst_identification.latm_truths.fit_coordinates` of a truth).
+
+    Returns
+    -------
+    tuple of float
+        The start in :data:`START`'s coordinates (the six parameters, then
+        the mean field's fraction of its bound).
+    """
+    if seed < 0 or member < 0:
+        raise ValueError(f"seed {seed} and member {member} must not be negative")
+    x = fit_vector(centre) + np.random.default_rng([seed, member]).normal(0.0, spread, len(START))
+    return (*(float(math.exp(v)) for v in x[:6]), float(KAPPA_MAX / (1.0 + math.exp(-x[6]))))
+
+
+def fit(ja: JilesAthertonParams, dispersions_ma: tuple[float, ...] = DISPERSIONS_MA, *,
+        start: tuple[float, ...] = START, max_evaluations: int = 200) -> dict:
     """Least-squares fit of the Preisach core to the JA truth's characterisation loops.
+
+    Parameters
+    ----------
+    ja : JilesAthertonParams
+        The JA truth whose loops are the targets.
+    dispersions_ma : tuple of float
+        Dispersions of the loops.
+    start : tuple of float
+        Start in :data:`START`'s coordinates (default :data:`START`;
+        :func:`seeded_start` draws others).
+    max_evaluations : int
+        ``least_squares``' ``max_nfev`` (the Jacobian's finite differences
+        are not counted: each costs ``len(FITTED)`` more evaluations).
 
     Returns
     -------
@@ -221,7 +267,9 @@ def fit(ja: JilesAthertonParams, dispersions_ma: tuple[float, ...] = DISPERSIONS
         (:func:`characterisation_loops`), ``targets`` and ``fitted`` (heights
         and widths of both), ``budgets`` (:func:`budgets`), ``cost`` (RMS
         relative error), ``worst`` (largest relative error), ``worst_scaled``
-        (largest error over its budget), ``evaluations``, ``seconds``.
+        (largest error over its budget), ``evaluations``, ``status``
+        (``least_squares``' status: 0 when it stopped at ``max_evaluations``),
+        ``seconds``.
     """
     t0 = time.monotonic()
     loops = characterisation_loops(dispersions_ma)
@@ -241,7 +289,8 @@ def fit(ja: JilesAthertonParams, dispersions_ma: tuple[float, ...] = DISPERSIONS
             return np.full(2 * len(h_ja), 1e3)
         return (relative(p)[2] / scale) ** 3
 
-    result = least_squares(residual, fit_vector(START), diff_step=1e-4, max_nfev=200)
+    result = least_squares(residual, fit_vector(start), diff_step=1e-4,
+                           max_nfev=max_evaluations)
     # the printed (rounded) parameters are the truth: evaluate those
     p = preisach_of(result.x, digits=4)
     h, w, rel = relative(p)
@@ -249,7 +298,7 @@ def fit(ja: JilesAthertonParams, dispersions_ma: tuple[float, ...] = DISPERSIONS
             "budgets": (b_h, b_w),
             "cost": float(np.sqrt(np.mean(rel ** 2))), "worst": float(np.max(np.abs(rel))),
             "worst_scaled": float(np.max(np.abs(rel / scale))),
-            "evaluations": int(result.nfev),
+            "evaluations": int(result.nfev), "status": int(result.status),
             "seconds": time.monotonic() - t0}
 
 

@@ -471,7 +471,27 @@ def _sensitivity_sentences(saved: dict) -> str:
                  + ("no single parameter group of one truth carried into the other keeps the "
                     "JA truth's loops." if outside == len(shifts) else
                     "the others keep the JA truth's loops."))
+    if "family" in saved:
+        text += " " + _family_sentence(saved["family"])
     return text
+
+
+def _family_sentence(family: dict) -> str:
+    """The truth-sensitivity study's family of valid truths (``--family``), in a sentence."""
+    s = family["summary"]
+    text = (f"Its family of valid truths: {s['members']} refits of `hyst_calibrate_truth`'s "
+            f"fit from seeded starts around truth {family['start_from']} (seed "
+            f"{family['seed']}, spread {family['start_spread']:g}, at most "
+            f"{family['fit_evaluations']} evaluations), each kept only if every loop of its "
+            f"check is within the tolerance: {s['kept']} kept, {len(s['rejected'])} rejected"
+            + (f", {len(s['not_run'])} not run" if s["not_run"] else ""))
+    if not s["kept"]:
+        return text + "; no kept member, so the study gives no spread over valid truths."
+    return text + (f"; NN/JA ratio over the kept members min {s['min']:.3f}, median "
+                   f"{s['median']:.3f}, max {s['max']:.3f} (goal at most {GOAL_RATIO:g}"
+                   + ("; every kept member misses it)." if s["min"] > GOAL_RATIO else
+                      "; every kept member meets it)." if s["max"] <= GOAL_RATIO else
+                      ")."))
 
 
 def _not_met_text(cases: list[dict], models: Path, report_dir: Path | None = None) -> str:

@@ -30,8 +30,24 @@ short). ``--report DIR`` writes ``DIR/latm_truth_sensitivity.md`` and the
 figures of every truth run so far to ``DIR/latm_truth_sensitivity.json``
 (what ``hyst_sweep``'s report of ``latm.md`` cites).
 
-Exit code 0 when every selected truth ran, 1 when a run failed, 2 on bad
-input (an unknown truth or budget, an output folder that cannot be written).
+``--family N --seed S`` then runs a family of valid truths: member ``k``
+(0 to N-1, folder ``family_s<S>_<k>``) is ``hyst_calibrate_truth``'s fit
+(:func:`hyst_identification.calibrate_truth.fit`, the JA truth's
+characterisation loops only) from the seeded start
+:func:`~hyst_identification.calibrate_truth.seeded_start` ``(S, k,
+--start-spread)`` with at most ``--fit-evaluations`` evaluations (the fits
+run as tasks, each cached in its folder's ``calibration.json`` as it ends);
+no compensator runs before a member's parameters are fixed. A member is
+kept only if its fit ends with a parameter set and its loop check (step 1)
+has every loop within :data:`~hyst_identification.calibrate_truth.TOLERANCE`;
+a rejected member's ``result.json`` says why and nothing more runs on it. A
+kept member runs steps 2 and 3 like every truth. The report gives each
+member's start, fit, loop check and ratio, and the minimum, median and
+maximum ratio over the kept members (:func:`family_summary`).
+
+Exit code 0 when every selected truth ran, 1 when a run failed (a rejected
+member is no failure), 2 on bad input (an unknown truth or budget, a family
+option out of range, an output folder that cannot be written).
 """
 
 from __future__ import annotations
@@ -52,15 +68,18 @@ import numpy as np
 from hyst_common.console import console_main
 from hyst_common.params import ParameterError, flatten
 from hyst_experiments.scenarios import bags_root
-from hyst_experiments.study.engine import add_scheduler_argument, dask_client
+from hyst_experiments.study.engine import add_scheduler_argument, dask_client, run_tasks
 from hyst_identification import identify
-from hyst_identification.calibrate_truth import DISPERSIONS_MA, TOLERANCE, check, loop_check
+from hyst_identification.calibrate_truth import (DISPERSIONS_MA, TOLERANCE, check, fit,
+                                                 loop_check, seeded_start)
 from hyst_identification.characterise import (DEFAULT_STAGGER_RANGE_A, amplitude_overrides,
                                               run_batch)
 from hyst_identification.dataset import load_dataset
 from hyst_identification.latm_truths import (COORDINATES, GROUPS, TRUTH_A_ORIGIN,
                                              fit_coordinates, hybrid, truth_a, truth_b)
 from hyst_identification.preisach_calibration import preisach_overrides
+from hyst_plant_node.core.hysteresis.jiles_atherton import JilesAthertonParams
+from hyst_plant_node.core.latm import LatmPreisachParams
 from hyst_results.latm import TRUTHS, matrix_study, run_matrix
 from hyst_results.latm_report import (SENSITIVITY_DOCUMENT, cross_ratios, mean_sine_errors,
                                       sensitivity_shifts)
@@ -69,6 +88,13 @@ from hyst_results.latm_report import (SENSITIVITY_DOCUMENT, cross_ratios, mean_s
 DOCUMENT = SENSITIVITY_DOCUMENT
 #: Each truth's figures, in its folder.
 RESULT_FILE = "result.json"
+#: A family member's calibration, in its folder.
+CALIBRATION_FILE = "calibration.json"
+#: Default standard deviation of a family member's start around the fit's start, in the
+#: fit's coordinates (logarithms; the logit of the mean field's fraction of its bound).
+START_SPREAD = 0.2
+#: Default evaluation budget of a family member's fit (``hyst_calibrate_truth``'s).
+FIT_EVALUATIONS = 200
 #: Identification budgets (``hyst_identify``'s options): ``full`` is its defaults.
 BUDGETS: dict[str, dict[str, int]] = {
     "full": {"particles": 40, "iterations": 150, "max_epochs": 60, "patience": 6,
@@ -92,12 +118,16 @@ class TruthSpec:
         Returns its :class:`~hyst_plant_node.core.latm.LatmPreisachParams`.
     identify : bool
         Identify the compensators on it (False: the installed model files).
+    require_loops : bool
+        Reject it, and run nothing after the loop check, unless every loop
+        is within the tolerance (the family's members).
     """
 
     name: str
     description: str
     params: Callable[[], Any]
     identify: bool = True
+    require_loops: bool = False
 
 
 def _hybrid_spec(base: str, donor: str, group: str) -> TruthSpec:
@@ -140,18 +170,21 @@ def family(names: list[str] | None = None) -> list[TruthSpec]:
 
 
 def run_key(spec: TruthSpec, budget: dict[str, int]) -> dict:
-    """What a truth's cached result must match: its parameters, the budget, the models."""
-    return {"params": flatten(spec.params()), "budget": dict(budget),
-            "identify": spec.identify}
+    """What a truth's cached result must match: its parameters, the budget, the models
+    (and, for a family member, that it is rejected outside the tolerance)."""
+    key = {"params": flatten(spec.params()), "budget": dict(budget), "identify": spec.identify}
+    if spec.require_loops:
+        key["require_loops"] = True
+    return key
 
 
-def cached(folder: Path, key: dict) -> dict | None:
-    """The truth's result in ``folder`` if it was computed for ``key``, else None.
+def cached(folder: Path, key: dict, name: str = RESULT_FILE) -> dict | None:
+    """The file ``name`` in ``folder`` if it was computed for ``key``, else None.
 
     A file that cannot be read or parsed (a run killed while writing it, an
     older format) is no finished truth: None, and the truth runs again.
     """
-    path = folder / RESULT_FILE
+    path = folder / name
     try:
         result = json.loads(path.read_text())
     except (OSError, ValueError):
@@ -164,6 +197,141 @@ def loop_summary(rows: list[dict], tolerance: float = TOLERANCE) -> dict:
     within, worst = loop_check(rows, tolerance)
     return {"loops": len(rows), "within": within, "tolerance": tolerance,
             "worst": worst}
+
+
+def _write_json(path: Path, value: dict) -> None:
+    """Write ``value`` to ``path`` whole (a kill leaves the old file or none, never half)."""
+    partial = path.with_name(f"{path.name}.partial")
+    partial.write_text(json.dumps(value, indent=1))
+    os.replace(partial, path)
+
+
+def member_name(key: dict) -> str:
+    """A family member's name and folder, from its :func:`calibration_key`."""
+    return f"family_{key['start_from']}_s{key['seed']}_{key['member']}"
+
+
+#: The truths a family's starts may be drawn around (``--start-from``).
+START_TRUTHS: dict[str, Callable[[], LatmPreisachParams]] = {"A": truth_a, "B": truth_b}
+
+
+def start_centre(name: str) -> tuple[float, ...]:
+    """The fit coordinates (:data:`COORDINATES`) of a truth of :data:`START_TRUTHS`."""
+    values = fit_coordinates(START_TRUTHS[name]())
+    return tuple(values[c] for c in COORDINATES)
+
+
+def calibration_key(seed: int, member: int, spread: float, evaluations: int,
+                    start_from: str) -> dict:
+    """What a member's cached calibration must match: how its start is drawn, the budget."""
+    return {"seed": seed, "member": member, "start_from": start_from,
+            "centre": list(start_centre(start_from)), "start_spread": spread,
+            "fit_evaluations": evaluations, "dispersions_ma": list(DISPERSIONS_MA)}
+
+
+def calibrate_member(job: tuple[int, int, float, int]) -> dict:
+    """``hyst_calibrate_truth``'s fit from a member's seeded start (a Dask task).
+
+    Parameters
+    ----------
+    job : tuple
+        ``(seed, member, spread, evaluations, start_from)``.
+
+    Returns
+    -------
+    dict
+        ``key`` (:func:`calibration_key`), ``start`` (coordinates), the fit's
+        ``params`` (flattened), ``evaluations``, ``status``, ``seconds``, and
+        its core-loop errors ``cost``, ``worst``, ``worst_scaled``.
+    """
+    seed, member, spread, evaluations, start_from = job
+    start = seeded_start(seed, member, spread, start_centre(start_from))
+    result = fit(JilesAthertonParams(), DISPERSIONS_MA, start=start,
+                 max_evaluations=evaluations)
+    return {"key": calibration_key(*job), "start": dict(zip(COORDINATES, start)),
+            "params": flatten(result["params"]),
+            **{k: result[k] for k in ("evaluations", "status", "seconds", "cost", "worst",
+                                      "worst_scaled")}}
+
+
+def calibrate_family(out: Path, seed: int, members: int, spread: float, evaluations: int,
+                     start_from: str = "A", *, scheduler: str | None = None,
+                     workers: int | None = None, run: bool = True) -> list[dict | None]:
+    """Every member's calibration: from its ``calibration.json``, else fitted (``run``).
+
+    The fits not cached run as tasks; each is written to its member's folder
+    as it ends, so a run cut short keeps the fits done. A fit that raised is
+    a calibration holding its ``error`` (the member is rejected); with
+    ``run`` False a member not yet fitted is None.
+    """
+    jobs = [(seed, k, spread, evaluations, start_from) for k in range(members)]
+    found = [cached(out / member_name(calibration_key(*job)), calibration_key(*job),
+                    CALIBRATION_FILE) for job in jobs]
+    todo = [job for job, c in zip(jobs, found) if c is None]
+    if run and todo:
+        def keep(index: int, calibration: dict) -> None:
+            folder = out / member_name(calibration_key(*todo[index]))
+            folder.mkdir(parents=True, exist_ok=True)
+            _write_json(folder / CALIBRATION_FILE, calibration)
+
+        def failed(failure) -> None:
+            job = todo[failure.index]
+            keep(failure.index, {"key": calibration_key(*job),
+                                 "start": dict(zip(COORDINATES, seeded_start(
+                                     *job[:3], start_centre(start_from)))),
+                                 "error": failure.error})
+
+        run_tasks(calibrate_member, todo, label="hyst_truth_sensitivity fits", unit="fit",
+                  scheduler=scheduler, workers=workers, on_result=keep, on_failure=failed)
+        found = [cached(out / member_name(calibration_key(*job)), calibration_key(*job),
+                        CALIBRATION_FILE) for job in jobs]
+    return found
+
+
+def member_spec(calibration: dict) -> TruthSpec:
+    """The truth of a member's calibration (rejected unless its loops are within tolerance)."""
+    key = calibration["key"]
+    params = LatmPreisachParams(**calibration["params"])
+    return TruthSpec(member_name(key),
+                     f"`hyst_calibrate_truth`'s fit from the seeded start (seed {key['seed']}, "
+                     f"member {key['member']}: each fit coordinate of truth "
+                     f"{key['start_from']} moved by a normal draw of standard deviation "
+                     f"{key['start_spread']:g}), at most "
+                     f"{key['fit_evaluations']} evaluations",
+                     lambda: params, require_loops=True)
+
+
+def family_summary(members: list[dict]) -> dict:
+    """Counts and the NN/JA ratio's minimum, median and maximum over the kept members.
+
+    Parameters
+    ----------
+    members : list of dict
+        Each member's ``calibration`` and ``result`` (None: not run yet).
+
+    Returns
+    -------
+    dict
+        ``members``, ``kept``, ``rejected`` (name and reason each),
+        ``not_run``, ``ratios`` (of the kept, by name), and ``min``,
+        ``median``, ``max`` of their ratios (NaN when none was kept).
+    """
+    rejected, not_run, ratios = [], [], {}
+    for m in members:
+        name = member_name(m["calibration"]["key"])
+        r = m["result"]
+        if r is None:
+            not_run.append(name)
+        elif r.get("rejected"):
+            rejected.append({"name": name, "reason": r["rejected"]})
+        else:
+            ratios[name] = r["matrix"]["ratio"]
+    values = list(ratios.values())
+    stats = ({"min": float(np.min(values)), "median": float(np.median(values)),
+              "max": float(np.max(values))} if values else
+             {"min": math.nan, "median": math.nan, "max": math.nan})
+    return {"members": len(members), "kept": len(ratios), "rejected": rejected,
+            "not_run": not_run, "ratios": ratios, **stats}
 
 
 def _scalars(path: Path, keys: tuple[str, ...]) -> dict[str, float]:
@@ -260,6 +428,19 @@ def run_truth(spec: TruthSpec, out: Path, budget: dict[str, int], *,
         rows = check(spec.params(), list(DISPERSIONS_MA), scheduler=scheduler, workers=workers)
         check_result = loop_summary(rows)
     t_check = time.monotonic() - t0
+    if spec.require_loops and check_result["within"] < check_result["loops"]:
+        w = check_result["worst"]
+        result = {"name": spec.name, "description": spec.description, "key": key,
+                  "coordinates": fit_coordinates(spec.params()), "check": check_result,
+                  "rejected": f"loop check: {check_result['within']} of "
+                              f"{check_result['loops']} loops within "
+                              f"{100 * check_result['tolerance']:g} %, worst "
+                              f"{100 * w['difference']:.1f} % ({w['dispersion_ma']:g} mA, "
+                              f"{w['amplitude_a']:g} A)",
+                  "seconds": {"check": t_check}, "load_average": load + [os.getloadavg()[0]],
+                  "cpus": os.cpu_count()}
+        _write_json(folder / RESULT_FILE, result)
+        return result
     if spec.identify:
         models, ident = identify_on(spec, folder, budget, scheduler=scheduler, workers=workers)
     else:
@@ -273,9 +454,7 @@ def run_truth(spec: TruthSpec, out: Path, budget: dict[str, int], *,
               "seconds": {"check": t_check, "identification": t_ident,
                           "matrix": time.monotonic() - t0 - t_check - t_ident},
               "load_average": load, "cpus": os.cpu_count()}
-    partial = folder / f"{RESULT_FILE}.partial"  # renamed whole: a kill leaves no result
-    partial.write_text(json.dumps(result, indent=1))
-    os.replace(partial, folder / RESULT_FILE)
+    _write_json(folder / RESULT_FILE, result)
     return result
 
 
@@ -326,14 +505,90 @@ def _gap_lines(results: dict[str, dict]) -> list[str]:
     return lines
 
 
+def _family_lines(family: dict, by_name: dict[str, dict]) -> list[str]:
+    """The family's section of the document: each member, then the ratio's spread."""
+    summary = family["summary"]
+    lines = ["## A family of valid truths", "",
+             f"{summary['members']} refits of `hyst_calibrate_truth`'s fit (the JA truth's "
+             f"characterisation loops only; no compensator runs before a member's parameters "
+             f"are fixed), member k from the start `seeded_start({family['seed']}, k, "
+             f"{family['start_spread']:g})` around truth {family['start_from']} "
+             f"(`hyst_identification.calibrate_truth`: each coordinate of the fit vector "
+             f"moved by a draw of numpy's `default_rng([{family['seed']}, k])` of standard "
+             f"deviation {family['start_spread']:g}; "
+             + ("A is the fit's own start" if family["start_from"] == "A" else
+                "B is the fit's result from A, the installed truth")
+             + f"), at most {family['fit_evaluations']} evaluations "
+             f"(`least_squares`' max_nfev). A member is kept only if its loop check has "
+             f"every loop within {100 * TOLERANCE:g} %; a kept member runs the pipeline "
+             f"above with the same budget.", "",
+             "| member | start: " + " / ".join(COORDINATES) + " | fit: evaluations, "
+             "status, s; core loops worst [%], worst over budget | fitted: "
+             + " / ".join(COORDINATES) + " | loops within tolerance; worst | verdict | "
+             "NN/JA ratio | held-out ratio | unstable | time [s] |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for m in family["members"]:
+        c, r = m["calibration"], m["result"]
+        name = member_name(c["key"])
+        start = (" / ".join(f"{c['start'][k]:.4g}" for k in COORDINATES)
+                 if "start" in c else "")
+        if "params" in c:
+            fitted = fit_coordinates(LatmPreisachParams(**c["params"]))
+            fit_cell = (f"{c['evaluations']}, {c['status']}, {c['seconds']:.0f}; "
+                        f"{100 * c['worst']:.1f}, {c['worst_scaled']:.2f}")
+            fitted_cell = " / ".join(f"{fitted[k]:.4g}" for k in COORDINATES)
+        else:
+            fit_cell = c.get("error", "not fitted yet")
+            fitted_cell = ""
+        if r is None:
+            lines.append(f"| {name} | {start} | {fit_cell} | {fitted_cell} | | not run yet "
+                         f"| | | | |")
+            continue
+        check = _check_cell(r["check"]) if r.get("check") else ""
+        if r.get("rejected"):
+            lines.append(f"| {name} | {start} | {fit_cell} | {fitted_cell} | {check} | "
+                         f"rejected: {r['rejected']} | | | | |")
+            continue
+        mx = r["matrix"]
+        lines.append(f"| {name} | {start} | {fit_cell} | {fitted_cell} | {check} | kept | "
+                     f"**{mx['ratio']:.3f}** | {mx['held_out_ratio']:.3f} | "
+                     f"{mx['unstable']} of {mx['cases']} | {sum(r['seconds'].values()):.0f} |")
+    lines += ["", "Fit status: `least_squares`' (0: stopped at the evaluation budget; 1-4: "
+              "converged). Core loops: the fit's own figures on the cores (largest relative "
+              "error, and the largest error over its budget: above 1 leaves the check "
+              "likely to fail); the loop check is the batch path's.", ""]
+    reasons = "; ".join(f"{x['name']}: {x['reason']}" for x in summary["rejected"])
+    text = (f"- {summary['members']} members: {summary['kept']} kept, "
+            f"{len(summary['rejected'])} rejected" + (f" ({reasons})" if reasons else "")
+            + (f", {len(summary['not_run'])} not run ({', '.join(summary['not_run'])})"
+               if summary["not_run"] else "") + ".")
+    if summary["kept"]:
+        text += (f" NN/JA ratio over the kept members: min **{summary['min']:.3f}**, median "
+                 f"**{summary['median']:.3f}**, max **{summary['max']:.3f}** (goal of issue "
+                 f"17: at most 0.85)")
+        if "B" in by_name:
+            text += f"; truth B (the fit from the unmoved start) {by_name['B']['matrix']['ratio']:.3f}"
+        if "A" in by_name:
+            text += f", truth A {by_name['A']['matrix']['ratio']:.3f}"
+        text += "."
+    return lines + [text, ""]
+
+
 def write_report(results: list[dict], not_run: list[str], budget_name: str,
-                 report_dir: Path, command: str) -> Path:
-    """Write ``DIR/latm_truth_sensitivity.md`` and ``.json`` from the truths' results."""
+                 report_dir: Path, command: str, family: dict | None = None) -> Path:
+    """Write ``DIR/latm_truth_sensitivity.md`` and ``.json`` from the truths' results.
+
+    ``family`` (``--family``): ``seed``, ``start_spread``, ``fit_evaluations``,
+    ``members`` (each ``calibration`` and ``result``) and ``summary``
+    (:func:`family_summary`); its section follows the truths'.
+    """
     report_dir.mkdir(parents=True, exist_ok=True)
     budget = BUDGETS[budget_name]
-    (report_dir / f"{DOCUMENT}.json").write_text(json.dumps(
-        {"command": command, "budget": budget_name, "budget_options": budget,
-         "truths": results, "not_run": not_run}, indent=1))
+    saved = {"command": command, "budget": budget_name, "budget_options": budget,
+             "truths": results, "not_run": not_run}
+    if family is not None:
+        saved["family"] = family
+    (report_dir / f"{DOCUMENT}.json").write_text(json.dumps(saved, indent=1))
     by_name = {r["name"]: r for r in results}
     lines = [
         "# LATM: which difference between two Preisach truths moves the NN/JA verdict", "",
@@ -393,6 +648,8 @@ def write_report(results: list[dict], not_run: list[str], budget_name: str,
               "the NN's epoch of the lowest validation loss; at the epoch cap the training "
               f"was still improving (cap {budget['max_epochs']} with this budget).", "",
               "## Reading", "", *_gap_lines(by_name), ""]
+    if family is not None:
+        lines += _family_lines(family, by_name)
     path = report_dir / f"{DOCUMENT}.md"
     path.write_text("\n".join(lines))
     return path
@@ -427,7 +684,66 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write DIR/latm_truth_sensitivity.md and .json")
     p.add_argument("--report-only", action="store_true",
                    help="no runs: report the truths whose results are there")
+    p.add_argument("--family", type=int, metavar="N",
+                   help="after the truths, a family of N refits of hyst_calibrate_truth's "
+                   "fit from seeded starts, each kept only if its loop check passes")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the family's starts (default 0; member k draws from "
+                   "numpy's default_rng([seed, k]))")
+    p.add_argument("--start-from", choices=tuple(START_TRUTHS), default="A",
+                   help="truth the starts are drawn around: A (the calibration's own "
+                   "start) or B (its result, the installed truth); default A")
+    p.add_argument("--start-spread", type=float, default=START_SPREAD,
+                   help="standard deviation of a start's move in the fit's coordinates "
+                   f"(default {START_SPREAD:g})")
+    p.add_argument("--fit-evaluations", type=int, default=FIT_EVALUATIONS,
+                   metavar="N", help="evaluations of each member's fit (least_squares' "
+                   f"max_nfev; default {FIT_EVALUATIONS})")
     return p
+
+
+def run_family(out: Path, args: argparse.Namespace, budget: dict[str, int]
+               ) -> tuple[list[dict], int]:
+    """Calibrate the family's members, then run each kept one (``--report-only``: read them).
+
+    Returns
+    -------
+    members : list of dict
+        Per member: ``calibration`` and ``result`` (None: not run).
+    code : int
+        1 when a member's pipeline failed (a rejection is no failure), else 0.
+    """
+    calibrations = calibrate_family(out, args.seed, args.family, args.start_spread,
+                                    args.fit_evaluations, args.start_from,
+                                    scheduler=args.scheduler,
+                                    workers=args.workers, run=not args.report_only)
+    members, code = [], 0
+    for k, calibration in enumerate(calibrations):
+        key = calibration_key(args.seed, k, args.start_spread, args.fit_evaluations,
+                              args.start_from)
+        name = member_name(key)
+        if calibration is None:  # --report-only, not fitted yet
+            members.append({"calibration": {"key": key}, "result": None})
+            continue
+        if "error" in calibration:
+            result = {"name": name, "rejected": f"calibration: {calibration['error']}"}
+        else:
+            spec = member_spec(calibration)
+            result = cached(out / name, run_key(spec, budget))
+            if result is None and not args.report_only:
+                try:
+                    result = run_truth(spec, out, budget, scheduler=args.scheduler,
+                                       workers=args.workers)
+                except (ParameterError, ValueError, RuntimeError) as e:
+                    print(f"hyst_truth_sensitivity: {name}: {e}", file=sys.stderr)
+                    code = 1
+        if result is not None:
+            print(f"hyst_truth_sensitivity: {name}: " + (
+                f"rejected ({result['rejected']})" if result.get("rejected") else
+                f"NN/JA ratio {result['matrix']['ratio']:.3f}, held out "
+                f"{result['matrix']['held_out_ratio']:.3f}"), file=sys.stderr)
+        members.append({"calibration": calibration, "result": result})
+    return members, code
 
 
 @console_main
@@ -442,6 +758,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.budget not in BUDGETS:
         print(f"hyst_truth_sensitivity: unknown budget {args.budget!r} (known: "
               f"{', '.join(BUDGETS)})", file=sys.stderr)
+        return 2
+    for option, value, least in (("--family", args.family, 1), ("--seed", args.seed, 0),
+                                 ("--fit-evaluations", args.fit_evaluations, 1)):
+        if value is not None and value < least:
+            print(f"hyst_truth_sensitivity: {option} {value}: must be at least {least}",
+                  file=sys.stderr)
+            return 2
+    if not (math.isfinite(args.start_spread) and 0.0 < args.start_spread <= 2.0):
+        print(f"hyst_truth_sensitivity: --start-spread {args.start_spread:g}: must lie in "
+              f"(0, 2]", file=sys.stderr)
         return 2
     out = (args.out or bags_root() / "latm_truth_sensitivity").resolve()
     for folder in [out] + ([args.report.resolve()] if args.report else []):
@@ -471,10 +797,19 @@ def main(argv: list[str] | None = None) -> int:
         m = results[-1]["matrix"]
         print(f"hyst_truth_sensitivity: {spec.name}: NN/JA ratio {m['ratio']:.3f}, held out "
               f"{m['held_out_ratio']:.3f}", file=sys.stderr)
+    members = None
+    if args.family:
+        members, failed = run_family(out, args, budget)
+        code = code or failed
     if args.report:
         ran = {r["name"] for r in results}
+        family_report = None if members is None else {
+            "seed": args.seed, "start_from": args.start_from, "start_spread": args.start_spread,
+            "fit_evaluations": args.fit_evaluations, "members": members,
+            "summary": family_summary(members)}
         path = write_report(results, [s.name for s in FAMILY if s.name not in ran],
-                            args.budget, args.report.resolve(), command.strip())
+                            args.budget, args.report.resolve(), command.strip(),
+                            family_report)
         print(f"hyst_truth_sensitivity: report {path}", file=sys.stderr)
     return code
 
