@@ -219,6 +219,7 @@ def _check_rows(p) -> list[dict]:
 def pipeline(monkeypatch, tmp_path):
     """The pipeline and the fits monkeypatched; what ran, in order."""
     from hyst_experiments.study.engine import TaskFailure
+    from hyst_identification import calibrate_truth
 
     ran = []
     fitted = {0: truth_b(), 1: truth_a()}  # member 2's fit raises
@@ -239,7 +240,7 @@ def pipeline(monkeypatch, tmp_path):
             except FloatingPointError as e:
                 on_failure(TaskFailure(j, f"{type(e).__name__}: {e}", ""))
 
-    monkeypatch.setattr(ts, "fit", fake_fit)
+    monkeypatch.setattr(calibrate_truth, "fit", fake_fit)
     monkeypatch.setattr(ts, "run_tasks", fake_run_tasks)
     monkeypatch.setattr(ts, "check", lambda p, *a, **k: ran.append("check") or _check_rows(p))
     monkeypatch.setattr(ts, "identify_on", lambda *a, **k: ran.append("identify") or (

@@ -302,6 +302,28 @@ def fit(ja: JilesAthertonParams, dispersions_ma: tuple[float, ...] = DISPERSIONS
             "seconds": time.monotonic() - t0}
 
 
+def seeded_fit(seed: int, member: int, spread: float, max_evaluations: int,
+               centre: tuple[float, ...] = START) -> dict:
+    """:func:`fit` on the JA truth's loops from :func:`seeded_start`, its figures JSON-ready.
+
+    A member of a family of refits (``hyst_truth_sensitivity --family``):
+    only the JA truth's characterisation loops enter.
+
+    Returns
+    -------
+    dict
+        ``start`` (by coordinate), ``params`` (the fitted
+        :class:`LatmPreisachParams`, flattened), ``evaluations``, ``status``,
+        ``seconds``, ``cost``, ``worst``, ``worst_scaled`` (:func:`fit`'s).
+    """
+    start = seeded_start(seed, member, spread, centre)
+    result = fit(JilesAthertonParams(), DISPERSIONS_MA, start=start,
+                 max_evaluations=max_evaluations)
+    return {"start": dict(zip(COORDINATES, start)), "params": flatten(result["params"]),
+            **{k: result[k] for k in ("evaluations", "status", "seconds", "cost", "worst",
+                                      "worst_scaled")}}
+
+
 def validate_dispersions(dispersions_ma: list[float], tolerance: float = TOLERANCE, *,
                          fitting: bool = True) -> None:
     """Refuse dispersions the fit or the check cannot use, before either runs.

@@ -70,6 +70,12 @@ def truth_b() -> LatmPreisachParams:
     return LatmPreisachParams()
 
 
+def truth_from(values: Mapping[str, float | str]) -> LatmPreisachParams:
+    """A truth from its flattened fields (:func:`hyst_common.params.flatten`'s, e.g. read
+    back from a JSON file)."""
+    return LatmPreisachParams(**values)
+
+
 def mean_field_fraction(p: LatmPreisachParams) -> float:
     """``kappa = mean_field * 2 max f_u``: the mean field's fraction of its bound."""
     return p.mean_field * 2.0 * interaction_peak(p)
@@ -123,4 +129,4 @@ def hybrid(base: LatmPreisachParams, donor: LatmPreisachParams,
 
 
 __all__ = ["TRUTH_A", "TRUTH_A_COMMIT", "TRUTH_A_ORIGIN", "KAPPA", "COORDINATES", "GROUPS",
-           "truth_a", "truth_b", "mean_field_fraction", "fit_coordinates", "hybrid"]
+           "truth_a", "truth_b", "truth_from", "mean_field_fraction", "fit_coordinates", "hybrid"]

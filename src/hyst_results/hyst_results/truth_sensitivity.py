@@ -31,12 +31,15 @@ figures of every truth run so far to ``DIR/latm_truth_sensitivity.json``
 (what ``hyst_sweep``'s report of ``latm.md`` cites).
 
 ``--family N --seed S`` then runs a family of valid truths: member ``k``
-(0 to N-1, folder ``family_s<S>_<k>``) is ``hyst_calibrate_truth``'s fit
+(0 to N-1, folder ``family_<T>_s<S>_<k>``) is ``hyst_calibrate_truth``'s fit
 (:func:`hyst_identification.calibrate_truth.fit`, the JA truth's
 characterisation loops only) from the seeded start
 :func:`~hyst_identification.calibrate_truth.seeded_start` ``(S, k,
---start-spread)`` with at most ``--fit-evaluations`` evaluations (the fits
-run as tasks, each cached in its folder's ``calibration.json`` as it ends);
+--start-spread)`` around truth ``T`` (``--start-from``: A, the fit's own
+start, or B, its result) with at most ``--fit-evaluations`` evaluations
+(the fits run as tasks, each cached in its folder's ``calibration.json`` as
+it ends; the cache key holds the start's draw and the budget, not N, so a
+smaller N reuses the first members);
 no compensator runs before a member's parameters are fixed. A member is
 kept only if its fit ends with a parameter set and its loop check (step 1)
 has every loop within :data:`~hyst_identification.calibrate_truth.TOLERANCE`;
@@ -70,16 +73,15 @@ from hyst_common.params import ParameterError, flatten
 from hyst_experiments.scenarios import bags_root
 from hyst_experiments.study.engine import add_scheduler_argument, dask_client, run_tasks
 from hyst_identification import identify
-from hyst_identification.calibrate_truth import (DISPERSIONS_MA, TOLERANCE, check, fit,
-                                                 loop_check, seeded_start)
+from hyst_identification.calibrate_truth import (DISPERSIONS_MA, TOLERANCE, check, loop_check,
+                                                 seeded_fit, seeded_start)
 from hyst_identification.characterise import (DEFAULT_STAGGER_RANGE_A, amplitude_overrides,
                                               run_batch)
 from hyst_identification.dataset import load_dataset
 from hyst_identification.latm_truths import (COORDINATES, GROUPS, TRUTH_A_ORIGIN,
-                                             fit_coordinates, hybrid, truth_a, truth_b)
+                                             fit_coordinates, hybrid, truth_a, truth_b,
+                                             truth_from)
 from hyst_identification.preisach_calibration import preisach_overrides
-from hyst_plant_node.core.hysteresis.jiles_atherton import JilesAthertonParams
-from hyst_plant_node.core.latm import LatmPreisachParams
 from hyst_results.latm import TRUTHS, matrix_study, run_matrix
 from hyst_results.latm_report import (SENSITIVITY_DOCUMENT, cross_ratios, mean_sine_errors,
                                       sensitivity_shifts)
@@ -90,7 +92,7 @@ DOCUMENT = SENSITIVITY_DOCUMENT
 RESULT_FILE = "result.json"
 #: A family member's calibration, in its folder.
 CALIBRATION_FILE = "calibration.json"
-#: Default standard deviation of a family member's start around the fit's start, in the
+#: Default standard deviation of a family member's start around its truth, in the
 #: fit's coordinates (logarithms; the logit of the mean field's fraction of its bound).
 START_SPREAD = 0.2
 #: Default evaluation budget of a family member's fit (``hyst_calibrate_truth``'s).
@@ -212,7 +214,7 @@ def member_name(key: dict) -> str:
 
 
 #: The truths a family's starts may be drawn around (``--start-from``).
-START_TRUTHS: dict[str, Callable[[], LatmPreisachParams]] = {"A": truth_a, "B": truth_b}
+START_TRUTHS: dict[str, Callable[[], Any]] = {"A": truth_a, "B": truth_b}
 
 
 def start_centre(name: str) -> tuple[float, ...]:
@@ -240,18 +242,15 @@ def calibrate_member(job: tuple[int, int, float, int]) -> dict:
     Returns
     -------
     dict
-        ``key`` (:func:`calibration_key`), ``start`` (coordinates), the fit's
-        ``params`` (flattened), ``evaluations``, ``status``, ``seconds``, and
-        its core-loop errors ``cost``, ``worst``, ``worst_scaled``.
+        ``key`` (:func:`calibration_key`) and
+        :func:`~hyst_identification.calibrate_truth.seeded_fit`'s figures:
+        ``start`` (coordinates), the fit's ``params`` (flattened),
+        ``evaluations``, ``status``, ``seconds``, and its core-loop errors
+        ``cost``, ``worst``, ``worst_scaled``.
     """
     seed, member, spread, evaluations, start_from = job
-    start = seeded_start(seed, member, spread, start_centre(start_from))
-    result = fit(JilesAthertonParams(), DISPERSIONS_MA, start=start,
-                 max_evaluations=evaluations)
-    return {"key": calibration_key(*job), "start": dict(zip(COORDINATES, start)),
-            "params": flatten(result["params"]),
-            **{k: result[k] for k in ("evaluations", "status", "seconds", "cost", "worst",
-                                      "worst_scaled")}}
+    return {"key": calibration_key(*job),
+            **seeded_fit(seed, member, spread, evaluations, start_centre(start_from))}
 
 
 def calibrate_family(out: Path, seed: int, members: int, spread: float, evaluations: int,
@@ -291,7 +290,7 @@ def calibrate_family(out: Path, seed: int, members: int, spread: float, evaluati
 def member_spec(calibration: dict) -> TruthSpec:
     """The truth of a member's calibration (rejected unless its loops are within tolerance)."""
     key = calibration["key"]
-    params = LatmPreisachParams(**calibration["params"])
+    params = truth_from(calibration["params"])
     return TruthSpec(member_name(key),
                      f"`hyst_calibrate_truth`'s fit from the seeded start (seed {key['seed']}, "
                      f"member {key['member']}: each fit coordinate of truth "
@@ -533,7 +532,7 @@ def _family_lines(family: dict, by_name: dict[str, dict]) -> list[str]:
         start = (" / ".join(f"{c['start'][k]:.4g}" for k in COORDINATES)
                  if "start" in c else "")
         if "params" in c:
-            fitted = fit_coordinates(LatmPreisachParams(**c["params"]))
+            fitted = fit_coordinates(truth_from(c["params"]))
             fit_cell = (f"{c['evaluations']}, {c['status']}, {c['seconds']:.0f}; "
                         f"{100 * c['worst']:.1f}, {c['worst_scaled']:.2f}")
             fitted_cell = " / ".join(f"{fitted[k]:.4g}" for k in COORDINATES)
