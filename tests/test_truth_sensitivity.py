@@ -5,9 +5,10 @@ hybrids that differ from their base in one parameter group only; a truth
 whose result file matches its parameters and budget is not run again; bad
 input exits with 2 and one line. ``--family``'s members are refits from
 seeded starts: their fits are cached, a member outside the loop tolerance
-is rejected before anything else runs on it (the pipeline monkeypatched). The real runs (minutes per truth) are the
-command's, recorded in ``docs/results/latm_truth_sensitivity.md``; one
-tiny-budget run of a truth is ``slow``.
+is rejected before anything else runs on it (the pipeline monkeypatched).
+The real runs (minutes per truth) are the command's, recorded in
+``docs/results/latm_truth_sensitivity.md``; one tiny-budget run of a truth
+is ``slow``.
 """
 
 from __future__ import annotations
@@ -275,7 +276,7 @@ def test_a_family_keeps_members_within_the_tolerance_and_reuses_its_cache(tmp_pa
     assert ("3 members: 1 kept, 2 rejected (family_B_s0_1: loop check: 0 of 1 loops within "
             "10 %") in text
     assert "min **1.100**, median **1.100**, max **1.100**" in text
-    assert "truth B (the fit from the unmoved start) 1.200" in text
+    assert "max **1.100** (goal of issue 17: at most 0.85); truth B 1.200." in text
     # the rerun reads every fit and every result: nothing runs again
     del pipeline[:]
     assert ts.main(argv) == 0 and pipeline == []

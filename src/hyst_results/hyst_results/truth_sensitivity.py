@@ -231,7 +231,7 @@ def calibration_key(seed: int, member: int, spread: float, evaluations: int,
             "fit_evaluations": evaluations, "dispersions_ma": list(DISPERSIONS_MA)}
 
 
-def calibrate_member(job: tuple[int, int, float, int]) -> dict:
+def calibrate_member(job: tuple[int, int, float, int, str]) -> dict:
     """``hyst_calibrate_truth``'s fit from a member's seeded start (a Dask task).
 
     Parameters
@@ -565,10 +565,8 @@ def _family_lines(family: dict, by_name: dict[str, dict]) -> list[str]:
         text += (f" NN/JA ratio over the kept members: min **{summary['min']:.3f}**, median "
                  f"**{summary['median']:.3f}**, max **{summary['max']:.3f}** (goal of issue "
                  f"17: at most 0.85)")
-        if "B" in by_name:
-            text += f"; truth B (the fit from the unmoved start) {by_name['B']['matrix']['ratio']:.3f}"
-        if "A" in by_name:
-            text += f", truth A {by_name['A']['matrix']['ratio']:.3f}"
+        text += "".join(f"; truth {n} {by_name[n]['matrix']['ratio']:.3f}" for n in ("B", "A")
+                        if n in by_name)
         text += "."
     return lines + [text, ""]
 
@@ -577,8 +575,8 @@ def write_report(results: list[dict], not_run: list[str], budget_name: str,
                  report_dir: Path, command: str, family: dict | None = None) -> Path:
     """Write ``DIR/latm_truth_sensitivity.md`` and ``.json`` from the truths' results.
 
-    ``family`` (``--family``): ``seed``, ``start_spread``, ``fit_evaluations``,
-    ``members`` (each ``calibration`` and ``result``) and ``summary``
+    ``family`` (``--family``): ``seed``, ``start_from``, ``start_spread``,
+    ``fit_evaluations``, ``members`` (each ``calibration`` and ``result``) and ``summary``
     (:func:`family_summary`); its section follows the truths'.
     """
     report_dir.mkdir(parents=True, exist_ok=True)
