@@ -293,3 +293,29 @@ def test_report_only_lists_the_members_not_fitted_yet(tmp_path, pipeline):
     summary = json.loads((tmp_path / f"{ts.DOCUMENT}.json").read_text())["family"]["summary"]
     assert summary["not_run"] == ["family_A_s0_0", "family_A_s0_1"] and summary["kept"] == 0
     assert math.isnan(summary["median"])
+
+
+def test_a_truth_whose_run_fails_is_exit_1_and_the_others_are_reported(tmp_path, monkeypatch,
+                                                                         capsys):
+    def run_truth(spec, out, budget, **kwargs):
+        if spec.name == "A":
+            raise ValueError("a stage refused the truth")
+        return _fake_result(spec.name, 1.2)
+
+    monkeypatch.setattr(ts, "run_truth", run_truth)
+    report = tmp_path / "report"
+    assert ts.main(["--truths", "A", "B", "--out", str(tmp_path / "out"),
+                    "--report", str(report)]) == 1
+    assert "hyst_truth_sensitivity: A: a stage refused the truth" in capsys.readouterr().err
+    saved = json.loads((report / f"{ts.DOCUMENT}.json").read_text())
+    assert [r["name"] for r in saved["truths"]] == ["B"]
+
+
+def test_a_report_that_cannot_be_written_is_one_line_and_exit_1(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(ts, "run_truth", lambda spec, *a, **k: _fake_result(spec.name, 1.2))
+    report = tmp_path / "report"
+    (report / f"{ts.DOCUMENT}.json").mkdir(parents=True)  # the file's name is taken
+    assert ts.main(["--truths", "B", "--out", str(tmp_path / "out"),
+                    "--report", str(report)]) == 1
+    err = capsys.readouterr().err.splitlines()
+    assert err[-1].startswith("hyst_truth_sensitivity: cannot write the report in ")

@@ -784,10 +784,9 @@ def main(argv: list[str] | None = None) -> int:
         try:
             results.append(run_truth(spec, out, budget, scheduler=args.scheduler,
                                      workers=args.workers))
-        except (ParameterError, ValueError) as e:
-            print(f"hyst_truth_sensitivity: {spec.name}: {e}", file=sys.stderr)
-            return 2
-        except RuntimeError as e:  # a run faulted or a matrix case failed
+        except (ParameterError, ValueError, RuntimeError) as e:
+            # a run faulted, a matrix case failed, a stage refused the truth (the options
+            # were checked above): that truth failed, the others still run and are reported
             print(f"hyst_truth_sensitivity: {spec.name}: {e}", file=sys.stderr)
             code = 1
             continue
@@ -804,9 +803,14 @@ def main(argv: list[str] | None = None) -> int:
             "seed": args.seed, "start_from": args.start_from, "start_spread": args.start_spread,
             "fit_evaluations": args.fit_evaluations, "members": members,
             "summary": family_summary(members)}
-        path = write_report(results, [s.name for s in FAMILY if s.name not in ran],
-                            args.budget, args.report.resolve(), command.strip(),
-                            family_report)
+        try:
+            path = write_report(results, [s.name for s in FAMILY if s.name not in ran],
+                                args.budget, args.report.resolve(), command.strip(),
+                                family_report)
+        except OSError as e:  # a full disk: the results stay in the cache (--report-only)
+            print(f"hyst_truth_sensitivity: cannot write the report in {args.report}: "
+                  f"{e.strerror or e}", file=sys.stderr)
+            return 1
         print(f"hyst_truth_sensitivity: report {path}", file=sys.stderr)
     return code
 
