@@ -177,27 +177,38 @@ def run_all(quick: bool, log=print) -> dict[str, Any]:
     return out
 
 
+def _shown(path: Path) -> str:
+    """``path`` relative to the folder the benchmark runs in (the repository), if inside it.
+
+    The document is committed: it names the workspace's files, not the machine's folders.
+    """
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
 def latest_results() -> dict[str, Any]:
     """The last LATM sweep's and the NN training's figures, with where they come from."""
     res: dict[str, Any] = {}
     sweep = bags_root() / "latm_sweep" / "results.json"
     if sweep.exists():
         r = json.loads(sweep.read_text())
-        res["sweep"] = {"file": str(sweep), **{k: r.get(k) for k in (
+        res["sweep"] = {"file": _shown(sweep), **{k: r.get(k) for k in (
             "command", "wall_s", "samples", "jobs", "us_per_sample_per_job")}}
     else:
-        res["sweep"] = {"file": str(sweep), "error": "no sweep results (run hyst_sweep)"}
+        res["sweep"] = {"file": _shown(sweep), "error": "no sweep results (run hyst_sweep)"}
 
     nn = default_models_dir() / NN_FILE
     if nn.exists():
         with np.load(nn) as f:
-            res["nn"] = {"file": str(nn),
+            res["nn"] = {"file": _shown(nn),
                          **{k: float(f[k]) for k in ("train_time_s", "seconds_per_epoch",
                                                      "samples", "train_peak_rss_mib")
                             if k in f.files},
                          "epochs": int(f["train_loss"].size) if "train_loss" in f.files else None}
     else:
-        res["nn"] = {"file": str(nn), "error": "no model file (run hyst_identify)"}
+        res["nn"] = {"file": _shown(nn), "error": "no model file (run hyst_identify)"}
     return res
 
 
