@@ -8,6 +8,7 @@ its domain id stays reserved until the last of them is gone.
 from __future__ import annotations
 
 import os
+import random
 import signal
 import subprocess
 import time
@@ -44,7 +45,10 @@ def _node_pids(run: str) -> list[int]:
     return [int(pid) for pid in left.stdout.split()]
 
 
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+@pytest.mark.parametrize("signum", STOP_SIGNALS)
 def test_stopped_run_leaves_a_finished_readable_bag(tmp_path, signum):
     run = f"signal{int(signum)}_{os.getpid()}"
     proc = _start_and_wait_for_samples(tmp_path, run)
@@ -58,6 +62,23 @@ def test_stopped_run_leaves_a_finished_readable_bag(tmp_path, signum):
     # no bench process is left behind (their params file lives in hyst_run_<run>_*)
     left = subprocess.run(["pgrep", "-f", f"hyst_run_{run}_"], capture_output=True, text=True)
     assert left.returncode == 1, left.stdout
+
+
+@pytest.mark.slow
+def test_runs_stopped_at_random_moments_leave_readable_bags(tmp_path):
+    # a stop that landed inside the recorder's mcap write left a record of length 0
+    # (run_node latches SIGINT now); 20 runs, each stopped by a random stop signal at a
+    # random moment after its bag holds samples
+    rng = random.Random(0)
+    for i in range(20):
+        run, signum = f"random{i}_{os.getpid()}", rng.choice(STOP_SIGNALS)
+        proc = _start_and_wait_for_samples(tmp_path, run)
+        time.sleep(rng.uniform(0.0, 1.0))
+        proc.send_signal(signum)
+        err = proc.communicate(timeout=60)[1]
+        assert proc.returncode == 128 + signum, (i, err)
+        with Reader(tmp_path / run) as reader:
+            assert sum(1 for _ in reader.messages()) == reader.message_count > 0, i
 
 
 def test_a_sigkilled_runner_leaves_no_node_and_holds_its_domain_until_they_are_gone(tmp_path):
