@@ -337,8 +337,9 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
     Parses the node's own arguments first (:func:`parse_node_arguments`:
     ``--help`` exits 0 there, before ``rclpy.init``, and a bad argument
     exits 2), then initialises rclpy (``with ros_session(args)``), builds the node, and
-    spins it until it reports ``done`` (when it has that attribute) or the
-    context shuts down (SIGINT, SIGTERM, SIGHUP). A :class:`ParameterError` while
+    spins it until it reports ``done`` (when it has that attribute) or a stop
+    signal arrives (SIGINT, SIGTERM, SIGHUP: latched, so the node stops between
+    callbacks, never inside one; the exit code is 128 + the signal). A :class:`ParameterError` while
     building the node prints the parameter, its value and range and returns
     2. The node's ``on_shutdown()``, when present, runs before it is
     destroyed (a recorder finishes its bag there), and its ``exit_code``
