@@ -65,7 +65,10 @@ def measure(quick: bool = False, dataset: Path | None = None,
     if not path.exists():
         return {**row, "error": f"no data set {path} (hyst_characterise --batch "
                                 "--dispersions-ma 25 writes it)"}
-    data = load_dataset(path)
+    try:
+        data = load_dataset(path)
+    except ValueError as e:  # cut short, another format
+        return {**row, "error": str(e)}
     settings = {"iterations": QUICK_ITERATIONS} if quick else {}  # else the fit's own defaults
     load0 = os.getloadavg()[0]
     sampler = CpuSampler(child_pids)

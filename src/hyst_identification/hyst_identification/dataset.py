@@ -35,6 +35,7 @@ command); the emulator's truth stays in the bags.
 
 from __future__ import annotations
 
+import zipfile
 from pathlib import Path
 from typing import Iterable
 
@@ -97,10 +98,16 @@ def load_dataset(path: Path) -> dict[str, np.ndarray]:
     Raises
     ------
     ValueError
-        If the file's format version is not :data:`FORMAT_VERSION`.
+        If the file is no ``.npz`` archive of arrays (cut short, another
+        format) or its format version is not :data:`FORMAT_VERSION`.
     """
-    with np.load(Path(path), allow_pickle=False) as f:
-        data = {k: f[k] for k in f.files}
+    try:
+        with np.load(Path(path), allow_pickle=False) as f:
+            data = {k: f[k] for k in f.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+        raise ValueError(f"{path}: not a data set of hyst_characterise "
+                         f"({type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''})"
+                         ) from None
     version = int(data.get("format_version", -1))
     if version != FORMAT_VERSION:
         raise ValueError(f"{path}: data set format {version}, expected {FORMAT_VERSION}")

@@ -190,7 +190,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hyst_identify: no data set {dataset}; run hyst_characterise first",
               file=sys.stderr)
         return 2
-    data = load_dataset(dataset)
+    try:
+        data = load_dataset(dataset)
+    except ValueError as e:
+        print(f"hyst_identify: {e}", file=sys.stderr)
+        return 2
     if args.report_only:
         out = args.models_dir or default_models_dir()
     else:
